@@ -1,0 +1,49 @@
+cmake_minimum_required(VERSION 3.25)
+project(dtppo VERSION 0.1.0 LANGUAGES C CXX)
+
+# One CMake project, one folder per pipeline stage (see docs/ARCHITECTURE.md).
+# Cross presets set DTPPO_TARGET_ONLY: they build only what runs on flight hardware
+# (the formats reader, the runtime and the firmware port).
+option(DTPPO_TARGET_ONLY "Build only the on-target parts (cross presets)" OFF)
+option(DTPPO_FUZZ "Build libFuzzer targets (needs clang)" OFF)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+# Every executable of a build lands in build/<preset>/bin.
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_SOURCE_DIR}/cmake)
+include(Dtppo)
+
+# Freestanding parts: no dependencies at all.
+add_subdirectory(formats)
+add_subdirectory(runtime)
+add_subdirectory(firmware_port)
+
+if(NOT DTPPO_TARGET_ONLY)
+  find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+  find_package(Ceres REQUIRED)
+  find_package(NLopt REQUIRED)
+  find_package(box2d REQUIRED)
+  find_package(PkgConfig REQUIRED)
+  pkg_check_modules(CCD REQUIRED IMPORTED_TARGET ccd)
+  find_package(CLI11 REQUIRED)
+  find_package(yaml-cpp REQUIRED)
+  find_package(nlohmann_json 3 REQUIRED)
+  find_package(Threads REQUIRED)
+  find_package(GTest REQUIRED)
+  find_package(benchmark REQUIRED)
+
+  add_subdirectory(sim)
+  add_subdirectory(trainer)
+  add_subdirectory(tools)
+
+  enable_testing()
+  include(GoogleTest)
+  add_subdirectory(tests)
+endif()

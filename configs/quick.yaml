@@ -1,0 +1,8 @@
+# quick: small arena, few drones, the `quick` model; trains in about 10 minutes on 2 cores.
+seed: 1
+model:
+  preset: quick
+sim:
+  physics_hz: 240
+  ctrl_hz: 240
+  decision_hz: 48

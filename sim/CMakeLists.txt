@@ -1,0 +1,1 @@
+# sim/: quadrotor dynamics, controller, maps, collision, sensing, reward, multi-drone env.

@@ -1,0 +1,4 @@
+# tests/: unit, parity, golden, HIL-style and cross-target tests. One folder per stage.
+add_subdirectory(config)
+add_subdirectory(cli)
+add_subdirectory(freestanding)

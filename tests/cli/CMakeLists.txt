@@ -1,0 +1,2 @@
+dtppo_add_test(NAME test_cli SOURCES test_cli.cpp LIBS)
+add_dependencies(test_cli dtppo)

@@ -1,0 +1,77 @@
+// The CLI contract: every command has --help; bad usage is one line on stderr and exit 2.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
+#include <string>
+
+namespace {
+
+struct Result {
+  int code;
+  std::string out;  // stdout and stderr together
+};
+
+Result run(const std::string& args) {
+  const std::string cmd = std::string(DTPPO_BIN_DIR "/dtppo ") + args + " 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  std::string out;
+  std::array<char, 4096> buf{};
+  size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) out.append(buf.data(), n);
+  const int status = pclose(p);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
+int lines(const std::string& s) {
+  int n = 0;
+  for (char c : s) n += c == '\n';
+  return n;
+}
+
+const char* kCommands[] = {"train", "eval", "convert", "inspect", "sim", "hil", "tune", "bench", "demo"};
+
+}  // namespace
+
+TEST(Cli, HelpListsEveryCommand) {
+  const auto r = run("--help");
+  EXPECT_EQ(r.code, 0);
+  for (const char* c : kCommands) EXPECT_NE(r.out.find(c), std::string::npos) << c;
+}
+
+TEST(Cli, EveryCommandHasHelp) {
+  for (const char* c : kCommands) {
+    const auto r = run(std::string(c) + " --help");
+    EXPECT_EQ(r.code, 0) << c << ": " << r.out;
+    EXPECT_NE(r.out.find("Usage"), std::string::npos) << c;
+  }
+}
+
+TEST(Cli, UnknownCommandIsOneLineAndExit2) {
+  const auto r = run("fly-to-the-moon");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(lines(r.out), 1) << r.out;
+}
+
+TEST(Cli, UnknownFlagIsOneLineAndExit2) {
+  const auto r = run("sim --no-such-flag");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(lines(r.out), 1) << r.out;
+  EXPECT_NE(r.out.find("--no-such-flag"), std::string::npos) << r.out;
+}
+
+TEST(Cli, NoCommandIsExit2) { EXPECT_EQ(run("").code, 2); }
+
+TEST(Cli, PrintConfigShowsResolvedValues) {
+  const auto r = run("train --config " DTPPO_SOURCE_DIR "/configs/quick.yaml --set sim.ctrl_hz=48 --print-config");
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("ctrl_hz: 48"), std::string::npos) << r.out;
+}
+
+TEST(Cli, BadConfigKeyIsOneLineAndExit2) {
+  const auto r = run("train --set sim.nope=1 --print-config");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(lines(r.out), 1) << r.out;
+  EXPECT_NE(r.out.find("'sim.nope'"), std::string::npos) << r.out;
+}

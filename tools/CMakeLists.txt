@@ -1,0 +1,14 @@
+# tools/: the `dtppo` CLI and the config loader it uses.
+add_library(dtppo_config config/config.cpp config/schema.cpp config/schema_sim.cpp
+                         config/schema_model.cpp config/schema_train.cpp)
+target_include_directories(dtppo_config PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(dtppo_config PUBLIC yaml-cpp nlohmann_json::nlohmann_json)
+dtppo_warnings(dtppo_config)
+
+add_executable(dtppo
+  cli/main.cpp cli/config_options.cpp
+  cli/cmd_train.cpp cli/cmd_eval.cpp cli/cmd_convert.cpp cli/cmd_inspect.cpp cli/cmd_sim.cpp
+  cli/cmd_hil.cpp cli/cmd_tune.cpp cli/cmd_bench.cpp cli/cmd_demo.cpp)
+target_include_directories(dtppo PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli)
+target_link_libraries(dtppo PRIVATE dtppo_config CLI11::CLI11)
+dtppo_warnings(dtppo)

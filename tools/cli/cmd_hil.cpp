@@ -1,0 +1,24 @@
+// `dtppo hil`: fly policies in firmware instances over the link (host or qemu)
+#include <iostream>
+#include <memory>
+
+#include "command.h"
+
+namespace dtppo::cli {
+
+void add_hil_command(CLI::App& app, Runner& run) {
+  auto* cmd = app.add_subcommand("hil", "fly policies in firmware instances over the link (host or qemu)");
+  auto opts = std::make_shared<ConfigOptions>();  // outlives parsing: the runner reads it
+  add_config_options(cmd, *opts);
+  cmd->callback([&run, opts] {
+    run = [opts] {
+      bool printed = false;
+      load_config(*opts, &printed);
+      if (printed) return kExitOk;
+      std::cerr << "dtppo hil: not implemented yet (issue #7)\n";
+      return kExitFailure;
+    };
+  });
+}
+
+}  // namespace dtppo::cli

@@ -1,0 +1,1 @@
+# trainer/: model forward/backward, optimizer, PPO, rollouts, evaluation, tuning.
