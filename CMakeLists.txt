@@ -39,6 +39,7 @@ if(NOT DTPPO_TARGET_ONLY)
   find_package(GTest REQUIRED)
   find_package(benchmark REQUIRED)
 
+  add_subdirectory(formats/safetensors)
   add_subdirectory(sim)
   add_subdirectory(trainer)
   add_subdirectory(tools)

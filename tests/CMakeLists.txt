@@ -2,3 +2,4 @@
 add_subdirectory(config)
 add_subdirectory(cli)
 add_subdirectory(freestanding)
+add_subdirectory(safetensors)

@@ -1,0 +1,1 @@
+dtppo_add_test(NAME test_safetensors SOURCES test_safetensors.cpp LIBS dtppo_safetensors)
