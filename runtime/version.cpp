@@ -1,3 +1,5 @@
 #include "dtppo/dtppo_rt_version.h"
 
-extern "C" unsigned dtppo_rt_abi_version(void) { return 1u; }
+extern "C" unsigned dtppo_rt_abi_version(void) {
+  return 1u;
+}

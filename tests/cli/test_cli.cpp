@@ -61,10 +61,13 @@ TEST(Cli, UnknownFlagIsOneLineAndExit2) {
   EXPECT_NE(r.out.find("--no-such-flag"), std::string::npos) << r.out;
 }
 
-TEST(Cli, NoCommandIsExit2) { EXPECT_EQ(run("").code, 2); }
+TEST(Cli, NoCommandIsExit2) {
+  EXPECT_EQ(run("").code, 2);
+}
 
 TEST(Cli, PrintConfigShowsResolvedValues) {
-  const auto r = run("train --config " DTPPO_SOURCE_DIR "/configs/quick.yaml --set sim.ctrl_hz=48 --print-config");
+  const auto r =
+      run("train --config " DTPPO_SOURCE_DIR "/configs/quick.yaml --set sim.ctrl_hz=48 --print-config");
   EXPECT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("ctrl_hz: 48"), std::string::npos) << r.out;
 }

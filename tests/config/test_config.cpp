@@ -58,7 +58,8 @@ TEST(Config, UnknownKeyNamesKeyAndFile) {
 TEST(Config, WrongTypeNamesKeyFileAndValue) {
   Config c(toolkit_schema());
   auto msg = error_of([&] { c.merge_yaml("sim: {physics_hz: 240.5}\n", "q.yaml"); });
-  EXPECT_NE(msg.find("q.yaml: key 'sim.physics_hz' must be an integer, got '240.5'"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("q.yaml: key 'sim.physics_hz' must be an integer, got '240.5'"), std::string::npos)
+      << msg;
   msg = error_of([&] { c.set("sim.speed_limit=fast"); });
   EXPECT_NE(msg.find("--set: key 'sim.speed_limit' must be a number"), std::string::npos) << msg;
   msg = error_of([&] { c.merge_yaml("train: {maps: 3}\n", "t.yaml"); });

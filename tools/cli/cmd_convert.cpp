@@ -7,7 +7,8 @@
 namespace dtppo::cli {
 
 void add_convert_command(CLI::App& app, Runner& run) {
-  auto* cmd = app.add_subcommand("convert", "turn a checkpoint into a runtime blob (f32 or fixed point) or a C array");
+  auto* cmd = app.add_subcommand("convert",
+                                 "turn a checkpoint into a runtime blob (f32 or fixed point) or a C array");
   auto opts = std::make_shared<ConfigOptions>();  // outlives parsing: the runner reads it
   add_config_options(cmd, *opts);
   cmd->callback([&run, opts] {

@@ -7,7 +7,8 @@
 namespace dtppo::cli {
 
 void add_demo_command(CLI::App& app, Runner& run) {
-  auto* cmd = app.add_subcommand("demo", "the main job: train quick, convert, fly through HIL, print metrics");
+  auto* cmd =
+      app.add_subcommand("demo", "the main job: train quick, convert, fly through HIL, print metrics");
   auto opts = std::make_shared<ConfigOptions>();  // outlives parsing: the runner reads it
   add_config_options(cmd, *opts);
   cmd->callback([&run, opts] {

@@ -7,7 +7,8 @@
 namespace dtppo::cli {
 
 void add_inspect_command(CLI::App& app, Runner& run) {
-  auto* cmd = app.add_subcommand("inspect", "print what a checkpoint or blob holds: config, tensors, sizes, arena");
+  auto* cmd =
+      app.add_subcommand("inspect", "print what a checkpoint or blob holds: config, tensors, sizes, arena");
   auto opts = std::make_shared<ConfigOptions>();  // outlives parsing: the runner reads it
   add_config_options(cmd, *opts);
   cmd->callback([&run, opts] {

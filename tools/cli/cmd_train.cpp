@@ -7,7 +7,8 @@
 namespace dtppo::cli {
 
 void add_train_command(CLI::App& app, Runner& run) {
-  auto* cmd = app.add_subcommand("train", "train a policy with PPO on the co-training maps (configs/<name>.yaml)");
+  auto* cmd =
+      app.add_subcommand("train", "train a policy with PPO on the co-training maps (configs/<name>.yaml)");
   auto opts = std::make_shared<ConfigOptions>();  // outlives parsing: the runner reads it
   add_config_options(cmd, *opts);
   cmd->callback([&run, opts] {

@@ -192,8 +192,12 @@ const Value& Config::get(const std::string& key, Type type) const {
 std::int64_t Config::get_int(const std::string& key) const {
   return std::get<std::int64_t>(get(key, Type::Int));
 }
-double Config::get_double(const std::string& key) const { return std::get<double>(get(key, Type::Double)); }
-bool Config::get_bool(const std::string& key) const { return std::get<bool>(get(key, Type::Bool)); }
+double Config::get_double(const std::string& key) const {
+  return std::get<double>(get(key, Type::Double));
+}
+bool Config::get_bool(const std::string& key) const {
+  return std::get<bool>(get(key, Type::Bool));
+}
 const std::string& Config::get_string(const std::string& key) const {
   return std::get<std::string>(get(key, Type::String));
 }
@@ -204,7 +208,9 @@ const std::vector<std::string>& Config::get_strings(const std::string& key) cons
   return std::get<std::vector<std::string>>(get(key, Type::StringList));
 }
 
-const std::string& Config::source_of(const std::string& key) const { return sources_.at(key); }
+const std::string& Config::source_of(const std::string& key) const {
+  return sources_.at(key);
+}
 
 std::string Config::to_yaml() const {
   YAML::Node root(YAML::NodeType::Map);
