@@ -42,6 +42,7 @@ if(NOT DTPPO_TARGET_ONLY)
   add_subdirectory(formats/safetensors)
   add_subdirectory(sim)
   add_subdirectory(trainer)
+  add_subdirectory(trainer/ppo)
   add_subdirectory(tools)
 
   enable_testing()

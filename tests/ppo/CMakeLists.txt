@@ -1,0 +1,1 @@
+dtppo_add_test(NAME test_ppo_core SOURCES test_gae.cpp test_running_stats.cpp test_ppo_loss.cpp LIBS dtppo_ppo_core)

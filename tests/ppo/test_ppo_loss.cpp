@@ -1,0 +1,87 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "ppo/ppo_loss.h"
+
+using namespace dtppo::ppo;
+
+namespace {
+
+struct Batch {
+  std::vector<double> logp, logp_old, adv, v, v_old, ret;
+  PpoMinibatch view() const {
+    return {static_cast<int>(logp.size()),
+            logp.data(),
+            logp_old.data(),
+            adv.data(),
+            v.data(),
+            v_old.data(),
+            ret.data()};
+  }
+};
+
+Batch random_batch(int n, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> g(0, 1);
+  Batch b;
+  for (int i = 0; i < n; ++i) {
+    b.logp_old.push_back(g(rng));
+    b.logp.push_back(b.logp_old.back() + 0.3 * g(rng));  // some ratios outside [0.8, 1.2]
+    b.adv.push_back(g(rng));
+    b.v_old.push_back(g(rng));
+    b.v.push_back(b.v_old.back() + 0.3 * g(rng));
+    b.ret.push_back(g(rng));
+  }
+  return b;
+}
+
+}  // namespace
+
+// The analytic gradient equals central differences of the loss (away from the clip kinks).
+TEST(PpoLoss, GradientMatchesFiniteDifferences) {
+  for (bool clip_value : {false, true}) {
+    Batch b = random_batch(64, 11);
+    PpoLossParams p;
+    p.clip_value = clip_value;
+    p.critic_coef = 0.7;
+    const auto r = ppo_loss(b.view(), p);
+    EXPECT_GT(r.clip_fraction, 0.1);
+    const double h = 1e-6;
+    for (std::size_t i = 0; i < b.logp.size(); ++i) {
+      for (auto* vec : {&b.logp, &b.v}) {
+        const double x = (*vec)[i];
+        (*vec)[i] = x + h;
+        const double up = ppo_loss(b.view(), p).total;
+        (*vec)[i] = x - h;
+        const double down = ppo_loss(b.view(), p).total;
+        (*vec)[i] = x;
+        const double fd = (up - down) / (2 * h);
+        const double g = vec == &b.logp ? r.d_logp[i] : r.d_value[i];
+        EXPECT_NEAR(g, fd, 1e-7) << "sample " << i << (vec == &b.logp ? " logp" : " value");
+      }
+    }
+  }
+}
+
+TEST(PpoLoss, OnPolicyRatioIsOneAndKlIsZero) {
+  Batch b = random_batch(16, 5);
+  b.logp = b.logp_old;
+  const auto r = ppo_loss(b.view(), PpoLossParams{});
+  EXPECT_NEAR(r.approx_kl, 0.0, 1e-15);
+  EXPECT_EQ(r.clip_fraction, 0.0);
+  // Normalised advantages have zero mean, so the on-policy surrogate is zero.
+  EXPECT_NEAR(r.actor_loss, 0.0, 1e-12);
+}
+
+TEST(PpoLoss, LearningRateAnnealsLinearlyToZero) {
+  EXPECT_DOUBLE_EQ(annealed_lr(5e-4, 0, 10), 5e-4);
+  EXPECT_DOUBLE_EQ(annealed_lr(5e-4, 5, 10), 2.5e-4);
+  EXPECT_DOUBLE_EQ(annealed_lr(5e-4, 10, 10), 0.0);
+  EXPECT_DOUBLE_EQ(annealed_lr(5e-4, 12, 10), 0.0);
+}
+
+TEST(PpoLoss, RejectsAnEmptyMinibatch) {
+  EXPECT_THROW(ppo_loss(PpoMinibatch{}, PpoLossParams{}), std::invalid_argument);
+}

@@ -1,0 +1,33 @@
+// Running mean and variance of a vector stream (the observation normaliser,
+// and reward scaling): Chan et al.'s parallel merge of batch moments, as in
+// CleanRL / Stable-Baselines3 RunningMeanStd. Its mean and var become the
+// model's norm.mean / norm.var, so training and flight normalise the same way.
+#pragma once
+
+#include <vector>
+
+namespace dtppo::ppo {
+
+class RunningStats {
+ public:
+  explicit RunningStats(int dim, double initial_count = 1e-4);
+
+  // Merges a batch of `rows` vectors of length dim (row-major).
+  void update(const double* batch, int rows);
+  // Merges a batch given by its own moments.
+  void merge(const std::vector<double>& batch_mean, const std::vector<double>& batch_var, double batch_count);
+
+  int dim() const { return static_cast<int>(mean_.size()); }
+  double count() const { return count_; }
+  const std::vector<double>& mean() const { return mean_; }
+  const std::vector<double>& var() const { return var_; }
+
+  // Restores saved moments (checkpoint resume).
+  void restore(std::vector<double> mean, std::vector<double> var, double count);
+
+ private:
+  std::vector<double> mean_, var_;
+  double count_;
+};
+
+}  // namespace dtppo::ppo
