@@ -43,6 +43,7 @@ if(NOT DTPPO_TARGET_ONLY)
   add_subdirectory(sim)
   add_subdirectory(trainer)
   add_subdirectory(trainer/ppo)
+  add_subdirectory(trainer/tune)
   add_subdirectory(tools)
 
   enable_testing()

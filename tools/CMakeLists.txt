@@ -10,5 +10,5 @@ add_executable(dtppo
   cli/cmd_train.cpp cli/cmd_eval.cpp cli/cmd_convert.cpp cli/cmd_inspect.cpp cli/cmd_sim.cpp
   cli/cmd_hil.cpp cli/cmd_tune.cpp cli/cmd_bench.cpp cli/cmd_demo.cpp)
 target_include_directories(dtppo PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli)
-target_link_libraries(dtppo PRIVATE dtppo_config CLI11::CLI11)
+target_link_libraries(dtppo PRIVATE dtppo_config CLI11::CLI11 dtppo_tune)
 dtppo_warnings(dtppo)
