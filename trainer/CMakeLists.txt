@@ -1,1 +1,20 @@
 # trainer/: model forward/backward, optimizer, PPO, rollouts, evaluation, tuning.
+#   model/  the Dual-T model, its layers (forward + backward), the parameter table, Adam, checkpoints.
+# (ppo/ and the rest of the trainer add their own libraries here and link dtppo_model.)
+
+# GCC 12 reports a false -Wmaybe-uninitialized inside avx512fintrin.h when Eigen is built with
+# -march=native on AVX-512 machines; it is not in our code, so Eigen users in trainer/ turn it off.
+function(dtppo_eigen_target target)
+  dtppo_warnings(${target})
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    target_compile_options(${target} PRIVATE -Wno-maybe-uninitialized)
+  endif()
+endfunction()
+
+add_library(dtppo_model
+  model/model_config.cpp
+  model/param_table.cpp
+  model/model.cpp)
+target_include_directories(dtppo_model PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(dtppo_model PUBLIC Eigen3::Eigen PRIVATE nlohmann_json::nlohmann_json)
+dtppo_eigen_target(dtppo_model)

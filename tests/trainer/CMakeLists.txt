@@ -1,0 +1,3 @@
+# trainer/model tests: gradient checks (double), float-vs-double, determinism, checkpoints.
+dtppo_add_test(NAME test_trainer_layers SOURCES test_layers.cpp LIBS dtppo_model LABELS trainer)
+dtppo_eigen_target(test_trainer_layers)

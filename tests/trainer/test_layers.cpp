@@ -1,0 +1,328 @@
+// Gradient checks of every layer function (double, central differences) and a float-vs-double check.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <random>
+
+#include "gradcheck.h"
+#include "model/block.h"
+#include "model/layers.h"
+
+using namespace dtppo::trainer;
+using namespace dtppo::trainer::layers;
+using dtppo::trainer::test::gradcheck;
+using dtppo::trainer::test::GradCheckResult;
+
+namespace {
+
+std::vector<double> rnd(std::size_t n, std::mt19937_64& g, double s = 1.0) {
+  std::normal_distribution<double> d(0.0, s);
+  std::vector<double> v(n);
+  for (auto& x : v) x = d(g);
+  return v;
+}
+double dot(const std::vector<double>& a, const double* b) {
+  double s = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) s += a[i] * b[i];
+  return s;
+}
+
+void report(const char* name, const GradCheckResult& r) {
+  std::printf("[gradcheck] %-28s max_rel %.3e  max_abs %.3e  (%d/%d entries)\n", name, r.max_rel, r.max_abs,
+              r.n_checked, r.n_total);
+  EXPECT_LE(r.max_rel, 1e-6) << name;
+  EXPECT_LE(r.max_abs, 1e-8) << name;
+  EXPECT_GT(r.n_checked, 0) << name;
+}
+
+// theta = concatenation of the pieces; views into it.
+struct Pack {
+  std::vector<double> theta;
+  std::vector<std::size_t> off;
+  std::size_t add(std::size_t n, std::mt19937_64& g, double s = 1.0) {
+    off.push_back(theta.size());
+    auto v = rnd(n, g, s);
+    theta.insert(theta.end(), v.begin(), v.end());
+    return off.size() - 1;
+  }
+  double* p(std::size_t k) { return theta.data() + off[k]; }
+};
+
+}  // namespace
+
+TEST(LayerGrad, Linear) {
+  std::mt19937_64 g(1);
+  const int n = 5, in = 7, out = 4;
+  Pack P;
+  auto X = P.add(n * in, g), W = P.add(out * in, g), B = P.add(out, g);
+  auto R = rnd(n * out, g);
+  std::vector<double> y(n * out);
+  auto loss = [&] {
+    linear_forward(y.data(), P.p(X), P.p(W), P.p(B), n, in, out);
+    return dot(R, y.data());
+  };
+  loss();
+  std::vector<double> grad(P.theta.size(), 0.0);
+  linear_backward(grad.data() + P.off[X], grad.data() + P.off[W], grad.data() + P.off[B], R.data(), P.p(X), P.p(W), n,
+                  in, out);
+  report("linear", gradcheck(P.theta, grad, loss));
+}
+
+TEST(LayerGrad, Embedding) {
+  std::mt19937_64 g(2);
+  const int n = 6, w = 5;
+  Pack P;
+  auto E = P.add(3 * w, g);
+  std::vector<int> idx{0, 2, 1, 2, 2, 0};
+  auto R = rnd(n * w, g);
+  std::vector<double> y(n * w);
+  auto loss = [&] {
+    embedding_forward(y.data(), P.p(E), idx.data(), n, w, false);
+    return dot(R, y.data());
+  };
+  std::vector<double> grad(P.theta.size(), 0.0);
+  embedding_backward(grad.data(), R.data(), idx.data(), n, w);
+  report("embedding", gradcheck(P.theta, grad, loss));
+}
+
+TEST(LayerGrad, LayerNorm) {
+  std::mt19937_64 g(3);
+  const int n = 4, w = 9;
+  Pack P;
+  auto X = P.add(n * w, g), G = P.add(w, g), B = P.add(w, g);
+  auto R = rnd(n * w, g);
+  std::vector<double> y(n * w), m(n), rs(n);
+  auto loss = [&] {
+    layernorm_forward(y.data(), m.data(), rs.data(), P.p(X), P.p(G), P.p(B), n, w);
+    return dot(R, y.data());
+  };
+  loss();
+  std::vector<double> grad(P.theta.size(), 0.0);
+  layernorm_backward(grad.data() + P.off[X], grad.data() + P.off[G], grad.data() + P.off[B], R.data(), P.p(X), m.data(),
+                     rs.data(), P.p(G), n, w, false);
+  report("layernorm", gradcheck(P.theta, grad, loss));
+}
+
+TEST(LayerGrad, GeluAndTanh) {
+  std::mt19937_64 g(4);
+  for (int act = 0; act < 2; ++act) {
+    Pack P;
+    auto X = P.add(40, g, 2.0);
+    auto R = rnd(40, g);
+    std::vector<double> y(40);
+    auto loss = [&] {
+      if (act == 0)
+        gelu_forward(y.data(), P.p(X), 40);
+      else
+        tanh_forward(y.data(), P.p(X), 40);
+      return dot(R, y.data());
+    };
+    loss();
+    std::vector<double> grad(40);
+    if (act == 0)
+      gelu_backward(grad.data(), R.data(), P.p(X), 40);
+    else
+      tanh_backward(grad.data(), R.data(), y.data(), 40);
+    report(act == 0 ? "gelu" : "tanh", gradcheck(P.theta, grad, loss));
+  }
+}
+
+// Three masks: groups with masked keys (spatial), right-aligned window with a masked prefix, banded causal.
+TEST(LayerGrad, AttentionMasks) {
+  const int H = 2, hd = 3, I = H * hd;
+  for (int mode = 0; mode < 3; ++mode) {
+    std::mt19937_64 g(10 + mode);
+    const int n = 12;
+    std::vector<int> kb(n), ke(n);
+    std::vector<std::uint8_t> ok(n, 1);
+    int maxk = 0;
+    for (int i = 0; i < n; ++i) {
+      if (mode == 0) {  // groups of 6, keys 3 and 4 of each group masked
+        kb[i] = i / 6 * 6;
+        ke[i] = kb[i] + 6;
+        if (i % 6 == 3 || i % 6 == 4) ok[i] = 0;
+      } else if (mode == 1) {  // windows of 4; window 0 has 1 empty slot, window 1 has 3 (a one-step history)
+        const int w0 = i / 4 * 4, first = (i / 4 == 0) ? 1 : (i / 4 == 1 ? 3 : 0);
+        kb[i] = w0 + first;
+        ke[i] = w0 + 4;
+      } else {  // band 4, an episode start at row 7
+        const int ep = i >= 7 ? 7 : 0;
+        kb[i] = std::max(i - 3, ep);
+        ke[i] = i + 1;
+      }
+      maxk = std::max(maxk, ke[i] - kb[i]);
+    }
+    Pack P;
+    auto Q = P.add(n * 3 * I, g);
+    auto R = rnd(n * I, g);
+    std::vector<double> out(n * I), probs(n * H * maxk);
+    const std::uint8_t* okp = mode == 0 ? ok.data() : nullptr;
+    auto loss = [&] {
+      attention_forward(out.data(), probs.data(), P.p(Q), kb.data(), ke.data(), okp, n, H, hd, maxk);
+      return dot(R, out.data());
+    };
+    loss();
+    std::vector<double> grad(P.theta.size(), 0.0);
+    attention_backward(grad.data(), R.data(), probs.data(), P.p(Q), kb.data(), ke.data(), n, H, hd, maxk);
+    const char* names[3] = {"attention (key mask)", "attention (window)", "attention (banded causal)"};
+    report(names[mode], gradcheck(P.theta, grad, loss));
+    // Masked keys get exactly zero gradient in K and V.
+    if (mode == 0) {
+      for (int i = 0; i < n; ++i) {
+        if (ok[i]) continue;
+        for (int j = I; j < 3 * I; ++j) EXPECT_EQ(grad[i * 3 * I + j], 0.0);
+      }
+    }
+  }
+}
+
+TEST(LayerGrad, Mlp2TanhAndGelu) {
+  for (int a = 0; a < 2; ++a) {
+    std::mt19937_64 g(20 + a);
+    const int n = 4, in = 5, hid = 7, nout = 3;
+    Pack P;
+    auto X = P.add(n * in, g), W1 = P.add(hid * in, g), B1 = P.add(hid, g), W2 = P.add(nout * hid, g),
+         B2 = P.add(nout, g);
+    auto R = rnd(n * nout, g);
+    std::vector<double> out(n * nout), hp(n * hid), ha(n * hid), dh(n * hid);
+    const Act act = a == 0 ? Act::Tanh : Act::Gelu;
+    auto loss = [&] {
+      mlp2_forward(out.data(), hp.data(), ha.data(), P.p(X), P.p(W1), P.p(B1), P.p(W2), P.p(B2), n, in, hid, nout, act);
+      return dot(R, out.data());
+    };
+    loss();
+    std::vector<double> grad(P.theta.size(), 0.0);
+    double* G = grad.data();
+    mlp2_backward(G + P.off[X], G + P.off[W1], G + P.off[B1], G + P.off[W2], G + P.off[B2], dh.data(), R.data(),
+                  P.p(X), hp.data(), ha.data(), P.p(W1), P.p(W2), n, in, hid, nout, act, false);
+    report(a == 0 ? "mlp2 tanh (actor/critic head)" : "mlp2 gelu (predictor)", gradcheck(P.theta, grad, loss));
+  }
+}
+
+TEST(LayerGrad, TransformerBlock) {
+  std::mt19937_64 g(30);
+  const BlockDims bd{5, 2, 3, 10};
+  const int n = 8, w = bd.w, I = bd.inner();
+  Pack P;
+  auto X = P.add(n * w, g);
+  std::size_t k[12];
+  const std::size_t sizes[12] = {std::size_t(w), std::size_t(w), std::size_t(3 * I * w), std::size_t(3 * I),
+                                 std::size_t(w * I), std::size_t(w), std::size_t(w), std::size_t(w),
+                                 std::size_t(bd.hid * w), std::size_t(bd.hid), std::size_t(w * bd.hid), std::size_t(w)};
+  for (int i = 0; i < 12; ++i) k[i] = P.add(sizes[i], g, 0.5);
+  std::vector<int> kb(n), ke(n);
+  std::vector<std::uint8_t> ok(n, 1);
+  for (int i = 0; i < n; ++i) {
+    kb[i] = i / 4 * 4;
+    ke[i] = kb[i] + 4;
+  }
+  ok[2] = 0;
+  const AttnMask m{kb.data(), ke.data(), ok.data(), 4};
+  auto R = rnd(n * w, g);
+  BlockCache<double> c;
+  BlockScratch<double> s;
+  std::vector<double> y(n * w);
+  auto views = [&](double* base) {
+    return BlockWeights<double>{base + P.off[k[0]], base + P.off[k[1]], base + P.off[k[2]],  base + P.off[k[3]],
+                                base + P.off[k[4]], base + P.off[k[5]], base + P.off[k[6]],  base + P.off[k[7]],
+                                base + P.off[k[8]], base + P.off[k[9]], base + P.off[k[10]], base + P.off[k[11]]};
+  };
+  auto cviews = [&] {
+    auto v = views(P.theta.data());
+    return BlockWeights<const double>{v.ln1g, v.ln1b, v.wqkv, v.bqkv, v.wo, v.bo, v.ln2g, v.ln2b, v.w1, v.b1, v.w2, v.b2};
+  };
+  auto loss = [&] {
+    c.reserve(n, bd, 4);
+    std::copy(P.p(X), P.p(X) + n * w, c.x.data());
+    block_forward(y.data(), c, cviews(), bd, m, n);
+    return dot(R, y.data());
+  };
+  loss();
+  std::vector<double> grad(P.theta.size(), 0.0);
+  block_backward(grad.data() + P.off[X], s, views(grad.data()), c, cviews(), bd, m, R.data(), n);
+  report("pre-LN transformer block", gradcheck(P.theta, grad, loss));
+}
+
+TEST(LayerGrad, GruSequence) {
+  std::mt19937_64 g(40);
+  const int n = 3, Hd = 4, steps = 3;
+  Pack P;
+  auto GI = P.add(steps * n * 3 * Hd, g), W = P.add(3 * Hd * Hd, g, 0.5), B = P.add(3 * Hd, g);
+  // Row 1 has an empty first slot, row 2 two empty slots (hidden state stays zero until its first step).
+  std::vector<std::uint8_t> valid{1, 0, 0, 1, 1, 0, 1, 1, 1};
+  auto R = rnd(n * Hd, g);
+  std::vector<double> gs((steps + 1) * n * Hd, 0.0), gh(steps * n * 3 * Hd), r(steps * n * Hd), z(steps * n * Hd),
+      nn(steps * n * Hd);
+  auto loss = [&] {
+    for (int p = 0; p < steps; ++p)
+      gru_cell_forward(gs.data() + (p + 1) * n * Hd, gh.data() + p * n * 3 * Hd, r.data() + p * n * Hd,
+                       z.data() + p * n * Hd, nn.data() + p * n * Hd, P.p(GI) + p * n * 3 * Hd, gs.data() + p * n * Hd,
+                       P.p(W), P.p(B), valid.data() + p * n, n, Hd);
+    return dot(R, gs.data() + steps * n * Hd);
+  };
+  loss();
+  std::vector<double> grad(P.theta.size(), 0.0), dg(R), dgh(n * 3 * Hd);
+  for (int p = steps - 1; p >= 0; --p)
+    gru_cell_backward(dg.data(), grad.data() + P.off[GI] + p * n * 3 * Hd, dgh.data(), grad.data() + P.off[W],
+                      grad.data() + P.off[B], dg.data(), gh.data() + p * n * 3 * Hd, r.data() + p * n * Hd,
+                      z.data() + p * n * Hd, nn.data() + p * n * Hd, gs.data() + p * n * Hd, P.p(W),
+                      valid.data() + p * n, n, Hd);
+  report("gru (window, empty slots)", gradcheck(P.theta, grad, loss));
+}
+
+TEST(LayerGrad, GaussianPolicy) {
+  std::mt19937_64 g(50);
+  const int n = 5, A = 3;
+  Pack P;
+  auto MU = P.add(n * A, g), LS = P.add(A, g, 0.3);
+  auto act = rnd(n * A, g);
+  auto R = rnd(n, g);
+  std::vector<double> lp(n);
+  const double we = 0.7;
+  auto loss = [&] {
+    gaussian_log_prob(lp.data(), P.p(MU), P.p(LS), act.data(), n, A);
+    return dot(R, lp.data()) + we * gaussian_entropy(P.p(LS), A);
+  };
+  loss();
+  std::vector<double> grad(P.theta.size(), 0.0);
+  gaussian_log_prob_backward(grad.data() + P.off[MU], grad.data() + P.off[LS], R.data(), P.p(MU), P.p(LS), act.data(),
+                             n, A);
+  gaussian_entropy_backward(grad.data() + P.off[LS], we, A);
+  report("gaussian log-prob + entropy", gradcheck(P.theta, grad, loss));
+}
+
+TEST(LayerFloat, BlockFloatMatchesDouble) {
+  std::mt19937_64 g(60);
+  const BlockDims bd{16, 2, 8, 32};
+  const int n = 16, w = bd.w, I = bd.inner();
+  const std::size_t sizes[12] = {std::size_t(w), std::size_t(w), std::size_t(3 * I * w), std::size_t(3 * I),
+                                 std::size_t(w * I), std::size_t(w), std::size_t(w), std::size_t(w),
+                                 std::size_t(bd.hid * w), std::size_t(bd.hid), std::size_t(w * bd.hid), std::size_t(w)};
+  std::vector<std::vector<double>> pd;
+  std::vector<std::vector<float>> pf;
+  for (auto s : sizes) {
+    pd.push_back(rnd(s, g, 0.3));
+    pf.emplace_back(pd.back().begin(), pd.back().end());
+  }
+  for (int i : {0, 6}) {
+    for (auto& v : pd[i]) v += 1.0;
+    for (auto& v : pf[i]) v += 1.0f;
+  }
+  auto x = rnd(n * w, g);
+  std::vector<int> kb(n, 0), ke(n, n);
+  const AttnMask m{kb.data(), ke.data(), nullptr, n};
+  BlockCache<double> cd;
+  BlockCache<float> cf;
+  cd.reserve(n, bd, n);
+  cf.reserve(n, bd, n);
+  std::copy(x.begin(), x.end(), cd.x.begin());
+  std::copy(x.begin(), x.end(), cf.x.begin());
+  std::vector<double> yd(n * w);
+  std::vector<float> yf(n * w);
+  block_forward(yd.data(), cd, BlockWeights<const double>{pd[0].data(), pd[1].data(), pd[2].data(), pd[3].data(), pd[4].data(), pd[5].data(), pd[6].data(), pd[7].data(), pd[8].data(), pd[9].data(), pd[10].data(), pd[11].data()}, bd, m, n);
+  block_forward(yf.data(), cf, BlockWeights<const float>{pf[0].data(), pf[1].data(), pf[2].data(), pf[3].data(), pf[4].data(), pf[5].data(), pf[6].data(), pf[7].data(), pf[8].data(), pf[9].data(), pf[10].data(), pf[11].data()}, bd, m, n);
+  double err = 0;
+  for (int i = 0; i < n * w; ++i) err = std::max(err, std::fabs(yd[i] - yf[i]));
+  std::printf("[f32 vs f64] block max abs diff %.3e\n", err);
+  EXPECT_LE(err, 1e-4);
+}

@@ -1,0 +1,104 @@
+// Pre-LN transformer block (MODEL.md): X = X + MHA(LN1(X)); X = X + W2 GELU(W1 LN2(X) + b1) + b2.
+// Forward keeps what backward needs in a BlockCache; the scratch buffers of backward are shared by all
+// blocks of a stack (BlockScratch). Buffers only grow (no per-call allocation at a steady batch shape).
+#pragma once
+
+#include <vector>
+
+#include "layers.h"
+
+namespace dtppo::trainer {
+
+template <class T>
+struct BlockWeights {  // views into the flat parameter (or gradient) buffer
+  T* ln1g; T* ln1b; T* wqkv; T* bqkv; T* wo; T* bo; T* ln2g; T* ln2b; T* w1; T* b1; T* w2; T* b2;
+};
+
+struct AttnMask {  // per query row: key range [kbeg, kend); per key row: key_ok (may be null)
+  const int* kbeg = nullptr;
+  const int* kend = nullptr;
+  const std::uint8_t* key_ok = nullptr;
+  int maxk = 0;
+};
+
+struct BlockDims {
+  int w = 0;         // token width
+  int n_heads = 0;
+  int head_dim = 0;
+  int hid = 0;       // mlp_ratio * w
+  int inner() const { return n_heads * head_dim; }
+};
+
+template <class T>
+inline void grow(std::vector<T>& v, std::size_t n) {
+  if (v.size() < n) v.resize(n);
+}
+
+template <class T>
+struct BlockCache {
+  std::vector<T> x, ln1, m1, r1, qkv, probs, ao, xm, ln2, m2, r2, hpre, hact;
+  void reserve(int n, const BlockDims& d, int maxk) {
+    const std::size_t N = static_cast<std::size_t>(n);
+    grow(x, N * d.w); grow(ln1, N * d.w); grow(m1, N); grow(r1, N);
+    grow(qkv, N * 3 * d.inner()); grow(probs, N * d.n_heads * maxk); grow(ao, N * d.inner());
+    grow(xm, N * d.w); grow(ln2, N * d.w); grow(m2, N); grow(r2, N);
+    grow(hpre, N * d.hid); grow(hact, N * d.hid);
+  }
+};
+
+template <class T>
+struct BlockScratch {
+  std::vector<T> dh, dln, dao, dqkv, dxm;
+  void reserve(int n, const BlockDims& d) {
+    const std::size_t N = static_cast<std::size_t>(n);
+    grow(dh, N * d.hid); grow(dln, N * d.w); grow(dao, N * d.inner()); grow(dqkv, N * 3 * d.inner());
+    grow(dxm, N * d.w);
+  }
+};
+
+// c.x must hold the block input [n, w] (the caller writes it there); y [n, w] receives the output
+// (y may be the next block's c.x).
+template <class T>
+void block_forward(T* y, BlockCache<T>& c, const BlockWeights<const T>& p, const BlockDims& d, const AttnMask& m,
+                   int n) {
+  using namespace layers;
+  const int w = d.w, I = d.inner();
+  c.reserve(n, d, m.maxk);
+  layernorm_forward(c.ln1.data(), c.m1.data(), c.r1.data(), c.x.data(), p.ln1g, p.ln1b, n, w);
+  linear_forward(c.qkv.data(), c.ln1.data(), p.wqkv, p.bqkv, n, w, 3 * I);
+  attention_forward(c.ao.data(), c.probs.data(), c.qkv.data(), m.kbeg, m.kend, m.key_ok, n, d.n_heads, d.head_dim,
+                    m.maxk);
+  const std::size_t nw = static_cast<std::size_t>(n) * w;
+  std::copy(c.x.data(), c.x.data() + nw, c.xm.data());
+  linear_forward(c.xm.data(), c.ao.data(), p.wo, p.bo, n, I, w, /*accumulate=*/true);
+  layernorm_forward(c.ln2.data(), c.m2.data(), c.r2.data(), c.xm.data(), p.ln2g, p.ln2b, n, w);
+  mlp2_forward(y, c.hpre.data(), c.hact.data(), c.ln2.data(), p.w1, p.b1, p.w2, p.b2, n, w, d.hid, w, Act::Gelu);
+  MapM<T>(y, n, w) += CMapM<T>(c.xm.data(), n, w);
+}
+
+// dy [n, w]: gradient into the block output. dx [n, w] receives the gradient into the block input
+// (dx may equal dy). Parameter gradients accumulate into g.
+template <class T>
+void block_backward(T* dx, BlockScratch<T>& s, const BlockWeights<T>& g, const BlockCache<T>& c,
+                    const BlockWeights<const T>& p, const BlockDims& d, const AttnMask& m, const T* dy, int n) {
+  using namespace layers;
+  const int w = d.w, I = d.inner();
+  s.reserve(n, d);
+  const std::size_t nw = static_cast<std::size_t>(n) * w;
+  T* dxm = s.dxm.data();
+  std::copy(dy, dy + nw, dxm);
+  // MLP branch.
+  mlp2_backward(s.dln.data(), g.w1, g.b1, g.w2, g.b2, s.dh.data(), dy, c.ln2.data(), c.hpre.data(), c.hact.data(),
+                p.w1, p.w2, n, w, d.hid, w, Act::Gelu, false);
+  layernorm_backward(dxm, g.ln2g, g.ln2b, s.dln.data(), c.xm.data(), c.m2.data(), c.r2.data(), p.ln2g, n, w, true);
+  // Attention branch.
+  linear_backward(s.dao.data(), g.wo, g.bo, dxm, c.ao.data(), p.wo, n, I, w);
+  std::fill(s.dqkv.data(), s.dqkv.data() + static_cast<std::size_t>(n) * 3 * I, T(0));
+  attention_backward(s.dqkv.data(), s.dao.data(), c.probs.data(), c.qkv.data(), m.kbeg, m.kend, n, d.n_heads,
+                     d.head_dim, m.maxk);
+  linear_backward(s.dln.data(), g.wqkv, g.bqkv, s.dqkv.data(), c.ln1.data(), p.wqkv, n, w, 3 * I);
+  if (dx != dxm) std::copy(dxm, dxm + nw, dx);
+  layernorm_backward(dx, g.ln1g, g.ln1b, s.dln.data(), c.x.data(), c.m1.data(), c.r1.data(), p.ln1g, n, w, true);
+}
+
+}  // namespace dtppo::trainer

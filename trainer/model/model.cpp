@@ -1,0 +1,574 @@
+#include "model.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+#include "block.h"
+#include "layers.h"
+
+namespace dtppo::trainer {
+
+using namespace layers;
+
+// ------------------------------------------------------------------------------------------------ Batch
+template <class T>
+void Batch<T>::validate(const ModelConfig& c) const {
+  auto fail = [](const std::string& m) { throw std::invalid_argument("Batch: " + m); };
+  const std::size_t N = static_cast<std::size_t>(n_steps), na = static_cast<std::size_t>(c.n_agents());
+  if (n_steps < 0) fail("n_steps < 0");
+  if (seg_offsets.size() < 2 || seg_offsets.front() != 0 || seg_offsets.back() != n_steps) fail("seg_offsets must run 0 .. n_steps");
+  for (std::size_t s = 1; s < seg_offsets.size(); ++s)
+    if (seg_offsets[s] <= seg_offsets[s - 1]) fail("empty or decreasing segment");
+  if (feat.size() != N * na * c.feat_dim()) fail("feat size != n_steps*n_agents*feat_dim");
+  if (act_prev.size() != N * na * c.act_dim) fail("act_prev size != n_steps*n_agents*act_dim");
+  if (rew_prev.size() != N * na) fail("rew_prev size != n_steps*n_agents");
+  if (exists.size() != N * na) fail("exists size != n_steps*n_agents");
+  if (ep_step.size() != N) fail("ep_step size != n_steps");
+  for (std::size_t s = 0; s + 1 < seg_offsets.size(); ++s)
+    for (int t = seg_offsets[s] + 1; t < seg_offsets[s + 1]; ++t)
+      if (ep_step[t] != 0 && ep_step[t] != ep_step[t - 1] + 1)
+        fail("ep_step must count up by one inside a segment (or restart at 0), step " + std::to_string(t));
+  for (std::size_t t = 0; t < N; ++t) {
+    if (ep_step[t] < 0) fail("ep_step < 0");
+    if (exists[t * na] != T(1)) fail("exists[step, 0] (self) must be 1");
+  }
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    if (samples[i] < 0 || samples[i] >= n_steps) fail("sample index out of range");
+    if (i > 0 && samples[i] <= samples[i - 1]) fail("samples must be strictly increasing");
+  }
+}
+
+// ------------------------------------------------------------------------------------------------ Workspace
+template <class T>
+struct WorkspaceImpl {
+  int n_threads = 1;
+  // indices
+  std::vector<int> seg_start, ep_lo;
+  std::vector<int> sp_kbeg, sp_kend, tp_kbeg, tp_kend, tp_step, tp_pos, out_row, exists_idx;
+  std::vector<std::uint8_t> sp_keyok, gru_valid;
+  int n_tp_rows = 0;
+  // forward
+  std::vector<T> xn, to, ta, xsp_out, xdec, sp_m, sp_r, H, C;
+  std::vector<BlockCache<T>> sp_blk, tp_blk;
+  std::vector<T> G, xtp_out, yraw, tp_m, tp_r, Y, GI;
+  std::vector<T> g_all, gh_all, r_all, z_all, n_all;  // GRU per window slot [L, n_samples, ...]
+  std::vector<T> mlp_hpre, mlp_hact, S, Z, a_hpre, a_hact, c_hpre, c_hact, pin, p_hpre, p_hact;
+  // backward
+  BlockScratch<T> sp_scr, tp_scr;
+  std::vector<T> dZ, dY, dh, dpin, dxtp, dG, dH, dxsp, dxdec, dGI, dg, dgi, dgh, dyraw, dx0, dto, dta;
+};
+
+template <class T>
+Workspace<T>::Workspace(int n_threads) : impl_(std::make_unique<WorkspaceImpl<T>>()) {
+  impl_->n_threads = std::max(1, n_threads);
+}
+template <class T>
+Workspace<T>::~Workspace() = default;
+template <class T>
+int Workspace<T>::n_threads() const {
+  return impl_->n_threads;
+}
+
+// ------------------------------------------------------------------------------------------------ Model
+template <class T>
+Model<T>::Model(const ModelConfig& cfg) : cfg_(cfg), table_(cfg) {
+  params.assign(table_.total(), T(0));
+  grads.assign(table_.total(), T(0));
+  norm_mean.assign(cfg.feat_dim(), T(0));
+  norm_var.assign(cfg.feat_dim(), T(1));
+}
+
+template <class T>
+void Model<T>::init(std::uint64_t seed) {
+  init_params(table_, seed, params.data());
+  std::fill(norm_mean.begin(), norm_mean.end(), T(0));
+  std::fill(norm_var.begin(), norm_var.end(), T(1));
+  zero_grad();
+}
+
+template <class T>
+void Model<T>::zero_grad() {
+  std::fill(grads.begin(), grads.end(), T(0));
+}
+
+namespace {
+
+template <class P, class T>
+BlockWeights<P> block_views(P* base, const ParamTable& t, const std::string& pre) {
+  auto v = [&](const char* n) { return base + t.offset(pre + n); };
+  return BlockWeights<P>{v("ln1.g"), v("ln1.b"), v("attn.wq"), v("attn.bq"), v("attn.wo"), v("attn.bo"),
+                         v("ln2.g"), v("ln2.b"), v("mlp.w1"),  v("mlp.b1"),  v("mlp.w2"),  v("mlp.b2")};
+}
+
+template <class T>
+void prepare_indices(WorkspaceImpl<T>& w, const Batch<T>& b) {
+  const int N = b.n_steps;
+  grow(w.seg_start, N);
+  grow(w.ep_lo, N);
+  for (std::size_t s = 0; s + 1 < b.seg_offsets.size(); ++s)
+    for (int t = b.seg_offsets[s]; t < b.seg_offsets[s + 1]; ++t) {
+      w.seg_start[t] = b.seg_offsets[s];
+      w.ep_lo[t] = std::max(b.seg_offsets[s], t - b.ep_step[t]);
+    }
+}
+
+// The concatenation c = concat_k [x_k, a_k, r_k, e_k] of the given steps (mlp, no_spatial).
+template <class T>
+void build_concat(T* c, const ModelConfig& cfg, const T* xn, const Batch<T>& b, const int* steps, int n) {
+  const int na = cfg.n_agents(), F = cfg.feat_dim(), A = cfg.act_dim, cd = cfg.concat_dim();
+  for (int i = 0; i < n; ++i) {
+    const int t = steps == nullptr ? i : steps[i];
+    T* row = c + static_cast<std::size_t>(i) * cd;
+    for (int k = 0; k < na; ++k) {
+      const std::size_t ak = static_cast<std::size_t>(t) * na + k;
+      std::copy(xn + ak * F, xn + ak * F + F, row);
+      row += F;
+      std::copy(b.act_prev.data() + ak * A, b.act_prev.data() + ak * A + A, row);
+      row += A;
+      *row++ = b.rew_prev[ak];
+      *row++ = b.exists[ak];
+    }
+  }
+}
+
+}  // namespace
+
+template <class T>
+void Model<T>::forward(const Batch<T>& b, Workspace<T>& ws, Outputs<T>& out) const {
+  const ModelConfig& c = cfg_;
+  b.validate(c);
+  WorkspaceImpl<T>& w = ws.impl();
+  const T* P = params.data();
+  auto at = [&](const char* n) { return P + table_.offset(n); };
+  const int N = b.n_steps, NS = b.n_samples(), na = c.n_agents(), F = c.feat_dim(), A = c.act_dim;
+  const int d = c.d_model, dt = c.d_temporal, L = c.window, NT = c.n_tokens(), hh = c.head_hidden;
+  if (L > 1024 || NT > 1024) throw std::invalid_argument("window / n_tokens > 1024 not supported");
+  prepare_indices(w, b);
+
+  // Observation normalisation.
+  grow(w.xn, static_cast<std::size_t>(N) * na * F);
+  for (int t = 0; t < N; ++t)
+    for (int k = 0; k < na; ++k) {
+      const std::size_t ak = static_cast<std::size_t>(t) * na + k;
+      T* x = w.xn.data() + ak * F;
+      const T* raw = b.feat.data() + ak * F;
+      const bool present = b.exists[ak] > T(0.5);
+      const int nf = k == 0 ? c.obs_dim : F;
+      for (int j = 0; j < F; ++j) {
+        if (!present || j >= nf) {
+          x[j] = T(0);
+          continue;
+        }
+        const T v = (raw[j] - norm_mean[j]) / std::sqrt(norm_var[j] + T(1e-8));
+        x[j] = std::min(T(10), std::max(T(-10), v));
+      }
+    }
+
+  // ---------------------------------------------------------------- encoder, per step: h [N, d]
+  grow(w.H, static_cast<std::size_t>(N) * d);
+  if (c.has_spatial()) {
+    const int Nsp = N * NT;
+    const BlockDims bd{d, c.n_heads, c.head_dim, c.mlp_ratio * d};
+    w.sp_blk.resize(c.n_spatial_layers);
+    for (auto& bc : w.sp_blk) bc.reserve(Nsp, bd, NT);
+    grow(w.sp_kbeg, Nsp); grow(w.sp_kend, Nsp); grow(w.sp_keyok, Nsp); grow(w.exists_idx, N * na);
+    grow(w.to, static_cast<std::size_t>(N) * na * d);
+    grow(w.ta, static_cast<std::size_t>(N) * na * d);
+    linear_forward(w.to.data(), w.xn.data(), at("sp.in_o.w"), at("sp.in_o.b"), N * na, F, d);
+    linear_forward(w.ta.data(), b.act_prev.data(), at("sp.in_a.w"), at("sp.in_a.b"), N * na, A, d);
+    const T* dec = at("sp.dec");
+    const T* E = at("sp.exists");
+    const T* pos = at("sp.pos");
+    const T* wr = at("sp.in_r.w");
+    const T* br = at("sp.in_r.b");
+    T* X0 = w.sp_blk[0].x.data();
+    for (int t = 0; t < N; ++t) {
+      const int r0 = t * NT;
+      for (int tok = 0; tok < NT; ++tok) {
+        w.sp_kbeg[r0 + tok] = r0;
+        w.sp_kend[r0 + tok] = r0 + NT;
+        w.sp_keyok[r0 + tok] = 1;
+      }
+      MapR<T>(X0 + static_cast<std::size_t>(r0) * d, d) = CMapR<T>(dec, d) + CMapR<T>(pos, d);
+      for (int k = 0; k < na; ++k) {
+        const std::size_t ak = static_cast<std::size_t>(t) * na + k;
+        const int e = b.exists[ak] > T(0.5) ? 1 : 0;
+        w.exists_idx[ak] = e;
+        const int ro = r0 + 1 + 3 * k;
+        CMapR<T> Ee(E + static_cast<std::size_t>(e) * d, d);
+        MapR<T>(X0 + static_cast<std::size_t>(ro) * d, d) =
+            CMapR<T>(w.to.data() + ak * d, d) + Ee + CMapR<T>(pos + static_cast<std::size_t>(1 + 3 * k) * d, d);
+        MapR<T>(X0 + static_cast<std::size_t>(ro + 1) * d, d) =
+            CMapR<T>(w.ta.data() + ak * d, d) + Ee + CMapR<T>(pos + static_cast<std::size_t>(2 + 3 * k) * d, d);
+        MapR<T>(X0 + static_cast<std::size_t>(ro + 2) * d, d) =
+            b.rew_prev[ak] * CMapR<T>(wr, d) + CMapR<T>(br, d) + CMapR<T>(pos + static_cast<std::size_t>(3 + 3 * k) * d, d);
+        if (k > 0 && e == 0) w.sp_keyok[ro] = w.sp_keyok[ro + 1] = w.sp_keyok[ro + 2] = 0;
+      }
+    }
+    grow(w.xsp_out, static_cast<std::size_t>(Nsp) * d);
+    const AttnMask m{w.sp_kbeg.data(), w.sp_kend.data(), w.sp_keyok.data(), NT};
+    for (int j = 0; j < c.n_spatial_layers; ++j) {
+      T* y = j + 1 < c.n_spatial_layers ? w.sp_blk[j + 1].x.data() : w.xsp_out.data();
+      block_forward(y, w.sp_blk[j], block_views<const T, T>(P, table_, "sp.blk" + std::to_string(j) + "."), bd, m,
+                    Nsp);
+    }
+    grow(w.xdec, static_cast<std::size_t>(N) * d);
+    grow(w.sp_m, N); grow(w.sp_r, N);
+    for (int t = 0; t < N; ++t)
+      std::copy(w.xsp_out.data() + static_cast<std::size_t>(t) * NT * d,
+                w.xsp_out.data() + static_cast<std::size_t>(t) * NT * d + d, w.xdec.data() + static_cast<std::size_t>(t) * d);
+    layernorm_forward(w.H.data(), w.sp_m.data(), w.sp_r.data(), w.xdec.data(), at("sp.lnf.g"), at("sp.lnf.b"), N, d);
+  } else if (c.encoder == Encoder::NoSpatial) {
+    grow(w.C, static_cast<std::size_t>(N) * c.concat_dim());
+    build_concat(w.C.data(), c, w.xn.data(), b, nullptr, N);
+    linear_forward(w.H.data(), w.C.data(), at("ns.in.w"), at("ns.in.b"), N, c.concat_dim(), d);
+  }
+
+  // ---------------------------------------------------------------- temporal: Y [NS, dt]
+  grow(w.Y, static_cast<std::size_t>(NS) * dt);
+  grow(w.out_row, NS);
+  if (c.has_temporal_transformer()) {
+    grow(w.G, static_cast<std::size_t>(N) * dt);
+    linear_forward(w.G.data(), w.H.data(), at("tp.in.w"), at("tp.in.b"), N, d, dt);
+    const bool window = c.temporal_mode == TemporalMode::Window;
+    const int NTr = window ? NS * L : N;
+    w.n_tp_rows = NTr;
+    const BlockDims bd{dt, c.n_heads, c.head_dim, c.mlp_ratio * dt};
+    w.tp_blk.resize(c.n_temporal_layers);
+    for (auto& bc : w.tp_blk) bc.reserve(NTr, bd, L);
+    grow(w.tp_kbeg, NTr); grow(w.tp_kend, NTr); grow(w.tp_step, NTr); grow(w.tp_pos, NTr);
+    if (window) {
+      for (int i = 0; i < NS; ++i) {
+        const int t = b.samples[i], lo = w.ep_lo[t], first = std::max(0, lo - (t - L + 1));
+        for (int p = 0; p < L; ++p) {
+          const int r = i * L + p;
+          w.tp_kbeg[r] = i * L + first;
+          w.tp_kend[r] = i * L + L;
+          w.tp_step[r] = p >= first ? t - (L - 1 - p) : -1;
+          w.tp_pos[r] = p;
+        }
+        w.out_row[i] = i * L + L - 1;
+      }
+    } else {
+      for (int s = 0; s < N; ++s) {
+        w.tp_kbeg[s] = std::max(s - L + 1, w.ep_lo[s]);
+        w.tp_kend[s] = s + 1;
+        w.tp_step[s] = s;
+        w.tp_pos[s] = b.ep_step[s] % L;
+      }
+      for (int i = 0; i < NS; ++i) w.out_row[i] = b.samples[i];
+    }
+    T* U = w.tp_blk[0].x.data();
+    const T* tpos = at("tp.pos");
+    for (int r = 0; r < NTr; ++r) {
+      MapR<T> u(U + static_cast<std::size_t>(r) * dt, dt);
+      if (w.tp_step[r] < 0)
+        u.setZero();
+      else
+        u = CMapR<T>(w.G.data() + static_cast<std::size_t>(w.tp_step[r]) * dt, dt) +
+            CMapR<T>(tpos + static_cast<std::size_t>(w.tp_pos[r]) * dt, dt);
+    }
+    grow(w.xtp_out, static_cast<std::size_t>(NTr) * dt);
+    const AttnMask m{w.tp_kbeg.data(), w.tp_kend.data(), nullptr, L};
+    for (int j = 0; j < c.n_temporal_layers; ++j) {
+      T* y = j + 1 < c.n_temporal_layers ? w.tp_blk[j + 1].x.data() : w.xtp_out.data();
+      block_forward(y, w.tp_blk[j], block_views<const T, T>(P, table_, "tp.blk" + std::to_string(j) + "."), bd, m,
+                    NTr);
+    }
+    grow(w.yraw, static_cast<std::size_t>(NS) * dt);
+    grow(w.tp_m, NS); grow(w.tp_r, NS);
+    for (int i = 0; i < NS; ++i)
+      std::copy(w.xtp_out.data() + static_cast<std::size_t>(w.out_row[i]) * dt,
+                w.xtp_out.data() + static_cast<std::size_t>(w.out_row[i]) * dt + dt, w.yraw.data() + static_cast<std::size_t>(i) * dt);
+    layernorm_forward(w.Y.data(), w.tp_m.data(), w.tp_r.data(), w.yraw.data(), at("tp.lnf.g"), at("tp.lnf.b"), NS, dt);
+  } else if (c.encoder == Encoder::GruTemporal) {
+    const int H3 = 3 * dt;
+    grow(w.GI, static_cast<std::size_t>(N) * H3);
+    linear_forward(w.GI.data(), w.H.data(), at("gru.w_ih"), at("gru.b_ih"), N, d, H3);
+    const std::size_t sl = static_cast<std::size_t>(NS);
+    grow(w.g_all, (L + 1) * sl * dt);  // slot p's output at p+1; slot 0 input = zeros
+    grow(w.gh_all, L * sl * H3); grow(w.r_all, L * sl * dt); grow(w.z_all, L * sl * dt); grow(w.n_all, L * sl * dt);
+    grow(w.gru_valid, L * sl);
+    grow(w.dgi, sl * H3);  // gathered gi of one slot (forward reuse)
+    std::fill(w.g_all.data(), w.g_all.data() + sl * dt, T(0));
+    for (int p = 0; p < L; ++p) {
+      std::uint8_t* valid = w.gru_valid.data() + p * sl;
+      T* gi = w.dgi.data();
+      for (int i = 0; i < NS; ++i) {
+        const int t = b.samples[i], st = t - (L - 1 - p);
+        valid[i] = st >= w.ep_lo[t] ? 1 : 0;
+        if (valid[i])
+          std::copy(w.GI.data() + static_cast<std::size_t>(st) * H3, w.GI.data() + static_cast<std::size_t>(st) * H3 + H3,
+                    gi + static_cast<std::size_t>(i) * H3);
+        else
+          std::fill(gi + static_cast<std::size_t>(i) * H3, gi + static_cast<std::size_t>(i + 1) * H3, T(0));
+      }
+      gru_cell_forward(w.g_all.data() + (p + 1) * sl * dt, w.gh_all.data() + p * sl * H3, w.r_all.data() + p * sl * dt,
+                       w.z_all.data() + p * sl * dt, w.n_all.data() + p * sl * dt, gi, w.g_all.data() + p * sl * dt,
+                       at("gru.w_hh"), at("gru.b_hh"), valid, NS, dt);
+    }
+    std::copy(w.g_all.data() + L * sl * dt, w.g_all.data() + (L + 1) * sl * dt, w.Y.data());
+  } else {  // mlp encoder on the sample steps
+    grow(w.C, static_cast<std::size_t>(NS) * c.concat_dim());
+    build_concat(w.C.data(), c, w.xn.data(), b, b.samples.data(), NS);
+    grow(w.mlp_hpre, static_cast<std::size_t>(NS) * d); grow(w.mlp_hact, static_cast<std::size_t>(NS) * d);
+    mlp2_forward(w.Y.data(), w.mlp_hpre.data(), w.mlp_hact.data(), w.C.data(), at("mlp_enc.w1"), at("mlp_enc.b1"),
+                 at("mlp_enc.w2"), at("mlp_enc.b2"), NS, c.concat_dim(), d, dt, Act::Gelu);
+  }
+
+  // ---------------------------------------------------------------- residual link, heads
+  grow(w.Z, static_cast<std::size_t>(NS) * dt);
+  std::copy(w.Y.data(), w.Y.data() + static_cast<std::size_t>(NS) * dt, w.Z.data());
+  if (c.residual) {
+    grow(w.S, static_cast<std::size_t>(NS) * c.obs_dim);
+    for (int i = 0; i < NS; ++i) {
+      const T* x0 = w.xn.data() + static_cast<std::size_t>(b.samples[i]) * na * F;
+      std::copy(x0, x0 + c.obs_dim, w.S.data() + static_cast<std::size_t>(i) * c.obs_dim);
+    }
+    linear_forward(w.Z.data(), w.S.data(), at("res.w"), at("res.b"), NS, c.obs_dim, dt, true);
+  }
+  const std::size_t nh = static_cast<std::size_t>(NS) * hh;
+  grow(w.a_hpre, nh); grow(w.a_hact, nh); grow(w.c_hpre, nh); grow(w.c_hact, nh);
+  out.mu.resize(static_cast<std::size_t>(NS) * A);
+  out.value.resize(NS);
+  mlp2_forward(out.mu.data(), w.a_hpre.data(), w.a_hact.data(), w.Z.data(), at("actor.w1"), at("actor.b1"),
+               at("actor.w2"), at("actor.b2"), NS, dt, hh, A, Act::Tanh);
+  mlp2_forward(out.value.data(), w.c_hpre.data(), w.c_hact.data(), w.Z.data(), at("critic.w1"), at("critic.b1"),
+               at("critic.w2"), at("critic.b2"), NS, dt, hh, 1, Act::Tanh);
+  out.y.assign(w.Y.data(), w.Y.data() + static_cast<std::size_t>(NS) * dt);
+
+  // ---------------------------------------------------------------- dynamic predictor
+  out.pair_prev.clear();
+  out.pair_cur.clear();
+  for (int i = 1; i < NS; ++i) {
+    const int t = b.samples[i];
+    if (b.samples[i - 1] == t - 1 && w.seg_start[t] <= t - 1 && b.ep_step[t] != 0) {
+      out.pair_prev.push_back(i - 1);
+      out.pair_cur.push_back(i);
+    }
+  }
+  const int NP = out.n_pairs(), pd = c.pred_in_dim();
+  grow(w.pin, static_cast<std::size_t>(NP) * pd);
+  for (int q = 0; q < NP; ++q) {
+    T* row = w.pin.data() + static_cast<std::size_t>(q) * pd;
+    const int t = b.samples[out.pair_cur[q]];
+    std::copy(w.Y.data() + static_cast<std::size_t>(out.pair_prev[q]) * dt,
+              w.Y.data() + static_cast<std::size_t>(out.pair_prev[q] + 1) * dt, row);
+    std::copy(b.act_prev.data() + static_cast<std::size_t>(t) * na * A,
+              b.act_prev.data() + static_cast<std::size_t>(t + 1) * na * A, row + dt);
+    std::copy(b.rew_prev.data() + static_cast<std::size_t>(t) * na, b.rew_prev.data() + static_cast<std::size_t>(t + 1) * na,
+              row + dt + na * A);
+  }
+  grow(w.p_hpre, static_cast<std::size_t>(NP) * hh); grow(w.p_hact, static_cast<std::size_t>(NP) * hh);
+  out.pred.resize(static_cast<std::size_t>(NP) * dt);
+  out.pred_target.resize(static_cast<std::size_t>(NP) * dt);
+  mlp2_forward(out.pred.data(), w.p_hpre.data(), w.p_hact.data(), w.pin.data(), at("pred.w1"), at("pred.b1"),
+               at("pred.w2"), at("pred.b2"), NP, pd, hh, dt, Act::Gelu);
+  for (int q = 0; q < NP; ++q)
+    std::copy(w.Y.data() + static_cast<std::size_t>(out.pair_cur[q]) * dt,
+              w.Y.data() + static_cast<std::size_t>(out.pair_cur[q] + 1) * dt, out.pred_target.data() + static_cast<std::size_t>(q) * dt);
+}
+
+template <class T>
+void Model<T>::backward(const Batch<T>& b, Workspace<T>& ws, const OutputGrads<T>& dl) {
+  const ModelConfig& c = cfg_;
+  WorkspaceImpl<T>& w = ws.impl();
+  const T* P = params.data();
+  T* Gd = grads.data();
+  auto at = [&](const char* n) { return P + table_.offset(n); };
+  auto gr = [&](const char* n) { return Gd + table_.offset(n); };
+  const int N = b.n_steps, NS = b.n_samples(), na = c.n_agents(), F = c.feat_dim(), A = c.act_dim;
+  const int d = c.d_model, dt = c.d_temporal, L = c.window, NT = c.n_tokens(), hh = c.head_hidden;
+  const std::size_t nsd = static_cast<std::size_t>(NS) * dt;
+
+  // ---------------------------------------------------------------- heads -> dZ
+  grow(w.dZ, nsd);
+  std::fill(w.dZ.data(), w.dZ.data() + nsd, T(0));
+  grow(w.dh, static_cast<std::size_t>(std::max(NS, 1)) * hh);
+  if (!dl.dmu.empty())
+    mlp2_backward(w.dZ.data(), gr("actor.w1"), gr("actor.b1"), gr("actor.w2"), gr("actor.b2"), w.dh.data(),
+                  dl.dmu.data(), w.Z.data(), w.a_hpre.data(), w.a_hact.data(), at("actor.w1"), at("actor.w2"), NS, dt,
+                  hh, A, Act::Tanh, true);
+  if (!dl.dvalue.empty())
+    mlp2_backward(w.dZ.data(), gr("critic.w1"), gr("critic.b1"), gr("critic.w2"), gr("critic.b2"), w.dh.data(),
+                  dl.dvalue.data(), w.Z.data(), w.c_hpre.data(), w.c_hact.data(), at("critic.w1"), at("critic.w2"), NS,
+                  dt, hh, 1, Act::Tanh, true);
+  if (!dl.dlog_std.empty()) {
+    T* g = gr("actor.log_std");
+    for (int j = 0; j < A; ++j) g[j] += dl.dlog_std[j];
+  }
+  if (c.residual) linear_backward<T>(nullptr, gr("res.w"), gr("res.b"), w.dZ.data(), w.S.data(), at("res.w"), NS, c.obs_dim, dt);
+  grow(w.dY, nsd);
+  std::copy(w.dZ.data(), w.dZ.data() + nsd, w.dY.data());
+
+  // ---------------------------------------------------------------- predictor -> dY[prev]
+  int NP = 0;
+  for (int i = 1; i < NS; ++i) {
+    const int t = b.samples[i];
+    if (b.samples[i - 1] == t - 1 && w.seg_start[t] <= t - 1 && b.ep_step[t] != 0) ++NP;
+  }
+  if (!dl.dpred.empty() && NP > 0) {
+    const int pd = c.pred_in_dim();
+    grow(w.dpin, static_cast<std::size_t>(NP) * pd);
+    grow(w.dh, static_cast<std::size_t>(NP) * hh);
+    mlp2_backward(w.dpin.data(), gr("pred.w1"), gr("pred.b1"), gr("pred.w2"), gr("pred.b2"), w.dh.data(),
+                  dl.dpred.data(), w.pin.data(), w.p_hpre.data(), w.p_hact.data(), at("pred.w1"), at("pred.w2"), NP,
+                  pd, hh, dt, Act::Gelu, false);
+    int q = 0;
+    for (int i = 1; i < NS; ++i) {
+      const int t = b.samples[i];
+      if (b.samples[i - 1] == t - 1 && w.seg_start[t] <= t - 1 && b.ep_step[t] != 0) {
+        MapR<T>(w.dY.data() + static_cast<std::size_t>(i - 1) * dt, dt) += CMapR<T>(w.dpin.data() + static_cast<std::size_t>(q) * pd, dt);
+        ++q;
+      }
+    }
+  }
+
+  // ---------------------------------------------------------------- encoder -> dH [N, d]
+  grow(w.dH, static_cast<std::size_t>(N) * d);
+  if (c.has_temporal_transformer()) {
+    const int NTr = w.n_tp_rows;
+    const BlockDims bd{dt, c.n_heads, c.head_dim, c.mlp_ratio * dt};
+    grow(w.dyraw, nsd);
+    std::fill(w.dyraw.data(), w.dyraw.data() + nsd, T(0));
+    layernorm_backward(w.dyraw.data(), gr("tp.lnf.g"), gr("tp.lnf.b"), w.dY.data(), w.yraw.data(), w.tp_m.data(),
+                       w.tp_r.data(), at("tp.lnf.g"), NS, dt, false);
+    const std::size_t nt = static_cast<std::size_t>(NTr) * dt;
+    grow(w.dxtp, nt);
+    std::fill(w.dxtp.data(), w.dxtp.data() + nt, T(0));
+    for (int i = 0; i < NS; ++i)
+      MapR<T>(w.dxtp.data() + static_cast<std::size_t>(w.out_row[i]) * dt, dt) += CMapR<T>(w.dyraw.data() + static_cast<std::size_t>(i) * dt, dt);
+    const AttnMask m{w.tp_kbeg.data(), w.tp_kend.data(), nullptr, L};
+    for (int j = c.n_temporal_layers - 1; j >= 0; --j) {
+      const std::string pre = "tp.blk" + std::to_string(j) + ".";
+      block_backward(w.dxtp.data(), w.tp_scr, block_views<T, T>(Gd, table_, pre), w.tp_blk[j],
+                     block_views<const T, T>(P, table_, pre), bd, m, w.dxtp.data(), NTr);
+    }
+    const std::size_t ng = static_cast<std::size_t>(N) * dt;
+    grow(w.dG, ng);
+    std::fill(w.dG.data(), w.dG.data() + ng, T(0));
+    T* dpos = gr("tp.pos");
+    for (int r = 0; r < NTr; ++r) {
+      if (w.tp_step[r] < 0) continue;
+      CMapR<T> du(w.dxtp.data() + static_cast<std::size_t>(r) * dt, dt);
+      MapR<T>(w.dG.data() + static_cast<std::size_t>(w.tp_step[r]) * dt, dt) += du;
+      MapR<T>(dpos + static_cast<std::size_t>(w.tp_pos[r]) * dt, dt) += du;
+    }
+    linear_backward(w.dH.data(), gr("tp.in.w"), gr("tp.in.b"), w.dG.data(), w.H.data(), at("tp.in.w"), N, d, dt);
+  } else if (c.encoder == Encoder::GruTemporal) {
+    const int H3 = 3 * dt;
+    const std::size_t sl = static_cast<std::size_t>(NS);
+    grow(w.dGI, static_cast<std::size_t>(N) * H3);
+    std::fill(w.dGI.data(), w.dGI.data() + static_cast<std::size_t>(N) * H3, T(0));
+    grow(w.dg, sl * dt); grow(w.dgi, sl * H3); grow(w.dgh, sl * H3);
+    std::copy(w.dY.data(), w.dY.data() + nsd, w.dg.data());
+    for (int p = L - 1; p >= 0; --p) {
+      const std::uint8_t* valid = w.gru_valid.data() + p * sl;
+      gru_cell_backward(w.dg.data(), w.dgi.data(), w.dgh.data(), gr("gru.w_hh"), gr("gru.b_hh"), w.dg.data(),
+                        w.gh_all.data() + p * sl * H3, w.r_all.data() + p * sl * dt, w.z_all.data() + p * sl * dt,
+                        w.n_all.data() + p * sl * dt, w.g_all.data() + p * sl * dt, at("gru.w_hh"), valid, NS, dt);
+      for (int i = 0; i < NS; ++i) {
+        if (!valid[i]) continue;
+        const int st = b.samples[i] - (L - 1 - p);
+        MapR<T>(w.dGI.data() + static_cast<std::size_t>(st) * H3, H3) += CMapR<T>(w.dgi.data() + static_cast<std::size_t>(i) * H3, H3);
+      }
+    }
+    linear_backward(w.dH.data(), gr("gru.w_ih"), gr("gru.b_ih"), w.dGI.data(), w.H.data(), at("gru.w_ih"), N, d, H3);
+  } else {  // mlp
+    grow(w.dh, static_cast<std::size_t>(std::max(NS, 1)) * d);
+    mlp2_backward<T>(nullptr, gr("mlp_enc.w1"), gr("mlp_enc.b1"), gr("mlp_enc.w2"), gr("mlp_enc.b2"), w.dh.data(),
+                     w.dY.data(), w.C.data(), w.mlp_hpre.data(), w.mlp_hact.data(), at("mlp_enc.w1"), at("mlp_enc.w2"),
+                     NS, c.concat_dim(), d, dt, Act::Gelu, false);
+    return;
+  }
+
+  // ---------------------------------------------------------------- per-step encoder backward
+  if (c.encoder == Encoder::NoSpatial) {
+    linear_backward<T>(nullptr, gr("ns.in.w"), gr("ns.in.b"), w.dH.data(), w.C.data(), at("ns.in.w"), N,
+                       c.concat_dim(), d);
+    return;
+  }
+  const int Nsp = N * NT;
+  const BlockDims bd{d, c.n_heads, c.head_dim, c.mlp_ratio * d};
+  grow(w.dxdec, static_cast<std::size_t>(N) * d);
+  layernorm_backward(w.dxdec.data(), gr("sp.lnf.g"), gr("sp.lnf.b"), w.dH.data(), w.xdec.data(), w.sp_m.data(),
+                     w.sp_r.data(), at("sp.lnf.g"), N, d, false);
+  const std::size_t nx = static_cast<std::size_t>(Nsp) * d;
+  grow(w.dxsp, nx);
+  std::fill(w.dxsp.data(), w.dxsp.data() + nx, T(0));
+  for (int t = 0; t < N; ++t)
+    std::copy(w.dxdec.data() + static_cast<std::size_t>(t) * d, w.dxdec.data() + static_cast<std::size_t>(t + 1) * d,
+              w.dxsp.data() + static_cast<std::size_t>(t) * NT * d);
+  const AttnMask m{w.sp_kbeg.data(), w.sp_kend.data(), w.sp_keyok.data(), NT};
+  for (int j = c.n_spatial_layers - 1; j >= 0; --j) {
+    const std::string pre = "sp.blk" + std::to_string(j) + ".";
+    block_backward(w.dxsp.data(), w.sp_scr, block_views<T, T>(Gd, table_, pre), w.sp_blk[j],
+                   block_views<const T, T>(P, table_, pre), bd, m, w.dxsp.data(), Nsp);
+  }
+  // Token embeddings.
+  const std::size_t nad = static_cast<std::size_t>(N) * na * d;
+  grow(w.dto, nad); grow(w.dta, nad);
+  T* ddec = gr("sp.dec");
+  T* dE = gr("sp.exists");
+  T* dpos = gr("sp.pos");
+  T* dwr = gr("sp.in_r.w");
+  T* dbr = gr("sp.in_r.b");
+  for (int t = 0; t < N; ++t) {
+    const T* dX = w.dxsp.data() + static_cast<std::size_t>(t) * NT * d;
+    MapM<T>(dpos, NT, d) += CMapM<T>(dX, NT, d);
+    MapR<T>(ddec, d) += CMapR<T>(dX, d);
+    for (int k = 0; k < na; ++k) {
+      const std::size_t ak = static_cast<std::size_t>(t) * na + k;
+      const int e = w.exists_idx[ak];
+      CMapR<T> d_o(dX + static_cast<std::size_t>(1 + 3 * k) * d, d), d_a(dX + static_cast<std::size_t>(2 + 3 * k) * d, d),
+          d_r(dX + static_cast<std::size_t>(3 + 3 * k) * d, d);
+      MapR<T>(w.dto.data() + ak * d, d) = d_o;
+      MapR<T>(w.dta.data() + ak * d, d) = d_a;
+      MapR<T>(dE + static_cast<std::size_t>(e) * d, d) += d_o + d_a;
+      MapR<T>(dwr, d) += b.rew_prev[ak] * d_r;
+      MapR<T>(dbr, d) += d_r;
+    }
+  }
+  linear_backward<T>(nullptr, gr("sp.in_o.w"), gr("sp.in_o.b"), w.dto.data(), w.xn.data(), at("sp.in_o.w"), N * na, F, d);
+  linear_backward<T>(nullptr, gr("sp.in_a.w"), gr("sp.in_a.b"), w.dta.data(), b.act_prev.data(), at("sp.in_a.w"), N * na,
+                     A, d);
+}
+
+template <class T>
+double Model<T>::train_flops(const Batch<T>& b) const {
+  const ModelConfig& c = cfg_;
+  const double N = b.n_steps, NS = b.n_samples(), na = c.n_agents(), L = c.window;
+  const double d = c.d_model, dt = c.d_temporal, I = c.inner(), hh = c.head_hidden;
+  auto block = [&](double rows, double wd, double keys) {
+    const double mm = rows * (3 * I * wd + I * wd + 2 * c.mlp_ratio * wd * wd);
+    return mm + rows * keys * I * 2;  // QK^T and AV
+  };
+  double macs = 0;
+  if (c.has_spatial()) {
+    macs += N * na * (c.feat_dim() + c.act_dim) * d;
+    macs += c.n_spatial_layers * block(N * c.n_tokens(), d, c.n_tokens());
+  }
+  if (c.encoder == Encoder::NoSpatial) macs += N * c.concat_dim() * d;
+  if (c.has_temporal_transformer()) {
+    macs += N * d * dt;
+    const double rows = c.temporal_mode == TemporalMode::Window ? NS * L : N;
+    macs += c.n_temporal_layers * block(rows, dt, L);
+  }
+  if (c.encoder == Encoder::GruTemporal) macs += N * d * 3 * dt + NS * L * dt * 3 * dt;
+  if (c.encoder == Encoder::Mlp) macs += NS * (c.concat_dim() * d + d * dt);
+  if (c.residual) macs += NS * c.obs_dim * dt;
+  macs += NS * (2 * dt * hh + hh * (c.act_dim + 1));
+  macs += NS * (c.pred_in_dim() * hh + hh * dt);
+  return 2.0 * 3.0 * macs;
+}
+
+template struct Batch<float>;
+template struct Batch<double>;
+template class Workspace<float>;
+template class Workspace<double>;
+template class Model<float>;
+template class Model<double>;
+
+}  // namespace dtppo::trainer
