@@ -1,0 +1,314 @@
+#include "sim/env_step.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+#include "sim/observation_layout.h"
+
+namespace dtppo::sim {
+namespace {
+
+constexpr int kMaxContacts = 16;
+
+double clip1(double v) {
+  return std::min(1.0, std::max(-1.0, v));
+}
+
+void write_observation(const WorldModel& m, const EnvData& d, int i, double* o) {
+  const DroneData& dr = d.drones[static_cast<size_t>(i)];
+  const QuadState& s = dr.state;
+  const Eigen::Vector3d& goal = m.map().goals[static_cast<size_t>(i)];
+  for (int k = 0; k < 3; ++k) {
+    o[kObsGoalRel + k] = goal[k] - s.pos[k];
+    o[kObsRpy + k] = s.rpy[k];
+    o[kObsVel + k] = s.vel[k];
+    o[kObsAngVel + k] = s.ang_vel[k];
+  }
+  o[kObsAltitude] = s.pos[2];
+  std::memcpy(o + kObsActionHistory,
+              d.action_history.data() + static_cast<size_t>(i) * kActionHistory * kActionDim,
+              sizeof(double) * kActionHistory * kActionDim);
+  const double range = m.def().sensing.ray_range;
+  const auto& dirs = m.ray_dirs();
+  for (size_t r = 0; r < dirs.size(); ++r)
+    o[kObsRangeScan + static_cast<int>(r)] = m.world().ray(s.pos, dirs[r], range);
+}
+
+void write_slot(const WorldModel& m, const EnvData& d, int self, int j, double* slot) {
+  const int od = m.obs_dim(), nr = m.rays();
+  const DroneData& a = d.drones[static_cast<size_t>(self)];
+  const DroneData& b = d.drones[static_cast<size_t>(j)];
+  slot[kSlotExists] = 1.0;
+  for (int k = 0; k < 3; ++k) {
+    slot[kSlotRelPos + k] = b.state.pos[k] - a.state.pos[k];
+    slot[kSlotRelVel + k] = b.state.vel[k] - a.state.vel[k];
+  }
+  std::memcpy(slot + kSlotObs, d.obs.data() + static_cast<size_t>(j) * static_cast<size_t>(od),
+              sizeof(double) * static_cast<size_t>(od));
+  for (int k = 0; k < kActionDim; ++k) slot[slot_action_offset(nr) + k] = b.prev_action[k];
+  slot[slot_reward_offset(nr)] = b.prev_reward;
+}
+
+void write_features(const WorldModel& m, EnvData& d) {
+  const int n = m.drones(), fd = m.feature_dim(), sd = slot_dim(m.rays());
+  const double range2 = m.def().sensing.neighbour_range * m.def().sensing.neighbour_range;
+  std::fill(d.features.begin(), d.features.end(), 0.0);
+  for (int i = 0; i < n; ++i) {
+    double* f = d.features.data() + static_cast<size_t>(i) * static_cast<size_t>(fd);
+    write_slot(m, d, i, i, f);
+    for (int k = 0; k < 3; ++k) f[kSlotRelPos + k] = f[kSlotRelVel + k] = 0.0;
+    // Top kNeighbours active drones within range, nearest first (ties: lower index).
+    int cnt = 0;
+    for (int j = 0; j < n; ++j) {
+      if (j == i || !d.drones[static_cast<size_t>(j)].active) continue;
+      const double d2 =
+          (d.drones[static_cast<size_t>(j)].state.pos - d.drones[static_cast<size_t>(i)].state.pos)
+              .squaredNorm();
+      if (d2 > range2) continue;
+      d.neighbour_idx[static_cast<size_t>(cnt)] = j;
+      d.neighbour_d2[static_cast<size_t>(cnt)] = d2;
+      ++cnt;
+    }
+    for (int slot = 0; slot < std::min(cnt, kNeighbours); ++slot) {
+      int best = slot;
+      for (int c = slot + 1; c < cnt; ++c) {
+        const auto uc = static_cast<size_t>(c), ub = static_cast<size_t>(best);
+        if (d.neighbour_d2[uc] < d.neighbour_d2[ub] ||
+            (d.neighbour_d2[uc] == d.neighbour_d2[ub] && d.neighbour_idx[uc] < d.neighbour_idx[ub]))
+          best = c;
+      }
+      std::swap(d.neighbour_idx[static_cast<size_t>(slot)], d.neighbour_idx[static_cast<size_t>(best)]);
+      std::swap(d.neighbour_d2[static_cast<size_t>(slot)], d.neighbour_d2[static_cast<size_t>(best)]);
+      write_slot(m, d, i, d.neighbour_idx[static_cast<size_t>(slot)], f + (1 + slot) * sd);
+    }
+  }
+}
+
+// Pushes drone i out of its contacts and removes the velocity into them.
+void bounce(DroneData& dr, const Contact* c, int n) {
+  for (int k = 0; k < n; ++k) {
+    dr.state.pos += c[k].depth * c[k].normal;
+    const double vn = dr.state.vel.dot(c[k].normal);
+    if (vn < 0) dr.state.vel -= vn * c[k].normal;
+  }
+}
+
+void resolve_collisions(const WorldModel& m, EnvData& d) {
+  const int n = m.drones();
+  const double r = m.def().flight.drone.collision_radius;
+  const bool terminate = m.def().episode.response == CollisionResponse::Terminate;
+  Contact* contacts = d.contacts.data();
+  for (int i = 0; i < n; ++i) {
+    DroneData& dr = d.drones[static_cast<size_t>(i)];
+    if (!dr.active) continue;
+    // Swept test: samples at most r/2 apart along the control step's path, so
+    // nothing thinner than the drone can be skipped over.
+    const Eigen::Vector3d from = d.step_start[static_cast<size_t>(i)], to = dr.state.pos;
+    const int samples = std::max(1, static_cast<int>(std::ceil((to - from).norm() / (0.5 * r))));
+    for (int s = 1; s <= samples; ++s) {
+      const Eigen::Vector3d p =
+          s == samples ? to : Eigen::Vector3d(from + (to - from) * (double(s) / samples));
+      int nc = m.world().obstacle_contacts(p, r, contacts, kMaxContacts);
+      nc += m.world().arena_contacts(p, r, contacts + nc, kMaxContacts - nc);
+      if (nc == 0) continue;
+      d.collided[static_cast<size_t>(i)] = 1;
+      dr.state.pos = p;
+      if (!terminate) bounce(dr, contacts, nc);
+      break;
+    }
+  }
+  // Drone-drone: sphere-sphere.
+  for (int i = 0; i < n; ++i) {
+    DroneData& a = d.drones[static_cast<size_t>(i)];
+    if (!a.active) continue;
+    for (int j = i + 1; j < n; ++j) {
+      DroneData& b = d.drones[static_cast<size_t>(j)];
+      if (!b.active) continue;
+      const Eigen::Vector3d delta = b.state.pos - a.state.pos;
+      const double dist2 = delta.squaredNorm();
+      if (dist2 >= 4 * r * r) continue;
+      d.collided[static_cast<size_t>(i)] = d.collided[static_cast<size_t>(j)] = 1;
+      if (terminate) continue;
+      const double dist = std::sqrt(dist2);
+      const Eigen::Vector3d nrm = dist > 1e-12 ? Eigen::Vector3d(delta / dist) : Eigen::Vector3d::UnitX();
+      const double push = (2 * r - dist) / 2;
+      a.state.pos -= push * nrm;
+      b.state.pos += push * nrm;
+      const double vrel = (b.state.vel - a.state.vel).dot(nrm);
+      if (vrel < 0) {
+        a.state.vel += 0.5 * vrel * nrm;
+        b.state.vel -= 0.5 * vrel * nrm;
+      }
+    }
+  }
+  if (terminate)
+    for (int i = 0; i < n; ++i)
+      if (d.collided[static_cast<size_t>(i)] && d.drones[static_cast<size_t>(i)].active) {
+        d.drones[static_cast<size_t>(i)].active = false;
+        d.terminated[static_cast<size_t>(i)] = 1;
+      }
+}
+
+bool in_free_space(const WorldModel& m, const EnvData& d, int i) {
+  const double r = m.def().flight.drone.collision_radius, need = r + m.def().reward.free_distance;
+  const Eigen::Vector3d& p = d.drones[static_cast<size_t>(i)].state.pos;
+  if (m.world().clearance(p, need) < need) return false;
+  for (int j = 0; j < m.drones(); ++j) {
+    if (j == i || !d.drones[static_cast<size_t>(j)].active) continue;
+    if ((d.drones[static_cast<size_t>(j)].state.pos - p).norm() - r < need) return false;
+  }
+  return true;
+}
+
+void finish_metrics(const WorldModel& m, EnvData& d) {
+  EpisodeMetrics& e = d.metrics;
+  e = EpisodeMetrics{};
+  e.drones = m.drones();
+  e.steps = d.step;
+  int arrived = 0;
+  double ttg = 0;
+  for (const auto& dr : d.drones) {
+    e.mean_r_trans += dr.stats.sum_r_trans;
+    e.mean_abs_r_col += dr.stats.sum_abs_r_col;
+    e.mean_r_free += dr.stats.sum_r_free;
+    e.mean_reward += dr.stats.sum_reward;
+    e.mean_collision_steps += dr.stats.collision_steps;
+    if (dr.stats.success) {
+      ++arrived;
+      ttg += dr.stats.time_to_goal;
+    }
+  }
+  const double n = e.drones;
+  e.mean_r_trans /= n;
+  e.mean_abs_r_col /= n;
+  e.mean_r_free /= n;
+  e.mean_reward /= n;
+  e.mean_collision_steps /= n;
+  e.success_rate = arrived / n;
+  e.mean_time_to_goal = arrived > 0 ? ttg / arrived : -1;
+  for (auto t : d.truncated) e.truncated = e.truncated || t;
+}
+
+}  // namespace
+
+EnvData make_env_data(const WorldModel& m) {
+  const auto n = static_cast<size_t>(m.drones());
+  EnvData d;
+  d.drones.resize(n);
+  d.action_history.assign(n * kActionHistory * kActionDim, 0.0);
+  d.obs.assign(n * static_cast<size_t>(m.obs_dim()), 0.0);
+  d.features.assign(n * static_cast<size_t>(m.feature_dim()), 0.0);
+  d.reward.assign(n, 0.0);
+  d.r_trans.assign(n, 0.0);
+  d.r_col.assign(n, 0.0);
+  d.r_free.assign(n, 0.0);
+  d.terminated.assign(n, 0);
+  d.truncated.assign(n, 0);
+  d.collided.assign(n, 0);
+  d.contacts.resize(kMaxContacts);
+  d.step_start.resize(n);
+  d.neighbour_idx.resize(n);
+  d.neighbour_d2.resize(n);
+  env_reset(m, d);
+  return d;
+}
+
+void env_reset(const WorldModel& m, EnvData& d) {
+  const int n = m.drones();
+  for (int i = 0; i < n; ++i) {
+    DroneData& dr = d.drones[static_cast<size_t>(i)];
+    dr = DroneData{};
+    dr.state = state_at_rest(m.map().starts[static_cast<size_t>(i)]);
+    dr.prev_dist = (m.map().goals[static_cast<size_t>(i)] - dr.state.pos).norm();
+  }
+  std::fill(d.action_history.begin(), d.action_history.end(), 0.0);
+  std::fill(d.reward.begin(), d.reward.end(), 0.0);
+  std::fill(d.r_trans.begin(), d.r_trans.end(), 0.0);
+  std::fill(d.r_col.begin(), d.r_col.end(), 0.0);
+  std::fill(d.r_free.begin(), d.r_free.end(), 0.0);
+  std::fill(d.terminated.begin(), d.terminated.end(), 0);
+  std::fill(d.truncated.begin(), d.truncated.end(), 0);
+  std::fill(d.collided.begin(), d.collided.end(), 0);
+  d.step = 0;
+  d.done = false;
+  d.metrics = EpisodeMetrics{};
+  for (int i = 0; i < n; ++i)
+    write_observation(m, d, i, d.obs.data() + static_cast<size_t>(i) * static_cast<size_t>(m.obs_dim()));
+  write_features(m, d);
+}
+
+void env_step(const WorldModel& m, EnvData& d, const double* actions) {
+  const int n = m.drones();
+  const SimDef& def = m.def();
+  const FlightDef& f = def.flight;
+  const RewardDef& rw = def.reward;
+  // Which drones act this step (active at its start); reuse `truncated` later.
+  for (int i = 0; i < n; ++i) {
+    const auto u = static_cast<size_t>(i);
+    d.collided[u] = d.terminated[u] = d.truncated[u] = 0;
+    d.reward[u] = d.r_trans[u] = d.r_col[u] = d.r_free[u] = 0;
+    if (!d.drones[u].active) continue;
+    for (int k = 0; k < 4; ++k) d.drones[u].prev_action[k] = clip1(actions[4 * i + k]);
+  }
+  std::vector<std::uint8_t>& acting = d.truncated;  // scratch until the time-limit check
+  for (int i = 0; i < n; ++i) acting[static_cast<size_t>(i)] = d.drones[static_cast<size_t>(i)].active;
+
+  double rpm[4];
+  for (int c = 0; c < f.rates.ctrl_per_decision(); ++c) {
+    for (int i = 0; i < n; ++i) {
+      DroneData& dr = d.drones[static_cast<size_t>(i)];
+      if (!dr.active) continue;
+      d.step_start[static_cast<size_t>(i)] = dr.state.pos;
+      control_step(f, dr.prev_action, dr.state, dr.ctrl, rpm);
+    }
+    resolve_collisions(m, d);
+  }
+
+  const double ctrl_s = 1.0 / f.rates.decision_hz;
+  const int od = m.obs_dim();
+  for (int i = 0; i < n; ++i) {
+    const auto u = static_cast<size_t>(i);
+    if (!acting[u]) continue;
+    DroneData& dr = d.drones[u];
+    const double dist = (m.map().goals[u] - dr.state.pos).norm();
+    const double r_trans = (dr.prev_dist - dist) + std::max(0.0, 2.0 - dist * dist);
+    const double r_col = d.collided[u] ? rw.collision_penalty : 0.0;
+    const double r_free = (!d.collided[u] && in_free_space(m, d, i)) ? rw.free_reward : 0.0;
+    const double r = rw.w_trans * r_trans + rw.w_col * r_col + rw.w_free * r_free;
+    d.r_trans[u] = r_trans;
+    d.r_col[u] = r_col;
+    d.r_free[u] = r_free;
+    d.reward[u] = r;
+    dr.stats.sum_r_trans += r_trans;
+    dr.stats.sum_abs_r_col += std::fabs(r_col);
+    dr.stats.sum_r_free += r_free;
+    dr.stats.sum_reward += r;
+    dr.stats.collision_steps += d.collided[u];
+    dr.prev_dist = dist;
+    dr.prev_reward = r;
+    if (dr.active && dist <= rw.goal_radius) {
+      dr.stats.success = true;
+      dr.stats.time_to_goal = (d.step + 1) * ctrl_s;
+      dr.active = false;
+      d.terminated[u] = 1;
+    }
+    double* h = d.action_history.data() + u * kActionHistory * kActionDim;
+    std::memmove(h, h + kActionDim, sizeof(double) * (kActionHistory - 1) * kActionDim);
+    for (int k = 0; k < kActionDim; ++k) h[(kActionHistory - 1) * kActionDim + k] = dr.prev_action[k];
+    write_observation(m, d, i, d.obs.data() + u * static_cast<size_t>(od));
+  }
+  ++d.step;
+  bool any_active = false;
+  for (int i = 0; i < n; ++i) {
+    const auto u = static_cast<size_t>(i);
+    d.truncated[u] = 0;
+    if (d.drones[u].active && d.step >= def.max_decision_steps()) d.truncated[u] = 1;
+    any_active = any_active || d.drones[u].active;
+  }
+  d.done = !any_active || d.step >= def.max_decision_steps();
+  write_features(m, d);
+  if (d.done) finish_metrics(m, d);
+}
+
+}  // namespace dtppo::sim

@@ -1,0 +1,26 @@
+// The paper's per-episode metrics, per drone and averaged over the drones.
+#pragma once
+
+namespace dtppo::sim {
+
+struct DroneEpisodeStats {
+  double sum_r_trans = 0;    // sum of r_trans (unweighted)
+  double sum_abs_r_col = 0;  // sum of |r_col| (unweighted)
+  double sum_r_free = 0;     // sum of r_free (unweighted)
+  double sum_reward = 0;     // sum of the weighted total r
+  int collision_steps = 0;   // decision steps with a contact
+  bool success = false;      // reached the goal radius
+  double time_to_goal = -1;  // s, -1 when not reached
+};
+
+struct EpisodeMetrics {
+  int drones = 0;
+  int steps = 0;           // decision steps the episode lasted
+  bool truncated = false;  // ended by the time limit
+  double mean_r_trans = 0, mean_abs_r_col = 0, mean_r_free = 0, mean_reward = 0;
+  double success_rate = 0;
+  double mean_time_to_goal = -1;  // over the drones that arrived; -1 when none did
+  double mean_collision_steps = 0;
+};
+
+}  // namespace dtppo::sim

@@ -1,0 +1,52 @@
+// The constant definition of a multi-drone simulation (everything but the map):
+// flight (drone, controller, rates, speed limit), sensing, reward, episode rules.
+// Box2D-style: plain structs with defaults; validate() names the bad field.
+#pragma once
+
+#include <cstdint>
+
+#include "sim/quad_flight.h"
+
+namespace dtppo::sim {
+
+struct SensingDef {
+  int horizontal_rays = 16;      // evenly spaced in the world xy plane, the first along +x
+  bool vertical_rays = true;     // + one straight up and one straight down
+  double ray_range = 2.0;        // m; a ray that hits nothing reads ray_range
+  double neighbour_range = 5.0;  // m; neighbours farther than this are absent
+
+  int rays() const { return horizontal_rays + (vertical_rays ? 2 : 0); }
+};
+
+struct RewardDef {
+  double w_trans = 0.45, w_col = 0.30, w_free = 0.25;
+  double collision_penalty = -1.0;  // r_col on a decision step with any contact
+  double free_reward = 0.04;        // r_free on a decision step in free space
+  // Free space: no contact, and every obstacle, arena face and other drone at
+  // least free_distance beyond the drone's own radius.
+  double free_distance = 0.3;
+  double goal_radius = 0.25;  // m; success = centre within goal_radius of the goal
+};
+
+enum class CollisionResponse : std::uint8_t { Bounce, Terminate };
+
+struct EpisodeDef {
+  double max_seconds = 60;  // time limit (truncation, not termination)
+  CollisionResponse response = CollisionResponse::Bounce;
+};
+
+struct SimDef {
+  FlightDef flight = DefaultFlightDef();
+  SensingDef sensing;
+  RewardDef reward;
+  EpisodeDef episode;
+
+  int max_decision_steps() const;
+};
+
+inline SimDef DefaultSimDef() {
+  return SimDef{};
+}
+void validate(const SimDef& d);
+
+}  // namespace dtppo::sim
