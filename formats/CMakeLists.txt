@@ -1,1 +1,21 @@
 # formats/: the weights format (SPEC.md). The reader is freestanding; the writer is host-only.
+# (formats/safetensors is added by the top-level CMakeLists, host only.)
+add_library(dtppo_formats STATIC src/blob_reader.cpp src/crc32.cpp src/model_config.cpp)
+target_include_directories(dtppo_formats PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+dtppo_freestanding(dtppo_formats)
+
+if(NOT DTPPO_TARGET_ONLY)
+  # (the top level finds its packages after this directory)
+  find_package(nlohmann_json 3 REQUIRED)
+  add_library(dtppo_formats_host STATIC host/blob_writer.cpp)
+  target_link_libraries(dtppo_formats_host PUBLIC dtppo_formats nlohmann_json::nlohmann_json)
+  dtppo_warnings(dtppo_formats_host)
+endif()
+
+if(DTPPO_FUZZ)
+  add_executable(fuzz_blob_reader fuzz/fuzz_blob_reader.cpp)
+  target_link_libraries(fuzz_blob_reader PRIVATE dtppo_formats)
+  target_compile_options(fuzz_blob_reader PRIVATE -fsanitize=fuzzer,address,undefined)
+  target_link_options(fuzz_blob_reader PRIVATE -fsanitize=fuzzer,address,undefined)
+  dtppo_warnings(fuzz_blob_reader)
+endif()

@@ -1,4 +1,8 @@
-# runtime/: freestanding inference. Links nothing (the dependency rule of DESIGN.md).
-add_library(dtppo_runtime STATIC version.cpp)
-target_include_directories(dtppo_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+# runtime/: freestanding inference. Links only the formats reader (the dependency rule of DESIGN.md).
+add_library(dtppo_runtime STATIC src/c_api.cpp src/core.cpp src/kernels.cpp src/kernels_opt.cpp)
+target_include_directories(dtppo_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+                                         PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(dtppo_runtime PUBLIC dtppo_formats)
+# sqrtf becomes one instruction (no errno); nothing else changes IEEE semantics.
+target_compile_options(dtppo_runtime PRIVATE -fno-math-errno)
 dtppo_freestanding(dtppo_runtime)

@@ -1,0 +1,205 @@
+#include "dtppo/formats/host/blob_writer.h"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <iterator>
+#include <nlohmann/json.hpp>
+#include <stdexcept>
+
+#include "dtppo/formats/tensors.h"
+
+namespace dtppo::formats {
+
+namespace {
+
+void put_u32(std::vector<std::uint8_t>& b, std::size_t at, std::uint32_t v) {
+  for (int i = 0; i < 4; ++i) b[at + i] = static_cast<std::uint8_t>(v >> (8 * i));
+}
+void put_f32(std::vector<std::uint8_t>& b, std::size_t at, float f) {
+  std::uint32_t u;
+  std::memcpy(&u, &f, 4);
+  put_u32(b, at, u);
+}
+std::size_t align16(std::size_t x) {
+  return (x + 15u) & ~static_cast<std::size_t>(15u);
+}
+
+}  // namespace
+
+std::vector<std::uint8_t> write_blob(const BlobContents& in) {
+  if (const int e = validate_config(in.config); e != 0)
+    throw std::runtime_error(std::string("write_blob: ") + dtppo_fmt_strerror(e));
+  std::vector<TensorSpec> specs;
+  for_each_tensor(in.config, [&](std::uint32_t, const TensorSpec& s) { specs.push_back(s); });
+  for (const auto& [name, values] : in.tensors) {
+    bool known = false;
+    for (const auto& s : specs) known = known || name == s.name;
+    if (!known)
+      throw std::runtime_error("write_blob: tensor '" + name + "' is not part of this model config");
+  }
+  const std::size_t table_end = DTPPO_BLOB_HEADER_BYTES + specs.size() * DTPPO_BLOB_ENTRY_BYTES;
+  std::size_t size = align16(table_end);
+  std::vector<std::size_t> offsets;
+  for (const auto& s : specs) {
+    auto it = in.tensors.find(s.name);
+    if (it == in.tensors.end())
+      throw std::runtime_error(std::string("write_blob: missing tensor '") + s.name + "'");
+    if (it->second.size() != spec_numel(s))
+      throw std::runtime_error(std::string("write_blob: tensor '") + s.name + "' has " +
+                               std::to_string(it->second.size()) + " values, the config needs " +
+                               std::to_string(spec_numel(s)));
+    offsets.push_back(size);
+    size = align16(size + 4u * it->second.size());
+  }
+  if (size > 0xFFFFFFF0u) throw std::runtime_error("write_blob: blob larger than 4 GiB");
+  std::vector<std::uint8_t> b(size, 0);
+  std::memcpy(b.data(), DTPPO_BLOB_MAGIC, 4);
+  put_u32(b, 4, DTPPO_BLOB_VERSION);
+  put_u32(b, 8, DTPPO_BLOB_HEADER_BYTES);
+  put_u32(b, 12, static_cast<std::uint32_t>(size));
+  put_u32(b, 20, 0u);  // flags
+  put_u32(b, 24, static_cast<std::uint32_t>(specs.size()));
+  put_u32(b, 28, DTPPO_BLOB_HEADER_BYTES);
+  put_u32(b, 32, in.arena_bytes);
+  const std::uint32_t* words = &in.config.obs_dim;
+  for (std::uint32_t i = 0; i < DTPPO_MODEL_CONFIG_WORDS; ++i) put_u32(b, 40 + 4 * i, words[i]);
+  put_u32(b, 100, in.bundle.obs_layout_version);
+  put_u32(b, 104, in.bundle.decision_mhz);
+  put_f32(b, 108, in.bundle.speed_limit);
+  put_f32(b, 112, in.bundle.action_clip);
+  for (std::size_t i = 0; i < specs.size(); ++i) {
+    const auto& s = specs[i];
+    const auto& v = in.tensors.at(s.name);
+    const std::size_t e = DTPPO_BLOB_HEADER_BYTES + i * DTPPO_BLOB_ENTRY_BYTES;
+    std::memcpy(b.data() + e, s.name, std::strlen(s.name));
+    b[e + 32] = DTPPO_DTYPE_F32;
+    b[e + 33] = static_cast<std::uint8_t>(s.ndim);
+    for (std::uint32_t k = 0; k < kMaxDims; ++k) put_u32(b, e + 36 + 4 * k, k < s.ndim ? s.shape[k] : 0u);
+    put_u32(b, e + 52, static_cast<std::uint32_t>(offsets[i]));
+    put_u32(b, e + 56, static_cast<std::uint32_t>(4u * v.size()));
+    for (std::size_t k = 0; k < v.size(); ++k) put_f32(b, offsets[i] + 4 * k, v[k]);
+  }
+  put_u32(b, 16, dtppo_crc32(0, b.data() + 20, b.size() - 20));
+  return b;
+}
+
+std::string config_to_json(const ModelConfig& c) {
+  nlohmann::ordered_json j;
+  j["obs_dim"] = c.obs_dim;
+  j["act_dim"] = c.act_dim;
+  j["n_neighbors"] = c.n_neighbors;
+  j["d_model"] = c.d_model;
+  j["n_heads"] = c.n_heads;
+  j["head_dim"] = c.head_dim;
+  j["mlp_ratio"] = c.mlp_ratio;
+  j["n_spatial_layers"] = c.n_spatial_layers;
+  j["d_temporal"] = c.d_temporal;
+  j["n_temporal_layers"] = c.n_temporal_layers;
+  j["window"] = c.window;
+  j["head_hidden"] = c.head_hidden;
+  j["encoder"] = encoder_name(c.encoder);
+  j["temporal_mode"] = temporal_mode_name(c.temporal_mode);
+  j["residual"] = c.residual != 0u;
+  return j.dump();
+}
+
+ModelConfig config_from_json(const std::string& text) {
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(text);
+  } catch (const std::exception& e) {
+    throw std::runtime_error(std::string("model config: not JSON: ") + e.what());
+  }
+  if (!j.is_object()) throw std::runtime_error("model config: not a JSON object");
+  ModelConfig c{};
+  const std::pair<const char*, std::uint32_t*> ints[] = {
+      {"obs_dim", &c.obs_dim},         {"act_dim", &c.act_dim},
+      {"n_neighbors", &c.n_neighbors}, {"d_model", &c.d_model},
+      {"n_heads", &c.n_heads},         {"head_dim", &c.head_dim},
+      {"mlp_ratio", &c.mlp_ratio},     {"n_spatial_layers", &c.n_spatial_layers},
+      {"d_temporal", &c.d_temporal},   {"n_temporal_layers", &c.n_temporal_layers},
+      {"window", &c.window},           {"head_hidden", &c.head_hidden}};
+  std::size_t seen = 0;
+  for (const auto& [key, dst] : ints) {
+    auto it = j.find(key);
+    if (it == j.end()) throw std::runtime_error(std::string("model config: missing field '") + key + "'");
+    if (!it->is_number_unsigned() || it->get<std::uint64_t>() > 0xFFFFFFFFu)
+      throw std::runtime_error(std::string("model config: field '") + key +
+                               "' must be a non-negative integer");
+    *dst = static_cast<std::uint32_t>(it->get<std::uint64_t>());
+    ++seen;
+  }
+  auto str_field = [&](const char* key) {
+    auto it = j.find(key);
+    if (it == j.end() || !it->is_string())
+      throw std::runtime_error(std::string("model config: field '") + key + "' must be a string");
+    ++seen;
+    return it->get<std::string>();
+  };
+  const std::string enc = str_field("encoder"), mode = str_field("temporal_mode");
+  c.encoder = 99;
+  for (std::uint32_t e = 0; e <= DTPPO_ENCODER_GRU_TEMPORAL; ++e)
+    if (enc == encoder_name(e)) c.encoder = e;
+  if (c.encoder == 99)
+    throw std::runtime_error("model config: encoder '" + enc +
+                             "' is not dual_t, mlp, no_spatial or gru_temporal");
+  c.temporal_mode = 99;
+  for (std::uint32_t m = 0; m <= DTPPO_TEMPORAL_CAUSAL; ++m)
+    if (mode == temporal_mode_name(m)) c.temporal_mode = m;
+  if (c.temporal_mode == 99)
+    throw std::runtime_error("model config: temporal_mode '" + mode + "' is not window or causal");
+  auto it = j.find("residual");
+  if (it == j.end() || !it->is_boolean())
+    throw std::runtime_error("model config: field 'residual' must be a bool");
+  c.residual = it->get<bool>() ? 1u : 0u;
+  ++seen;
+  if (seen != j.size()) {
+    for (const auto& item : j.items()) {
+      bool known = item.key() == "encoder" || item.key() == "temporal_mode" || item.key() == "residual";
+      for (const auto& [key, dst] : ints) known = known || item.key() == key;
+      if (!known) throw std::runtime_error("model config: unknown field '" + item.key() + "'");
+    }
+  }
+  if (const int e = validate_config(c); e != 0)
+    throw std::runtime_error(std::string("model config: ") + dtppo_fmt_strerror(e));
+  return c;
+}
+
+AlignedBlob aligned_copy(const std::uint8_t* bytes, std::size_t size) {
+  AlignedBlob a;
+  a.storage.resize(size + 16);
+  a.offset = (16u - (reinterpret_cast<std::uintptr_t>(a.storage.data()) & 15u)) & 15u;
+  a.size = size;
+  if (size != 0) std::memcpy(a.data(), bytes, size);
+  return a;
+}
+
+AlignedBlob read_blob_file(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw std::runtime_error(path + ": cannot open");
+  std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  return aligned_copy(bytes.data(), bytes.size());
+}
+
+void write_file_atomic(const std::string& path, const std::uint8_t* bytes, std::size_t size) {
+  const std::string tmp = path + ".tmp";
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  if (fd < 0) throw std::runtime_error(path + ": cannot write");
+  std::size_t done = 0;
+  while (done < size) {
+    const ssize_t w = ::write(fd, bytes + done, size - done);
+    if (w <= 0) {
+      ::close(fd);
+      throw std::runtime_error(path + ": write failed");
+    }
+    done += static_cast<std::size_t>(w);
+  }
+  if (::fsync(fd) != 0 || ::close(fd) != 0) throw std::runtime_error(path + ": fsync failed");
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) throw std::runtime_error(path + ": rename failed");
+}
+
+}  // namespace dtppo::formats

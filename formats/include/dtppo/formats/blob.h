@@ -1,0 +1,122 @@
+/* The runtime blob (formats/SPEC.md): a freestanding, in-place, validating
+ * reader. No heap, no exceptions, no copies: the blob may live in flash.
+ * C-compatible error codes so the runtime's C API can report them. */
+#ifndef DTPPO_FORMATS_BLOB_H
+#define DTPPO_FORMATS_BLOB_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "dtppo/formats/model_config.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define DTPPO_BLOB_MAGIC "DTPB"
+#define DTPPO_BLOB_VERSION 1u
+#define DTPPO_BLOB_HEADER_BYTES 128u
+#define DTPPO_BLOB_ENTRY_BYTES 64u
+#define DTPPO_BLOB_ALIGN 16u
+#define DTPPO_BLOB_FLAG_FIXED 1u /* reserved: fixed-point numerics (not in version 1) */
+
+enum dtppo_dtype { DTPPO_DTYPE_F32 = 0, DTPPO_DTYPE_I8 = 1, DTPPO_DTYPE_I16 = 2, DTPPO_DTYPE_I32 = 3 };
+
+enum dtppo_fmt_error {
+  DTPPO_FMT_OK = 0,
+  DTPPO_FMT_E_NULL = 1,          /* null blob pointer */
+  DTPPO_FMT_E_ALIGN = 2,         /* blob start or a tensor not 16-byte aligned */
+  DTPPO_FMT_E_TRUNCATED = 3,     /* shorter than the header or than total_size */
+  DTPPO_FMT_E_MAGIC = 4,         /* not "DTPB" */
+  DTPPO_FMT_E_VERSION_NEWER = 5, /* made by a newer format version */
+  DTPPO_FMT_E_VERSION = 6,       /* version 0 / unknown */
+  DTPPO_FMT_E_HEADER = 7,        /* header_size, table offset or reserved bytes wrong */
+  DTPPO_FMT_E_CRC = 8,           /* CRC32 mismatch */
+  DTPPO_FMT_E_FLAGS = 9,         /* unknown or unsupported flag bits */
+  DTPPO_FMT_E_CONFIG = 10,       /* model config value not allowed */
+  DTPPO_FMT_E_ABSURD = 11,       /* a size beyond the format's limits */
+  DTPPO_FMT_E_BUNDLE = 12,       /* policy bundle field invalid (layout version 0, rate 0, speed limit) */
+  DTPPO_FMT_E_TENSOR_COUNT = 13, /* tensor count disagrees with the config */
+  DTPPO_FMT_E_TABLE = 14,        /* tensor table past the end */
+  DTPPO_FMT_E_NAME = 15,         /* tensor name not the expected one (or not NUL-terminated) */
+  DTPPO_FMT_E_DTYPE = 16,        /* dtype unknown or not allowed here */
+  DTPPO_FMT_E_SHAPE = 17,        /* shape disagrees with the config */
+  DTPPO_FMT_E_OFFSET = 18,       /* tensor data outside the data section */
+  DTPPO_FMT_E_SIZE = 19,         /* data_bytes != numel * element size */
+  DTPPO_FMT_E_SCALE = 20,        /* scale record missing, misplaced or out of range */
+  DTPPO_FMT_E_VALUE = 21,        /* a value is not finite (or norm.var negative) */
+  DTPPO_FMT_ERROR_COUNT = 22
+};
+
+/* One line, no trailing newline; "unknown error" for an unknown code. */
+const char* dtppo_fmt_strerror(int code);
+
+/* CRC-32 (IEEE 802.3, reflected polynomial 0xEDB88320, init and final xor
+ * 0xFFFFFFFF): crc32("123456789") = 0xCBF43926. Pass 0 as `crc` to start. */
+uint32_t dtppo_crc32(uint32_t crc, const void* data, size_t len);
+
+#ifdef __cplusplus
+}
+#endif
+
+#ifdef __cplusplus
+#include <cstddef>
+#include <cstdint>
+
+namespace dtppo::formats {
+
+struct BlobBundle {
+  std::uint32_t obs_layout_version;  // sim observation layout version (1)
+  std::uint32_t decision_mhz;        // decision rate in millihertz (48 Hz = 48000)
+  float speed_limit;                 // m/s: target_vel = speed_limit |a3| a[0:3]/|a[0:3]|
+  float action_clip;                 // actions are clipped to [-action_clip, action_clip] (1.0)
+};
+
+struct BlobTensor {
+  const char* name;  // points into the blob (NUL-terminated, checked)
+  std::uint32_t dtype;
+  std::uint32_t ndim;
+  std::uint32_t shape[4];
+  const void* data;  // in place, 16-byte aligned
+  std::uint32_t bytes;
+  const std::int32_t* scales;  // {mult, shift} pairs or nullptr
+  std::uint32_t n_scales;
+};
+
+// A validated blob. All pointers point into the caller's bytes.
+class BlobView {
+ public:
+  // Validates everything (SPEC.md, section Validation) and returns a
+  // dtppo_fmt_error code; on failure the view stays empty.
+  int open(const void* blob, std::size_t len);
+
+  bool valid() const { return base_ != nullptr; }
+  const ModelConfig& config() const { return config_; }
+  const BlobBundle& bundle() const { return bundle_; }
+  std::uint32_t flags() const { return flags_; }
+  std::uint32_t arena_bytes() const { return arena_bytes_; }
+  std::uint32_t total_bytes() const { return total_; }
+  std::uint32_t crc() const { return crc_; }
+  std::uint32_t tensor_count() const { return n_tensors_; }
+  // Index in canonical order; false past the end.
+  bool tensor(std::uint32_t index, BlobTensor* out) const;
+  // Looks a tensor up by name; nullptr if absent. Valid only after open() == 0.
+  const float* find_f32(const char* name) const;
+
+ private:
+  const std::uint8_t* base_ = nullptr;
+  ModelConfig config_{};
+  BlobBundle bundle_{};
+  std::uint32_t flags_ = 0, arena_bytes_ = 0, total_ = 0, crc_ = 0, n_tensors_ = 0;
+};
+
+// Little-endian loads (the blob's byte order, whatever the host's).
+inline std::uint32_t load_u32(const std::uint8_t* p) {
+  return static_cast<std::uint32_t>(p[0]) | (static_cast<std::uint32_t>(p[1]) << 8) |
+         (static_cast<std::uint32_t>(p[2]) << 16) | (static_cast<std::uint32_t>(p[3]) << 24);
+}
+
+}  // namespace dtppo::formats
+#endif
+
+#endif

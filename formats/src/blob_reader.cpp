@@ -1,0 +1,229 @@
+// The validating in-place reader of formats/SPEC.md. Every check happens
+// before any pointer into the blob is handed out; every offset is compared
+// against sizes already proven to lie inside the blob, with no arithmetic
+// that could wrap (all operands are < 2^32 and summed in 64 bits).
+#include "dtppo/formats/blob.h"
+#include "dtppo/formats/tensors.h"
+
+#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ != __ORDER_LITTLE_ENDIAN__
+#error "the blob stores little-endian data that the runtime reads in place"
+#endif
+
+namespace dtppo::formats {
+
+namespace {
+
+constexpr std::uint32_t kHdrMagic = 0, kHdrVersion = 4, kHdrSize = 8, kHdrTotal = 12, kHdrCrc = 16,
+                        kHdrFlags = 20, kHdrCount = 24, kHdrTable = 28, kHdrArena = 32, kHdrConfig = 40,
+                        kHdrBundle = 100, kHdrReserved = 116;
+
+std::uint32_t elem_bytes(std::uint32_t dtype) {
+  switch (dtype) {
+    case DTPPO_DTYPE_F32: return 4;
+    case DTPPO_DTYPE_I8: return 1;
+    case DTPPO_DTYPE_I16: return 2;
+    case DTPPO_DTYPE_I32: return 4;
+    default: return 0;
+  }
+}
+
+bool f32_bits_finite(std::uint32_t bits) {
+  return (bits & 0x7F800000u) != 0x7F800000u;
+}
+
+float f32_from_bits(std::uint32_t bits) {
+  float f;
+  __builtin_memcpy(&f, &bits, sizeof f);
+  return f;
+}
+
+bool name_equal(const std::uint8_t* field, const char* expect) {
+  unsigned i = 0;
+  for (; i < kNameBytes; ++i) {
+    if (field[i] != static_cast<std::uint8_t>(expect[i])) return false;
+    if (expect[i] == '\0') break;
+  }
+  if (i == kNameBytes) return false;  // not NUL-terminated
+  for (; i < kNameBytes; ++i)
+    if (field[i] != 0) return false;  // padding must be zero
+  return true;
+}
+
+}  // namespace
+
+int BlobView::open(const void* blob, std::size_t len) {
+  base_ = nullptr;
+  if (blob == nullptr) return DTPPO_FMT_E_NULL;
+  const auto* b = static_cast<const std::uint8_t*>(blob);
+  if ((reinterpret_cast<std::uintptr_t>(b) & (DTPPO_BLOB_ALIGN - 1u)) != 0u) return DTPPO_FMT_E_ALIGN;
+  if (len < DTPPO_BLOB_HEADER_BYTES) return DTPPO_FMT_E_TRUNCATED;
+  if (b[0] != 'D' || b[1] != 'T' || b[2] != 'P' || b[3] != 'B') return DTPPO_FMT_E_MAGIC;
+  const std::uint32_t version = load_u32(b + kHdrVersion);
+  if (version > DTPPO_BLOB_VERSION) return DTPPO_FMT_E_VERSION_NEWER;
+  if (version != DTPPO_BLOB_VERSION) return DTPPO_FMT_E_VERSION;
+  if (load_u32(b + kHdrSize) != DTPPO_BLOB_HEADER_BYTES) return DTPPO_FMT_E_HEADER;
+  const std::uint32_t total = load_u32(b + kHdrTotal);
+  if (total < DTPPO_BLOB_HEADER_BYTES) return DTPPO_FMT_E_HEADER;
+  if (static_cast<std::uint64_t>(total) > static_cast<std::uint64_t>(len)) return DTPPO_FMT_E_TRUNCATED;
+  const std::uint32_t crc = load_u32(b + kHdrCrc);
+  if (dtppo_crc32(0, b + kHdrCrc + 4, total - (kHdrCrc + 4)) != crc) return DTPPO_FMT_E_CRC;
+
+  const std::uint32_t flags = load_u32(b + kHdrFlags);
+  if (flags != 0u) return DTPPO_FMT_E_FLAGS;  // version 1 knows no flags (fixed point is reserved)
+  for (std::uint32_t i = kHdrReserved; i < DTPPO_BLOB_HEADER_BYTES; ++i)
+    if (b[i] != 0) return DTPPO_FMT_E_HEADER;
+  if (load_u32(b + 36) != 0u) return DTPPO_FMT_E_HEADER;
+
+  ModelConfig cfg{};
+  std::uint32_t* words = &cfg.obs_dim;
+  for (std::uint32_t i = 0; i < DTPPO_MODEL_CONFIG_WORDS; ++i) words[i] = load_u32(b + kHdrConfig + 4 * i);
+  if (const int e = validate_config(cfg); e != DTPPO_FMT_OK) return e;
+
+  BlobBundle bundle{};
+  bundle.obs_layout_version = load_u32(b + kHdrBundle);
+  bundle.decision_mhz = load_u32(b + kHdrBundle + 4);
+  const std::uint32_t speed_bits = load_u32(b + kHdrBundle + 8), clip_bits = load_u32(b + kHdrBundle + 12);
+  if (bundle.obs_layout_version == 0u || bundle.decision_mhz == 0u || !f32_bits_finite(speed_bits) ||
+      !f32_bits_finite(clip_bits))
+    return DTPPO_FMT_E_BUNDLE;
+  bundle.speed_limit = f32_from_bits(speed_bits);
+  bundle.action_clip = f32_from_bits(clip_bits);
+  if (!(bundle.speed_limit > 0.0f) || !(bundle.action_clip > 0.0f)) return DTPPO_FMT_E_BUNDLE;
+
+  const std::uint32_t n = load_u32(b + kHdrCount);
+  if (n != ::dtppo::formats::tensor_count(cfg)) return DTPPO_FMT_E_TENSOR_COUNT;
+  if (load_u32(b + kHdrTable) != DTPPO_BLOB_HEADER_BYTES) return DTPPO_FMT_E_HEADER;
+  const std::uint64_t table_end = static_cast<std::uint64_t>(DTPPO_BLOB_HEADER_BYTES) +
+                                  static_cast<std::uint64_t>(n) * DTPPO_BLOB_ENTRY_BYTES;
+  if (table_end > total) return DTPPO_FMT_E_TABLE;
+
+  int err = DTPPO_FMT_OK;
+  std::uint64_t prev_end = table_end;  // tensors follow the table in order, without overlap
+  for_each_tensor(cfg, [&](std::uint32_t i, const TensorSpec& spec) {
+    if (err != DTPPO_FMT_OK) return;
+    const std::uint8_t* e =
+        b + DTPPO_BLOB_HEADER_BYTES + static_cast<std::size_t>(i) * DTPPO_BLOB_ENTRY_BYTES;
+    if (!name_equal(e, spec.name)) {
+      err = DTPPO_FMT_E_NAME;
+      return;
+    }
+    const std::uint32_t dtype = e[32], ndim = e[33], scale_kind = e[34];
+    if (e[35] != 0) {
+      err = DTPPO_FMT_E_HEADER;
+      return;
+    }
+    if (elem_bytes(dtype) == 0u || dtype != DTPPO_DTYPE_F32) {  // version 1 blobs are all f32
+      err = DTPPO_FMT_E_DTYPE;
+      return;
+    }
+    if (ndim != spec.ndim) {
+      err = DTPPO_FMT_E_SHAPE;
+      return;
+    }
+    std::uint64_t numel = 1;
+    for (std::uint32_t k = 0; k < kMaxDims; ++k) {
+      const std::uint32_t s = load_u32(e + 36 + 4 * k);
+      if (s != (k < spec.ndim ? spec.shape[k] : 0u)) {
+        err = DTPPO_FMT_E_SHAPE;
+        return;
+      }
+      if (k < spec.ndim) numel *= s;
+    }
+    const std::uint32_t off = load_u32(e + 52), bytes = load_u32(e + 56), scale_off = load_u32(e + 60);
+    if ((off & (DTPPO_BLOB_ALIGN - 1u)) != 0u) {
+      err = DTPPO_FMT_E_ALIGN;
+      return;
+    }
+    if (static_cast<std::uint64_t>(off) < prev_end ||
+        static_cast<std::uint64_t>(off) + static_cast<std::uint64_t>(bytes) > total) {
+      err = DTPPO_FMT_E_OFFSET;
+      return;
+    }
+    if (static_cast<std::uint64_t>(bytes) != numel * elem_bytes(dtype)) {
+      err = DTPPO_FMT_E_SIZE;
+      return;
+    }
+    if (scale_kind != 0u || scale_off != 0u) {  // f32 tensors carry no scales
+      err = DTPPO_FMT_E_SCALE;
+      return;
+    }
+    prev_end = static_cast<std::uint64_t>(off) + bytes;
+    const std::uint8_t* d = b + off;
+    const bool is_var = name_equal(e, "norm.var");
+    for (std::uint32_t k = 0; k < bytes; k += 4) {
+      const std::uint32_t bits = load_u32(d + k);
+      if (!f32_bits_finite(bits) || (is_var && (bits & 0x80000000u) != 0u && (bits & 0x7FFFFFFFu) != 0u)) {
+        err = DTPPO_FMT_E_VALUE;
+        return;
+      }
+    }
+  });
+  if (err != DTPPO_FMT_OK) return err;
+
+  base_ = b;
+  config_ = cfg;
+  bundle_ = bundle;
+  flags_ = flags;
+  arena_bytes_ = load_u32(b + kHdrArena);
+  total_ = total;
+  crc_ = crc;
+  n_tensors_ = n;
+  return DTPPO_FMT_OK;
+}
+
+bool BlobView::tensor(std::uint32_t index, BlobTensor* out) const {
+  if (base_ == nullptr || index >= n_tensors_) return false;
+  const std::uint8_t* e =
+      base_ + DTPPO_BLOB_HEADER_BYTES + static_cast<std::size_t>(index) * DTPPO_BLOB_ENTRY_BYTES;
+  out->name = reinterpret_cast<const char*>(e);
+  out->dtype = e[32];
+  out->ndim = e[33];
+  for (std::uint32_t k = 0; k < kMaxDims; ++k) out->shape[k] = load_u32(e + 36 + 4 * k);
+  out->data = base_ + load_u32(e + 52);
+  out->bytes = load_u32(e + 56);
+  out->scales = nullptr;
+  out->n_scales = 0;
+  return true;
+}
+
+const float* BlobView::find_f32(const char* name) const {
+  if (base_ == nullptr) return nullptr;
+  for (std::uint32_t i = 0; i < n_tensors_; ++i) {
+    const std::uint8_t* e =
+        base_ + DTPPO_BLOB_HEADER_BYTES + static_cast<std::size_t>(i) * DTPPO_BLOB_ENTRY_BYTES;
+    if (name_equal(e, name) && e[32] == DTPPO_DTYPE_F32)
+      return reinterpret_cast<const float*>(base_ + load_u32(e + 52));
+  }
+  return nullptr;
+}
+
+}  // namespace dtppo::formats
+
+extern "C" const char* dtppo_fmt_strerror(int code) {
+  switch (code) {
+    case DTPPO_FMT_OK: return "ok";
+    case DTPPO_FMT_E_NULL: return "blob: null pointer";
+    case DTPPO_FMT_E_ALIGN: return "blob: blob start or tensor data not 16-byte aligned";
+    case DTPPO_FMT_E_TRUNCATED: return "blob: truncated (shorter than its header or its total_size)";
+    case DTPPO_FMT_E_MAGIC: return "blob: wrong magic (not a DTPB runtime blob)";
+    case DTPPO_FMT_E_VERSION_NEWER: return "blob: made by a newer format version than this reader";
+    case DTPPO_FMT_E_VERSION: return "blob: unsupported format version";
+    case DTPPO_FMT_E_HEADER: return "blob: malformed header (header size, table offset or reserved bytes)";
+    case DTPPO_FMT_E_CRC: return "blob: CRC32 mismatch (corrupted)";
+    case DTPPO_FMT_E_FLAGS: return "blob: unknown or unsupported flags";
+    case DTPPO_FMT_E_CONFIG: return "blob: model config value not allowed";
+    case DTPPO_FMT_E_ABSURD: return "blob: model size beyond the format's limits";
+    case DTPPO_FMT_E_BUNDLE:
+      return "blob: invalid policy bundle (layout version, decision rate, speed limit, clip)";
+    case DTPPO_FMT_E_TENSOR_COUNT: return "blob: tensor count disagrees with the model config";
+    case DTPPO_FMT_E_TABLE: return "blob: tensor table extends past the end";
+    case DTPPO_FMT_E_NAME: return "blob: tensor name is not the one the model config expects at this index";
+    case DTPPO_FMT_E_DTYPE: return "blob: tensor dtype unknown or not allowed";
+    case DTPPO_FMT_E_SHAPE: return "blob: tensor shape disagrees with the model config";
+    case DTPPO_FMT_E_OFFSET: return "blob: tensor data outside the data section or overlapping";
+    case DTPPO_FMT_E_SIZE: return "blob: tensor byte size disagrees with its shape and dtype";
+    case DTPPO_FMT_E_SCALE: return "blob: tensor scale record missing or invalid";
+    case DTPPO_FMT_E_VALUE: return "blob: tensor holds a non-finite value (or a negative variance)";
+    default: return "blob: unknown error";
+  }
+}

@@ -1,0 +1,102 @@
+/* dtppo_rt: the freestanding Dual-T policy runtime (docs/RUNTIME.md).
+ *
+ * One context runs one drone's policy: init over a validated blob
+ * (formats/SPEC.md, read in place) and a caller-owned arena, then one step per
+ * decision. No heap, no exceptions, no RTTI, no global mutable state; every
+ * function is reentrant across contexts. */
+#ifndef DTPPO_RT_H
+#define DTPPO_RT_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "dtppo/formats/blob.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define DTPPO_RT_ABI_VERSION 2u
+#define DTPPO_RT_ACT_DIM 4u        /* the runtime serves 4-D velocity actions */
+#define DTPPO_RT_MAX_NEIGHBORS 16u /* formats limit; the blob says how many the model has */
+#define DTPPO_RT_ARENA_ALIGN 16u
+
+enum dtppo_rt_error {
+  DTPPO_RT_OK = 0,
+  DTPPO_RT_E_NULL = 1,            /* a required pointer is null */
+  DTPPO_RT_E_BLOB = 2,            /* the blob failed validation: dtppo_rt_blob_error() says why */
+  DTPPO_RT_E_ARENA_SMALL = 3,     /* arena_len < dtppo_rt_required_arena(ctx) */
+  DTPPO_RT_E_ARENA_ALIGN = 4,     /* arena not 16-byte aligned */
+  DTPPO_RT_E_BUNDLE_MISMATCH = 5, /* blob bundle disagrees with what the caller feeds */
+  DTPPO_RT_E_UNSUPPORTED = 6,     /* valid blob this runtime cannot run (act_dim != 4) */
+  DTPPO_RT_E_NOT_INIT = 7,        /* step/reset before a successful init */
+  DTPPO_RT_E_NONFINITE = 8,       /* NaN or Inf in the input: safe action returned */
+  DTPPO_RT_E_NEIGHBORS = 9,       /* more neighbours than the model has */
+  DTPPO_RT_E_ARENA_MISMATCH = 10, /* blob states a smaller arena than this runtime needs */
+  DTPPO_RT_ERROR_COUNT = 11
+};
+
+/* What the caller feeds; init refuses a blob whose bundle disagrees. */
+typedef struct dtppo_rt_feed {
+  uint32_t obs_layout_version; /* sim observation layout version (1) */
+  uint32_t obs_dim;            /* length of each observation you pass */
+  uint32_t max_neighbors;      /* neighbour slots you may pass (<= the model's n_neighbors) */
+  uint32_t decision_mhz;       /* your decision rate in millihertz (48 Hz = 48000) */
+} dtppo_rt_feed;
+
+/* One agent's inputs for one decision. For the self agent rel_pos/rel_vel are
+ * ignored (they are 0 by definition). prev_action is a_{t-1} as executed (in
+ * [-1,1]; 0 at the first step), prev_reward r_{t-1} (0 at the first step). */
+typedef struct dtppo_rt_agent {
+  const float* obs; /* obs_dim raw (unnormalised) values: the agent's own observation */
+  float rel_pos[3]; /* p_k - p_self, m, ENU */
+  float rel_vel[3]; /* v_k - v_self, m/s, ENU */
+  float prev_action[DTPPO_RT_ACT_DIM];
+  float prev_reward;
+} dtppo_rt_agent;
+
+/* Caller-allocated context; treat as opaque. */
+typedef struct dtppo_rt_ctx {
+  uint64_t opaque[24];
+} dtppo_rt_ctx;
+
+/* Validates `blob` (in place, 16-byte aligned, may be in flash; it must outlive
+ * the context), checks it against `feed`, lays the context out in `arena`
+ * (16-byte aligned, caller-owned, outlives the context) and resets it.
+ * On DTPPO_RT_E_ARENA_SMALL, dtppo_rt_required_arena(ctx) returns the size. */
+int dtppo_rt_init(dtppo_rt_ctx* ctx, const void* blob, size_t blob_len, void* arena, size_t arena_len,
+                  const dtppo_rt_feed* feed);
+
+/* Forgets the episode (temporal ring / KV cache); call at every episode start. */
+int dtppo_rt_reset(dtppo_rt_ctx* ctx);
+
+/* One decision. self: this drone; neighbors: n_neighbors agents nearest first
+ * (may be null when n_neighbors == 0); absent slots are padded inside.
+ * action: 4 floats, clip(mu, -clip, clip). On any error the action is the
+ * safe action (all zeros: zero velocity) and the temporal state is unchanged. */
+int dtppo_rt_step(dtppo_rt_ctx* ctx, const dtppo_rt_agent* self, const dtppo_rt_agent* neighbors,
+                  uint32_t n_neighbors, float action[DTPPO_RT_ACT_DIM]);
+
+/* Maps an action to a velocity setpoint with the blob's speed limit:
+ * v = speed_limit |a3| a[0:3]/|a[0:3]| (0 when a[0:3] = 0). */
+int dtppo_rt_velocity(const dtppo_rt_ctx* ctx, const float action[DTPPO_RT_ACT_DIM], float velocity[3]);
+
+/* Arena bytes a blob needs (validates the blob). */
+int dtppo_rt_arena_size(const void* blob, size_t blob_len, size_t* bytes);
+/* Arena bytes a model config needs (the converter stores this in the blob);
+ * 0 for an invalid config. */
+size_t dtppo_rt_arena_bytes_for_config(const dtppo_model_config* config);
+
+size_t dtppo_rt_required_arena(const dtppo_rt_ctx* ctx); /* after init, even a failed one */
+int dtppo_rt_blob_error(const dtppo_rt_ctx* ctx);        /* dtppo_fmt_error of the last init */
+uint32_t dtppo_rt_steps(const dtppo_rt_ctx* ctx);        /* decisions since reset */
+const dtppo_model_config* dtppo_rt_config(const dtppo_rt_ctx* ctx);
+
+const char* dtppo_rt_strerror(int code); /* one line; "unknown error" for unknown codes */
+unsigned dtppo_rt_abi_version(void);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif

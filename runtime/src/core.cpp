@@ -1,0 +1,420 @@
+#include "core.h"
+
+#include "dtppo/formats/tensors.h"
+#include "kernels.h"
+
+namespace dtppo::rt {
+
+namespace {
+
+using formats::concat_dim;
+using formats::feat_dim;
+using formats::has_spatial;
+using formats::has_temporal_transformer;
+using formats::inner_dim;
+using formats::n_agents;
+using formats::n_tokens;
+
+inline void linear(const float* W, const float* b, const float* X, size_t ldx, float* Y, size_t ldy,
+                   uint32_t rows, uint32_t out, uint32_t in) {
+  opt::linear(W, b, X, ldx, Y, ldy, rows, out, in);
+}
+
+inline uint32_t max_u(uint32_t a, uint32_t b) {
+  return a > b ? a : b;
+}
+
+struct Bump {
+  uint8_t* base;
+  size_t off = 0;
+  template <class T>
+  T* take(size_t n) {
+    off = (off + (DTPPO_RT_ARENA_ALIGN - 1)) & ~static_cast<size_t>(DTPPO_RT_ARENA_ALIGN - 1);
+    T* p = base != nullptr ? reinterpret_cast<T*>(base + off) : nullptr;
+    off += n * sizeof(T);
+    return p;
+  }
+};
+
+bool causal(const ModelConfig& c) {
+  return has_temporal_transformer(c) && c.temporal_mode == DTPPO_TEMPORAL_CAUSAL;
+}
+
+// Attention of one query over nkeys keys/values (rows ldk apart), optional key mask.
+void attend(const Core& c, const float* q, const float* K, const float* V, size_t ldk, uint32_t nkeys,
+            const uint8_t* mask, float* o) {
+  const uint32_t hd = c.cfg.head_dim;
+  float* P = c.P;
+  for (uint32_t h = 0; h < c.cfg.n_heads; ++h) {
+    const float* qh = q + h * hd;
+    float mx = -3.402823466e38f;
+    for (uint32_t j = 0; j < nkeys; ++j) {
+      if (mask != nullptr && mask[j] == 0) continue;
+      const float* kh = K + j * ldk + h * hd;
+      float s = 0.0f;
+      for (uint32_t i = 0; i < hd; ++i) s += qh[i] * kh[i];
+      s *= c.attn_scale;
+      P[j] = s;
+      if (s > mx) mx = s;
+    }
+    float sum = 0.0f;
+    for (uint32_t j = 0; j < nkeys; ++j) {
+      if (mask != nullptr && mask[j] == 0) {
+        P[j] = 0.0f;
+        continue;
+      }
+      P[j] = exp_f(P[j] - mx);
+      sum += P[j];
+    }
+    const float inv = 1.0f / sum;
+    float* oh = o + h * hd;
+    for (uint32_t i = 0; i < hd; ++i) oh[i] = 0.0f;
+    for (uint32_t j = 0; j < nkeys; ++j) {
+      if (P[j] == 0.0f) continue;
+      const float p = P[j] * inv;
+      const float* vh = V + j * ldk + h * hd;
+      for (uint32_t i = 0; i < hd; ++i) oh[i] += p * vh[i];
+    }
+  }
+}
+
+// The second half of a pre-LN block for rows [q0, q1): X += W2 GELU(W1 LN2(X) + b1) + b2.
+void block_mlp(const Core& c, const Block& B, float* X, uint32_t w, uint32_t q0, uint32_t q1) {
+  const uint32_t ld = c.W, hidden = c.cfg.mlp_ratio * w, rows = q1 - q0;
+  for (uint32_t r = q0; r < q1; ++r) layernorm(X + r * ld, B.ln2g, B.ln2b, c.Y + r * ld, w);
+  linear(B.w1, B.b1, c.Y + q0 * ld, ld, c.H + q0 * c.hid, c.hid, rows, hidden, w);
+  for (uint32_t r = q0; r < q1; ++r)
+    for (uint32_t i = 0; i < hidden; ++i) c.H[r * c.hid + i] = gelu(c.H[r * c.hid + i]);
+  linear(B.w2, B.b2, c.H + q0 * c.hid, c.hid, c.Y + q0 * ld, ld, rows, w, hidden);
+  for (uint32_t r = q0; r < q1; ++r)
+    for (uint32_t i = 0; i < w; ++i) X[r * ld + i] += c.Y[r * ld + i];
+}
+
+// A pre-LN block over T tokens where only rows [q0, q1) are needed afterwards
+// (the others are keys only). Keys with mask 0 are never attended.
+void block(const Core& c, const Block& B, float* X, uint32_t T, uint32_t w, const uint8_t* mask, uint32_t q0,
+           uint32_t q1) {
+  const uint32_t ld = c.W, in = c.inner;
+  for (uint32_t r = 0; r < T; ++r) layernorm(X + r * ld, B.ln1g, B.ln1b, c.Y + r * ld, w);
+  linear(B.wq, B.bq, c.Y + q0 * ld, ld, c.Q + q0 * in, in, q1 - q0, in, w);
+  linear(B.wk, B.bk, c.Y, ld, c.K, in, T, in, w);
+  linear(B.wv, B.bv, c.Y, ld, c.V, in, T, in, w);
+  for (uint32_t r = q0; r < q1; ++r) attend(c, c.Q + r * in, c.K, c.V, in, T, mask, c.O + r * in);
+  linear(B.wo, B.bo, c.O + q0 * in, in, c.Y + q0 * ld, ld, q1 - q0, w, in);
+  for (uint32_t r = q0; r < q1; ++r)
+    for (uint32_t i = 0; i < w; ++i) X[r * ld + i] += c.Y[r * ld + i];
+  block_mlp(c, B, X, w, q0, q1);
+}
+
+// Causal block for the one new token in X[0], with the per-layer KV cache.
+void block_causal(const Core& c, const Block& B, uint32_t layer, float* X) {
+  const uint32_t w = c.cfg.d_temporal, in = c.inner, L = c.cfg.window;
+  float* Kc = c.kv + static_cast<size_t>(layer) * 2u * L * in;
+  float* Vc = Kc + static_cast<size_t>(L) * in;
+  layernorm(X, B.ln1g, B.ln1b, c.Y, w);
+  linear(B.wq, B.bq, c.Y, 0, c.Q, 0, 1, in, w);
+  linear(B.wk, B.bk, c.Y, 0, Kc + c.slot * in, 0, 1, in, w);
+  linear(B.wv, B.bv, c.Y, 0, Vc + c.slot * in, 0, 1, in, w);
+  const uint32_t nkeys = c.filled < L ? c.filled + 1u : L;  // slots 0..t while filling, then all L
+  attend(c, c.Q, Kc, Vc, in, nkeys, nullptr, c.O);
+  linear(B.wo, B.bo, c.O, 0, c.Y, 0, 1, w, in);
+  for (uint32_t i = 0; i < w; ++i) X[i] += c.Y[i];
+  block_mlp(c, B, X, w, 0, 1);
+}
+
+float clip10(float v) {
+  return v > 10.0f ? 10.0f : (v < -10.0f ? -10.0f : v);
+}
+
+void gather_inputs(Core& c, const dtppo_rt_agent* self, const dtppo_rt_agent* nb, uint32_t n_nb) {
+  const ModelConfig& m = c.cfg;
+  const uint32_t fd = feat_dim(m), na = n_agents(m), ad = m.act_dim;
+  for (uint32_t k = 0; k < na; ++k) {
+    float* x = c.x + k * fd;
+    const dtppo_rt_agent* a = k == 0 ? self : (k - 1 < n_nb ? &nb[k - 1] : nullptr);
+    if (a == nullptr) {
+      for (uint32_t i = 0; i < fd; ++i) x[i] = 0.0f;
+      for (uint32_t i = 0; i < ad; ++i) c.ain[k * ad + i] = 0.0f;
+      c.rin[k] = 0.0f;
+      c.ex[k] = 0;
+      continue;
+    }
+    for (uint32_t i = 0; i < m.obs_dim; ++i) x[i] = clip10((a->obs[i] - c.mean[i]) * c.inv_std[i]);
+    for (uint32_t i = 0; i < 3; ++i) {
+      const uint32_t p = m.obs_dim + i, v = m.obs_dim + 3 + i;
+      x[p] = k == 0 ? 0.0f : clip10((a->rel_pos[i] - c.mean[p]) * c.inv_std[p]);
+      x[v] = k == 0 ? 0.0f : clip10((a->rel_vel[i] - c.mean[v]) * c.inv_std[v]);
+    }
+    for (uint32_t i = 0; i < ad; ++i) c.ain[k * ad + i] = a->prev_action[i];
+    c.rin[k] = a->prev_reward;
+    c.ex[k] = 1;
+  }
+}
+
+void build_concat(Core& c) {
+  const ModelConfig& m = c.cfg;
+  const uint32_t fd = feat_dim(m), ad = m.act_dim;
+  float* p = c.concat;
+  for (uint32_t k = 0; k < n_agents(m); ++k) {
+    for (uint32_t i = 0; i < fd; ++i) *p++ = c.x[k * fd + i];
+    for (uint32_t i = 0; i < ad; ++i) *p++ = c.ain[k * ad + i];
+    *p++ = c.rin[k];
+    *p++ = c.ex[k] != 0 ? 1.0f : 0.0f;
+  }
+}
+
+void spatial(Core& c) {
+  const ModelConfig& m = c.cfg;
+  const uint32_t d = m.d_model, ld = c.W, na = n_agents(m), T = n_tokens(m), fd = feat_dim(m);
+  float* X = c.X;
+  for (uint32_t i = 0; i < d; ++i) X[i] = c.sp_dec[i] + c.sp_pos[i];
+  linear(c.sp_in_o_w, c.sp_in_o_b, c.x, fd, X + 1 * ld, 3 * ld, na, d, fd);
+  linear(c.sp_in_a_w, c.sp_in_a_b, c.ain, m.act_dim, X + 2 * ld, 3 * ld, na, d, m.act_dim);
+  linear(c.sp_in_r_w, c.sp_in_r_b, c.rin, 1, X + 3 * ld, 3 * ld, na, d, 1);
+  c.mask[0] = 1;
+  for (uint32_t k = 0; k < na; ++k) {
+    const float* E = c.sp_exists + (c.ex[k] != 0 ? d : 0u);
+    for (uint32_t t = 0; t < 3; ++t) {
+      const uint32_t row = 1 + 3 * k + t;
+      c.mask[row] = c.ex[k];
+      float* xr = X + row * ld;
+      const float* pr = c.sp_pos + row * d;
+      for (uint32_t i = 0; i < d; ++i) xr[i] += pr[i] + (t < 2 ? E[i] : 0.0f);
+    }
+  }
+  for (uint32_t j = 0; j < m.n_spatial_layers; ++j) {
+    const bool last = j + 1 == m.n_spatial_layers;
+    block(c, c.sp_blk[j], X, T, d, c.mask, 0, last ? 1u : T);
+  }
+  layernorm(X, c.sp_lnf_g, c.sp_lnf_b, c.h, d);
+}
+
+}  // namespace
+
+size_t layout(Core* core, const ModelConfig& m, uint8_t* base) {
+  Bump a{base};
+  Core* c = a.take<Core>(1);
+  (void)core;
+  Core tmp{};
+  if (c == nullptr) c = &tmp;
+  const uint32_t fd = feat_dim(m), na = n_agents(m), dt = m.d_temporal;
+  c->T = max_u(max_u(has_spatial(m) ? n_tokens(m) : 1u, has_temporal_transformer(m) ? m.window : 1u), 1u);
+  c->W = max_u(m.d_model, dt);
+  c->inner = inner_dim(m);
+  c->hid = max_u(m.mlp_ratio * c->W, 1u);
+  c->sp_blk = a.take<Block>(has_spatial(m) ? m.n_spatial_layers : 0);
+  c->tp_blk = a.take<Block>(has_temporal_transformer(m) ? m.n_temporal_layers : 0);
+  c->inv_std = a.take<float>(fd);
+  c->ring_w = m.encoder == DTPPO_ENCODER_GRU_TEMPORAL       ? 3 * dt
+              : (has_temporal_transformer(m) && !causal(m)) ? dt
+                                                            : 0u;
+  c->ring = a.take<float>(static_cast<size_t>(c->ring_w) * m.window);
+  c->kv = a.take<float>(causal(m) ? static_cast<size_t>(m.n_temporal_layers) * 2u * m.window * c->inner : 0u);
+  c->x = a.take<float>(static_cast<size_t>(na) * fd);
+  c->ain = a.take<float>(static_cast<size_t>(na) * m.act_dim);
+  c->rin = a.take<float>(na);
+  c->ex = a.take<uint8_t>(na);
+  const bool needs_concat = m.encoder == DTPPO_ENCODER_MLP || m.encoder == DTPPO_ENCODER_NO_SPATIAL;
+  c->concat = a.take<float>(needs_concat ? concat_dim(m) : 0u);
+  const bool attn = has_spatial(m) || has_temporal_transformer(m);
+  const size_t T = c->T;
+  c->X = a.take<float>(T * c->W);
+  c->Y = a.take<float>(T * c->W);
+  c->Q = a.take<float>(attn ? T * c->inner : 0u);
+  c->K = a.take<float>(attn ? T * c->inner : 0u);
+  c->V = a.take<float>(attn ? T * c->inner : 0u);
+  c->O = a.take<float>(attn ? T * c->inner : 0u);
+  c->H = a.take<float>(attn ? T * c->hid : 0u);
+  c->P = a.take<float>(T);
+  c->mask = a.take<uint8_t>(T);
+  c->h = a.take<float>(max_u(m.d_model, 1u));
+  c->y = a.take<float>(dt);
+  c->z = a.take<float>(dt);
+  c->g = a.take<float>(dt);
+  c->tmp3 = a.take<float>(3u * dt);
+  c->tmp3b = a.take<float>(3u * dt);
+  c->ah = a.take<float>(max_u(m.head_hidden, m.d_model));
+  return (a.off + (DTPPO_RT_ARENA_ALIGN - 1)) & ~static_cast<size_t>(DTPPO_RT_ARENA_ALIGN - 1);
+}
+
+size_t arena_bytes(const ModelConfig& cfg) {
+  return layout(nullptr, cfg, nullptr);
+}
+
+bool bind(Core* c, const formats::BlobView& blob) {
+  const ModelConfig& m = c->cfg;
+  bool ok = true;
+  auto get = [&](const char* name) {
+    const float* p = blob.find_f32(name);
+    ok = ok && p != nullptr;
+    return p;
+  };
+  auto get_blk = [&](const char* prefix, uint32_t j, Block* B) {
+    formats::TensorSpec s{};
+    auto name = [&](const char* suffix) {
+      formats::detail::NameBuf nb(s);
+      nb.str(prefix).str("blk").num(j).str(".").str(suffix);
+      return get(s.name);
+    };
+    B->ln1g = name("ln1.g");
+    B->ln1b = name("ln1.b");
+    B->wq = name("attn.wq");
+    B->bq = name("attn.bq");
+    B->wk = name("attn.wk");
+    B->bk = name("attn.bk");
+    B->wv = name("attn.wv");
+    B->bv = name("attn.bv");
+    B->wo = name("attn.wo");
+    B->bo = name("attn.bo");
+    B->ln2g = name("ln2.g");
+    B->ln2b = name("ln2.b");
+    B->w1 = name("mlp.w1");
+    B->b1 = name("mlp.b1");
+    B->w2 = name("mlp.w2");
+    B->b2 = name("mlp.b2");
+  };
+  c->mean = get("norm.mean");
+  c->var = get("norm.var");
+  if (has_spatial(m)) {
+    c->sp_dec = get("sp.dec");
+    c->sp_in_o_w = get("sp.in_o.w");
+    c->sp_in_o_b = get("sp.in_o.b");
+    c->sp_in_a_w = get("sp.in_a.w");
+    c->sp_in_a_b = get("sp.in_a.b");
+    c->sp_in_r_w = get("sp.in_r.w");
+    c->sp_in_r_b = get("sp.in_r.b");
+    c->sp_exists = get("sp.exists");
+    c->sp_pos = get("sp.pos");
+    for (uint32_t j = 0; j < m.n_spatial_layers; ++j) get_blk("sp.", j, &c->sp_blk[j]);
+    c->sp_lnf_g = get("sp.lnf.g");
+    c->sp_lnf_b = get("sp.lnf.b");
+  } else if (m.encoder == DTPPO_ENCODER_NO_SPATIAL) {
+    c->ns_w = get("ns.in.w");
+    c->ns_b = get("ns.in.b");
+  } else {
+    c->mlp_w1 = get("mlp_enc.w1");
+    c->mlp_b1 = get("mlp_enc.b1");
+    c->mlp_w2 = get("mlp_enc.w2");
+    c->mlp_b2 = get("mlp_enc.b2");
+  }
+  if (has_temporal_transformer(m)) {
+    c->tp_in_w = get("tp.in.w");
+    c->tp_in_b = get("tp.in.b");
+    c->tp_pos = get("tp.pos");
+    for (uint32_t j = 0; j < m.n_temporal_layers; ++j) get_blk("tp.", j, &c->tp_blk[j]);
+    c->tp_lnf_g = get("tp.lnf.g");
+    c->tp_lnf_b = get("tp.lnf.b");
+  } else if (m.encoder == DTPPO_ENCODER_GRU_TEMPORAL) {
+    c->gru_w_ih = get("gru.w_ih");
+    c->gru_b_ih = get("gru.b_ih");
+    c->gru_w_hh = get("gru.w_hh");
+    c->gru_b_hh = get("gru.b_hh");
+  }
+  if (m.residual != 0u) {
+    c->res_w = get("res.w");
+    c->res_b = get("res.b");
+  }
+  c->act_w1 = get("actor.w1");
+  c->act_b1 = get("actor.b1");
+  c->act_w2 = get("actor.w2");
+  c->act_b2 = get("actor.b2");
+  if (!ok) return false;
+  for (uint32_t i = 0; i < feat_dim(m); ++i) c->inv_std[i] = 1.0f / __builtin_sqrtf(c->var[i] + 1e-8f);
+  c->attn_scale = m.head_dim != 0u ? 1.0f / __builtin_sqrtf(static_cast<float>(m.head_dim)) : 0.0f;
+  return true;
+}
+
+void reset(Core* c) {
+  c->steps = 0;
+  c->slot = 0;
+  c->filled = 0;
+  const size_t ring = static_cast<size_t>(c->ring_w) * c->cfg.window;
+  for (size_t i = 0; i < ring; ++i) c->ring[i] = 0.0f;
+  if (causal(c->cfg)) {
+    const size_t kv = static_cast<size_t>(c->cfg.n_temporal_layers) * 2u * c->cfg.window * c->inner;
+    for (size_t i = 0; i < kv; ++i) c->kv[i] = 0.0f;
+  }
+}
+
+void step(Core* cp, const dtppo_rt_agent* self, const dtppo_rt_agent* nb, uint32_t n_nb, float* action) {
+  Core& c = *cp;
+  const ModelConfig& m = c.cfg;
+  const uint32_t L = m.window, dt = m.d_temporal, ld = c.W;
+  gather_inputs(c, self, nb, n_nb);
+
+  // Encoder: y (d').
+  if (m.encoder == DTPPO_ENCODER_MLP) {
+    build_concat(c);
+    linear(c.mlp_w1, c.mlp_b1, c.concat, 0, c.ah, 0, 1, m.d_model, concat_dim(m));
+    for (uint32_t i = 0; i < m.d_model; ++i) c.ah[i] = gelu(c.ah[i]);
+    linear(c.mlp_w2, c.mlp_b2, c.ah, 0, c.y, 0, 1, dt, m.d_model);
+  } else {
+    if (m.encoder == DTPPO_ENCODER_NO_SPATIAL) {
+      build_concat(c);
+      linear(c.ns_w, c.ns_b, c.concat, 0, c.h, 0, 1, m.d_model, concat_dim(m));
+    } else {
+      spatial(c);
+    }
+    if (m.encoder == DTPPO_ENCODER_GRU_TEMPORAL) {
+      linear(c.gru_w_ih, c.gru_b_ih, c.h, 0, c.ring + c.slot * c.ring_w, 0, 1, 3 * dt, m.d_model);
+      const uint32_t n = c.filled < L ? c.filled + 1u : L;
+      for (uint32_t i = 0; i < dt; ++i) c.g[i] = 0.0f;
+      for (uint32_t i = 0; i < n; ++i) {
+        const uint32_t s = (c.slot + L - (n - 1u - i)) % L;
+        const float* gi = c.ring + s * c.ring_w;
+        linear(c.gru_w_hh, c.gru_b_hh, c.g, 0, c.tmp3, 0, 1, 3 * dt, dt);
+        for (uint32_t k = 0; k < dt; ++k) {
+          const float r = sigmoid(gi[k] + c.tmp3[k]);
+          const float zg = sigmoid(gi[dt + k] + c.tmp3[dt + k]);
+          const float nn = tanh_f(gi[2 * dt + k] + r * c.tmp3[2 * dt + k]);
+          c.g[k] = (1.0f - zg) * nn + zg * c.g[k];
+        }
+      }
+      for (uint32_t i = 0; i < dt; ++i) c.y[i] = c.g[i];
+    } else if (causal(m)) {
+      float* X = c.X;
+      linear(c.tp_in_w, c.tp_in_b, c.h, 0, X, 0, 1, dt, m.d_model);
+      for (uint32_t i = 0; i < dt; ++i) X[i] += c.tp_pos[c.slot * dt + i];
+      for (uint32_t j = 0; j < m.n_temporal_layers; ++j) block_causal(c, c.tp_blk[j], j, X);
+      layernorm(X, c.tp_lnf_g, c.tp_lnf_b, c.y, dt);
+    } else {
+      linear(c.tp_in_w, c.tp_in_b, c.h, 0, c.ring + c.slot * c.ring_w, 0, 1, dt, m.d_model);
+      const uint32_t n = c.filled < L ? c.filled + 1u : L;
+      float* X = c.X;
+      for (uint32_t i = 0; i < n; ++i) {
+        const uint32_t s = (c.slot + L - (n - 1u - i)) % L;
+        const float* u = c.ring + s * c.ring_w;
+        const float* p = c.tp_pos + (L - n + i) * dt;
+        for (uint32_t k = 0; k < dt; ++k) X[i * ld + k] = u[k] + p[k];
+      }
+      for (uint32_t j = 0; j < m.n_temporal_layers; ++j) {
+        const bool last = j + 1 == m.n_temporal_layers;
+        block(c, c.tp_blk[j], X, n, dt, nullptr, last ? n - 1u : 0u, n);
+      }
+      layernorm(X + (n - 1u) * ld, c.tp_lnf_g, c.tp_lnf_b, c.y, dt);
+    }
+  }
+
+  // Residual link and actor.
+  if (m.residual != 0u) {
+    linear(c.res_w, c.res_b, c.x, 0, c.z, 0, 1, dt, m.obs_dim);
+    for (uint32_t i = 0; i < dt; ++i) c.z[i] += c.y[i];
+  } else {
+    for (uint32_t i = 0; i < dt; ++i) c.z[i] = c.y[i];
+  }
+  linear(c.act_w1, c.act_b1, c.z, 0, c.ah, 0, 1, m.head_hidden, dt);
+  for (uint32_t i = 0; i < m.head_hidden; ++i) c.ah[i] = tanh_f(c.ah[i]);
+  float mu[DTPPO_RT_ACT_DIM];
+  linear(c.act_w2, c.act_b2, c.ah, 0, mu, 0, 1, DTPPO_RT_ACT_DIM, m.head_hidden);
+  const float lim = c.bundle.action_clip;
+  for (uint32_t i = 0; i < DTPPO_RT_ACT_DIM; ++i)
+    action[i] = mu[i] > lim ? lim : (mu[i] < -lim ? -lim : mu[i]);
+
+  if (L != 0u) {
+    c.slot = c.slot + 1u == L ? 0u : c.slot + 1u;
+    if (c.filled < L) ++c.filled;
+  }
+  if (c.steps != 0xFFFFFFFFu) ++c.steps;
+}
+
+}  // namespace dtppo::rt
