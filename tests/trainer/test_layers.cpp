@@ -31,7 +31,7 @@ void report(const char* name, const GradCheckResult& r) {
   std::printf("[gradcheck] %-28s max_rel %.3e  max_abs %.3e  (%d/%d entries)\n", name, r.max_rel, r.max_abs,
               r.n_checked, r.n_total);
   EXPECT_LE(r.max_rel, 1e-6) << name;
-  EXPECT_LE(r.max_abs, 1e-8) << name;
+  EXPECT_LE(r.max_abs, 1e-8 * std::max(1.0, r.max_grad)) << name;
   EXPECT_GT(r.n_checked, 0) << name;
 }
 

@@ -1,0 +1,199 @@
+// Whole-model tests: gradient checks of every variant and mask (double), float32 vs double forward,
+// window/causal semantics (sharing of spatial embeddings, causality, episode boundaries).
+#include <gtest/gtest.h>
+
+#include <cstdio>
+
+#include "gradcheck.h"
+#include "model_test_util.h"
+
+using namespace dtppo::trainer;
+using namespace dtppo::trainer::test;
+
+namespace {
+
+std::vector<ModelConfig> all_variants() {
+  using E = Encoder;
+  using M = TemporalMode;
+  return {tiny_config(E::DualT, M::Window, true),     tiny_config(E::DualT, M::Causal, true),
+          tiny_config(E::DualT, M::Window, false),    tiny_config(E::DualT, M::Causal, false),
+          tiny_config(E::NoSpatial, M::Window, true), tiny_config(E::NoSpatial, M::Causal, true),
+          tiny_config(E::GruTemporal, M::Window, true), tiny_config(E::GruTemporal, M::Window, false),
+          tiny_config(E::Mlp, M::Window, true),       tiny_config(E::Mlp, M::Window, false)};
+}
+
+SyntheticBatchSpec tiny_spec() {
+  SyntheticBatchSpec s;
+  s.n_segments = 2;
+  s.seg_len = 10;
+  s.n_context = 2;
+  s.first_ep_step = 5;    // segment 0 starts mid-episode
+  s.episode_restart = 6;  // segment 1 has an episode start at its step 6
+  s.p_absent = 0.35;
+  return s;
+}
+
+}  // namespace
+
+TEST(ModelGrad, AllVariantsMatchFiniteDifferences) {
+  for (const ModelConfig& c : all_variants()) {
+    Model<double> m(c);
+    randomize(m, 7);
+    const Batch<double> b = synthetic_batch<double>(c, tiny_spec(), 11);
+    Workspace<double> ws(1);
+    Outputs<double> o;
+    m.forward(b, ws, o);
+    ASSERT_GT(o.n_pairs(), 0);
+    const TestLoss tl(o, c.act_dim, 5);
+    m.zero_grad();
+    m.backward(b, ws, tl.grads(o, m.log_std(), c.act_dim));
+    std::vector<char> skip(m.params.size(), 1);
+    for (const auto& e : m.table().entries())
+      for (std::size_t i = 0; i < e.size; ++i) skip[e.offset + i] = 0;
+    auto loss = [&] {
+      Outputs<double> oo;
+      m.forward(b, ws, oo);
+      return tl.value(oo, m.log_std(), c.act_dim);
+    };
+    const GradCheckResult r = gradcheck(m.params, m.grads, loss, 1e-4, 1e-4, &skip);
+    std::printf("[gradcheck] model %-24s max_rel %.3e  max_abs %.3e  max|g| %.2e (%d/%d params)\n", variant_name(c).c_str(),
+                r.max_rel, r.max_abs, r.max_grad, r.n_checked, r.n_total);
+    EXPECT_LE(r.max_rel, 1e-6) << variant_name(c);
+    EXPECT_LE(r.max_abs, 1e-8 * std::max(1.0, r.max_grad)) << variant_name(c);
+    // Every tensor of the variant gets a gradient somewhere (no dead path).
+    for (const auto& e : m.table().entries()) {
+      double s = 0;
+      for (std::size_t i = 0; i < e.size; ++i) s += std::fabs(m.grads[e.offset + i]);
+      EXPECT_GT(s, 0.0) << variant_name(c) << " tensor " << e.name << " has zero gradient";
+    }
+  }
+}
+
+TEST(ModelFloat, Float32ForwardMatchesDouble) {
+  for (ModelConfig c : all_variants()) {
+    Model<double> md(c);
+    randomize(md, 3, 0.1);
+    Model<float> mf = md.cast<float>();
+    SyntheticBatchSpec s = tiny_spec();
+    const Batch<double> bd = synthetic_batch<double>(c, s, 4);
+    const Batch<float> bf = bd.cast<float>();
+    Workspace<double> wd;
+    Workspace<float> wf;
+    Outputs<double> od;
+    Outputs<float> of;
+    md.forward(bd, wd, od);
+    mf.forward(bf, wf, of);
+    double err = 0;
+    for (std::size_t i = 0; i < od.mu.size(); ++i) err = std::max(err, std::fabs(od.mu[i] - of.mu[i]));
+    for (std::size_t i = 0; i < od.value.size(); ++i) err = std::max(err, std::fabs(od.value[i] - of.value[i]));
+    for (std::size_t i = 0; i < od.pred.size(); ++i) err = std::max(err, std::fabs(od.pred[i] - of.pred[i]));
+    std::printf("[f32 vs f64] model %-24s max abs diff %.3e\n", variant_name(c).c_str(), err);
+    EXPECT_LE(err, 1e-4) << variant_name(c);
+  }
+}
+
+// Paper-size model in float vs double (the 1e-4 claim at the real width).
+TEST(ModelFloat, PaperPresetFloat32MatchesDouble) {
+  ModelConfig c = model_preset("paper");
+  Model<double> md(c);
+  md.init(5);
+  Model<float> mf = md.cast<float>();
+  SyntheticBatchSpec s;
+  s.n_segments = 1; s.seg_len = 24; s.n_context = 19; s.first_ep_step = 30; s.episode_restart = -1;
+  const Batch<double> bd = synthetic_batch<double>(c, s, 6);
+  Workspace<double> wd;
+  Workspace<float> wf;
+  Outputs<double> od;
+  Outputs<float> of;
+  md.forward(bd, wd, od);
+  mf.forward(bd.cast<float>(), wf, of);
+  double err = 0;
+  for (std::size_t i = 0; i < od.mu.size(); ++i) err = std::max(err, std::fabs(od.mu[i] - of.mu[i]));
+  for (std::size_t i = 0; i < od.value.size(); ++i) err = std::max(err, std::fabs(od.value[i] - of.value[i]));
+  for (std::size_t i = 0; i < od.y.size(); ++i) err = std::max(err, std::fabs(od.y[i] - of.y[i]) * 1e-1);
+  std::printf("[f32 vs f64] paper preset: max abs diff (mu, value; y/10) %.3e\n", err);
+  EXPECT_LE(err, 1e-4);
+}
+
+namespace {
+// The outputs of sample `i` of batch b, recomputed from a batch that holds only steps [lo, t] of its segment.
+Outputs<double> sub_batch_outputs(const Model<double>& m, const Batch<double>& b, int lo, int t) {
+  const ModelConfig& c = m.config();
+  const int na = c.n_agents(), F = c.feat_dim(), A = c.act_dim;
+  Batch<double> s;
+  s.n_steps = t - lo + 1;
+  s.seg_offsets = {0, s.n_steps};
+  s.feat.assign(b.feat.begin() + std::size_t(lo) * na * F, b.feat.begin() + std::size_t(t + 1) * na * F);
+  s.act_prev.assign(b.act_prev.begin() + std::size_t(lo) * na * A, b.act_prev.begin() + std::size_t(t + 1) * na * A);
+  s.rew_prev.assign(b.rew_prev.begin() + std::size_t(lo) * na, b.rew_prev.begin() + std::size_t(t + 1) * na);
+  s.exists.assign(b.exists.begin() + std::size_t(lo) * na, b.exists.begin() + std::size_t(t + 1) * na);
+  s.ep_step.assign(b.ep_step.begin() + lo, b.ep_step.begin() + t + 1);
+  s.samples = {s.n_steps - 1};
+  Workspace<double> ws;
+  Outputs<double> o;
+  m.forward(s, ws, o);
+  return o;
+}
+double max_diff(const double* a, const double* b, int n) {
+  double e = 0;
+  for (int i = 0; i < n; ++i) e = std::max(e, std::fabs(a[i] - b[i]));
+  return e;
+}
+}  // namespace
+
+// Window mode: the batched forward (spatial embeddings shared by every window) gives each sample exactly
+// what a forward over its own window alone gives; causal mode: each output only depends on the past
+// (truncating the segment after t changes nothing), and with enough burn-in the oldest context is irrelevant.
+TEST(ModelSemantics, SharedSpatialEmbeddingsAndCausality) {
+  for (ModelConfig c : all_variants()) {
+    Model<double> m(c);
+    randomize(m, 9);
+    SyntheticBatchSpec s = tiny_spec();
+    s.seg_len = 14;
+    const Batch<double> b = synthetic_batch<double>(c, s, 21);
+    Workspace<double> ws;
+    Outputs<double> o;
+    m.forward(b, ws, o);
+    const int L = c.window;
+    double e_window = 0, e_prefix = 0;
+    for (int i = 0; i < b.n_samples(); ++i) {
+      const int t = b.samples[i];
+      int seg0 = 0;
+      for (std::size_t g = 0; g + 1 < b.seg_offsets.size(); ++g)
+        if (t >= b.seg_offsets[g]) seg0 = b.seg_offsets[g];
+      // Causal: everything from the segment start; others: only the window.
+      const bool causal = c.temporal_mode == TemporalMode::Causal && c.has_temporal_transformer();
+      const int lo = causal ? seg0 : std::max(seg0, t - L + 1);
+      const Outputs<double> so = sub_batch_outputs(m, b, lo, t);
+      e_window = std::max(e_window, max_diff(so.mu.data(), o.mu.data() + i * c.act_dim, c.act_dim));
+      e_window = std::max(e_window, max_diff(so.value.data(), o.value.data() + i, 1));
+      e_window = std::max(e_window, max_diff(so.y.data(), o.y.data() + i * c.d_temporal, c.d_temporal));
+      // Extra history before the window (window mode) must not matter either.
+      if (!causal && lo > seg0) {
+        const Outputs<double> po = sub_batch_outputs(m, b, std::max(seg0, lo - 3), t);
+        e_prefix = std::max(e_prefix, max_diff(po.mu.data(), o.mu.data() + i * c.act_dim, c.act_dim));
+      }
+    }
+    EXPECT_LE(e_window, 1e-12) << variant_name(c);
+    EXPECT_LE(e_prefix, 1e-12) << variant_name(c);
+  }
+}
+
+// Causal mode, receptive field: with a burn-in of n_temporal_layers*(L-1) steps the output equals the one
+// computed from the episode start; with less it differs (the documented truncation).
+TEST(ModelSemantics, CausalBurnIn) {
+  ModelConfig c = tiny_config(Encoder::DualT, TemporalMode::Causal, true);
+  Model<double> m(c);
+  randomize(m, 13);
+  SyntheticBatchSpec s;
+  s.n_segments = 1; s.seg_len = 20; s.n_context = 0; s.first_ep_step = 0; s.episode_restart = -1;
+  const Batch<double> b = synthetic_batch<double>(c, s, 17);
+  Workspace<double> ws;
+  Outputs<double> full;
+  m.forward(b, ws, full);
+  const int t = 19, rf = c.n_temporal_layers * (c.window - 1);
+  const Outputs<double> exact = sub_batch_outputs(m, b, t - rf, t);
+  const Outputs<double> short_ = sub_batch_outputs(m, b, t - rf + 1, t);
+  EXPECT_LE(max_diff(exact.mu.data(), full.mu.data() + t * c.act_dim, c.act_dim), 1e-12);
+  EXPECT_GT(max_diff(short_.y.data(), full.y.data() + t * c.d_temporal, c.d_temporal), 1e-9);
+}
