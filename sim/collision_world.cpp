@@ -103,12 +103,15 @@ int CollisionWorld::obstacle_contacts(const Eigen::Vector3d& c, double r, Contac
     bool QueryCallback(int32 id) {
       const Obstacle& o = *static_cast<const Obstacle*>(tree->GetUserData(id));
       if (!z_overlap(o, s.c[2] - s.r, s.c[2] + s.r)) return true;
-      ccd_real_t depth;
-      ccd_vec3_t dir, pos;
-      if (ccdMPRPenetration(&o, &s, &ccd, &depth, &dir, &pos) == 0 && depth > 0 && n < max) {
-        out[n].depth = depth;
-        out[n].normal = {ccdVec3X(&dir), ccdVec3Y(&dir), ccdVec3Z(&dir)};
-        ++n;
+      // libccd MPR decides whether they touch; the depth and normal come from
+      // the exact closest point (MPR's depth is along the centre line, cm off here).
+      if (n < max && ccdMPRIntersect(&o, &s, &ccd)) {
+        const double depth = s.r - signed_distance(o, s.c);
+        if (depth > 0) {
+          out[n].depth = depth;
+          out[n].normal = surface_normal(o, s.c);
+          ++n;
+        }
       }
       return true;
     }

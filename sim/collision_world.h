@@ -1,6 +1,6 @@
 // The static obstacles of one map for collision and sensing queries: a Box2D
 // b2DynamicTree over the obstacles' xy footprints (broad phase and ray casts),
-// libccd MPR (narrow phase, penetration depth and normal) and the arena box.
+// libccd MPR (narrow phase), exact closest-point depth and normal, and the arena box.
 // Built once per map; every query is const and allocation-free.
 #pragma once
 

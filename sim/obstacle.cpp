@@ -49,6 +49,38 @@ double signed_distance(const Obstacle& o, const Eigen::Vector3d& p) {
   return 0;
 }
 
+Eigen::Vector3d surface_normal(const Obstacle& o, const Eigen::Vector3d& p) {
+  const Eigen::Vector3d q = p - o.center;
+  switch (o.kind) {
+    case ShapeKind::Box: {
+      const Eigen::Vector3d e = q.cwiseAbs() - o.half;
+      if (e.maxCoeff() > 0) {  // outside: from the closest point
+        const Eigen::Vector3d c = q.cwiseMax(-o.half).cwiseMin(o.half);
+        return (q - c).normalized();
+      }
+      int axis = 0;  // inside: the nearest face
+      e.maxCoeff(&axis);
+      return Eigen::Vector3d::Unit(axis) * (q[axis] >= 0 ? 1.0 : -1.0);
+    }
+    case ShapeKind::Cylinder: {
+      const double rho = std::sqrt(q[0] * q[0] + q[1] * q[1]);
+      const Eigen::Vector3d radial =
+          rho > 0 ? Eigen::Vector3d(q[0] / rho, q[1] / rho, 0) : Eigen::Vector3d::UnitX();
+      const double er = rho - o.half[0], ez = std::fabs(q[2]) - o.half[2];
+      const Eigen::Vector3d up(0, 0, q[2] >= 0 ? 1.0 : -1.0);
+      if (er > 0 && ez > 0) return (er * radial + ez * up).normalized();
+      if (er > 0) return radial;
+      if (ez > 0) return up;
+      return er > ez ? radial : up;
+    }
+    case ShapeKind::Sphere: {
+      const double n = q.norm();
+      return n > 0 ? Eigen::Vector3d(q / n) : Eigen::Vector3d::UnitZ();
+    }
+  }
+  return Eigen::Vector3d::UnitZ();
+}
+
 double ray_hit(const Obstacle& o, const Eigen::Vector3d& p, const Eigen::Vector3d& d, double t_max) {
   const Eigen::Vector3d q = p - o.center;
   double t0 = 0, t1 = t_max;
