@@ -100,9 +100,12 @@ int dtppo_rt_step(dtppo_rt_ctx* ctx, const dtppo_rt_agent* self, const dtppo_rt_
   Core* core = c->core;
   if (n_neighbors > core->cfg.n_neighbors) return DTPPO_RT_E_NEIGHBORS;
   if (n_neighbors > 0 && neighbors == nullptr) return DTPPO_RT_E_NULL;
+  bool has_obs = self->obs != nullptr;
+  for (uint32_t k = 0; k < n_neighbors; ++k) has_obs = has_obs && neighbors[k].obs != nullptr;
+  if (!has_obs) return DTPPO_RT_E_NULL;
   bool ok = agent_finite(*self, core->cfg.obs_dim);
   for (uint32_t k = 0; k < n_neighbors; ++k) ok = ok && agent_finite(neighbors[k], core->cfg.obs_dim);
-  if (!ok) return self->obs == nullptr ? DTPPO_RT_E_NULL : DTPPO_RT_E_NONFINITE;
+  if (!ok) return DTPPO_RT_E_NONFINITE;
   float out[DTPPO_RT_ACT_DIM];
   dtppo::rt::step(core, self, neighbors, n_neighbors, out);
   for (uint32_t i = 0; i < DTPPO_RT_ACT_DIM; ++i) action[i] = out[i];

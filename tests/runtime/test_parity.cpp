@@ -17,6 +17,10 @@ struct Case {
   formats::ModelConfig cfg;
 };
 
+// Actions strictly inside (-1, 1) seen by the parity runs: a parity test of
+// clipped values only would prove nothing.
+std::uint64_t g_unclipped = 0, g_actions = 0;
+
 double run_parity(const formats::ModelConfig& cfg, std::uint32_t steps, std::uint32_t n_present,
                   std::uint32_t seed, const std::vector<std::uint32_t>* check_steps = nullptr) {
   const auto w = reference::random_weights(cfg, seed);
@@ -38,6 +42,8 @@ double run_parity(const formats::ModelConfig& cfg, std::uint32_t steps, std::uin
     for (int i = 0; i < 4; ++i) {
       const double expect = std::min(1.0, std::max(-1.0, mu[i]));
       max_err = std::max(max_err, std::fabs(expect - static_cast<double>(a[i])));
+      g_unclipped += std::fabs(mu[i]) < 0.999 ? 1u : 0u;
+      ++g_actions;
     }
   }
   return max_err;
@@ -63,6 +69,9 @@ TEST(Parity, EveryVariantWithinOneEMinus5) {
       EXPECT_LE(err, 1e-5) << c.name << " with " << present << " neighbours";
     }
   }
+  std::printf("unclipped actions: %llu of %llu\n", static_cast<unsigned long long>(g_unclipped),
+              static_cast<unsigned long long>(g_actions));
+  EXPECT_GT(g_unclipped * 2, g_actions);
 }
 
 // The KV cache: the runtime computes one token per step from its per-layer

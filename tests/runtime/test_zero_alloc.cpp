@@ -1,0 +1,115 @@
+// The runtime never allocates: this test binary replaces malloc/new with
+// versions that abort while armed, then runs thousands of steps of every
+// variant (init, reset and step are all inside the armed region).
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <new>
+
+#include "rt_test_util.h"
+
+namespace {
+bool g_armed = false;  // test-only global: the allocation trap
+[[noreturn]] void trap(const char* what) {
+  std::fprintf(stderr, "zero-alloc: %s called while armed\n", what);
+  std::abort();
+}
+}  // namespace
+
+extern "C" void* __libc_malloc(std::size_t);
+extern "C" void __libc_free(void*);
+extern "C" void* __libc_calloc(std::size_t, std::size_t);
+extern "C" void* __libc_realloc(void*, std::size_t);
+extern "C" void* malloc(std::size_t n) {
+  if (g_armed) trap("malloc");
+  return __libc_malloc(n);
+}
+extern "C" void* calloc(std::size_t a, std::size_t b) {
+  if (g_armed) trap("calloc");
+  return __libc_calloc(a, b);
+}
+extern "C" void* realloc(void* p, std::size_t n) {
+  if (g_armed) trap("realloc");
+  return __libc_realloc(p, n);
+}
+extern "C" void free(void* p) {
+  if (g_armed && p != nullptr) trap("free");
+  __libc_free(p);
+}
+void* operator new(std::size_t n) {
+  if (g_armed) trap("operator new");
+  void* p = __libc_malloc(n == 0 ? 1 : n);
+  if (p == nullptr) throw std::bad_alloc();
+  return p;
+}
+void* operator new[](std::size_t n) {
+  return operator new(n);
+}
+void operator delete(void* p) noexcept {
+  if (g_armed && p != nullptr) trap("operator delete");
+  __libc_free(p);
+}
+void operator delete[](void* p) noexcept {
+  operator delete(p);
+}
+void operator delete(void* p, std::size_t) noexcept {
+  operator delete(p);
+}
+void operator delete[](void* p, std::size_t) noexcept {
+  operator delete(p);
+}
+
+namespace dtppo::test {
+namespace {
+
+TEST(ZeroAlloc, TheTrapFires) {
+  EXPECT_DEATH(
+      {
+        g_armed = true;
+        volatile void* p = std::malloc(16);
+        (void)p;
+      },
+      "malloc called while armed");
+}
+
+TEST(ZeroAlloc, ThousandsOfStepsOfEveryVariant) {
+  const std::uint32_t encs[][2] = {{DTPPO_ENCODER_DUAL_T, DTPPO_TEMPORAL_WINDOW},
+                                   {DTPPO_ENCODER_DUAL_T, DTPPO_TEMPORAL_CAUSAL},
+                                   {DTPPO_ENCODER_MLP, DTPPO_TEMPORAL_WINDOW},
+                                   {DTPPO_ENCODER_NO_SPATIAL, DTPPO_TEMPORAL_CAUSAL},
+                                   {DTPPO_ENCODER_GRU_TEMPORAL, DTPPO_TEMPORAL_WINDOW}};
+  for (const auto& e : encs) {
+    formats::ModelConfig cfg{};
+    formats::config_preset("mcu", &cfg);
+    cfg.encoder = e[0];
+    cfg.temporal_mode = e[1];
+    const auto w = reference::random_weights(cfg, 4);
+    const auto blob = make_blob(cfg, w);
+    const std::size_t need = dtppo_rt_arena_bytes_for_config(&cfg);
+    std::vector<std::uint8_t> storage(need + 16);
+    std::uint8_t* arena =
+        storage.data() + ((16u - (reinterpret_cast<std::uintptr_t>(storage.data()) & 15u)) & 15u);
+    const auto ep = reference::random_episode(cfg, 50, 3, 5);
+    std::vector<RtStep> steps;
+    for (const auto& s : ep) steps.push_back(to_rt(s));
+    const dtppo_rt_feed feed = default_feed(cfg);
+    dtppo_rt_ctx ctx;
+    float sum = 0;
+    g_armed = true;
+    int rc = dtppo_rt_init(&ctx, blob.data(), blob.size, arena, need, &feed);
+    for (int i = 0; i < 3000 && rc == DTPPO_RT_OK; ++i) {
+      if (i % 700 == 0) rc = dtppo_rt_reset(&ctx);
+      RtStep& s = steps[static_cast<std::size_t>(i) % steps.size()];
+      float a[4];
+      rc = dtppo_rt_step(&ctx, &s.agents[0], &s.agents[1], s.n_neighbors, a);
+      sum += a[0];
+    }
+    g_armed = false;
+    EXPECT_EQ(rc, DTPPO_RT_OK) << dtppo_rt_strerror(rc);
+    EXPECT_TRUE(sum == sum);
+  }
+}
+
+}  // namespace
+}  // namespace dtppo::test
