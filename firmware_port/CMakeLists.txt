@@ -1,4 +1,12 @@
-# firmware_port/: HAL contract, link protocol, flight app, targets.
+# firmware_port/: HAL contract, link protocol, flight app, targets (docs/FIRMWARE.md).
+
+# The port library: link protocol + flight app. Freestanding (no heap, no
+# exceptions, no RTTI, no iostream); the same flags on the host and on targets.
+add_library(dtppo_fw STATIC
+  src/crc32c.cpp src/cobs.cpp src/protocol.cpp src/link.cpp src/ned.cpp
+  src/flight_app.cpp src/test_policy.cpp)
+target_include_directories(dtppo_fw PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+dtppo_freestanding(dtppo_fw)
 
 # On bare-metal targets: a link probe that proves the runtime is freestanding.
 if(CMAKE_SYSTEM_NAME STREQUAL "Generic")
@@ -9,4 +17,27 @@ if(CMAKE_SYSTEM_NAME STREQUAL "Generic")
   # fail on _sbrk; if it needed new or exceptions, the nm check names them.
   target_link_options(runtime_link_probe PRIVATE -nostartfiles -Wl,--entry=dtppo_probe_entry)
   target_link_libraries(runtime_link_probe PRIVATE m c gcc)
+
+  add_subdirectory(targets/cortex_m)
+else()
+  # POSIX targets: the firmware as a process on a byte stream (host, aarch64
+  # Linux), and the host-side peer that speaks the protocol to any firmware.
+  add_executable(fw_host targets/host/main.cpp targets/host/posix_hal.cpp)
+  dtppo_warnings(fw_host)
+  target_link_libraries(fw_host PRIVATE dtppo_fw)
+
+  add_executable(fw_peer peer/fw_peer.cpp targets/host/posix_hal.cpp)
+  dtppo_warnings(fw_peer)
+  target_link_libraries(fw_peer PRIVATE dtppo_fw)
+  target_include_directories(fw_peer PRIVATE targets/host)
+endif()
+
+# libFuzzer target for the frame decoder (fuzz preset, clang).
+if(DTPPO_FUZZ)
+  add_executable(fuzz_frame_decoder fuzz/fuzz_frame_decoder.cpp)
+  dtppo_warnings(fuzz_frame_decoder)
+  target_link_libraries(fuzz_frame_decoder PRIVATE dtppo_fw)
+  target_compile_options(fuzz_frame_decoder PRIVATE -fsanitize=fuzzer,address,undefined)
+  target_link_options(fuzz_frame_decoder PRIVATE -fsanitize=fuzzer,address,undefined)
+  target_compile_options(dtppo_fw PRIVATE -fsanitize=fuzzer-no-link,address,undefined)
 endif()

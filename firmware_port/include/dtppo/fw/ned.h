@@ -1,0 +1,28 @@
+// The one ENU <-> NED boundary of firmware_port (PROTOCOL.md, "Frames and units").
+//
+// The link, the policy and the simulator use ENU world axes (x east, y north,
+// z up), like gym-pybullet-drones. PX4 uses NED (x north, y east, z down) for
+// vehicle_local_position and trajectory_setpoint. A PX4 port calls these
+// functions where uORB topics enter or leave the flight app, and nowhere else.
+#pragma once
+
+namespace dtppo::fw {
+
+struct Vec3f {
+  float x = 0, y = 0, z = 0;
+};
+
+// (east, north, up) -> (north, east, down) and back; the map is its own inverse.
+inline Vec3f ned_from_enu(Vec3f enu) {
+  return {enu.y, enu.x, -enu.z};
+}
+inline Vec3f enu_from_ned(Vec3f ned) {
+  return {ned.y, ned.x, -ned.z};
+}
+
+// A PX4 trajectory_setpoint velocity (m/s, NED) from a policy action, with the
+// VelocityAviary meaning of the action: direction a[0:3] (ENU, normalised; zero
+// if its norm is 0), speed speed_limit * |a[3]|.
+Vec3f px4_velocity_setpoint_ned(const float action[4], float speed_limit_mps);
+
+}  // namespace dtppo::fw
