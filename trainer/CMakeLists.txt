@@ -14,7 +14,9 @@ endfunction()
 add_library(dtppo_model
   model/model_config.cpp
   model/param_table.cpp
-  model/model.cpp)
+  model/model.cpp
+  model/optimizer.cpp
+  model/checkpoint.cpp)
 target_include_directories(dtppo_model PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(dtppo_model PUBLIC Eigen3::Eigen PRIVATE nlohmann_json::nlohmann_json)
+target_link_libraries(dtppo_model PUBLIC Eigen3::Eigen PRIVATE dtppo_safetensors nlohmann_json::nlohmann_json)
 dtppo_eigen_target(dtppo_model)

@@ -64,7 +64,7 @@ struct TestLoss {
   }
   OutputGrads<double> grads(const Outputs<double>& o, const double* log_std, int A) const {
     OutputGrads<double> d;
-    d.dmu = wmu; d.dvalue = wv; d.dpred = wp;
+    d.dmu.assign(wmu.begin(), wmu.end()); d.dvalue.assign(wv.begin(), wv.end()); d.dpred.assign(wp.begin(), wp.end());
     d.dlog_std.assign(A, 0.0);
     layers::gaussian_log_prob_backward(d.dmu.data(), d.dlog_std.data(), wl.data(), o.mu.data(), log_std, act.data(),
                                        static_cast<int>(wl.size()), A);

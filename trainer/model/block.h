@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "layers.h"
+#include "aligned.h"
 
 namespace dtppo::trainer {
 
@@ -29,14 +30,14 @@ struct BlockDims {
   int inner() const { return n_heads * head_dim; }
 };
 
-template <class T>
-inline void grow(std::vector<T>& v, std::size_t n) {
+template <class V>
+inline void grow(V& v, std::size_t n) {
   if (v.size() < n) v.resize(n);
 }
 
 template <class T>
 struct BlockCache {
-  std::vector<T> x, ln1, m1, r1, qkv, probs, ao, xm, ln2, m2, r2, hpre, hact;
+  AVec<T> x, ln1, m1, r1, qkv, probs, ao, xm, ln2, m2, r2, hpre, hact;
   void reserve(int n, const BlockDims& d, int maxk) {
     const std::size_t N = static_cast<std::size_t>(n);
     grow(x, N * d.w); grow(ln1, N * d.w); grow(m1, N); grow(r1, N);
@@ -48,7 +49,7 @@ struct BlockCache {
 
 template <class T>
 struct BlockScratch {
-  std::vector<T> dh, dln, dao, dqkv, dxm;
+  AVec<T> dh, dln, dao, dqkv, dxm;
   void reserve(int n, const BlockDims& d) {
     const std::size_t N = static_cast<std::size_t>(n);
     grow(dh, N * d.hid); grow(dln, N * d.w); grow(dao, N * d.inner()); grow(dqkv, N * 3 * d.inner());

@@ -47,17 +47,17 @@ struct WorkspaceImpl {
   // indices
   std::vector<int> seg_start, ep_lo;
   std::vector<int> sp_kbeg, sp_kend, tp_kbeg, tp_kend, tp_step, tp_pos, out_row, exists_idx;
-  std::vector<std::uint8_t> sp_keyok, gru_valid;
+  AVec<std::uint8_t> sp_keyok, gru_valid;
   int n_tp_rows = 0;
   // forward
-  std::vector<T> xn, to, ta, xsp_out, xdec, sp_m, sp_r, H, C;
+  AVec<T> xn, to, ta, xsp_out, xdec, sp_m, sp_r, H, C;
   std::vector<BlockCache<T>> sp_blk, tp_blk;
-  std::vector<T> G, xtp_out, yraw, tp_m, tp_r, Y, GI;
-  std::vector<T> g_all, gh_all, r_all, z_all, n_all;  // GRU per window slot [L, n_samples, ...]
-  std::vector<T> mlp_hpre, mlp_hact, S, Z, a_hpre, a_hact, c_hpre, c_hact, pin, p_hpre, p_hact;
+  AVec<T> G, xtp_out, yraw, tp_m, tp_r, Y, GI;
+  AVec<T> g_all, gh_all, r_all, z_all, n_all;  // GRU per window slot [L, n_samples, ...]
+  AVec<T> mlp_hpre, mlp_hact, S, Z, a_hpre, a_hact, c_hpre, c_hact, pin, p_hpre, p_hact;
   // backward
   BlockScratch<T> sp_scr, tp_scr;
-  std::vector<T> dZ, dY, dh, dpin, dxtp, dG, dH, dxsp, dxdec, dGI, dg, dgi, dgh, dyraw, dx0, dto, dta;
+  AVec<T> dZ, dY, dh, dpin, dxtp, dG, dH, dxsp, dxdec, dGI, dg, dgi, dgh, dyraw, dx0, dto, dta;
 };
 
 template <class T>

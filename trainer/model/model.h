@@ -26,6 +26,7 @@
 #include <vector>
 
 #include "model_config.h"
+#include "aligned.h"
 #include "param_table.h"
 
 namespace dtppo::trainer {
@@ -34,10 +35,10 @@ template <class T>
 struct Batch {
   int n_steps = 0;
   std::vector<int> seg_offsets;  // n_segments + 1 entries: 0, ..., n_steps (segment s = rows [off[s], off[s+1]))
-  std::vector<T> feat;           // [n_steps, n_agents, feat_dim] raw [o_k, p_k - p_i, v_k - v_i] (self: last 6 ignored)
-  std::vector<T> act_prev;       // [n_steps, n_agents, act_dim] a_{t-1} of each agent (0 at episode start / padding)
-  std::vector<T> rew_prev;       // [n_steps, n_agents] r_{t-1} (0 at episode start / padding)
-  std::vector<T> exists;         // [n_steps, n_agents] 1 present, 0 padding; exists[., 0] must be 1
+  AVec<T> feat;           // [n_steps, n_agents, feat_dim] raw [o_k, p_k - p_i, v_k - v_i] (self: last 6 ignored)
+  AVec<T> act_prev;       // [n_steps, n_agents, act_dim] a_{t-1} of each agent (0 at episode start / padding)
+  AVec<T> rew_prev;       // [n_steps, n_agents] r_{t-1} (0 at episode start / padding)
+  AVec<T> exists;         // [n_steps, n_agents] 1 present, 0 padding; exists[., 0] must be 1
   std::vector<int> ep_step;      // [n_steps] step index within the episode (0 = episode start)
   std::vector<int> samples;      // strictly increasing step indices that produce outputs
 
@@ -57,23 +58,23 @@ struct Batch {
 
 template <class T>
 struct Outputs {
-  std::vector<T> mu;           // [n_samples, act_dim] actor mean (unclipped)
-  std::vector<T> value;        // [n_samples]
-  std::vector<T> y;            // [n_samples, d_temporal] encoder output y_t
+  AVec<T> mu;           // [n_samples, act_dim] actor mean (unclipped)
+  AVec<T> value;        // [n_samples]
+  AVec<T> y;            // [n_samples, d_temporal] encoder output y_t
   std::vector<int> pair_prev;  // [n_pairs] sample index of step t-1
   std::vector<int> pair_cur;   // [n_pairs] sample index of step t
-  std::vector<T> pred;         // [n_pairs, d_temporal] predictor output for y_t
-  std::vector<T> pred_target;  // [n_pairs, d_temporal] y_t (a copy: the target is detached)
+  AVec<T> pred;         // [n_pairs, d_temporal] predictor output for y_t
+  AVec<T> pred_target;  // [n_pairs, d_temporal] y_t (a copy: the target is detached)
   int n_pairs() const { return static_cast<int>(pair_cur.size()); }
 };
 
 // Gradient of the scalar loss with respect to the outputs. Empty vectors mean zero.
 template <class T>
 struct OutputGrads {
-  std::vector<T> dmu;       // [n_samples, act_dim]
-  std::vector<T> dvalue;    // [n_samples]
-  std::vector<T> dpred;     // [n_pairs, d_temporal]
-  std::vector<T> dlog_std;  // [act_dim] (actor.log_std is used only by the loss: its gradient comes from here)
+  AVec<T> dmu;       // [n_samples, act_dim]
+  AVec<T> dvalue;    // [n_samples]
+  AVec<T> dpred;     // [n_pairs, d_temporal]
+  AVec<T> dlog_std;  // [act_dim] (actor.log_std is used only by the loss: its gradient comes from here)
 };
 
 template <class T>
@@ -104,10 +105,10 @@ class Model {
   const ModelConfig& config() const { return cfg_; }
   const ParamTable& table() const { return table_; }
 
-  std::vector<T> params;     // flat, table().total() entries
-  std::vector<T> grads;      // same layout
-  std::vector<T> norm_mean;  // [feat_dim] observation normaliser (not trained by the optimizer)
-  std::vector<T> norm_var;   // [feat_dim]
+  AVec<T> params;     // flat, table().total() entries
+  AVec<T> grads;      // same layout
+  AVec<T> norm_mean;  // [feat_dim] observation normaliser (not trained by the optimizer)
+  AVec<T> norm_var;   // [feat_dim]
 
   void init(std::uint64_t seed);  // CleanRL-style init; normaliser mean 0, var 1
   void zero_grad();
