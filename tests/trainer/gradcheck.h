@@ -20,7 +20,8 @@ struct GradCheckResult {
 
 // loss(theta) -> scalar. grad = analytic gradient at theta. Entries whose |g| + |fd| is below
 // rel_floor * max_j |g_j| are "numerically zero": they enter max_abs only.
-inline GradCheckResult gradcheck(std::vector<double>& theta, const std::vector<double>& grad,
+template <class Vec, class GVec>
+GradCheckResult gradcheck(Vec& theta, const GVec& grad,
                                  const std::function<double()>& loss, double h = 1e-4, double rel_floor = 1e-4,
                                  const std::vector<char>* skip = nullptr) {
   GradCheckResult r;
