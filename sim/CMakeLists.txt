@@ -9,3 +9,5 @@ target_include_directories(dtppo_sim PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(dtppo_sim PUBLIC Eigen3::Eigen Threads::Threads PRIVATE box2d::box2d PkgConfig::CCD)
 target_compile_options(dtppo_sim PRIVATE -ffp-contract=off)
 dtppo_warnings(dtppo_sim)
+
+dtppo_add_benchmark(NAME bench_sim SOURCES bench/bench_sim.cpp LIBS dtppo_sim)

@@ -1,0 +1,61 @@
+#include "sim_config.h"
+
+#include <stdexcept>
+
+#include "sim/map_presets.h"
+
+namespace dtppo::cli {
+
+sim::SimDef sim_def_from_config(const config::Config& cfg) {
+  sim::SimDef d = sim::DefaultSimDef();
+  d.flight.rates.physics_hz = static_cast<int>(cfg.get_int("sim.physics_hz"));
+  d.flight.rates.ctrl_hz = static_cast<int>(cfg.get_int("sim.ctrl_hz"));
+  d.flight.rates.decision_hz = static_cast<int>(cfg.get_int("sim.decision_hz"));
+  d.flight.speed_limit = cfg.get_double("sim.speed_limit");
+  d.sensing.horizontal_rays = static_cast<int>(cfg.get_int("sim.sensing.horizontal_rays"));
+  d.sensing.vertical_rays = cfg.get_bool("sim.sensing.vertical_rays");
+  d.sensing.ray_range = cfg.get_double("sim.sensing.ray_range");
+  d.sensing.neighbour_range = cfg.get_double("sim.sensing.neighbour_range");
+  d.reward.w_trans = cfg.get_double("sim.reward.w_trans");
+  d.reward.w_col = cfg.get_double("sim.reward.w_col");
+  d.reward.w_free = cfg.get_double("sim.reward.w_free");
+  d.reward.collision_penalty = cfg.get_double("sim.reward.collision_penalty");
+  d.reward.free_reward = cfg.get_double("sim.reward.free_reward");
+  d.reward.free_distance = cfg.get_double("sim.reward.free_distance");
+  d.reward.goal_radius = cfg.get_double("sim.reward.goal_radius");
+  d.episode.max_seconds = cfg.get_double("sim.episode.max_seconds");
+  const std::string& resp = cfg.get_string("sim.collision.response");
+  if (resp == "bounce")
+    d.episode.response = sim::CollisionResponse::Bounce;
+  else if (resp == "terminate")
+    d.episode.response = sim::CollisionResponse::Terminate;
+  else
+    throw std::invalid_argument("sim.collision.response must be 'bounce' or 'terminate', got '" + resp + "'");
+  sim::validate(d);
+  return d;
+}
+
+sim::MapDef map_base_from_config(const config::Config& cfg) {
+  sim::MapDef m = sim::DefaultMapDef();
+  const auto& size = cfg.get_doubles("sim.arena.size");
+  if (size.size() != 3) throw std::invalid_argument("sim.arena.size must have 3 values (x, y, z)");
+  m.arena.size_x = size[0];
+  m.arena.size_y = size[1];
+  m.arena.size_z = size[2];
+  const auto drones = cfg.get_int("sim.drones");
+  if (drones < 1 || drones > 100000)
+    throw std::invalid_argument("sim.drones must be >= 1, got " + std::to_string(drones));
+  m.drones = static_cast<int>(drones);
+  m.cell_size = cfg.get_double("sim.map.cell_size");
+  m.corridor = cfg.get_double("sim.map.corridor");
+  m.path_margin = cfg.get_double("sim.map.path_margin");
+  m.start_z_spacing = cfg.get_double("sim.map.start_z_spacing");
+  m.drone_radius = sim::DefaultCf2x().collision_radius;
+  return m;
+}
+
+sim::MapDef map_from_config(const config::Config& cfg, const std::string& name) {
+  return sim::preset_map(name, map_base_from_config(cfg));
+}
+
+}  // namespace dtppo::cli
