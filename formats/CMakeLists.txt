@@ -10,6 +10,12 @@ if(NOT DTPPO_TARGET_ONLY)
   add_library(dtppo_formats_host STATIC host/blob_writer.cpp)
   target_link_libraries(dtppo_formats_host PUBLIC dtppo_formats nlohmann_json::nlohmann_json)
   dtppo_warnings(dtppo_formats_host)
+
+  # The converter behind `dtppo convert` / `dtppo inspect` (needs the runtime for arena sizes).
+  add_library(dtppo_convert STATIC convert/convert.cpp)
+  target_include_directories(dtppo_convert PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/convert)
+  target_link_libraries(dtppo_convert PUBLIC dtppo_formats_host dtppo_safetensors dtppo_runtime)
+  dtppo_warnings(dtppo_convert)
 endif()
 
 if(DTPPO_FUZZ)

@@ -1,25 +1,85 @@
-// `dtppo convert`: turn a checkpoint into a runtime blob (f32 or fixed point) or a C array
+// `dtppo convert`: turn a checkpoint into a runtime blob (f32) or a C array for firmware
+#include <fstream>
 #include <iostream>
 #include <memory>
 
 #include "command.h"
+#include "convert.h"
+#include "dtppo/formats/host/blob_writer.h"
 
 namespace dtppo::cli {
 
+namespace {
+
+struct ConvertArgs {
+  std::string input, output, dtype = "f32", calib, emit = "blob", name = "dtppo_policy_blob";
+};
+
+std::string base_name(const std::string& p) {
+  const auto s = p.find_last_of('/');
+  return s == std::string::npos ? p : p.substr(s + 1);
+}
+
+int run_convert(const ConvertArgs& a) {
+  formats::Safetensors ck;
+  try {
+    ck = formats::read_safetensors(a.input);
+  } catch (const std::runtime_error& e) {
+    throw UsageError(e.what());
+  }
+  formats::ConvertOptions opt;
+  opt.dtype = a.dtype;
+  opt.calib_path = a.calib;
+  formats::ConvertResult r;
+  try {
+    r = formats::convert_checkpoint(ck, opt);
+  } catch (const std::runtime_error& e) {
+    throw UsageError(a.input + ": " + e.what());
+  }
+  if (a.emit == "blob") {
+    formats::write_file_atomic(a.output, r.blob.data(), r.blob.size());
+  } else {
+    std::string header = a.output;
+    const auto dot = header.find_last_of('.');
+    header =
+        (dot == std::string::npos || dot < header.find_last_of('/') + 1 ? header : header.substr(0, dot)) +
+        ".h";
+    const auto arr =
+        formats::emit_c_array(r.blob, a.name, base_name(header), formats::load_u32(r.blob.data() + 32));
+    formats::write_file_atomic(a.output, reinterpret_cast<const std::uint8_t*>(arr.source.data()),
+                               arr.source.size());
+    formats::write_file_atomic(header, reinterpret_cast<const std::uint8_t*>(arr.header.data()),
+                               arr.header.size());
+    std::cerr << "dtppo convert: wrote " << a.output << " and " << header << "\n";
+  }
+  std::cerr << "dtppo convert: " << a.output << ": " << r.blob.size() << " bytes, "
+            << formats::encoder_name(r.config.encoder) << "/"
+            << formats::temporal_mode_name(r.config.temporal_mode) << ", arena "
+            << formats::load_u32(r.blob.data() + 32) << " bytes";
+  if (!r.ignored.empty())
+    std::cerr << ", ignored " << r.ignored.size() << " checkpoint tensors (critic/pred/opt)";
+  std::cerr << "\n";
+  return kExitOk;
+}
+
+}  // namespace
+
 void add_convert_command(CLI::App& app, Runner& run) {
-  auto* cmd = app.add_subcommand("convert",
-                                 "turn a checkpoint into a runtime blob (f32 or fixed point) or a C array");
-  auto opts = std::make_shared<ConfigOptions>();  // outlives parsing: the runner reads it
-  add_config_options(cmd, *opts);
-  cmd->callback([&run, opts] {
-    run = [opts] {
-      bool printed = false;
-      load_config(*opts, &printed);
-      if (printed) return kExitOk;
-      std::cerr << "dtppo convert: not implemented yet (issue #4)\n";
-      return kExitFailure;
-    };
-  });
+  auto* cmd =
+      app.add_subcommand("convert", "turn a checkpoint into a runtime blob (f32) or a C array for firmware");
+  auto a = std::make_shared<ConvertArgs>();  // outlives parsing: the runner reads it
+  cmd->add_option("checkpoint", a->input, "trainer checkpoint (safetensors with \"model\" metadata)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  cmd->add_option("-o,--output", a->output, "output file: the blob, or the .c file with --emit c")
+      ->required();
+  cmd->add_option("--dtype", a->dtype, "numerics of the blob: f32 | fixed (fixed: not implemented yet)")
+      ->check(CLI::IsMember({"f32", "fixed"}));
+  cmd->add_option("--calib", a->calib, "recorded observations for fixed-point calibration (--dtype fixed)");
+  cmd->add_option("--emit", a->emit, "blob | c (an alignas(16) C array + header next to it)")
+      ->check(CLI::IsMember({"blob", "c"}));
+  cmd->add_option("--name", a->name, "C symbol of the array (--emit c)");
+  cmd->callback([&run, a] { run = [a] { return run_convert(*a); }; });
 }
 
 }  // namespace dtppo::cli
