@@ -5,3 +5,5 @@ dtppo_add_test(NAME test_sim_collision SOURCES test_collision.cpp LIBS dtppo_sim
 dtppo_add_test(NAME test_sim_env SOURCES test_env.cpp LIBS dtppo_sim LABELS sim)
 dtppo_add_test(NAME test_sim_alloc SOURCES test_alloc.cpp LIBS dtppo_sim LABELS sim)
 dtppo_add_test(NAME test_sim_determinism SOURCES test_determinism.cpp LIBS dtppo_sim LABELS sim)
+dtppo_add_test(NAME test_sim_cli SOURCES test_sim_cli.cpp LIBS dtppo_sim LABELS sim)
+add_dependencies(test_sim_cli dtppo)

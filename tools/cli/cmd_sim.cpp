@@ -20,6 +20,8 @@
 namespace dtppo::cli {
 namespace {
 
+constexpr int kFromConfig = -2147483647;
+
 struct SimOptions {
   ConfigOptions config;
   // trace
@@ -27,7 +29,7 @@ struct SimOptions {
   int ctrl_hz = 0;
   // render / run
   std::string map, trace;
-  int drones = 0, episodes = 1;
+  int drones = kFromConfig, episodes = 1;  // drones: kFromConfig = sim.drones
   std::string policy = "straight";
   long long seed = -1;
   std::string trace_out;
@@ -89,7 +91,7 @@ std::vector<std::vector<Eigen::Vector3d>> read_paths(const std::string& path) {
 
 int run_render(const SimOptions& o, const config::Config& cfg) {
   sim::MapDef md = map_from_config(cfg, o.map);
-  if (o.drones > 0) md.drones = o.drones;
+  if (o.drones != kFromConfig) md.drones = o.drones;
   const sim::Map m = sim::generate_map(md);
   const auto paths = o.trace.empty() ? std::vector<std::vector<Eigen::Vector3d>>{} : read_paths(o.trace);
   render_map_png(m, paths, o.out);
@@ -113,7 +115,7 @@ int run_run(const SimOptions& o, const config::Config& cfg) {
   if (o.episodes < 1) throw UsageError("sim run: --episodes must be >= 1");
   const sim::SimDef def = sim_def_from_config(cfg);
   sim::MapDef md = map_from_config(cfg, o.map);
-  if (o.drones != 0) md.drones = o.drones;
+  if (o.drones != kFromConfig) md.drones = o.drones;
   const sim::WorldModel model(def, sim::generate_map(md));
   sim::EnvData d = sim::make_env_data(model);
   std::vector<double> a(static_cast<size_t>(4 * model.drones()), 0.0);
