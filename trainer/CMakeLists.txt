@@ -20,3 +20,7 @@ add_library(dtppo_model
 target_include_directories(dtppo_model PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(dtppo_model PUBLIC Eigen3::Eigen PRIVATE dtppo_safetensors nlohmann_json::nlohmann_json)
 dtppo_eigen_target(dtppo_model)
+
+# Google Benchmark of the model (not run by ctest): model_train_step next to an Eigen GEMM.
+dtppo_add_benchmark(NAME bench_trainer SOURCES bench/bench_trainer.cpp LIBS dtppo_model)
+dtppo_eigen_target(bench_trainer)

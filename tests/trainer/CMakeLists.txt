@@ -5,3 +5,10 @@ dtppo_add_test(NAME test_trainer_model SOURCES test_model.cpp LIBS dtppo_model L
 dtppo_eigen_target(test_trainer_model)
 dtppo_add_test(NAME test_trainer_optim SOURCES test_optim_checkpoint.cpp LIBS dtppo_model dtppo_safetensors LABELS trainer)
 dtppo_eigen_target(test_trainer_optim)
+# Parity with the runtime (checkpoint -> converter -> blob -> dtppo_rt_step). Needs the full project
+# (runtime, formats, converter), so only when those targets exist.
+if(TARGET dtppo_convert AND TARGET dtppo_runtime)
+  dtppo_add_test(NAME test_trainer_runtime_parity SOURCES test_runtime_parity.cpp
+                 LIBS dtppo_model dtppo_convert dtppo_runtime dtppo_safetensors LABELS trainer)
+  dtppo_eigen_target(test_trainer_runtime_parity)
+endif()
