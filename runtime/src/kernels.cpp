@@ -20,21 +20,6 @@ void linear(const float* W, const float* b, const float* X, size_t ldx, float* Y
 
 }  // namespace ref
 
-float exp_f(float x) {
-  return __builtin_expf(x);
-}
-float tanh_f(float x) {
-  return __builtin_tanhf(x);
-}
-float sigmoid(float x) {
-  return 1.0f / (1.0f + __builtin_expf(-x));
-}
-
-float gelu(float x) {
-  const float k = 0.7978845608028654f;  // sqrt(2/pi)
-  return 0.5f * x * (1.0f + __builtin_tanhf(k * (x + 0.044715f * x * x * x)));
-}
-
 void layernorm(const float* x, const float* g, const float* b, float* y, uint32_t n) {
   float mean = 0.0f;
   for (uint32_t i = 0; i < n; ++i) mean += x[i];

@@ -23,9 +23,41 @@ void linear(const float* W, const float* b, const float* X, size_t ldx, float* Y
 
 // LayerNorm of MODEL.md (biased variance, eps 1e-5) of one vector of n.
 void layernorm(const float* x, const float* g, const float* b, float* y, uint32_t n);
-float gelu(float x);     // tanh form
-float sigmoid(float x);  // 1 / (1 + exp(-x))
-float tanh_f(float x);
-float exp_f(float x);
+
+// exp without libm: Cephes' expf (range reduction by ln 2, degree-6 polynomial,
+// exponent by bit assembly); relative error <= 2e-7 on [-87, 88], clamped
+// outside. Branch-free, so loops over arrays vectorize, and the same on every
+// target (no libm differences).
+inline float exp_f(float x) {
+  x = x > 88.3f ? 88.3f : (x < -87.3f ? -87.3f : x);
+  const float n = __builtin_floorf(x * 1.44269504088896341f + 0.5f);
+  float r = x - n * 0.693359375f;
+  r = r - n * -2.12194440e-4f;
+  float p = 1.9875691500e-4f;
+  p = p * r + 1.3981999507e-3f;
+  p = p * r + 8.3334519073e-3f;
+  p = p * r + 4.1665795894e-2f;
+  p = p * r + 1.6666665459e-1f;
+  p = p * r + 5.0000001201e-1f;
+  p = p * r * r + r + 1.0f;
+  const int32_t e = static_cast<int32_t>(n) + 127;
+  const uint32_t bits = static_cast<uint32_t>(e) << 23;
+  float scale;
+  __builtin_memcpy(&scale, &bits, sizeof scale);
+  return p * scale;
+}
+// 1 / (1 + exp(-x))
+inline float sigmoid(float x) {
+  return 1.0f / (1.0f + exp_f(-x));
+}
+// 2 sigmoid(2x) - 1: absolute error <= 3e-7
+inline float tanh_f(float x) {
+  return 2.0f / (1.0f + exp_f(-2.0f * x)) - 1.0f;
+}
+// tanh-form GELU, 0.5 x (1 + tanh(u)) = x sigmoid(2u), u = sqrt(2/pi) (x + 0.044715 x^3)
+inline float gelu(float x) {
+  const float u = 0.7978845608028654f * (x + 0.044715f * x * x * x);
+  return x / (1.0f + exp_f(-2.0f * u));
+}
 
 }  // namespace dtppo::rt

@@ -48,8 +48,12 @@ TEST(Kernels, GoldenScalarFunctions) {
   for (double x = -12; x <= 12; x += 0.173) {
     const double expect = 0.5 * x * (1 + std::tanh(std::sqrt(2 / M_PI) * (x + 0.044715 * x * x * x)));
     EXPECT_NEAR(rt::gelu(static_cast<float>(x)), expect, 2e-6 * (1 + std::fabs(x)));
-    EXPECT_NEAR(sigmoid(static_cast<float>(x)), 1 / (1 + std::exp(-x)), 2e-7);
-    EXPECT_NEAR(tanh_f(static_cast<float>(x)), std::tanh(x), 2e-7);
+    EXPECT_NEAR(sigmoid(static_cast<float>(x)), 1 / (1 + std::exp(-x)), 3e-7);
+    EXPECT_NEAR(tanh_f(static_cast<float>(x)), std::tanh(x), 4e-7);
+  }
+  for (double x = -87; x <= 88; x += 0.0917) {
+    const double e = std::exp(static_cast<double>(static_cast<float>(x)));
+    EXPECT_NEAR(exp_f(static_cast<float>(x)) / e, 1.0, 3e-7) << x;
   }
 }
 
