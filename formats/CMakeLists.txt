@@ -24,4 +24,6 @@ if(DTPPO_FUZZ)
   target_compile_options(fuzz_blob_reader PRIVATE -fsanitize=fuzzer,address,undefined)
   target_link_options(fuzz_blob_reader PRIVATE -fsanitize=fuzzer,address,undefined)
   dtppo_warnings(fuzz_blob_reader)
+  # coverage feedback (and sanitizers) inside the reader itself
+  target_compile_options(dtppo_formats PRIVATE -fsanitize=fuzzer-no-link,address,undefined)
 endif()

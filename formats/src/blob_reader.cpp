@@ -13,9 +13,9 @@ namespace dtppo::formats {
 
 namespace {
 
-constexpr std::uint32_t kHdrMagic = 0, kHdrVersion = 4, kHdrSize = 8, kHdrTotal = 12, kHdrCrc = 16,
-                        kHdrFlags = 20, kHdrCount = 24, kHdrTable = 28, kHdrArena = 32, kHdrConfig = 40,
-                        kHdrBundle = 100, kHdrReserved = 116;
+constexpr std::uint32_t kHdrVersion = 4, kHdrSize = 8, kHdrTotal = 12, kHdrCrc = 16, kHdrFlags = 20,
+                        kHdrCount = 24, kHdrTable = 28, kHdrArena = 32, kHdrConfig = 40, kHdrBundle = 100,
+                        kHdrReserved = 116;
 
 std::uint32_t elem_bytes(std::uint32_t dtype) {
   switch (dtype) {
