@@ -12,3 +12,8 @@ if(TARGET dtppo_convert AND TARGET dtppo_runtime)
                  LIBS dtppo_model dtppo_convert dtppo_runtime dtppo_safetensors LABELS trainer)
   dtppo_eigen_target(test_trainer_runtime_parity)
 endif()
+# The model.* config keys map onto ModelConfig (tools/config is part of the full project only).
+if(TARGET dtppo_config)
+  dtppo_add_test(NAME test_trainer_model_config SOURCES test_model_config.cpp LIBS dtppo_model dtppo_config LABELS trainer)
+  dtppo_eigen_target(test_trainer_model_config)
+endif()

@@ -62,4 +62,13 @@ void set_model_field(ModelConfig& c, const std::string& field, const std::string
 // The integer fields, in table order (for the config schema and the CLI mapping).
 extern const char* const kModelIntFields[12];
 
+// The CLI mapping of the model.* config keys (tools/config/schema_model.cpp):
+//   ModelConfig c = model_preset(cfg.get_string("model.preset"));
+//   for (const char* f : kModelIntFields)
+//     if (auto v = cfg.get_int(std::string("model.") + f); v != 0) set_model_field(c, f, std::to_string(v));
+//   set_model_field(c, "encoder", cfg.get_string("model.encoder"));
+//   set_model_field(c, "temporal_mode", cfg.get_string("model.temporal_mode"));
+//   c.residual = cfg.get_bool("model.residual");
+//   c.validate();
+
 }  // namespace dtppo::trainer
