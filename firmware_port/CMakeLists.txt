@@ -7,6 +7,9 @@ add_library(dtppo_fw STATIC
   src/flight_app.cpp src/test_policy.cpp)
 target_include_directories(dtppo_fw PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 dtppo_freestanding(dtppo_fw)
+# No fused multiply-add contraction: the test policy (and anything else here)
+# gives the same float32 bits on x86-64, aarch64, Cortex-M4F and Cortex-M7.
+target_compile_options(dtppo_fw PRIVATE -ffp-contract=off)
 
 # On bare-metal targets: a link probe that proves the runtime is freestanding.
 if(CMAKE_SYSTEM_NAME STREQUAL "Generic")

@@ -38,6 +38,34 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   // Frames seen = accepted + rejected (nothing above the link layer counts here).
   if (c.ok + c.rejected_total() != frames) std::abort();
 
+  // The same bytes as a raw frame body with a correct CRC, so the fuzzer also
+  // reaches the header, payload and sequence checks behind the CRC.
+  if (size >= kHeaderSize && size <= kMaxRawFrame) {
+    uint8_t raw[kMaxRawFrame + kCrcSize];
+    Header h;
+    h.version = data[0];
+    h.type = static_cast<MsgType>(data[1]);
+    h.payload_len = static_cast<uint16_t>(data[2] | (data[3] << 8));
+    h.session = static_cast<uint16_t>(data[4] | (data[5] << 8));
+    h.seq = static_cast<uint32_t>(data[8] | (data[9] << 8) | (data[10] << 16)) |
+            (static_cast<uint32_t>(data[11]) << 24);
+    const size_t r = raw_frame(h, data + kHeaderSize, size - kHeaderSize, raw);
+    uint8_t w[kMaxWireFrame + 8];
+    const size_t k = wire_from_raw(raw, r, w, sizeof w);
+    LinkReceiver rx2;
+    uint32_t events = 0;
+    for (size_t i = 0; i < k; ++i) {
+      const auto ev = rx2.push(w[i]);
+      if (ev != LinkReceiver::Event::kNone) ++events;
+      if (ev == LinkReceiver::Event::kMessage) {
+        uint8_t pl[kMaxPayload];
+        if (encode_payload(rx2.message(), pl) != h.payload_len) std::abort();
+        if (std::memcmp(pl, data + kHeaderSize, h.payload_len) != 0) std::abort();  // exact round trip
+      }
+    }
+    if (k > 0 && events != 1) std::abort();
+  }
+
   // The in-place COBS decoder never writes past its output.
   uint8_t out[64];
   const long d = cobs_decode(data, size < 256 ? size : 256, out, sizeof out);

@@ -39,9 +39,20 @@ struct Options {
   std::vector<char*> cmd;
 };
 
+pid_t g_child = 0;  // the firmware process, killed on failure (this is a host tool)
+uint64_t g_t0 = 0;
+
 [[noreturn]] void fail(const char* what) {
   std::fprintf(stderr, "fw_peer: FAIL: %s\n", what);
+  if (g_child > 0) {
+    kill(g_child, SIGKILL);
+    waitpid(g_child, nullptr, 0);
+  }
   std::exit(1);
+}
+
+void phase(const char* what) {
+  std::fprintf(stderr, "fw_peer: %7.3f s %s\n", static_cast<double>(posix_now_us() - g_t0) / 1e6, what);
 }
 
 struct Rng {
@@ -263,11 +274,13 @@ int run(const Options& o) {
     std::perror("fw_peer: exec");
     _exit(127);
   }
+  g_child = pid;
   close(to_fw[0]);
   close(from_fw[1]);
   signal(SIGPIPE, SIG_IGN);
   Peer p(to_fw[1], from_fw[0], o.wait_s);
   const uint64_t t_start = posix_now_us();
+  g_t0 = t_start;
 
   if (!p.wait_heartbeat(o.wait_s)) fail("no heartbeat from the firmware (did it boot?)");
   std::fprintf(stderr, "fw_peer: firmware up (first heartbeat after %.3f s, cycles_hz %u)\n",
@@ -302,6 +315,7 @@ int run(const Options& o) {
     decide(make_tick(rng, tick, i % 5, i == 0), "decision");
   }
 
+  phase("decisions done");
   // 2) One frame of every rejection kind; none may be answered.
   uint32_t want_rej[static_cast<int>(Reject::kCount)] = {};
   auto want = [&](Reject r) { ++want_rej[static_cast<int>(r)]; };
@@ -394,6 +408,7 @@ int run(const Options& o) {
     ++tick;
   }
 
+  phase("rejection cases done");
   // 3) The link still works; a missing neighbour frame gives a hold, not a decision.
   decide(make_tick(rng, tick++, 3, false), "decision after the duplicate");
   {
@@ -430,6 +445,7 @@ int run(const Options& o) {
     ++want_decisions;
   }
 
+  phase("hold and timeout done");
   // 5) Status, then shutdown.
   Message m;
   m.header.type = MsgType::kCommand;
@@ -460,15 +476,13 @@ int run(const Options& o) {
   if (p.bad_from_fw_ != 0) ok = false;
   if (!ok) fail("counters");
 
+  phase("status checked");
   int status = 0;
   const uint64_t deadline = posix_now_us() + static_cast<uint64_t>(o.wait_s * 1e6);
   pid_t w = 0;
   while ((w = waitpid(pid, &status, WNOHANG)) == 0 && posix_now_us() < deadline) usleep(10000);
-  if (w == 0) {
-    kill(pid, SIGKILL);
-    waitpid(pid, &status, 0);
-    fail("the firmware did not exit after shutdown");
-  }
+  if (w == 0) fail("the firmware did not exit after shutdown");
+  g_child = 0;
   const int code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
   if (code != o.expect_exit) {
     std::fprintf(stderr, "fw_peer: exit status %d, want %d\n", code, o.expect_exit);

@@ -10,3 +10,55 @@ set(_bin ${CMAKE_BINARY_DIR}/bin)
 add_test(NAME fw.host_peer
   COMMAND ${_bin}/fw_peer --ticks 40 --check-timeout-ms 300 -- ${_bin}/fw_host --link-timeout-us 150000)
 set_tests_properties(fw.host_peer PROPERTIES TIMEOUT 60)
+
+# Cross targets, each built through its preset in its own build dir (a fixture),
+# then run: the Cortex-M ELFs under qemu-system-arm with the UART on qemu's
+# stdio and semihosting for the log and the exit status; -icount shift=0 makes
+# one instruction one virtual nanosecond, so SysTick cycles give instructions
+# per decision deterministically. The aarch64 fw_host runs under qemu-user.
+set(_src ${CMAKE_SOURCE_DIR})
+set(_peer ${_bin}/fw_peer)
+foreach(_t cortex-m7 cortex-m4 aarch64)
+  if(_t STREQUAL "cortex-m7")
+    set(_elf fw_mps2_an500.elf)
+  elseif(_t STREQUAL "cortex-m4")
+    set(_elf fw_stm32f405.elf)
+  else()
+    set(_elf fw_host)
+  endif()
+  add_test(NAME fw.build_${_t}
+    COMMAND bash -c "cmake --preset ${_t} -B build/fw-${_t} >/dev/null && cmake --build build/fw-${_t} -j2 --target ${_elf} >/dev/null"
+    WORKING_DIRECTORY ${_src})
+  set_tests_properties(fw.build_${_t} PROPERTIES FIXTURES_SETUP fw_${_t} LABELS cross TIMEOUT 600)
+endforeach()
+
+set(_qemu_common -nographic -monitor none -serial stdio -semihosting-config enable=on,target=native
+                 -icount shift=0)
+add_test(NAME fw.qemu_m7_mps2_an500
+  COMMAND ${_peer} --ticks 20 --icount-shift 0 --wait-s 30 --report ${CMAKE_BINARY_DIR}/fw_report_cortex-m7.json
+          -- qemu-system-arm -M mps2-an500 -cpu cortex-m7 ${_qemu_common}
+          -kernel ${_src}/build/fw-cortex-m7/bin/fw_mps2_an500.elf)
+add_test(NAME fw.qemu_m4_netduinoplus2
+  COMMAND ${_peer} --ticks 20 --icount-shift 0 --wait-s 30 --report ${CMAKE_BINARY_DIR}/fw_report_cortex-m4.json
+          -- qemu-system-arm -M netduinoplus2 ${_qemu_common}
+          -kernel ${_src}/build/fw-cortex-m4/bin/fw_stm32f405.elf)
+add_test(NAME fw.qemu_user_aarch64
+  COMMAND ${_peer} --ticks 40 --check-timeout-ms 400 --wait-s 30
+          -- qemu-aarch64 -L /usr/aarch64-linux-gnu ${_src}/build/fw-aarch64/bin/fw_host --link-timeout-us 200000)
+set_tests_properties(fw.qemu_m7_mps2_an500 PROPERTIES FIXTURES_REQUIRED fw_cortex-m7 LABELS cross TIMEOUT 120)
+set_tests_properties(fw.qemu_m4_netduinoplus2 PROPERTIES FIXTURES_REQUIRED fw_cortex-m4 LABELS cross TIMEOUT 120)
+set_tests_properties(fw.qemu_user_aarch64 PROPERTIES FIXTURES_REQUIRED fw_aarch64 LABELS cross TIMEOUT 120)
+
+# The firmware images are freestanding too: no malloc, new, exceptions or RTTI.
+add_test(NAME fw.m7_image_freestanding
+  COMMAND ${_src}/tests/freestanding/check_symbols.sh ${_src}/build/fw-cortex-m7/bin/fw_mps2_an500.elf)
+add_test(NAME fw.m4_image_freestanding
+  COMMAND ${_src}/tests/freestanding/check_symbols.sh ${_src}/build/fw-cortex-m4/bin/fw_stm32f405.elf)
+set_tests_properties(fw.m7_image_freestanding PROPERTIES FIXTURES_REQUIRED fw_cortex-m7 LABELS cross)
+set_tests_properties(fw.m4_image_freestanding PROPERTIES FIXTURES_REQUIRED fw_cortex-m4 LABELS cross)
+
+# The frame decoder under libFuzzer (fuzz preset, clang, ASan + UBSan), 15 s.
+add_test(NAME fw.fuzz_frame_decoder
+  COMMAND bash -c "set -o pipefail; cmake --preset fuzz -B build/fw-fuzz >/dev/null && cmake --build build/fw-fuzz -j2 --target fuzz_frame_decoder >/dev/null && build/fw-fuzz/bin/fuzz_frame_decoder -max_total_time=15 -seed=1 -max_len=4096 2>&1 | tail -3"
+  WORKING_DIRECTORY ${_src})
+set_tests_properties(fw.fuzz_frame_decoder PROPERTIES LABELS fuzz TIMEOUT 600)
