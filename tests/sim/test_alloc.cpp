@@ -52,7 +52,7 @@ extern "C" void* malloc(std::size_t n) {
 namespace dtppo::sim {
 namespace {
 
-TEST(Alloc, EnvStepAndResetAllocateNothing) {
+TEST(simAlloc, EnvStepAndResetAllocateNothing) {
   const WorldModel m(DefaultSimDef(), generate_map(preset_map("III-50")));
   EnvData d = make_env_data(m);
   std::vector<double> a(static_cast<size_t>(4 * m.drones()), 0.7);
@@ -68,7 +68,7 @@ TEST(Alloc, EnvStepAndResetAllocateNothing) {
   EXPECT_EQ(g_allocs.load(), 0);
 }
 
-TEST(Alloc, BatchedStepAllocatesNothingWithAPool) {
+TEST(simAlloc, BatchedStepAllocatesNothingWithAPool) {
   SimDef def = DefaultSimDef();
   def.episode.max_seconds = 1.0;  // exercise auto-reset
   BatchedEnv env(def, {preset_map("I-50"), preset_map("III-25")});
@@ -82,7 +82,7 @@ TEST(Alloc, BatchedStepAllocatesNothingWithAPool) {
   EXPECT_EQ(g_allocs.load(), 0);
 }
 
-TEST(Alloc, TheCounterWorks) {
+TEST(simAlloc, TheCounterWorks) {
   g_allocs = 0;
   g_counting = true;
   auto* v = new std::vector<int>(100);

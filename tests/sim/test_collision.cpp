@@ -23,7 +23,7 @@ double brute_ray(const Map& m, const Eigen::Vector3d& p, const Eigen::Vector3d& 
   return best;
 }
 
-TEST(Collision, ContactsAgreeWithAnalyticDistance) {
+TEST(simCollision, ContactsAgreeWithAnalyticDistance) {
   const Map m = generate_map(preset_map("III-50"));
   const CollisionWorld w(m);
   Rng rng(3);
@@ -52,7 +52,7 @@ TEST(Collision, ContactsAgreeWithAnalyticDistance) {
   EXPECT_LE(worst_depth, 1e-12);
 }
 
-TEST(Collision, RayCastsAgreeWithBruteForce) {
+TEST(simCollision, RayCastsAgreeWithBruteForce) {
   for (const char* name : {"I-50", "II-25", "III-50"}) {
     const Map m = generate_map(preset_map(name));
     const CollisionWorld w(m);
@@ -70,7 +70,7 @@ TEST(Collision, RayCastsAgreeWithBruteForce) {
   }
 }
 
-TEST(Collision, FastDroneNeverTunnelsThroughTheThinnestObstacle) {
+TEST(simCollision, FastDroneNeverTunnelsThroughTheThinnestObstacle) {
   // A 1 cm thick wall and a drone shot at it at 30 m/s (120x the speed limit).
   SimDef def = DefaultSimDef();
   MapDef md = DefaultMapDef();

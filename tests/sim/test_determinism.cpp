@@ -26,7 +26,7 @@ std::uint64_t run(int threads) {
   return env.state_hash();
 }
 
-TEST(Determinism, OneAndTwoThreadsGiveTheSameState) {
+TEST(simDeterminism, OneAndTwoThreadsGiveTheSameState) {
   const std::uint64_t h1 = run(1), h2 = run(2);
   std::printf("hash 1 thread %016llx, 2 threads %016llx\n", static_cast<unsigned long long>(h1),
               static_cast<unsigned long long>(h2));

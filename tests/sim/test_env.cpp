@@ -19,7 +19,7 @@ Map open_map(int drones) {
   return generate_map(md);
 }
 
-TEST(Env, LayoutIsVersion1With91Observations) {
+TEST(simEnv, LayoutIsVersion1With91Observations) {
   EXPECT_EQ(kObsLayoutVersion, 1);
   EXPECT_EQ(obs_dim(18), 91);
   const ObsLayout l = obs_layout(18);
@@ -37,7 +37,7 @@ TEST(Env, LayoutIsVersion1With91Observations) {
   EXPECT_EQ(m.feature_dim(), feature_dim(18));
 }
 
-TEST(Env, ObservationFieldsAndActionHistory) {
+TEST(simEnv, ObservationFieldsAndActionHistory) {
   const WorldModel m(DefaultSimDef(), open_map(2));
   EnvData d = make_env_data(m);
   const double* o = d.obs.data();
@@ -61,7 +61,7 @@ TEST(Env, ObservationFieldsAndActionHistory) {
   EXPECT_DOUBLE_EQ(h[4], 1.0);
 }
 
-TEST(Env, NeighboursAreNearestFirstWithinRange) {
+TEST(simEnv, NeighboursAreNearestFirstWithinRange) {
   SimDef def = DefaultSimDef();
   def.sensing.neighbour_range = 3.0;
   const WorldModel m(def, open_map(8));
@@ -92,7 +92,7 @@ TEST(Env, NeighboursAreNearestFirstWithinRange) {
   }
 }
 
-TEST(Env, RewardMatchesTheFormula) {
+TEST(simEnv, RewardMatchesTheFormula) {
   const WorldModel m(DefaultSimDef(), open_map(1));
   EnvData d = make_env_data(m);
   const double d0 = (m.map().goals[0] - m.map().starts[0]).norm();
@@ -106,7 +106,7 @@ TEST(Env, RewardMatchesTheFormula) {
   EXPECT_DOUBLE_EQ(d.reward[0], 0.45 * r_trans + 0.25 * 0.04);
 }
 
-TEST(Env, ArrivalTerminatesAndTimeLimitTruncates) {
+TEST(simEnv, ArrivalTerminatesAndTimeLimitTruncates) {
   SimDef def = DefaultSimDef();
   def.episode.max_seconds = 0.5;  // 24 decision steps
   const WorldModel m(def, open_map(2));
@@ -133,7 +133,7 @@ TEST(Env, ArrivalTerminatesAndTimeLimitTruncates) {
   EXPECT_NEAR(d.metrics.mean_time_to_goal, 1.0 / 48, 1e-15);
 }
 
-TEST(Env, BounceKeepsDronesOutOfObstaclesAndCountsContacts) {
+TEST(simEnv, BounceKeepsDronesOutOfObstaclesAndCountsContacts) {
   SimDef def = DefaultSimDef();
   const WorldModel m(def, generate_map(preset_map("III-50")));
   EnvData d = make_env_data(m);
@@ -159,7 +159,7 @@ TEST(Env, BounceKeepsDronesOutOfObstaclesAndCountsContacts) {
   EXPECT_GT(contacts, 0);
 }
 
-TEST(Env, TerminateResponseEndsTheDroneOnContact) {
+TEST(simEnv, TerminateResponseEndsTheDroneOnContact) {
   SimDef def = DefaultSimDef();
   def.episode.response = CollisionResponse::Terminate;
   const WorldModel m(def, open_map(1));
@@ -173,7 +173,7 @@ TEST(Env, TerminateResponseEndsTheDroneOnContact) {
   EXPECT_TRUE(d.done);
 }
 
-TEST(Env, BadSimDefinitionsAreClearErrors) {
+TEST(simEnv, BadSimDefinitionsAreClearErrors) {
   SimDef def = DefaultSimDef();
   def.flight.rates.ctrl_hz = 100;  // does not divide 240
   EXPECT_THROW(WorldModel(def, open_map(1)), std::invalid_argument);
@@ -190,7 +190,7 @@ TEST(Env, BadSimDefinitionsAreClearErrors) {
   EXPECT_THROW(WorldModel(def, open_map(1)), std::invalid_argument);
 }
 
-TEST(Env, BatchedAutoResetKeepsFinalFeatures) {
+TEST(simEnv, BatchedAutoResetKeepsFinalFeatures) {
   SimDef def = DefaultSimDef();
   def.episode.max_seconds = 0.25;  // 12 steps
   MapDef a = preset_map("I-10"), b = preset_map("II-25");

@@ -83,7 +83,7 @@ Errors controller_fed(const std::vector<GoldenRow>& g, int ctrl_hz) {
   return e;
 }
 
-TEST(GoldenGpd, FreeRunning240HzFullFiveSeconds) {
+TEST(simGoldenGpd, FreeRunning240HzFullFiveSeconds) {
   for (const char* name : {"golden_c240_hover.csv", "golden_c240_forward.csv"}) {
     const auto g = load_golden(name);
     ASSERT_EQ(g.size(), 1200u);
@@ -94,7 +94,7 @@ TEST(GoldenGpd, FreeRunning240HzFullFiveSeconds) {
   }
 }
 
-TEST(GoldenGpd, OneControlStepFromEachRow48Hz) {
+TEST(simGoldenGpd, OneControlStepFromEachRow48Hz) {
   for (const char* name : {"golden_hover.csv", "golden_forward.csv", "golden_c240_forward.csv"}) {
     const auto g = load_golden(name);
     const Errors e = one_step(g, name[7] == 'c' ? 240 : 48);
@@ -106,7 +106,7 @@ TEST(GoldenGpd, OneControlStepFromEachRow48Hz) {
   }
 }
 
-TEST(GoldenGpd, ControllerFedGoldenRows) {
+TEST(simGoldenGpd, ControllerFedGoldenRows) {
   for (const char* name :
        {"golden_hover.csv", "golden_forward.csv", "golden_c240_hover.csv", "golden_c240_forward.csv"}) {
     const auto g = load_golden(name);
@@ -117,7 +117,7 @@ TEST(GoldenGpd, ControllerFedGoldenRows) {
   }
 }
 
-TEST(GoldenGpd, FreeRunning48HzFirstHalfSecond) {
+TEST(simGoldenGpd, FreeRunning48HzFirstHalfSecond) {
   for (const char* name : {"golden_hover.csv", "golden_forward.csv"}) {
     const auto g = load_golden(name);
     const Errors e = free_run(g, 48, 24);  // 0.5 s at 48 Hz

@@ -48,7 +48,7 @@ void expect_obstacles_disjoint_and_inside(const Map& m) {
   }
 }
 
-TEST(Maps, PresetNames) {
+TEST(simMaps, PresetNames) {
   const auto train = training_map_names(), test = test_map_names();
   ASSERT_EQ(train.size(), 9u);
   ASSERT_EQ(test.size(), 6u);
@@ -62,7 +62,7 @@ TEST(Maps, PresetNames) {
     EXPECT_THROW(preset_map(bad), std::invalid_argument) << bad;
 }
 
-TEST(Maps, EveryPresetHitsItsDensityAndHasPaths) {
+TEST(simMaps, EveryPresetHitsItsDensityAndHasPaths) {
   std::vector<std::string> names = training_map_names();
   for (const auto& n : test_map_names()) names.push_back(n);
   for (const auto& name : names) {
@@ -80,7 +80,7 @@ TEST(Maps, EveryPresetHitsItsDensityAndHasPaths) {
   }
 }
 
-TEST(Maps, AnyDensityUpTo60PercentInEveryScene) {
+TEST(simMaps, AnyDensityUpTo60PercentInEveryScene) {
   for (Scene s : {Scene::I, Scene::II, Scene::III})
     for (double pct : {0.0, 1.0, 17.5, 33.0, 45.0, 60.0}) {
       MapDef d = DefaultMapDef();
@@ -92,7 +92,7 @@ TEST(Maps, AnyDensityUpTo60PercentInEveryScene) {
     }
 }
 
-TEST(Maps, SameSeedSameMapBitForBit) {
+TEST(simMaps, SameSeedSameMapBitForBit) {
   const MapDef d = preset_map("III-50");
   const Map a = generate_map(d), b = generate_map(d);
   ASSERT_EQ(a.obstacles.size(), b.obstacles.size());
@@ -107,7 +107,7 @@ TEST(Maps, SameSeedSameMapBitForBit) {
   EXPECT_NE(generate_map(other).obstacles[0].center, a.obstacles[0].center);
 }
 
-TEST(Maps, StartsAndGoalsCrossAndAreClear) {
+TEST(simMaps, StartsAndGoalsCrossAndAreClear) {
   const Map m = generate_map(preset_map("II-50"));
   const Eigen::Vector3d centre(5, 5, 1.5);
   for (size_t i = 0; i < m.starts.size(); ++i) {
@@ -121,7 +121,7 @@ TEST(Maps, StartsAndGoalsCrossAndAreClear) {
   }
 }
 
-TEST(Maps, PathCheckDetectsABlockedGoal) {
+TEST(simMaps, PathCheckDetectsABlockedGoal) {
   Map m = generate_map(preset_map("I-10"));
   Obstacle wall;  // a box enclosing goal 0
   wall.kind = ShapeKind::Sphere;
@@ -133,7 +133,7 @@ TEST(Maps, PathCheckDetectsABlockedGoal) {
   EXPECT_FALSE(pc.connected[0]);
 }
 
-TEST(Maps, BadDefinitionsAreClearErrors) {
+TEST(simMaps, BadDefinitionsAreClearErrors) {
   auto msg = [](MapDef d) {
     try {
       generate_map(d);

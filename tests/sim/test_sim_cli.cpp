@@ -39,7 +39,7 @@ std::string tmp(const std::string& name) {
   return ::testing::TempDir() + "dtppo_sim_cli_" + name;
 }
 
-TEST(SimCli, TraceReproducesEveryGoldenFile) {
+TEST(simCli, TraceReproducesEveryGoldenFile) {
   for (const char* name :
        {"golden_c240_hover.csv", "golden_c240_forward.csv", "golden_hover.csv", "golden_forward.csv"}) {
     const bool c240 = name[7] == 'c';
@@ -68,7 +68,7 @@ TEST(SimCli, TraceReproducesEveryGoldenFile) {
   }
 }
 
-TEST(SimCli, RunPrintsTheMetricsTable) {
+TEST(simCli, RunPrintsTheMetricsTable) {
   const auto r =
       run("sim run --map I-10 --drones 3 --episodes 2 --policy straight --set sim.episode.max_seconds=5");
   ASSERT_EQ(r.code, 0) << r.out;
@@ -78,7 +78,7 @@ TEST(SimCli, RunPrintsTheMetricsTable) {
   EXPECT_EQ(rr.code, 0) << rr.out;
 }
 
-TEST(SimCli, RenderWritesAPng) {
+TEST(simCli, RenderWritesAPng) {
   const std::string png = tmp("map.png");
   const auto r = run("sim render --map II-25 -o " + png);
   ASSERT_EQ(r.code, 0) << r.out;
@@ -88,7 +88,7 @@ TEST(SimCli, RenderWritesAPng) {
   EXPECT_EQ(std::string(sig + 1, 3), "PNG");
 }
 
-TEST(SimCli, BadInputIsOneLineAndExit2) {
+TEST(simCli, BadInputIsOneLineAndExit2) {
   for (const char* args :
        {"sim run --map IV-10", "sim run --map I-10 --drones 0", "sim run --map I-10 --set sim.ctrl_hz=100",
         "sim run --map I-10 --set sim.collision.response=explode", "sim run --map I-10 --policy clever",
