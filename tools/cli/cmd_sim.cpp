@@ -211,7 +211,6 @@ int guarded(F f) {
 
 void add_sim_command(CLI::App& app, Runner& run) {
   auto* cmd = app.add_subcommand("sim", "simulator tools: trace a flight, render a map, run a baseline");
-  cmd->require_subcommand(1);
   auto o = std::make_shared<SimOptions>();  // outlives parsing: the runner reads it
 
   auto* trace =
@@ -252,6 +251,13 @@ void add_sim_command(CLI::App& app, Runner& run) {
   trace->callback([select] { select(run_trace); });
   render->callback([select] { select(run_render); });
   runc->callback([select] { select(run_run); });
+  // Not require_subcommand(): an unknown flag should be reported as such.
+  cmd->callback([cmd, &run] {
+    if (cmd->get_subcommands().empty())
+      run = []() -> int {
+        throw UsageError("sim: choose a subcommand: trace, render or run (see dtppo sim --help)");
+      };
+  });
 }
 
 }  // namespace dtppo::cli
