@@ -7,7 +7,10 @@
 //   a hold for a missing neighbour frame, optionally the link-timeout safe
 //   action, and a clean shutdown with the expected exit status.
 //
-//   fw_peer [--ticks N] [--check-timeout-ms MS] [--icount-shift S] [--wait-s S]
+// With --blob FILE the expected actions come from the runtime on that blob,
+// in process (bit for bit unless --tol says otherwise, e.g. f32 across ISAs).
+//
+//   fw_peer [--blob FILE] [--tol X] [--ticks N] [--check-timeout-ms MS] [--icount-shift S] [--wait-s S]
 //           [--expect-exit C] [--report FILE] -- COMMAND ARGS...
 #include <signal.h>
 #include <sys/wait.h>
@@ -23,6 +26,7 @@
 #include "dtppo/fw/link.h"
 #include "dtppo/fw/policy.h"
 #include "dtppo/fw/protocol.h"
+#include "dtppo/fw/runtime_policy.h"
 #include "posix_hal.h"
 
 using namespace dtppo::fw;
@@ -36,6 +40,8 @@ struct Options {
   double wait_s = 30;
   int expect_exit = 0;
   std::string report;
+  std::string blob;
+  double tol = 0;
   std::vector<char*> cmd;
 };
 
@@ -194,7 +200,38 @@ Tick make_tick(Rng& rng, uint32_t tick, int n_nb, bool start) {
   return t;
 }
 
-void expected_action(const Tick& t, uint32_t steps, float out[kActDim]) {
+// The policy the firmware should be running, stepped in process.
+struct Reference {
+  TestPolicyState test;
+  RuntimePolicy rt;
+  std::vector<unsigned char> blob_store, arena_store;
+  Policy policy;
+  explicit Reference(const std::string& path) {
+    policy = make_test_policy(&test);
+    if (path.empty()) return;
+    FILE* f = std::fopen(path.c_str(), "rb");
+    if (!f) fail("cannot open --blob");
+    std::vector<unsigned char> bytes;
+    unsigned char chunk[4096];
+    size_t n = 0;
+    while ((n = std::fread(chunk, 1, sizeof chunk, f)) > 0) bytes.insert(bytes.end(), chunk, chunk + n);
+    std::fclose(f);
+    blob_store.resize(bytes.size() + 16);
+    unsigned char* b =
+        blob_store.data() + ((16u - reinterpret_cast<uintptr_t>(blob_store.data()) % 16u) % 16u);
+    std::memcpy(b, bytes.data(), bytes.size());
+    size_t arena = 0;
+    if (dtppo_rt_arena_size(b, bytes.size(), &arena) != 0) fail("--blob: not a valid blob");
+    arena_store.resize(arena + 16);
+    unsigned char* a =
+        arena_store.data() + ((16u - reinterpret_cast<uintptr_t>(arena_store.data()) % 16u) % 16u);
+    if (rt.init(b, bytes.size(), a, arena) != 0) fail("--blob: dtppo_rt_init failed");
+    policy = rt.policy();
+  }
+  void reset() { policy.reset(policy.ctx); }
+};
+
+void expected_action(const Tick& t, Reference& ref, float out[kActDim]) {
   DecisionInput in{};
   in.tick = t.s.tick;
   AgentInput& self = in.agents[0];
@@ -213,7 +250,7 @@ void expected_action(const Tick& t, uint32_t steps, float out[kActDim]) {
     a.prev_reward = n.prev_reward;
     a.exists = 1;
   }
-  test_policy_action(in, steps, out);
+  if (ref.policy.step(ref.policy.ctx, in, out) != 0) fail("reference policy step failed");
 }
 
 void send_tick(Peer& p, const Tick& t, int n_send) {
@@ -245,6 +282,18 @@ SetpointFrame expect_setpoint(Peer& p, uint32_t tick, SetpointStatus st, const c
 
 bool same_bits(const float* a, const float* b) {
   return std::memcmp(a, b, kActDim * sizeof(float)) == 0;
+}
+
+double g_tol = 0;
+double g_max_diff = 0;
+bool close_enough(const float* a, const float* b) {
+  if (g_tol == 0) return same_bits(a, b);
+  for (int j = 0; j < kActDim; ++j) {
+    const double d = std::fabs(static_cast<double>(a[j]) - static_cast<double>(b[j]));
+    if (d > g_max_diff) g_max_diff = d;
+    if (!(d <= g_tol)) return false;
+  }
+  return true;
 }
 
 struct CycleStats {
@@ -287,31 +336,31 @@ int run(const Options& o) {
                static_cast<double>(posix_now_us() - t_start) / 1e6, p.cycles_hz_);
 
   Rng rng;
-  uint32_t steps = 0;  // decisions since the last policy reset, as the firmware counts them
+  Reference ref(o.blob);
+  g_tol = o.tol;
   uint32_t tick = 0;
   uint32_t want_decisions = 0, want_holds = 0;
   CycleStats cycles;
   float last_action[kActDim] = {};
   auto decide = [&](const Tick& t, const char* what) {
     float want[kActDim];
-    expected_action(t, steps, want);
+    if (t.s.flags & kSensorEpisodeStart) ref.reset();
+    expected_action(t, ref, want);
     send_tick(p, t, t.s.n_neighbors);
     const SetpointFrame sp = expect_setpoint(p, t.s.tick, SetpointStatus::kOk, what);
-    if (!same_bits(sp.action, want)) {
+    if (!close_enough(sp.action, want)) {
       std::fprintf(stderr, "fw_peer: tick %u action %.9g %.9g %.9g %.9g, want %.9g %.9g %.9g %.9g\n",
                    t.s.tick, sp.action[0], sp.action[1], sp.action[2], sp.action[3], want[0], want[1],
                    want[2], want[3]);
-      fail("action differs from the test policy (bit for bit)");
+      fail("action differs from the reference policy");
     }
     std::memcpy(last_action, sp.action, sizeof last_action);
     cycles.add(sp.step_cycles);
-    ++steps;
     ++want_decisions;
   };
 
   // 1) Decisions with 0..4 neighbours.
   for (int i = 0; i < o.ticks; ++i, ++tick) {
-    if (i == 0) steps = 0;
     decide(make_tick(rng, tick, i % 5, i == 0), "decision");
   }
 
@@ -427,21 +476,20 @@ int run(const Options& o) {
     const float zero[kActDim] = {};
     if (!same_bits(sp.action, zero)) fail("the safe action must be zero velocity");
     // Drain further safe setpoints that arrived during the silence, then resume.
-    steps = 0;
+    ref.reset();
     Tick t = make_tick(rng, tick++, 1, false);
     float want_a[kActDim];
-    expected_action(t, steps, want_a);
+    expected_action(t, ref, want_a);
     send_tick(p, t, 1);
     for (;;) {
       Message m;
       if (!p.recv(m, p.wait_s_)) fail("no setpoint after the link came back");
       if (m.header.type == MsgType::kSetpoint && m.setpoint.status == SetpointStatus::kSafeTimeout) continue;
       if (m.header.type != MsgType::kSetpoint || m.setpoint.status != SetpointStatus::kOk ||
-          m.setpoint.tick != t.s.tick || !same_bits(m.setpoint.action, want_a))
+          m.setpoint.tick != t.s.tick || !close_enough(m.setpoint.action, want_a))
         fail("decision after the link came back (policy state must restart)");
       break;
     }
-    ++steps;
     ++want_decisions;
   }
 
@@ -495,12 +543,13 @@ int run(const Options& o) {
       line, sizeof line,
       "{\"decisions\": %u, \"holds\": %u, \"rejected\": %u, \"lost\": %u, \"missed_deadlines\": %u, "
       "\"worst_step_us\": %u, \"cycles_hz\": %u, \"step_cycles_min\": %u, \"step_cycles_mean\": %.1f, "
-      "\"step_cycles_max\": %u, \"instructions_per_decision\": %.0f}",
+      "\"step_cycles_max\": %u, \"instructions_per_decision\": %.0f, \"max_abs_action_diff\": %.3g}",
       ac.decisions, ac.holds, lc.rejected_total(), lc.lost, ac.missed_deadlines, ac.worst_step_us,
       p.cycles_hz_, cycles.n ? cycles.min : 0, mean, cycles.max,
       (o.icount_shift >= 0 && p.cycles_hz_ > 0)
           ? mean * 1e9 / (static_cast<double>(p.cycles_hz_) * std::ldexp(1.0, o.icount_shift))
-          : -1.0);
+          : -1.0,
+      g_max_diff);
   std::printf("%s\n", line);
   if (!o.report.empty()) {
     FILE* f = std::fopen(o.report.c_str(), "w");
@@ -537,6 +586,10 @@ int main(int argc, char** argv) {
       o.wait_s = std::atof(next());
     } else if (a == "--expect-exit") {
       o.expect_exit = std::atoi(next());
+    } else if (a == "--blob") {
+      o.blob = next();
+    } else if (a == "--tol") {
+      o.tol = std::atof(next());
     } else if (a == "--report") {
       o.report = next();
     } else {

@@ -62,3 +62,47 @@ add_test(NAME fw.fuzz_frame_decoder
   COMMAND bash -c "set -o pipefail; cmake --preset fuzz -B build/fw-fuzz >/dev/null && cmake --build build/fw-fuzz -j2 --target fuzz_frame_decoder >/dev/null && build/fw-fuzz/bin/fuzz_frame_decoder -max_total_time=15 -seed=1 -max_len=4096 2>&1 | tail -3"
   WORKING_DIRECTORY ${_src})
 set_tests_properties(fw.fuzz_frame_decoder PROPERTIES LABELS fuzz TIMEOUT 600)
+
+# A real model in the firmware: a random-weight `mcu` blob (f32), as a file for
+# fw_host --blob and the peer's in-process reference, and as the C array of
+# `dtppo convert --emit c` linked into the Cortex-M images (DTPPO_FW_MODEL_C).
+add_executable(fw_make_test_blob make_test_blob.cpp)
+dtppo_warnings(fw_make_test_blob)
+target_link_libraries(fw_make_test_blob PRIVATE dtppo_convert dtppo_reference_model dtppo_runtime)
+set(_model_dir ${CMAKE_BINARY_DIR}/fw_model)
+set(_mcu_blob ${_model_dir}/mcu_f32.blob)
+add_test(NAME fw.make_mcu_blob
+  COMMAND bash -c "mkdir -p ${_model_dir} && ${_bin}/fw_make_test_blob mcu 7 ${_model_dir}")
+set_tests_properties(fw.make_mcu_blob PROPERTIES FIXTURES_SETUP fw_model)
+
+add_test(NAME fw.host_peer_mcu_f32
+  COMMAND ${_peer} --blob ${_mcu_blob} --ticks 30 -- ${_bin}/fw_host --blob ${_mcu_blob})
+set_tests_properties(fw.host_peer_mcu_f32 PROPERTIES FIXTURES_REQUIRED fw_model TIMEOUT 60)
+
+foreach(_t cortex-m7 cortex-m4)
+  if(_t STREQUAL "cortex-m7")
+    set(_elf fw_mps2_an500.elf)
+    set(_machine -M mps2-an500 -cpu cortex-m7)
+  else()
+    set(_elf fw_stm32f405.elf)
+    set(_machine -M netduinoplus2)
+  endif()
+  add_test(NAME fw.build_${_t}_mcu
+    COMMAND bash -c "cmake --preset ${_t} -B build/fw-${_t}-mcu -DDTPPO_FW_MODEL_C=${_model_dir}/mcu_f32.c >/dev/null && cmake --build build/fw-${_t}-mcu -j2 --target ${_elf} | tail -2"
+    WORKING_DIRECTORY ${_src})
+  set_tests_properties(fw.build_${_t}_mcu PROPERTIES FIXTURES_REQUIRED fw_model FIXTURES_SETUP fw_${_t}_mcu
+                       LABELS cross TIMEOUT 600)
+  # f32 on another ISA: equal to the host runtime within 1e-5 (not bit for bit:
+  # the runtime's kernels may sum in a different order per target).
+  add_test(NAME fw.qemu_${_t}_mcu_f32
+    COMMAND ${_peer} --blob ${_mcu_blob} --tol 1e-5 --ticks 8 --icount-shift 0 --wait-s 60
+            --report ${CMAKE_BINARY_DIR}/fw_report_${_t}_mcu_f32.json
+            -- qemu-system-arm ${_machine} ${_qemu_common} -kernel ${_src}/build/fw-${_t}-mcu/bin/${_elf})
+  set_tests_properties(fw.qemu_${_t}_mcu_f32 PROPERTIES FIXTURES_REQUIRED "fw_model;fw_${_t}_mcu" LABELS cross
+                       TIMEOUT 180)
+endforeach()
+add_test(NAME fw.qemu_user_aarch64_mcu_f32
+  COMMAND ${_peer} --blob ${_mcu_blob} --tol 1e-5 --ticks 20 --wait-s 60
+          -- qemu-aarch64 -L /usr/aarch64-linux-gnu ${_src}/build/fw-aarch64/bin/fw_host --blob ${_mcu_blob})
+set_tests_properties(fw.qemu_user_aarch64_mcu_f32 PROPERTIES FIXTURES_REQUIRED "fw_model;fw_aarch64" LABELS cross
+                     TIMEOUT 120)

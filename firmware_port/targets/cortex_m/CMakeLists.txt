@@ -13,6 +13,7 @@ set(_fw fw_${_board})
 add_executable(${_fw} startup.cpp board_common.cpp board_${_board}.cpp main.cpp)
 dtppo_freestanding(${_fw})
 target_link_libraries(${_fw} PRIVATE dtppo_fw)
+dtppo_fw_add_model(${_fw})
 target_link_options(${_fw} PRIVATE -nostartfiles -T${CMAKE_CURRENT_SOURCE_DIR}/${_board}.ld
                     -L${CMAKE_CURRENT_SOURCE_DIR} -Wl,-Map=${CMAKE_BINARY_DIR}/bin/${_fw}.map)
 # libc for memcpy/memset only: no syscall stubs, so heap or stdio use fails the link.

@@ -2,13 +2,18 @@
 // firmware) and stdout (firmware -> peer); logs go to stderr. The same source
 // is the aarch64 Linux companion-computer build.
 //
-//   fw_host [--link-timeout-us N] [--deadline-us N] [--heartbeat-us N] [--session N]
+//   fw_host [--blob FILE] [--link-timeout-us N] [--deadline-us N] [--heartbeat-us N] [--session N]
+//
+// The policy: the blob FILE (a `dtppo convert` blob, read at start: the Linux
+// way), else the C array linked in (DTPPO_FW_MODEL_C), else the built-in test policy.
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <vector>
 
 #include "dtppo/fw/flight_app.h"
 #include "dtppo/fw/policy.h"
+#include "dtppo/fw/runtime_policy.h"
 #include "posix_hal.h"
 
 namespace {
@@ -25,10 +30,13 @@ bool parse_u32(const char* s, uint32_t* out) {
 
 int main(int argc, char** argv) {
   dtppo::fw::AppConfig cfg;
+  const char* blob_path = nullptr;
   for (int i = 1; i < argc; ++i) {
     uint32_t v = 0;
     const bool has_value = i + 1 < argc && parse_u32(argv[i + 1], &v);
-    if (std::strcmp(argv[i], "--link-timeout-us") == 0 && has_value) {
+    if (std::strcmp(argv[i], "--blob") == 0 && i + 1 < argc) {
+      blob_path = argv[i + 1];
+    } else if (std::strcmp(argv[i], "--link-timeout-us") == 0 && has_value) {
       cfg.link_timeout_us = v;
     } else if (std::strcmp(argv[i], "--deadline-us") == 0 && has_value) {
       cfg.deadline_us = v;
@@ -38,7 +46,7 @@ int main(int argc, char** argv) {
       cfg.session = static_cast<uint16_t>(v);
     } else {
       std::fprintf(stderr,
-                   "usage: fw_host [--link-timeout-us N] [--deadline-us N] [--heartbeat-us N] "
+                   "usage: fw_host [--blob FILE] [--link-timeout-us N] [--deadline-us N] [--heartbeat-us N] "
                    "[--session N]\n");
       return 2;
     }
@@ -47,7 +55,49 @@ int main(int argc, char** argv) {
   dtppo::fw::PosixLink link;
   const dtppo::fw::Hal hal = dtppo::fw::make_posix_hal(&link);
   dtppo::fw::TestPolicyState policy_state;
-  const dtppo::fw::Policy policy = dtppo::fw::make_test_policy(&policy_state);
+  dtppo::fw::Policy policy = dtppo::fw::make_test_policy(&policy_state);
+
+  // Blob and arena: 16-byte aligned heap buffers (this is the POSIX target's main).
+  std::vector<unsigned char> file;
+  size_t blob_len = 0;
+  const void* blob = dtppo::fw::linked_blob(&blob_len);
+  if (blob_path) {
+    FILE* f = std::fopen(blob_path, "rb");
+    if (!f) {
+      std::fprintf(stderr, "fw_host: cannot open %s\n", blob_path);
+      return 2;
+    }
+    unsigned char chunk[4096];
+    size_t n = 0;
+    while ((n = std::fread(chunk, 1, sizeof chunk, f)) > 0) file.insert(file.end(), chunk, chunk + n);
+    std::fclose(f);
+    blob_len = file.size();
+  }
+  std::vector<unsigned char> blob_store(blob_len + 16);
+  void* blob_aligned =
+      blob_store.data() + ((16u - reinterpret_cast<uintptr_t>(blob_store.data()) % 16u) % 16u);
+  if (blob_path) {
+    std::memcpy(blob_aligned, file.data(), file.size());
+    blob = blob_aligned;
+  }
+  dtppo::fw::RuntimePolicy runtime;
+  std::vector<unsigned char> arena_store;
+  if (blob) {
+    size_t arena = 0;
+    int rc = dtppo_rt_arena_size(blob, blob_len, &arena);
+    if (rc == 0) {
+      arena_store.resize(arena + 16);
+      void* a = arena_store.data() + ((16u - reinterpret_cast<uintptr_t>(arena_store.data()) % 16u) % 16u);
+      rc = runtime.init(blob, blob_len, a, arena);
+    }
+    if (rc != 0) {
+      std::fprintf(stderr, "fw_host: model: %s\n", dtppo_rt_strerror(rc));
+      return 2;
+    }
+    policy = runtime.policy();
+    std::fprintf(stderr, "fw_host: policy dtppo_rt (%zu blob bytes, %zu arena bytes)\n", blob_len,
+                 arena_store.size() - 16);
+  }
   dtppo::fw::FlightApp app(hal, policy, cfg);
   return app.run();
 }
