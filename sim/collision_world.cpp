@@ -79,10 +79,6 @@ b2AABB footprint(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
   return a;
 }
 
-bool z_overlap(const Obstacle& o, double zlo, double zhi) {
-  return zhi >= o.center[2] - o.half[2] && zlo <= o.center[2] + o.half[2];
-}
-
 }  // namespace
 
 CollisionWorld::CollisionWorld(const Map& map)
@@ -102,7 +98,9 @@ int CollisionWorld::obstacle_contacts(const Eigen::Vector3d& c, double r, Contac
     int max, n;
     bool QueryCallback(int32 id) {
       const Obstacle& o = *static_cast<const Obstacle*>(tree->GetUserData(id));
-      if (!z_overlap(o, s.c[2] - s.r, s.c[2] + s.r)) return true;
+      // Exact (double) AABB overlap first: the tree's boxes are float and fattened.
+      for (int i = 0; i < 3; ++i)
+        if (std::fabs(s.c[i] - o.center[i]) > o.half[i] + s.r) return true;
       // libccd MPR decides whether they touch; the depth and normal come from
       // the exact closest point (MPR's depth is along the centre line, cm off here).
       if (n < max && ccdMPRIntersect(&o, &s, &ccd)) {

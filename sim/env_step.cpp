@@ -11,8 +11,9 @@ namespace {
 
 constexpr int kMaxContacts = 16;
 
+// Executed action: clipped to [-1, 1]; NaN becomes 0 (no command), never a crash.
 double clip1(double v) {
-  return std::min(1.0, std::max(-1.0, v));
+  return v != v ? 0.0 : std::min(1.0, std::max(-1.0, v));
 }
 
 void write_observation(const WorldModel& m, const EnvData& d, int i, double* o) {

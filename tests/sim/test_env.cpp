@@ -214,3 +214,19 @@ TEST(simEnv, BatchedAutoResetKeepsFinalFeatures) {
 
 }  // namespace
 }  // namespace dtppo::sim
+
+namespace dtppo::sim {
+namespace {
+
+TEST(simEnv, NanActionsAreNoCommand) {
+  const WorldModel m(DefaultSimDef(), open_map(1));
+  EnvData d = make_env_data(m);
+  const double a[4] = {std::nan(""), 1, 0, std::nan("")};
+  env_step(m, d, a);
+  EXPECT_EQ(d.drones[0].prev_action[0], 0.0);
+  EXPECT_EQ(d.drones[0].prev_action[3], 0.0);
+  for (int k = 0; k < 3; ++k) EXPECT_TRUE(std::isfinite(d.drones[0].state.pos[k]));
+}
+
+}  // namespace
+}  // namespace dtppo::sim
