@@ -234,12 +234,12 @@ TEST(LayerGrad, TransformerBlock) {
   auto loss = [&] {
     c.reserve(n, bd, 4);
     std::copy(P.p(X), P.p(X) + n * w, c.x.data());
-    block_forward(y.data(), c, cviews(), bd, m, n);
+    block_forward<double>(nullptr, y.data(), c, cviews(), bd, m, n);
     return dot(R, y.data());
   };
   loss();
   std::vector<double> grad(P.theta.size(), 0.0);
-  block_backward(grad.data() + P.off[X], s, views(grad.data()), c, cviews(), bd, m, R.data(), n);
+  block_backward<double>(nullptr, grad.data() + P.off[X], s, views(grad.data()), c, cviews(), bd, m, R.data(), n);
   report("pre-LN transformer block", gradcheck(P.theta, grad, loss));
 }
 
@@ -319,8 +319,8 @@ TEST(LayerFloat, BlockFloatMatchesDouble) {
   std::copy(x.begin(), x.end(), cf.x.begin());
   std::vector<double> yd(n * w);
   std::vector<float> yf(n * w);
-  block_forward(yd.data(), cd, BlockWeights<const double>{pd[0].data(), pd[1].data(), pd[2].data(), pd[3].data(), pd[4].data(), pd[5].data(), pd[6].data(), pd[7].data(), pd[8].data(), pd[9].data(), pd[10].data(), pd[11].data()}, bd, m, n);
-  block_forward(yf.data(), cf, BlockWeights<const float>{pf[0].data(), pf[1].data(), pf[2].data(), pf[3].data(), pf[4].data(), pf[5].data(), pf[6].data(), pf[7].data(), pf[8].data(), pf[9].data(), pf[10].data(), pf[11].data()}, bd, m, n);
+  block_forward<double>(nullptr, yd.data(), cd, BlockWeights<const double>{pd[0].data(), pd[1].data(), pd[2].data(), pd[3].data(), pd[4].data(), pd[5].data(), pd[6].data(), pd[7].data(), pd[8].data(), pd[9].data(), pd[10].data(), pd[11].data()}, bd, m, n);
+  block_forward<float>(nullptr, yf.data(), cf, BlockWeights<const float>{pf[0].data(), pf[1].data(), pf[2].data(), pf[3].data(), pf[4].data(), pf[5].data(), pf[6].data(), pf[7].data(), pf[8].data(), pf[9].data(), pf[10].data(), pf[11].data()}, bd, m, n);
   double err = 0;
   for (int i = 0; i < n * w; ++i) err = std::max(err, std::fabs(yd[i] - yf[i]));
   std::printf("[f32 vs f64] block max abs diff %.3e\n", err);

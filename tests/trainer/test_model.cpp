@@ -197,3 +197,35 @@ TEST(ModelSemantics, CausalBurnIn) {
   EXPECT_LE(max_diff(exact.mu.data(), full.mu.data() + t * c.act_dim, c.act_dim), 1e-12);
   EXPECT_GT(max_diff(short_.y.data(), full.y.data() + t * c.d_temporal, c.d_temporal), 1e-9);
 }
+
+// The thread-parallel path (row splits, split weight gradients, attention chunks at group boundaries)
+// computes the same function: 2 threads == 1 thread up to rounding, for every variant.
+TEST(ModelThreads, TwoThreadsMatchOneThread) {
+  for (ModelConfig c : all_variants()) {
+    c.d_model = 24; c.d_temporal = 20; c.head_hidden = 16;  // enough rows and columns to split
+    Model<double> m1(c);
+    randomize(m1, 31);
+    Model<double> m2 = m1.cast<double>();
+    SyntheticBatchSpec s = tiny_spec();
+    s.n_segments = 8;
+    s.seg_len = 24;
+    const Batch<double> b = synthetic_batch<double>(c, s, 8);
+    Workspace<double> w1(1), w2(2);
+    Outputs<double> o1, o2;
+    m1.forward(b, w1, o1);
+    m2.forward(b, w2, o2);
+    const TestLoss tl(o1, c.act_dim, 3);
+    m1.zero_grad();
+    m2.zero_grad();
+    m1.backward(b, w1, tl.grads(o1, m1.log_std(), c.act_dim));
+    m2.backward(b, w2, tl.grads(o2, m2.log_std(), c.act_dim));
+    double eo = 0, eg = 0, gmax = 0;
+    for (std::size_t i = 0; i < o1.mu.size(); ++i) eo = std::max(eo, std::fabs(o1.mu[i] - o2.mu[i]));
+    for (std::size_t i = 0; i < m1.grads.size(); ++i) {
+      eg = std::max(eg, std::fabs(m1.grads[i] - m2.grads[i]));
+      gmax = std::max(gmax, std::fabs(m1.grads[i]));
+    }
+    EXPECT_LE(eo, 1e-12) << variant_name(c);
+    EXPECT_LE(eg, 1e-11 * std::max(1.0, gmax)) << variant_name(c);
+  }
+}

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "layers.h"
+#include "parallel.h"
 #include "aligned.h"
 
 namespace dtppo::trainer {
@@ -20,6 +21,8 @@ struct AttnMask {  // per query row: key range [kbeg, kend); per key row: key_ok
   const int* kend = nullptr;
   const std::uint8_t* key_ok = nullptr;
   int maxk = 0;
+  const int* splits = nullptr;  // n_splits + 1 row boundaries no key range crosses (attention_splits)
+  int n_splits = 1;
 };
 
 struct BlockDims {
@@ -49,7 +52,7 @@ struct BlockCache {
 
 template <class T>
 struct BlockScratch {
-  AVec<T> dh, dln, dao, dqkv, dxm;
+  AVec<T> dh, dln, dao, dqkv, dxm, lnred;
   void reserve(int n, const BlockDims& d) {
     const std::size_t N = static_cast<std::size_t>(n);
     grow(dh, N * d.hid); grow(dln, N * d.w); grow(dao, N * d.inner()); grow(dqkv, N * 3 * d.inner());
@@ -57,30 +60,53 @@ struct BlockScratch {
   }
 };
 
-// c.x must hold the block input [n, w] (the caller writes it there); y [n, w] receives the output
-// (y may be the next block's c.x).
+// Attention over the row chunks of m.splits, one task per chunk.
 template <class T>
-void block_forward(T* y, BlockCache<T>& c, const BlockWeights<const T>& p, const BlockDims& d, const AttnMask& m,
-                   int n) {
+void par_attention_forward(ThreadPool* pool, T* out, T* probs, const T* qkv, const AttnMask& m, int n, const BlockDims& d) {
+  if (pool == nullptr || m.splits == nullptr || m.n_splits <= 1)
+    return layers::attention_forward(out, probs, qkv, m.kbeg, m.kend, m.key_ok, n, d.n_heads, d.head_dim, m.maxk);
+  pool->run(m.n_splits, [&](int t) {
+    layers::attention_forward(out, probs, qkv, m.kbeg, m.kend, m.key_ok, n, d.n_heads, d.head_dim, m.maxk, m.splits[t],
+                              m.splits[t + 1]);
+  });
+}
+template <class T>
+void par_attention_backward(ThreadPool* pool, T* dqkv, const T* dout, const T* probs, const T* qkv, const AttnMask& m, int n,
+                            const BlockDims& d) {
+  if (pool == nullptr || m.splits == nullptr || m.n_splits <= 1)
+    return layers::attention_backward(dqkv, dout, probs, qkv, m.kbeg, m.kend, n, d.n_heads, d.head_dim, m.maxk);
+  pool->run(m.n_splits, [&](int t) {
+    layers::attention_backward(dqkv, dout, probs, qkv, m.kbeg, m.kend, n, d.n_heads, d.head_dim, m.maxk, m.splits[t],
+                               m.splits[t + 1]);
+  });
+}
+
+// c.x must hold the block input [n, w] (the caller writes it there); y [n, w] receives the output
+// (y may be the next block's c.x). pool may be null (single-threaded).
+template <class T>
+void block_forward(ThreadPool* pool, T* y, BlockCache<T>& c, const BlockWeights<const T>& p, const BlockDims& d,
+                   const AttnMask& m, int n) {
   using namespace layers;
   const int w = d.w, I = d.inner();
   c.reserve(n, d, m.maxk);
-  layernorm_forward(c.ln1.data(), c.m1.data(), c.r1.data(), c.x.data(), p.ln1g, p.ln1b, n, w);
-  linear_forward(c.qkv.data(), c.ln1.data(), p.wqkv, p.bqkv, n, w, 3 * I);
-  attention_forward(c.ao.data(), c.probs.data(), c.qkv.data(), m.kbeg, m.kend, m.key_ok, n, d.n_heads, d.head_dim,
-                    m.maxk);
+  par_layernorm_forward(pool, c.ln1.data(), c.m1.data(), c.r1.data(), c.x.data(), p.ln1g, p.ln1b, n, w);
+  par_linear_forward(pool, c.qkv.data(), c.ln1.data(), p.wqkv, p.bqkv, n, w, 3 * I);
+  par_attention_forward(pool, c.ao.data(), c.probs.data(), c.qkv.data(), m, n, d);
   const std::size_t nw = static_cast<std::size_t>(n) * w;
   std::copy(c.x.data(), c.x.data() + nw, c.xm.data());
-  linear_forward(c.xm.data(), c.ao.data(), p.wo, p.bo, n, I, w, /*accumulate=*/true);
-  layernorm_forward(c.ln2.data(), c.m2.data(), c.r2.data(), c.xm.data(), p.ln2g, p.ln2b, n, w);
-  mlp2_forward(y, c.hpre.data(), c.hact.data(), c.ln2.data(), p.w1, p.b1, p.w2, p.b2, n, w, d.hid, w, Act::Gelu);
-  MapM<T>(y, n, w) += CMapM<T>(c.xm.data(), n, w);
+  par_linear_forward(pool, c.xm.data(), c.ao.data(), p.wo, p.bo, n, I, w, /*accumulate=*/true);
+  par_layernorm_forward(pool, c.ln2.data(), c.m2.data(), c.r2.data(), c.xm.data(), p.ln2g, p.ln2b, n, w);
+  par_linear_forward(pool, c.hpre.data(), c.ln2.data(), p.w1, p.b1, n, w, d.hid);
+  par_elementwise<T>(pool, static_cast<std::size_t>(n) * d.hid,
+                     [&](std::size_t a, std::size_t k) { gelu_forward(c.hact.data() + a, c.hpre.data() + a, k); });
+  std::copy(c.xm.data(), c.xm.data() + nw, y);
+  par_linear_forward(pool, y, c.hact.data(), p.w2, p.b2, n, d.hid, w, /*accumulate=*/true);
 }
 
 // dy [n, w]: gradient into the block output. dx [n, w] receives the gradient into the block input
 // (dx may equal dy). Parameter gradients accumulate into g.
 template <class T>
-void block_backward(T* dx, BlockScratch<T>& s, const BlockWeights<T>& g, const BlockCache<T>& c,
+void block_backward(ThreadPool* pool, T* dx, BlockScratch<T>& s, const BlockWeights<T>& g, const BlockCache<T>& c,
                     const BlockWeights<const T>& p, const BlockDims& d, const AttnMask& m, const T* dy, int n) {
   using namespace layers;
   const int w = d.w, I = d.inner();
@@ -89,17 +115,22 @@ void block_backward(T* dx, BlockScratch<T>& s, const BlockWeights<T>& g, const B
   T* dxm = s.dxm.data();
   std::copy(dy, dy + nw, dxm);
   // MLP branch.
-  mlp2_backward(s.dln.data(), g.w1, g.b1, g.w2, g.b2, s.dh.data(), dy, c.ln2.data(), c.hpre.data(), c.hact.data(),
-                p.w1, p.w2, n, w, d.hid, w, Act::Gelu, false);
-  layernorm_backward(dxm, g.ln2g, g.ln2b, s.dln.data(), c.xm.data(), c.m2.data(), c.r2.data(), p.ln2g, n, w, true);
+  par_linear_backward(pool, s.dh.data(), g.w2, g.b2, dy, c.hact.data(), p.w2, n, d.hid, w);
+  par_elementwise<T>(pool, static_cast<std::size_t>(n) * d.hid, [&](std::size_t a, std::size_t k) {
+    gelu_backward(s.dh.data() + a, s.dh.data() + a, c.hpre.data() + a, k);
+  });
+  par_linear_backward(pool, s.dln.data(), g.w1, g.b1, s.dh.data(), c.ln2.data(), p.w1, n, w, d.hid);
+  par_layernorm_backward(pool, s.lnred, dxm, g.ln2g, g.ln2b, s.dln.data(), c.xm.data(), c.m2.data(), c.r2.data(), p.ln2g,
+                         n, w, true);
   // Attention branch.
-  linear_backward(s.dao.data(), g.wo, g.bo, dxm, c.ao.data(), p.wo, n, I, w);
-  std::fill(s.dqkv.data(), s.dqkv.data() + static_cast<std::size_t>(n) * 3 * I, T(0));
-  attention_backward(s.dqkv.data(), s.dao.data(), c.probs.data(), c.qkv.data(), m.kbeg, m.kend, n, d.n_heads,
-                     d.head_dim, m.maxk);
-  linear_backward(s.dln.data(), g.wqkv, g.bqkv, s.dqkv.data(), c.ln1.data(), p.wqkv, n, w, 3 * I);
+  par_linear_backward(pool, s.dao.data(), g.wo, g.bo, dxm, c.ao.data(), p.wo, n, I, w);
+  const std::size_t nq = static_cast<std::size_t>(n) * 3 * I;
+  par_elementwise<T>(pool, nq, [&](std::size_t a, std::size_t k) { std::fill(s.dqkv.data() + a, s.dqkv.data() + a + k, T(0)); });
+  par_attention_backward(pool, s.dqkv.data(), s.dao.data(), c.probs.data(), c.qkv.data(), m, n, d);
+  par_linear_backward(pool, s.dln.data(), g.wqkv, g.bqkv, s.dqkv.data(), c.ln1.data(), p.wqkv, n, w, 3 * I);
   if (dx != dxm) std::copy(dxm, dxm + nw, dx);
-  layernorm_backward(dx, g.ln1g, g.ln1b, s.dln.data(), c.x.data(), c.m1.data(), c.r1.data(), p.ln1g, n, w, true);
+  par_layernorm_backward(pool, s.lnred, dx, g.ln1g, g.ln1b, s.dln.data(), c.x.data(), c.m1.data(), c.r1.data(), p.ln1g, n,
+                         w, true);
 }
 
 }  // namespace dtppo::trainer

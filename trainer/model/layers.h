@@ -162,16 +162,21 @@ void tanh_backward(T* dx, const T* dy, const T* y, std::size_t n) {
 // (kbeg = max(i - L + 1, episode start), kend = i + 1).
 // out [n, inner] = concat_h softmax(q_h k_h^T / sqrt(head_dim)) v_h; probs [n, n_heads, maxk] keeps the
 // softmax (entry j - kbeg[i]); maxk >= max(kend - kbeg). Rows [r0, r1) only (default: all).
-template <class T>
-void attention_forward(T* out, T* probs, const T* qkv, const int* kbeg, const int* kend, const std::uint8_t* key_ok,
-                       int n, int n_heads, int head_dim, int maxk, int r0 = 0, int r1 = -1) {
+template <class T, int HD>
+using VecH = Eigen::Map<Eigen::Matrix<T, 1, HD>>;  // one head's slice of a row (HD = head_dim or Dynamic)
+template <class T, int HD>
+using CVecH = Eigen::Map<const Eigen::Matrix<T, 1, HD>>;
+
+template <class T, int HD>
+void attention_forward_k(T* out, T* probs, const T* qkv, const int* kbeg, const int* kend, const std::uint8_t* key_ok,
+                       int n, int n_heads, int head_dim, int maxk, int r0, int r1) {
   if (r1 < 0) r1 = n;
   const int inner = n_heads * head_dim, stride = 3 * inner;
   const T scale = T(1) / std::sqrt(T(head_dim));
   for (int i = r0; i < r1; ++i) {
     const int kb = kbeg[i], ke = kend[i];
     for (int h = 0; h < n_heads; ++h) {
-      CMapR<T> q(qkv + static_cast<std::size_t>(i) * stride + h * head_dim, head_dim);
+      CVecH<T, HD> q(qkv + static_cast<std::size_t>(i) * stride + h * head_dim, head_dim);
       T* p = probs + (static_cast<std::size_t>(i) * n_heads + h) * maxk;
       T mx = -std::numeric_limits<T>::infinity();
       for (int j = kb; j < ke; ++j) {
@@ -179,12 +184,12 @@ void attention_forward(T* out, T* probs, const T* qkv, const int* kbeg, const in
           p[j - kb] = -std::numeric_limits<T>::infinity();
           continue;
         }
-        CMapR<T> k(qkv + static_cast<std::size_t>(j) * stride + inner + h * head_dim, head_dim);
+        CVecH<T, HD> k(qkv + static_cast<std::size_t>(j) * stride + inner + h * head_dim, head_dim);
         const T s = q.dot(k) * scale;
         p[j - kb] = s;
         mx = std::max(mx, s);
       }
-      MapR<T> o(out + static_cast<std::size_t>(i) * inner + h * head_dim, head_dim);
+      VecH<T, HD> o(out + static_cast<std::size_t>(i) * inner + h * head_dim, head_dim);
       o.setZero();
       if (mx == -std::numeric_limits<T>::infinity()) {  // no allowed key: output 0, probs 0
         for (int j = kb; j < ke; ++j) p[j - kb] = T(0);
@@ -200,7 +205,7 @@ void attention_forward(T* out, T* probs, const T* qkv, const int* kbeg, const in
       for (int j = kb; j < ke; ++j) {
         p[j - kb] *= inv;
         if (p[j - kb] != T(0))
-          o += p[j - kb] * CMapR<T>(qkv + static_cast<std::size_t>(j) * stride + 2 * inner + h * head_dim, head_dim);
+          o += p[j - kb] * CVecH<T, HD>(qkv + static_cast<std::size_t>(j) * stride + 2 * inner + h * head_dim, head_dim);
       }
     }
   }
@@ -208,9 +213,9 @@ void attention_forward(T* out, T* probs, const T* qkv, const int* kbeg, const in
 
 // dqkv += d(attention)/d(qkv) . dout, for query rows [r0, r1). dK and dV land on the key rows, so the caller
 // zeroes dqkv first and, when splitting rows over threads, splits at boundaries no key range crosses.
-template <class T>
-void attention_backward(T* dqkv, const T* dout, const T* probs, const T* qkv, const int* kbeg, const int* kend,
-                        int n, int n_heads, int head_dim, int maxk, int r0 = 0, int r1 = -1) {
+template <class T, int HD>
+void attention_backward_k(T* dqkv, const T* dout, const T* probs, const T* qkv, const int* kbeg, const int* kend,
+                        int n, int n_heads, int head_dim, int maxk, int r0, int r1) {
   if (r1 < 0) r1 = n;
   const int inner = n_heads * head_dim, stride = 3 * inner;
   const T scale = T(1) / std::sqrt(T(head_dim));
@@ -219,9 +224,9 @@ void attention_backward(T* dqkv, const T* dout, const T* probs, const T* qkv, co
     const int kb = kbeg[i], ke = kend[i];
     for (int h = 0; h < n_heads; ++h) {
       const T* p = probs + (static_cast<std::size_t>(i) * n_heads + h) * maxk;
-      CMapR<T> dO(dout + static_cast<std::size_t>(i) * inner + h * head_dim, head_dim);
-      CMapR<T> q(qkv + static_cast<std::size_t>(i) * stride + h * head_dim, head_dim);
-      MapR<T> dq(dqkv + static_cast<std::size_t>(i) * stride + h * head_dim, head_dim);
+      CVecH<T, HD> dO(dout + static_cast<std::size_t>(i) * inner + h * head_dim, head_dim);
+      CVecH<T, HD> q(qkv + static_cast<std::size_t>(i) * stride + h * head_dim, head_dim);
+      VecH<T, HD> dq(dqkv + static_cast<std::size_t>(i) * stride + h * head_dim, head_dim);
       T dot = T(0);
       for (int j = kb; j < ke; ++j) {
         if (p[j - kb] == T(0)) {
@@ -229,19 +234,42 @@ void attention_backward(T* dqkv, const T* dout, const T* probs, const T* qkv, co
           continue;
         }
         const std::size_t rj = static_cast<std::size_t>(j) * stride;
-        dp[j - kb] = dO.dot(CMapR<T>(qkv + rj + 2 * inner + h * head_dim, head_dim));
+        dp[j - kb] = dO.dot(CVecH<T, HD>(qkv + rj + 2 * inner + h * head_dim, head_dim));
         dot += p[j - kb] * dp[j - kb];
-        MapR<T>(dqkv + rj + 2 * inner + h * head_dim, head_dim) += p[j - kb] * dO;  // dV
+        VecH<T, HD>(dqkv + rj + 2 * inner + h * head_dim, head_dim) += p[j - kb] * dO;  // dV
       }
       for (int j = kb; j < ke; ++j) {
         if (p[j - kb] == T(0)) continue;
         const T ds = p[j - kb] * (dp[j - kb] - dot) * scale;
         const std::size_t rj = static_cast<std::size_t>(j) * stride;
-        dq += ds * CMapR<T>(qkv + rj + inner + h * head_dim, head_dim);
-        MapR<T>(dqkv + rj + inner + h * head_dim, head_dim) += ds * q;  // dK
+        dq += ds * CVecH<T, HD>(qkv + rj + inner + h * head_dim, head_dim);
+        VecH<T, HD>(dqkv + rj + inner + h * head_dim, head_dim) += ds * q;  // dK
       }
     }
   }
+}
+
+// Dispatch on head_dim: fixed-size kernels for the preset head widths (16: quick/mcu, 25: paper),
+// a dynamic-size kernel otherwise. Same arithmetic, same results up to the order of a dot product.
+template <class T>
+void attention_forward(T* out, T* probs, const T* qkv, const int* kbeg, const int* kend, const std::uint8_t* key_ok,
+                       int n, int n_heads, int head_dim, int maxk, int r0 = 0, int r1 = -1) {
+  if (head_dim == 16)
+    attention_forward_k<T, 16>(out, probs, qkv, kbeg, kend, key_ok, n, n_heads, head_dim, maxk, r0, r1);
+  else if (head_dim == 25)
+    attention_forward_k<T, 25>(out, probs, qkv, kbeg, kend, key_ok, n, n_heads, head_dim, maxk, r0, r1);
+  else
+    attention_forward_k<T, Eigen::Dynamic>(out, probs, qkv, kbeg, kend, key_ok, n, n_heads, head_dim, maxk, r0, r1);
+}
+template <class T>
+void attention_backward(T* dqkv, const T* dout, const T* probs, const T* qkv, const int* kbeg, const int* kend,
+                        int n, int n_heads, int head_dim, int maxk, int r0 = 0, int r1 = -1) {
+  if (head_dim == 16)
+    attention_backward_k<T, 16>(dqkv, dout, probs, qkv, kbeg, kend, n, n_heads, head_dim, maxk, r0, r1);
+  else if (head_dim == 25)
+    attention_backward_k<T, 25>(dqkv, dout, probs, qkv, kbeg, kend, n, n_heads, head_dim, maxk, r0, r1);
+  else
+    attention_backward_k<T, Eigen::Dynamic>(dqkv, dout, probs, qkv, kbeg, kend, n, n_heads, head_dim, maxk, r0, r1);
 }
 
 // ---------------------------------------------------------------------------------------------------------

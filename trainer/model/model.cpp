@@ -6,6 +6,8 @@
 #include <string>
 
 #include "block.h"
+#include "parallel.h"
+#include "thread_pool.h"
 #include "layers.h"
 
 namespace dtppo::trainer {
@@ -44,6 +46,8 @@ void Batch<T>::validate(const ModelConfig& c) const {
 template <class T>
 struct WorkspaceImpl {
   int n_threads = 1;
+  std::unique_ptr<ThreadPool> pool;  // null for one thread
+  std::vector<int> sp_splits, tp_splits, split_scratch;
   // indices
   std::vector<int> seg_start, ep_lo;
   std::vector<int> sp_kbeg, sp_kend, tp_kbeg, tp_kend, tp_step, tp_pos, out_row, exists_idx;
@@ -63,6 +67,7 @@ struct WorkspaceImpl {
 template <class T>
 Workspace<T>::Workspace(int n_threads) : impl_(std::make_unique<WorkspaceImpl<T>>()) {
   impl_->n_threads = std::max(1, n_threads);
+  if (impl_->n_threads > 1) impl_->pool = std::make_unique<ThreadPool>(impl_->n_threads);
 }
 template <class T>
 Workspace<T>::~Workspace() = default;
@@ -176,7 +181,7 @@ void Model<T>::forward(const Batch<T>& b, Workspace<T>& ws, Outputs<T>& out) con
     grow(w.sp_kbeg, Nsp); grow(w.sp_kend, Nsp); grow(w.sp_keyok, Nsp); grow(w.exists_idx, N * na);
     grow(w.to, static_cast<std::size_t>(N) * na * d);
     grow(w.ta, static_cast<std::size_t>(N) * na * d);
-    linear_forward(w.to.data(), w.xn.data(), at("sp.in_o.w"), at("sp.in_o.b"), N * na, F, d);
+    par_linear_forward(w.pool.get(), w.to.data(), w.xn.data(), at("sp.in_o.w"), at("sp.in_o.b"), N * na, F, d);
     linear_forward(w.ta.data(), b.act_prev.data(), at("sp.in_a.w"), at("sp.in_a.b"), N * na, A, d);
     const T* dec = at("sp.dec");
     const T* E = at("sp.exists");
@@ -208,10 +213,12 @@ void Model<T>::forward(const Batch<T>& b, Workspace<T>& ws, Outputs<T>& out) con
       }
     }
     grow(w.xsp_out, static_cast<std::size_t>(Nsp) * d);
-    const AttnMask m{w.sp_kbeg.data(), w.sp_kend.data(), w.sp_keyok.data(), NT};
+    attention_splits(w.sp_splits, w.split_scratch, w.sp_kbeg.data(), Nsp, w.n_threads);
+    const AttnMask m{w.sp_kbeg.data(), w.sp_kend.data(), w.sp_keyok.data(), NT, w.sp_splits.data(),
+                     static_cast<int>(w.sp_splits.size()) - 1};
     for (int j = 0; j < c.n_spatial_layers; ++j) {
       T* y = j + 1 < c.n_spatial_layers ? w.sp_blk[j + 1].x.data() : w.xsp_out.data();
-      block_forward(y, w.sp_blk[j], block_views<const T, T>(P, table_, "sp.blk" + std::to_string(j) + "."), bd, m,
+      block_forward(w.pool.get(), y, w.sp_blk[j], block_views<const T, T>(P, table_, "sp.blk" + std::to_string(j) + "."), bd, m,
                     Nsp);
     }
     grow(w.xdec, static_cast<std::size_t>(N) * d);
@@ -231,7 +238,7 @@ void Model<T>::forward(const Batch<T>& b, Workspace<T>& ws, Outputs<T>& out) con
   grow(w.out_row, NS);
   if (c.has_temporal_transformer()) {
     grow(w.G, static_cast<std::size_t>(N) * dt);
-    linear_forward(w.G.data(), w.H.data(), at("tp.in.w"), at("tp.in.b"), N, d, dt);
+    par_linear_forward(w.pool.get(), w.G.data(), w.H.data(), at("tp.in.w"), at("tp.in.b"), N, d, dt);
     const bool window = c.temporal_mode == TemporalMode::Window;
     const int NTr = window ? NS * L : N;
     w.n_tp_rows = NTr;
@@ -271,10 +278,12 @@ void Model<T>::forward(const Batch<T>& b, Workspace<T>& ws, Outputs<T>& out) con
             CMapR<T>(tpos + static_cast<std::size_t>(w.tp_pos[r]) * dt, dt);
     }
     grow(w.xtp_out, static_cast<std::size_t>(NTr) * dt);
-    const AttnMask m{w.tp_kbeg.data(), w.tp_kend.data(), nullptr, L};
+    attention_splits(w.tp_splits, w.split_scratch, w.tp_kbeg.data(), NTr, w.n_threads);
+    const AttnMask m{w.tp_kbeg.data(), w.tp_kend.data(), nullptr, L, w.tp_splits.data(),
+                     static_cast<int>(w.tp_splits.size()) - 1};
     for (int j = 0; j < c.n_temporal_layers; ++j) {
       T* y = j + 1 < c.n_temporal_layers ? w.tp_blk[j + 1].x.data() : w.xtp_out.data();
-      block_forward(y, w.tp_blk[j], block_views<const T, T>(P, table_, "tp.blk" + std::to_string(j) + "."), bd, m,
+      block_forward(w.pool.get(), y, w.tp_blk[j], block_views<const T, T>(P, table_, "tp.blk" + std::to_string(j) + "."), bd, m,
                     NTr);
     }
     grow(w.yraw, static_cast<std::size_t>(NS) * dt);
@@ -440,10 +449,11 @@ void Model<T>::backward(const Batch<T>& b, Workspace<T>& ws, const OutputGrads<T
     std::fill(w.dxtp.data(), w.dxtp.data() + nt, T(0));
     for (int i = 0; i < NS; ++i)
       MapR<T>(w.dxtp.data() + static_cast<std::size_t>(w.out_row[i]) * dt, dt) += CMapR<T>(w.dyraw.data() + static_cast<std::size_t>(i) * dt, dt);
-    const AttnMask m{w.tp_kbeg.data(), w.tp_kend.data(), nullptr, L};
+    const AttnMask m{w.tp_kbeg.data(), w.tp_kend.data(), nullptr, L, w.tp_splits.data(),
+                     static_cast<int>(w.tp_splits.size()) - 1};
     for (int j = c.n_temporal_layers - 1; j >= 0; --j) {
       const std::string pre = "tp.blk" + std::to_string(j) + ".";
-      block_backward(w.dxtp.data(), w.tp_scr, block_views<T, T>(Gd, table_, pre), w.tp_blk[j],
+      block_backward(w.pool.get(), w.dxtp.data(), w.tp_scr, block_views<T, T>(Gd, table_, pre), w.tp_blk[j],
                      block_views<const T, T>(P, table_, pre), bd, m, w.dxtp.data(), NTr);
     }
     const std::size_t ng = static_cast<std::size_t>(N) * dt;
@@ -456,7 +466,7 @@ void Model<T>::backward(const Batch<T>& b, Workspace<T>& ws, const OutputGrads<T
       MapR<T>(w.dG.data() + static_cast<std::size_t>(w.tp_step[r]) * dt, dt) += du;
       MapR<T>(dpos + static_cast<std::size_t>(w.tp_pos[r]) * dt, dt) += du;
     }
-    linear_backward(w.dH.data(), gr("tp.in.w"), gr("tp.in.b"), w.dG.data(), w.H.data(), at("tp.in.w"), N, d, dt);
+    par_linear_backward(w.pool.get(), w.dH.data(), gr("tp.in.w"), gr("tp.in.b"), w.dG.data(), w.H.data(), at("tp.in.w"), N, d, dt);
   } else if (c.encoder == Encoder::GruTemporal) {
     const int H3 = 3 * dt;
     const std::size_t sl = static_cast<std::size_t>(NS);
@@ -501,10 +511,11 @@ void Model<T>::backward(const Batch<T>& b, Workspace<T>& ws, const OutputGrads<T
   for (int t = 0; t < N; ++t)
     std::copy(w.dxdec.data() + static_cast<std::size_t>(t) * d, w.dxdec.data() + static_cast<std::size_t>(t + 1) * d,
               w.dxsp.data() + static_cast<std::size_t>(t) * NT * d);
-  const AttnMask m{w.sp_kbeg.data(), w.sp_kend.data(), w.sp_keyok.data(), NT};
+  const AttnMask m{w.sp_kbeg.data(), w.sp_kend.data(), w.sp_keyok.data(), NT, w.sp_splits.data(),
+                   static_cast<int>(w.sp_splits.size()) - 1};
   for (int j = c.n_spatial_layers - 1; j >= 0; --j) {
     const std::string pre = "sp.blk" + std::to_string(j) + ".";
-    block_backward(w.dxsp.data(), w.sp_scr, block_views<T, T>(Gd, table_, pre), w.sp_blk[j],
+    block_backward(w.pool.get(), w.dxsp.data(), w.sp_scr, block_views<T, T>(Gd, table_, pre), w.sp_blk[j],
                    block_views<const T, T>(P, table_, pre), bd, m, w.dxsp.data(), Nsp);
   }
   // Token embeddings.
@@ -531,7 +542,7 @@ void Model<T>::backward(const Batch<T>& b, Workspace<T>& ws, const OutputGrads<T
       MapR<T>(dbr, d) += d_r;
     }
   }
-  linear_backward<T>(nullptr, gr("sp.in_o.w"), gr("sp.in_o.b"), w.dto.data(), w.xn.data(), at("sp.in_o.w"), N * na, F, d);
+  par_linear_backward<T>(w.pool.get(), nullptr, gr("sp.in_o.w"), gr("sp.in_o.b"), w.dto.data(), w.xn.data(), at("sp.in_o.w"), N * na, F, d);
   linear_backward<T>(nullptr, gr("sp.in_a.w"), gr("sp.in_a.b"), w.dta.data(), b.act_prev.data(), at("sp.in_a.w"), N * na,
                      A, d);
 }
