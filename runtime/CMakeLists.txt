@@ -1,5 +1,6 @@
 # runtime/: freestanding inference. Links only the formats reader (the dependency rule of DESIGN.md).
-add_library(dtppo_runtime STATIC src/c_api.cpp src/core.cpp src/kernels.cpp src/kernels_opt.cpp)
+add_library(dtppo_runtime STATIC src/c_api.cpp src/core.cpp src/kernels.cpp src/kernels_opt.cpp
+                          src/fixed.cpp src/fixed_kernels.cpp)
 target_include_directories(dtppo_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                          PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(dtppo_runtime PUBLIC dtppo_formats)

@@ -35,33 +35,99 @@ std::vector<std::uint8_t> write_blob(const BlobContents& in) {
     throw std::runtime_error(std::string("write_blob: ") + dtppo_fmt_strerror(e));
   std::vector<TensorSpec> specs;
   for_each_tensor(in.config, [&](std::uint32_t, const TensorSpec& s) { specs.push_back(s); });
-  for (const auto& [name, values] : in.tensors) {
-    bool known = false;
-    for (const auto& s : specs) known = known || name == s.name;
-    if (!known)
-      throw std::runtime_error("write_blob: tensor '" + name + "' is not part of this model config");
+  if (in.fixed) {
+    TensorSpec ps{};
+    detail::NameBuf(ps).str(kFxParamsName);
+    ps.ndim = 1;
+    ps.shape[0] = fx_params_len(in.config);
+    specs.push_back(ps);
   }
-  const std::size_t table_end = DTPPO_BLOB_HEADER_BYTES + specs.size() * DTPPO_BLOB_ENTRY_BYTES;
-  std::size_t size = align16(table_end);
-  std::vector<std::size_t> offsets;
-  for (const auto& s : specs) {
-    auto it = in.tensors.find(s.name);
-    if (it == in.tensors.end())
-      throw std::runtime_error(std::string("write_blob: missing tensor '") + s.name + "'");
-    if (it->second.size() != spec_numel(s))
-      throw std::runtime_error(std::string("write_blob: tensor '") + s.name + "' has " +
-                               std::to_string(it->second.size()) + " values, the config needs " +
-                               std::to_string(spec_numel(s)));
-    offsets.push_back(size);
-    size = align16(size + 4u * it->second.size());
+  auto known = [&](const std::string& name) {
+    for (const auto& s : specs)
+      if (name == s.name) return true;
+    return false;
+  };
+  for (const auto& kv : in.tensors)
+    if (!known(kv.first))
+      throw std::runtime_error("write_blob: tensor '" + kv.first + "' is not part of this model config");
+  for (const auto& kv : in.i8)
+    if (!known(kv.first))
+      throw std::runtime_error("write_blob: tensor '" + kv.first + "' is not part of this model config");
+  for (const auto& kv : in.i32)
+    if (!known(kv.first))
+      throw std::runtime_error("write_blob: tensor '" + kv.first + "' is not part of this model config");
+
+  struct Item {
+    std::uint32_t dtype, kind, n_rec;
+    std::vector<std::uint8_t> bytes;
+    const std::vector<std::int32_t>* rec;
+    std::size_t off, rec_off;
+  };
+  std::vector<Item> items;
+  for (std::size_t i = 0; i < specs.size(); ++i) {
+    const TensorSpec& s = specs[i];
+    const bool params = in.fixed && i + 1 == specs.size();
+    const std::uint32_t dtype = !in.fixed ? 0u : params ? 3u : fixed_dtype(s);  // f32 / i32 / by name
+    Item it{dtype, DTPPO_SCALE_NONE, 0, {}, nullptr, 0, 0};
+    auto need = [&](std::size_t got) {
+      if (got != spec_numel(s))
+        throw std::runtime_error(std::string("write_blob: tensor '") + s.name + "' has " +
+                                 std::to_string(got) + " values, the config needs " +
+                                 std::to_string(spec_numel(s)));
+    };
+    auto missing = [&] {
+      return std::runtime_error(std::string("write_blob: missing tensor '") + s.name + "'");
+    };
+    if (dtype == DTPPO_DTYPE_F32) {
+      auto f = in.tensors.find(s.name);
+      if (f == in.tensors.end()) throw missing();
+      need(f->second.size());
+      it.bytes.resize(4 * f->second.size());
+      std::memcpy(it.bytes.data(), f->second.data(), it.bytes.size());
+    } else if (dtype == DTPPO_DTYPE_I8) {
+      auto f = in.i8.find(s.name);
+      if (f == in.i8.end()) throw missing();
+      need(f->second.size());
+      it.bytes.resize(f->second.size());
+      std::memcpy(it.bytes.data(), f->second.data(), it.bytes.size());
+      it.kind = DTPPO_SCALE_CHANNEL;
+      it.n_rec = s.shape[0];
+    } else {
+      auto f = in.i32.find(s.name);
+      if (f == in.i32.end()) throw missing();
+      need(f->second.size());
+      it.bytes.resize(4 * f->second.size());
+      std::memcpy(it.bytes.data(), f->second.data(), it.bytes.size());
+      if (!params) {
+        it.kind = DTPPO_SCALE_TENSOR;
+        it.n_rec = 1;
+      }
+    }
+    if (it.kind != DTPPO_SCALE_NONE) {
+      auto r = in.scales.find(s.name);
+      if (r == in.scales.end() || r->second.size() != 2u * it.n_rec)
+        throw std::runtime_error(std::string("write_blob: tensor '") + s.name + "' needs " +
+                                 std::to_string(it.n_rec) + " scale records");
+      it.rec = &r->second;
+    }
+    items.push_back(std::move(it));
+  }
+  std::size_t size = align16(DTPPO_BLOB_HEADER_BYTES + specs.size() * DTPPO_BLOB_ENTRY_BYTES);
+  for (auto& it : items) {
+    it.off = size;
+    size = align16(size + it.bytes.size());
+    if (it.rec != nullptr) {
+      it.rec_off = size;
+      size = align16(size + 4u * it.rec->size());
+    }
   }
   if (size > 0xFFFFFFF0u) throw std::runtime_error("write_blob: blob larger than 4 GiB");
   std::vector<std::uint8_t> b(size, 0);
   std::memcpy(b.data(), DTPPO_BLOB_MAGIC, 4);
-  put_u32(b, 4, DTPPO_BLOB_VERSION);
+  put_u32(b, 4, in.fixed ? 2u : 1u);  // float32 blobs stay readable by version-1 readers
   put_u32(b, 8, DTPPO_BLOB_HEADER_BYTES);
   put_u32(b, 12, static_cast<std::uint32_t>(size));
-  put_u32(b, 20, 0u);  // flags
+  put_u32(b, 20, in.fixed ? DTPPO_BLOB_FLAG_FIXED : 0u);
   put_u32(b, 24, static_cast<std::uint32_t>(specs.size()));
   put_u32(b, 28, DTPPO_BLOB_HEADER_BYTES);
   put_u32(b, 32, in.arena_bytes);
@@ -73,15 +139,20 @@ std::vector<std::uint8_t> write_blob(const BlobContents& in) {
   put_f32(b, 112, in.bundle.action_clip);
   for (std::size_t i = 0; i < specs.size(); ++i) {
     const auto& s = specs[i];
-    const auto& v = in.tensors.at(s.name);
+    const Item& it = items[i];
     const std::size_t e = DTPPO_BLOB_HEADER_BYTES + i * DTPPO_BLOB_ENTRY_BYTES;
     std::memcpy(b.data() + e, s.name, std::strlen(s.name));
-    b[e + 32] = DTPPO_DTYPE_F32;
+    b[e + 32] = static_cast<std::uint8_t>(it.dtype);
     b[e + 33] = static_cast<std::uint8_t>(s.ndim);
+    b[e + 34] = static_cast<std::uint8_t>(it.kind);
     for (std::uint32_t k = 0; k < kMaxDims; ++k) put_u32(b, e + 36 + 4 * k, k < s.ndim ? s.shape[k] : 0u);
-    put_u32(b, e + 52, static_cast<std::uint32_t>(offsets[i]));
-    put_u32(b, e + 56, static_cast<std::uint32_t>(4u * v.size()));
-    for (std::size_t k = 0; k < v.size(); ++k) put_f32(b, offsets[i] + 4 * k, v[k]);
+    put_u32(b, e + 52, static_cast<std::uint32_t>(it.off));
+    put_u32(b, e + 56, static_cast<std::uint32_t>(it.bytes.size()));
+    put_u32(b, e + 60, static_cast<std::uint32_t>(it.rec_off));
+    std::memcpy(b.data() + it.off, it.bytes.data(), it.bytes.size());
+    if (it.rec != nullptr)
+      for (std::size_t k = 0; k < it.rec->size(); ++k)
+        put_u32(b, it.rec_off + 4 * k, static_cast<std::uint32_t>((*it.rec)[k]));
   }
   put_u32(b, 16, dtppo_crc32(0, b.data() + 20, b.size() - 20));
   return b;

@@ -60,7 +60,7 @@ int BlobView::open(const void* blob, std::size_t len) {
   if (b[0] != 'D' || b[1] != 'T' || b[2] != 'P' || b[3] != 'B') return DTPPO_FMT_E_MAGIC;
   const std::uint32_t version = load_u32(b + kHdrVersion);
   if (version > DTPPO_BLOB_VERSION) return DTPPO_FMT_E_VERSION_NEWER;
-  if (version != DTPPO_BLOB_VERSION) return DTPPO_FMT_E_VERSION;
+  if (version == 0u) return DTPPO_FMT_E_VERSION;
   if (load_u32(b + kHdrSize) != DTPPO_BLOB_HEADER_BYTES) return DTPPO_FMT_E_HEADER;
   const std::uint32_t total = load_u32(b + kHdrTotal);
   if (total < DTPPO_BLOB_HEADER_BYTES) return DTPPO_FMT_E_HEADER;
@@ -69,7 +69,8 @@ int BlobView::open(const void* blob, std::size_t len) {
   if (dtppo_crc32(0, b + kHdrCrc + 4, total - (kHdrCrc + 4)) != crc) return DTPPO_FMT_E_CRC;
 
   const std::uint32_t flags = load_u32(b + kHdrFlags);
-  if (flags != 0u) return DTPPO_FMT_E_FLAGS;  // version 1 knows no flags (fixed point is reserved)
+  if (flags != 0u && !(version >= 2u && flags == DTPPO_BLOB_FLAG_FIXED)) return DTPPO_FMT_E_FLAGS;
+  const bool fixed = flags == DTPPO_BLOB_FLAG_FIXED;
   for (std::uint32_t i = kHdrReserved; i < DTPPO_BLOB_HEADER_BYTES; ++i)
     if (b[i] != 0) return DTPPO_FMT_E_HEADER;
   if (load_u32(b + 36) != 0u) return DTPPO_FMT_E_HEADER;
@@ -89,17 +90,19 @@ int BlobView::open(const void* blob, std::size_t len) {
   bundle.speed_limit = f32_from_bits(speed_bits);
   bundle.action_clip = f32_from_bits(clip_bits);
   if (!(bundle.speed_limit > 0.0f) || !(bundle.action_clip > 0.0f)) return DTPPO_FMT_E_BUNDLE;
+  if (fixed && clip_bits != 0x3F800000u) return DTPPO_FMT_E_BUNDLE;  // fixed point clips to exactly 1
 
   const std::uint32_t n = load_u32(b + kHdrCount);
-  if (n != ::dtppo::formats::tensor_count(cfg)) return DTPPO_FMT_E_TENSOR_COUNT;
+  const std::uint32_t n_canonical = ::dtppo::formats::tensor_count(cfg);
+  if (n != n_canonical + (fixed ? 1u : 0u)) return DTPPO_FMT_E_TENSOR_COUNT;
   if (load_u32(b + kHdrTable) != DTPPO_BLOB_HEADER_BYTES) return DTPPO_FMT_E_HEADER;
   const std::uint64_t table_end = static_cast<std::uint64_t>(DTPPO_BLOB_HEADER_BYTES) +
                                   static_cast<std::uint64_t>(n) * DTPPO_BLOB_ENTRY_BYTES;
   if (table_end > total) return DTPPO_FMT_E_TABLE;
 
   int err = DTPPO_FMT_OK;
-  std::uint64_t prev_end = table_end;  // tensors follow the table in order, without overlap
-  for_each_tensor(cfg, [&](std::uint32_t i, const TensorSpec& spec) {
+  std::uint64_t prev_end = table_end;  // tensors (and their scale records) follow the table in order
+  auto check = [&](std::uint32_t i, const TensorSpec& spec) {
     if (err != DTPPO_FMT_OK) return;
     const std::uint8_t* e =
         b + DTPPO_BLOB_HEADER_BYTES + static_cast<std::size_t>(i) * DTPPO_BLOB_ENTRY_BYTES;
@@ -107,12 +110,14 @@ int BlobView::open(const void* blob, std::size_t len) {
       err = DTPPO_FMT_E_NAME;
       return;
     }
+    const bool is_params = i == n_canonical;
     const std::uint32_t dtype = e[32], ndim = e[33], scale_kind = e[34];
     if (e[35] != 0) {
       err = DTPPO_FMT_E_HEADER;
       return;
     }
-    if (elem_bytes(dtype) == 0u || dtype != DTPPO_DTYPE_F32) {  // version 1 blobs are all f32
+    const std::uint32_t want_dtype = !fixed ? 0u : is_params ? 3u : fixed_dtype(spec);  // f32 / i32 / by name
+    if (elem_bytes(dtype) == 0u || dtype != want_dtype) {
       err = DTPPO_FMT_E_DTYPE;
       return;
     }
@@ -122,12 +127,12 @@ int BlobView::open(const void* blob, std::size_t len) {
     }
     std::uint64_t numel = 1;
     for (std::uint32_t k = 0; k < kMaxDims; ++k) {
-      const std::uint32_t s = load_u32(e + 36 + 4 * k);
-      if (s != (k < spec.ndim ? spec.shape[k] : 0u)) {
+      const std::uint32_t sh = load_u32(e + 36 + 4 * k);
+      if (sh != (k < spec.ndim ? spec.shape[k] : 0u)) {
         err = DTPPO_FMT_E_SHAPE;
         return;
       }
-      if (k < spec.ndim) numel *= s;
+      if (k < spec.ndim) numel *= sh;
     }
     const std::uint32_t off = load_u32(e + 52), bytes = load_u32(e + 56), scale_off = load_u32(e + 60);
     if ((off & (DTPPO_BLOB_ALIGN - 1u)) != 0u) {
@@ -143,22 +148,65 @@ int BlobView::open(const void* blob, std::size_t len) {
       err = DTPPO_FMT_E_SIZE;
       return;
     }
-    if (scale_kind != 0u || scale_off != 0u) {  // f32 tensors carry no scales
+    prev_end = static_cast<std::uint64_t>(off) + bytes;
+    const std::uint32_t want_kind = is_params || dtype == DTPPO_DTYPE_F32 ? DTPPO_SCALE_NONE
+                                    : dtype == DTPPO_DTYPE_I8             ? DTPPO_SCALE_CHANNEL
+                                                                          : DTPPO_SCALE_TENSOR;
+    if (scale_kind != want_kind || (want_kind == DTPPO_SCALE_NONE) != (scale_off == 0u)) {
       err = DTPPO_FMT_E_SCALE;
       return;
     }
-    prev_end = static_cast<std::uint64_t>(off) + bytes;
-    const std::uint8_t* d = b + off;
-    const bool is_var = name_equal(e, "norm.var");
-    for (std::uint32_t k = 0; k < bytes; k += 4) {
-      const std::uint32_t bits = load_u32(d + k);
-      if (!f32_bits_finite(bits) || (is_var && (bits & 0x80000000u) != 0u && (bits & 0x7FFFFFFFu) != 0u)) {
-        err = DTPPO_FMT_E_VALUE;
+    if (want_kind != DTPPO_SCALE_NONE) {
+      const std::uint64_t n_rec = want_kind == DTPPO_SCALE_CHANNEL ? spec.shape[0] : 1u;
+      if ((scale_off & (DTPPO_BLOB_ALIGN - 1u)) != 0u || scale_off < prev_end ||
+          static_cast<std::uint64_t>(scale_off) + 8u * n_rec > total) {
+        err = DTPPO_FMT_E_SCALE;
         return;
       }
+      for (std::uint64_t r = 0; r < n_rec; ++r) {
+        const std::uint32_t m = load_u32(b + scale_off + 8 * r), ex = load_u32(b + scale_off + 8 * r + 4);
+        const bool ok =
+            want_kind == DTPPO_SCALE_CHANNEL ? (m >= 1u && m < 32768u && ex <= 61u) : (m == 1u && ex <= 30u);
+        if (!ok) {
+          err = DTPPO_FMT_E_SCALE;
+          return;
+        }
+      }
+      prev_end = static_cast<std::uint64_t>(scale_off) + 8u * n_rec;
     }
-  });
+    const std::uint8_t* d = b + off;
+    if (dtype == DTPPO_DTYPE_F32) {
+      const bool is_var = name_equal(e, "norm.var");
+      for (std::uint32_t k = 0; k < bytes; k += 4) {
+        const std::uint32_t bits = load_u32(d + k);
+        if (!f32_bits_finite(bits) || (is_var && (bits & 0x80000000u) != 0u && (bits & 0x7FFFFFFFu) != 0u)) {
+          err = DTPPO_FMT_E_VALUE;
+          return;
+        }
+      }
+    }
+    if (is_params) {
+      bool ok = load_u32(d) == kFxParamsVersion;
+      for (std::uint32_t k = 1; k <= kFxSites; ++k) ok = ok && load_u32(d + 4 * k) <= 15u;
+      const std::uint32_t fd = feat_dim(cfg);
+      for (std::uint32_t k = 0; k < fd; ++k) {
+        const std::uint32_t m = load_u32(d + 4 * (1 + kFxSites + 3 * k + 1));
+        const std::uint32_t ex = load_u32(d + 4 * (1 + kFxSites + 3 * k + 2));
+        ok = ok && m < 32768u && ex <= 61u;
+      }
+      if (!ok) err = DTPPO_FMT_E_VALUE;
+    }
+  };
+  for_each_tensor(cfg, check);
   if (err != DTPPO_FMT_OK) return err;
+  if (fixed) {
+    TensorSpec ps{};
+    detail::NameBuf(ps).str(kFxParamsName);
+    ps.ndim = 1;
+    ps.shape[0] = fx_params_len(cfg);
+    check(n_canonical, ps);
+    if (err != DTPPO_FMT_OK) return err;
+  }
 
   base_ = b;
   config_ = cfg;
@@ -168,6 +216,7 @@ int BlobView::open(const void* blob, std::size_t len) {
   total_ = total;
   crc_ = crc;
   n_tensors_ = n;
+  version_ = version;
   return DTPPO_FMT_OK;
 }
 
@@ -181,9 +230,20 @@ bool BlobView::tensor(std::uint32_t index, BlobTensor* out) const {
   for (std::uint32_t k = 0; k < kMaxDims; ++k) out->shape[k] = load_u32(e + 36 + 4 * k);
   out->data = base_ + load_u32(e + 52);
   out->bytes = load_u32(e + 56);
-  out->scales = nullptr;
-  out->n_scales = 0;
+  const std::uint32_t kind = e[34], soff = load_u32(e + 60);
+  out->scales = kind == 0u ? nullptr : reinterpret_cast<const std::int32_t*>(base_ + soff);
+  out->n_scales = kind == DTPPO_SCALE_CHANNEL ? out->shape[0] : (kind == DTPPO_SCALE_TENSOR ? 1u : 0u);
   return true;
+}
+
+bool BlobView::find(const char* name, BlobTensor* out) const {
+  if (base_ == nullptr) return false;
+  for (std::uint32_t i = 0; i < n_tensors_; ++i) {
+    const std::uint8_t* e =
+        base_ + DTPPO_BLOB_HEADER_BYTES + static_cast<std::size_t>(i) * DTPPO_BLOB_ENTRY_BYTES;
+    if (name_equal(e, name)) return tensor(i, out);
+  }
+  return false;
 }
 
 const float* BlobView::find_f32(const char* name) const {

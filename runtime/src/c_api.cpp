@@ -4,6 +4,7 @@
 #include "core.h"
 #include "dtppo/dtppo_rt.h"
 #include "dtppo/formats/tensors.h"
+#include "fixed.h"
 
 namespace {
 
@@ -13,10 +14,11 @@ constexpr uint64_t kLive = 0x4454505052543031ull;  // "DTPPRT01"
 
 struct CtxImpl {
   uint64_t live;
-  Core* core;
+  Core* core;                   // float32 blob
+  dtppo::rt::fx::QCore* qcore;  // fixed-point blob
   uint64_t required;
   int32_t blob_error;
-  int32_t pad;
+  int32_t fixed;
 };
 static_assert(sizeof(CtxImpl) <= sizeof(dtppo_rt_ctx), "dtppo_rt_ctx too small");
 
@@ -42,6 +44,43 @@ bool agent_finite(const dtppo_rt_agent& a, uint32_t obs_dim) {
   return ok;
 }
 
+// Q16.16 of a finite float, saturated to +-32767.99998.
+int32_t to_q16(float v) {
+  const float s = v * 65536.0f;
+  if (s >= 2147483520.0f) return 2147483647;
+  if (s <= -2147483520.0f) return -2147483647;
+  return static_cast<int32_t>(s >= 0.0f ? s + 0.5f : s - 0.5f);
+}
+
+constexpr uint32_t kMaxFixedObs = 4096;  // formats kMaxDim
+
+bool fixed_step_from_float(dtppo::rt::fx::QCore* q, const dtppo_rt_agent* self, const dtppo_rt_agent* nb,
+                           uint32_t n_nb, float* out) {
+  // Converts agent by agent into a small stack buffer (obs_dim <= 4096 words per agent).
+  static_assert(DTPPO_RT_MAX_NEIGHBORS <= 16u, "stack budget");
+  const uint32_t od = q->cfg.obs_dim;
+  if (od > kMaxFixedObs) return false;
+  int32_t obs[(DTPPO_RT_MAX_NEIGHBORS + 1u) * 128u];
+  if ((n_nb + 1u) * od > sizeof obs / sizeof obs[0]) return false;
+  dtppo_rt_agent_q16 a[DTPPO_RT_MAX_NEIGHBORS + 1u];
+  for (uint32_t k = 0; k <= n_nb; ++k) {
+    const dtppo_rt_agent& f = k == 0 ? *self : nb[k - 1];
+    int32_t* o = obs + k * od;
+    for (uint32_t i = 0; i < od; ++i) o[i] = to_q16(f.obs[i]);
+    a[k].obs = o;
+    for (int i = 0; i < 3; ++i) {
+      a[k].rel_pos[i] = to_q16(f.rel_pos[i]);
+      a[k].rel_vel[i] = to_q16(f.rel_vel[i]);
+    }
+    for (uint32_t i = 0; i < DTPPO_RT_ACT_DIM; ++i) a[k].prev_action[i] = to_q16(f.prev_action[i]);
+    a[k].prev_reward = to_q16(f.prev_reward);
+  }
+  int32_t act[DTPPO_RT_ACT_DIM];
+  dtppo::rt::fx::step(q, &a[0], n_nb != 0 ? &a[1] : nullptr, n_nb, act);
+  for (uint32_t i = 0; i < DTPPO_RT_ACT_DIM; ++i) out[i] = static_cast<float>(act[i]) * (1.0f / 65536.0f);
+  return true;
+}
+
 void safe_action(float* action) {
   if (action != nullptr)
     for (uint32_t i = 0; i < DTPPO_RT_ACT_DIM; ++i) action[i] = 0.0f;
@@ -55,14 +94,15 @@ int dtppo_rt_init(dtppo_rt_ctx* ctx, const void* blob, size_t blob_len, void* ar
                   const dtppo_rt_feed* feed) {
   if (ctx == nullptr) return DTPPO_RT_E_NULL;
   CtxImpl* c = impl(ctx);
-  *c = CtxImpl{0, nullptr, 0, 0, 0};
+  *c = CtxImpl{0, nullptr, nullptr, 0, 0, 0};
   if (blob == nullptr || feed == nullptr) return DTPPO_RT_E_NULL;
   dtppo::formats::BlobView view;
   c->blob_error = view.open(blob, blob_len);
   if (c->blob_error != DTPPO_FMT_OK) return DTPPO_RT_E_BLOB;
   const dtppo_model_config& m = view.config();
   if (m.act_dim != DTPPO_RT_ACT_DIM) return DTPPO_RT_E_UNSUPPORTED;
-  c->required = dtppo::rt::arena_bytes(m);
+  c->fixed = view.fixed() ? 1 : 0;
+  c->required = c->fixed ? dtppo::rt::fx::layout(m, nullptr) : dtppo::rt::arena_bytes(m);
   if (view.arena_bytes() < c->required) return DTPPO_RT_E_ARENA_MISMATCH;
   const auto& b = view.bundle();
   if (feed->obs_layout_version != b.obs_layout_version || feed->obs_dim != m.obs_dim ||
@@ -72,6 +112,17 @@ int dtppo_rt_init(dtppo_rt_ctx* ctx, const void* blob, size_t blob_len, void* ar
   if ((reinterpret_cast<uintptr_t>(arena) & (DTPPO_RT_ARENA_ALIGN - 1u)) != 0u) return DTPPO_RT_E_ARENA_ALIGN;
   if (arena_len < c->required) return DTPPO_RT_E_ARENA_SMALL;
   auto* base = static_cast<uint8_t*>(arena);
+  if (c->fixed) {
+    auto* q = new (base) dtppo::rt::fx::QCore{};
+    q->cfg = m;
+    q->bundle = b;
+    dtppo::rt::fx::layout(m, base);
+    if (!dtppo::rt::fx::bind(q, view)) return DTPPO_RT_E_BLOB;
+    dtppo::rt::fx::reset(q);
+    c->qcore = q;
+    c->live = kLive;
+    return DTPPO_RT_OK;
+  }
   Core* core = new (base) Core{};
   core->cfg = m;
   core->bundle = b;
@@ -87,7 +138,10 @@ int dtppo_rt_reset(dtppo_rt_ctx* ctx) {
   if (ctx == nullptr) return DTPPO_RT_E_NULL;
   CtxImpl* c = impl(ctx);
   if (c->live != kLive) return DTPPO_RT_E_NOT_INIT;
-  dtppo::rt::reset(c->core);
+  if (c->fixed)
+    dtppo::rt::fx::reset(c->qcore);
+  else
+    dtppo::rt::reset(c->core);
   return DTPPO_RT_OK;
 }
 
@@ -97,18 +151,58 @@ int dtppo_rt_step(dtppo_rt_ctx* ctx, const dtppo_rt_agent* self, const dtppo_rt_
   if (ctx == nullptr || self == nullptr || action == nullptr) return DTPPO_RT_E_NULL;
   CtxImpl* c = impl(ctx);
   if (c->live != kLive) return DTPPO_RT_E_NOT_INIT;
-  Core* core = c->core;
-  if (n_neighbors > core->cfg.n_neighbors) return DTPPO_RT_E_NEIGHBORS;
+  const dtppo_model_config& cfg = *dtppo_rt_config(ctx);
+  if (n_neighbors > cfg.n_neighbors) return DTPPO_RT_E_NEIGHBORS;
   if (n_neighbors > 0 && neighbors == nullptr) return DTPPO_RT_E_NULL;
   bool has_obs = self->obs != nullptr;
   for (uint32_t k = 0; k < n_neighbors; ++k) has_obs = has_obs && neighbors[k].obs != nullptr;
   if (!has_obs) return DTPPO_RT_E_NULL;
-  bool ok = agent_finite(*self, core->cfg.obs_dim);
-  for (uint32_t k = 0; k < n_neighbors; ++k) ok = ok && agent_finite(neighbors[k], core->cfg.obs_dim);
+  bool ok = agent_finite(*self, cfg.obs_dim);
+  for (uint32_t k = 0; k < n_neighbors; ++k) ok = ok && agent_finite(neighbors[k], cfg.obs_dim);
   if (!ok) return DTPPO_RT_E_NONFINITE;
   float out[DTPPO_RT_ACT_DIM];
-  dtppo::rt::step(core, self, neighbors, n_neighbors, out);
+  if (c->fixed) {
+    // The float boundary of a fixed-point blob: Q16.16 in, Q16.16 out.
+    if (!fixed_step_from_float(c->qcore, self, neighbors, n_neighbors, out)) return DTPPO_RT_E_NONFINITE;
+  } else {
+    dtppo::rt::step(c->core, self, neighbors, n_neighbors, out);
+  }
   for (uint32_t i = 0; i < DTPPO_RT_ACT_DIM; ++i) action[i] = out[i];
+  return DTPPO_RT_OK;
+}
+
+int dtppo_rt_step_q16(dtppo_rt_ctx* ctx, const dtppo_rt_agent_q16* self, const dtppo_rt_agent_q16* neighbors,
+                      uint32_t n_neighbors, int32_t action[DTPPO_RT_ACT_DIM]) {
+  if (action != nullptr)
+    for (uint32_t i = 0; i < DTPPO_RT_ACT_DIM; ++i) action[i] = 0;
+  if (ctx == nullptr || self == nullptr || action == nullptr) return DTPPO_RT_E_NULL;
+  CtxImpl* c = impl(ctx);
+  if (c->live != kLive) return DTPPO_RT_E_NOT_INIT;
+  if (!c->fixed) return DTPPO_RT_E_UNSUPPORTED;
+  if (n_neighbors > c->qcore->cfg.n_neighbors) return DTPPO_RT_E_NEIGHBORS;
+  if (n_neighbors > 0 && neighbors == nullptr) return DTPPO_RT_E_NULL;
+  bool has_obs = self->obs != nullptr;
+  for (uint32_t k = 0; k < n_neighbors; ++k) has_obs = has_obs && neighbors[k].obs != nullptr;
+  if (!has_obs) return DTPPO_RT_E_NULL;
+  dtppo::rt::fx::step(c->qcore, self, neighbors, n_neighbors, action);
+  return DTPPO_RT_OK;
+}
+
+int dtppo_rt_is_fixed(const dtppo_rt_ctx* ctx) {
+  return ctx != nullptr && impl(ctx)->live == kLive && impl(ctx)->fixed != 0 ? 1 : 0;
+}
+
+int dtppo_rt_set_observer(dtppo_rt_ctx* ctx, dtppo_rt_observer fn, void* user) {
+  if (ctx == nullptr) return DTPPO_RT_E_NULL;
+  CtxImpl* c = impl(ctx);
+  if (c->live != kLive) return DTPPO_RT_E_NOT_INIT;
+  if (c->fixed) {
+    c->qcore->observe = fn;
+    c->qcore->observe_user = user;
+  } else {
+    c->core->observe = fn;
+    c->core->observe_user = user;
+  }
   return DTPPO_RT_OK;
 }
 
@@ -120,7 +214,8 @@ int dtppo_rt_velocity(const dtppo_rt_ctx* ctx, const float action[DTPPO_RT_ACT_D
   const float n2 = action[0] * action[0] + action[1] * action[1] + action[2] * action[2];
   if (!(n2 > 0.0f) || !finite(n2)) return finite(n2) ? DTPPO_RT_OK : DTPPO_RT_E_NONFINITE;
   const float mag = action[3] < 0.0f ? -action[3] : action[3];
-  const float k = c->core->bundle.speed_limit * mag / __builtin_sqrtf(n2);
+  const float limit = c->fixed ? c->qcore->bundle.speed_limit : c->core->bundle.speed_limit;
+  const float k = limit * mag / __builtin_sqrtf(n2);
   for (int i = 0; i < 3; ++i) velocity[i] = k * action[i];
   return DTPPO_RT_OK;
 }
@@ -130,13 +225,19 @@ int dtppo_rt_arena_size(const void* blob, size_t blob_len, size_t* bytes) {
   *bytes = 0;
   dtppo::formats::BlobView view;
   if (view.open(blob, blob_len) != DTPPO_FMT_OK) return DTPPO_RT_E_BLOB;
-  *bytes = dtppo::rt::arena_bytes(view.config());
+  *bytes =
+      view.fixed() ? dtppo::rt::fx::layout(view.config(), nullptr) : dtppo::rt::arena_bytes(view.config());
   return DTPPO_RT_OK;
 }
 
 size_t dtppo_rt_arena_bytes_for_config(const dtppo_model_config* config) {
   if (config == nullptr || dtppo::formats::validate_config(*config) != DTPPO_FMT_OK) return 0;
   return dtppo::rt::arena_bytes(*config);
+}
+
+size_t dtppo_rt_arena_bytes_fixed(const dtppo_model_config* config) {
+  if (config == nullptr || dtppo::formats::validate_config(*config) != DTPPO_FMT_OK) return 0;
+  return dtppo::rt::fx::layout(*config, nullptr);
 }
 
 size_t dtppo_rt_required_arena(const dtppo_rt_ctx* ctx) {
@@ -146,10 +247,12 @@ int dtppo_rt_blob_error(const dtppo_rt_ctx* ctx) {
   return ctx == nullptr ? 0 : impl(ctx)->blob_error;
 }
 uint32_t dtppo_rt_steps(const dtppo_rt_ctx* ctx) {
-  return ctx == nullptr || impl(ctx)->live != kLive ? 0u : impl(ctx)->core->steps;
+  if (ctx == nullptr || impl(ctx)->live != kLive) return 0u;
+  return impl(ctx)->fixed ? impl(ctx)->qcore->steps : impl(ctx)->core->steps;
 }
 const dtppo_model_config* dtppo_rt_config(const dtppo_rt_ctx* ctx) {
-  return ctx == nullptr || impl(ctx)->live != kLive ? nullptr : &impl(ctx)->core->cfg;
+  if (ctx == nullptr || impl(ctx)->live != kLive) return nullptr;
+  return impl(ctx)->fixed ? &impl(ctx)->qcore->cfg : &impl(ctx)->core->cfg;
 }
 
 const char* dtppo_rt_strerror(int code) {

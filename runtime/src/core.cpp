@@ -24,6 +24,23 @@ inline uint32_t max_u(uint32_t a, uint32_t b) {
   return a > b ? a : b;
 }
 
+using namespace formats;  // fx site ids
+
+void obs(const Core& c, uint32_t site, uint32_t layer, const float* v, uint32_t n) {
+  if (c.observe != nullptr) c.observe(c.observe_user, site, layer, v, nullptr, -1, n);
+}
+void obs_rows(const Core& c, uint32_t site, uint32_t layer, const float* v, uint32_t ld, uint32_t r0,
+              uint32_t r1, uint32_t n) {
+  if (c.observe == nullptr) return;
+  for (uint32_t r = r0; r < r1; ++r) obs(c, site, layer, v + r * ld, n);
+}
+
+struct Sites {
+  uint32_t X, Ln, Q, K, V, Hid;
+};
+constexpr Sites kSp{kFxSpX, kFxSpLn, kFxSpQ, kFxSpK, kFxSpV, kFxSpHid};
+constexpr Sites kTp{kFxTpX, kFxTpLn, kFxTpQ, kFxTpK, kFxTpV, kFxTpHid};
+
 struct Bump {
   uint8_t* base;
   size_t off = 0;
@@ -79,31 +96,40 @@ void attend(const Core& c, const float* q, const float* K, const float* V, size_
 }
 
 // The second half of a pre-LN block for rows [q0, q1): X += W2 GELU(W1 LN2(X) + b1) + b2.
-void block_mlp(const Core& c, const Block& B, float* X, uint32_t w, uint32_t q0, uint32_t q1) {
+void block_mlp(const Core& c, const Block& B, const Sites& s, uint32_t layer, float* X, uint32_t w,
+               uint32_t q0, uint32_t q1) {
   const uint32_t ld = c.W, hidden = c.cfg.mlp_ratio * w, rows = q1 - q0;
   for (uint32_t r = q0; r < q1; ++r) layernorm(X + r * ld, B.ln2g, B.ln2b, c.Y + r * ld, w);
+  obs_rows(c, s.Ln, layer, c.Y, ld, q0, q1, w);
   linear(B.w1, B.b1, c.Y + q0 * ld, ld, c.H + q0 * c.hid, c.hid, rows, hidden, w);
+  obs_rows(c, s.Hid, layer, c.H, c.hid, q0, q1, hidden);
   for (uint32_t r = q0; r < q1; ++r)
     for (uint32_t i = 0; i < hidden; ++i) c.H[r * c.hid + i] = gelu(c.H[r * c.hid + i]);
   linear(B.w2, B.b2, c.H + q0 * c.hid, c.hid, c.Y + q0 * ld, ld, rows, w, hidden);
   for (uint32_t r = q0; r < q1; ++r)
     for (uint32_t i = 0; i < w; ++i) X[r * ld + i] += c.Y[r * ld + i];
+  obs_rows(c, s.X, layer, X, ld, q0, q1, w);
 }
 
 // A pre-LN block over T tokens where only rows [q0, q1) are needed afterwards
 // (the others are keys only). Keys with mask 0 are never attended.
-void block(const Core& c, const Block& B, float* X, uint32_t T, uint32_t w, const uint8_t* mask, uint32_t q0,
-           uint32_t q1) {
+void block(const Core& c, const Block& B, const Sites& s, uint32_t layer, float* X, uint32_t T, uint32_t w,
+           const uint8_t* mask, uint32_t q0, uint32_t q1) {
   const uint32_t ld = c.W, in = c.inner;
   for (uint32_t r = 0; r < T; ++r) layernorm(X + r * ld, B.ln1g, B.ln1b, c.Y + r * ld, w);
+  obs_rows(c, s.Ln, layer, c.Y, ld, 0, T, w);
   linear(B.wq, B.bq, c.Y + q0 * ld, ld, c.Q + q0 * in, in, q1 - q0, in, w);
   linear(B.wk, B.bk, c.Y, ld, c.K, in, T, in, w);
   linear(B.wv, B.bv, c.Y, ld, c.V, in, T, in, w);
+  obs_rows(c, s.Q, layer, c.Q, in, q0, q1, in);
+  obs_rows(c, s.K, layer, c.K, in, 0, T, in);
+  obs_rows(c, s.V, layer, c.V, in, 0, T, in);
   for (uint32_t r = q0; r < q1; ++r) attend(c, c.Q + r * in, c.K, c.V, in, T, mask, c.O + r * in);
   linear(B.wo, B.bo, c.O + q0 * in, in, c.Y + q0 * ld, ld, q1 - q0, w, in);
   for (uint32_t r = q0; r < q1; ++r)
     for (uint32_t i = 0; i < w; ++i) X[r * ld + i] += c.Y[r * ld + i];
-  block_mlp(c, B, X, w, q0, q1);
+  obs_rows(c, s.X, layer, X, ld, q0, q1, w);
+  block_mlp(c, B, s, layer, X, w, q0, q1);
 }
 
 // Causal block for the one new token in X[0], with the per-layer KV cache.
@@ -112,14 +138,19 @@ void block_causal(const Core& c, const Block& B, uint32_t layer, float* X) {
   float* Kc = c.kv + static_cast<size_t>(layer) * 2u * L * in;
   float* Vc = Kc + static_cast<size_t>(L) * in;
   layernorm(X, B.ln1g, B.ln1b, c.Y, w);
+  obs(c, kTp.Ln, layer, c.Y, w);
   linear(B.wq, B.bq, c.Y, 0, c.Q, 0, 1, in, w);
   linear(B.wk, B.bk, c.Y, 0, Kc + c.slot * in, 0, 1, in, w);
   linear(B.wv, B.bv, c.Y, 0, Vc + c.slot * in, 0, 1, in, w);
+  obs(c, kTp.Q, layer, c.Q, in);
+  obs(c, kTp.K, layer, Kc + c.slot * in, in);
+  obs(c, kTp.V, layer, Vc + c.slot * in, in);
   const uint32_t nkeys = c.filled < L ? c.filled + 1u : L;  // slots 0..t while filling, then all L
   attend(c, c.Q, Kc, Vc, in, nkeys, nullptr, c.O);
   linear(B.wo, B.bo, c.O, 0, c.Y, 0, 1, w, in);
   for (uint32_t i = 0; i < w; ++i) X[i] += c.Y[i];
-  block_mlp(c, B, X, w, 0, 1);
+  obs(c, kTp.X, layer, X, w);
+  block_mlp(c, B, kTp, layer, X, w, 0, 1);
 }
 
 float clip10(float v) {
@@ -182,11 +213,13 @@ void spatial(Core& c) {
       for (uint32_t i = 0; i < d; ++i) xr[i] += pr[i] + (t < 2 ? E[i] : 0.0f);
     }
   }
+  obs_rows(c, kFxSpX, 0, X, ld, 0, T, d);
   for (uint32_t j = 0; j < m.n_spatial_layers; ++j) {
     const bool last = j + 1 == m.n_spatial_layers;
-    block(c, c.sp_blk[j], X, T, d, c.mask, 0, last ? 1u : T);
+    block(c, c.sp_blk[j], kSp, j, X, T, d, c.mask, 0, last ? 1u : T);
   }
   layernorm(X, c.sp_lnf_g, c.sp_lnf_b, c.h, d);
+  obs(c, kFxH, 0, c.h, d);
 }
 
 }  // namespace
@@ -346,23 +379,27 @@ void step(Core* cp, const dtppo_rt_agent* self, const dtppo_rt_agent* nb, uint32
   if (m.encoder == DTPPO_ENCODER_MLP) {
     build_concat(c);
     linear(c.mlp_w1, c.mlp_b1, c.concat, 0, c.ah, 0, 1, m.d_model, concat_dim(m));
+    obs(c, kFxMlpHid, 0, c.ah, m.d_model);
     for (uint32_t i = 0; i < m.d_model; ++i) c.ah[i] = gelu(c.ah[i]);
     linear(c.mlp_w2, c.mlp_b2, c.ah, 0, c.y, 0, 1, dt, m.d_model);
   } else {
     if (m.encoder == DTPPO_ENCODER_NO_SPATIAL) {
       build_concat(c);
       linear(c.ns_w, c.ns_b, c.concat, 0, c.h, 0, 1, m.d_model, concat_dim(m));
+      obs(c, kFxH, 0, c.h, m.d_model);
     } else {
       spatial(c);
     }
     if (m.encoder == DTPPO_ENCODER_GRU_TEMPORAL) {
       linear(c.gru_w_ih, c.gru_b_ih, c.h, 0, c.ring + c.slot * c.ring_w, 0, 1, 3 * dt, m.d_model);
+      obs(c, kFxGru, 0, c.ring + c.slot * c.ring_w, 3 * dt);
       const uint32_t n = c.filled < L ? c.filled + 1u : L;
       for (uint32_t i = 0; i < dt; ++i) c.g[i] = 0.0f;
       for (uint32_t i = 0; i < n; ++i) {
         const uint32_t s = (c.slot + L - (n - 1u - i)) % L;
         const float* gi = c.ring + s * c.ring_w;
         linear(c.gru_w_hh, c.gru_b_hh, c.g, 0, c.tmp3, 0, 1, 3 * dt, dt);
+        obs(c, kFxGru, 1, c.tmp3, 3 * dt);
         for (uint32_t k = 0; k < dt; ++k) {
           const float r = sigmoid(gi[k] + c.tmp3[k]);
           const float zg = sigmoid(gi[dt + k] + c.tmp3[dt + k]);
@@ -375,6 +412,7 @@ void step(Core* cp, const dtppo_rt_agent* self, const dtppo_rt_agent* nb, uint32
       float* X = c.X;
       linear(c.tp_in_w, c.tp_in_b, c.h, 0, X, 0, 1, dt, m.d_model);
       for (uint32_t i = 0; i < dt; ++i) X[i] += c.tp_pos[c.slot * dt + i];
+      obs(c, kFxTpX, 0, X, dt);
       for (uint32_t j = 0; j < m.n_temporal_layers; ++j) block_causal(c, c.tp_blk[j], j, X);
       layernorm(X, c.tp_lnf_g, c.tp_lnf_b, c.y, dt);
     } else {
@@ -387,25 +425,31 @@ void step(Core* cp, const dtppo_rt_agent* self, const dtppo_rt_agent* nb, uint32
         const float* p = c.tp_pos + (L - n + i) * dt;
         for (uint32_t k = 0; k < dt; ++k) X[i * ld + k] = u[k] + p[k];
       }
+      obs_rows(c, kFxTpX, 0, X, ld, 0, n, dt);
       for (uint32_t j = 0; j < m.n_temporal_layers; ++j) {
         const bool last = j + 1 == m.n_temporal_layers;
-        block(c, c.tp_blk[j], X, n, dt, nullptr, last ? n - 1u : 0u, n);
+        block(c, c.tp_blk[j], kTp, j, X, n, dt, nullptr, last ? n - 1u : 0u, n);
       }
       layernorm(X + (n - 1u) * ld, c.tp_lnf_g, c.tp_lnf_b, c.y, dt);
     }
   }
 
   // Residual link and actor.
+  obs(c, kFxY, 0, c.y, dt);
   if (m.residual != 0u) {
     linear(c.res_w, c.res_b, c.x, 0, c.z, 0, 1, dt, m.obs_dim);
+    obs(c, kFxZ, 0, c.z, dt);
     for (uint32_t i = 0; i < dt; ++i) c.z[i] += c.y[i];
   } else {
     for (uint32_t i = 0; i < dt; ++i) c.z[i] = c.y[i];
   }
+  obs(c, kFxZ, 1, c.z, dt);
   linear(c.act_w1, c.act_b1, c.z, 0, c.ah, 0, 1, m.head_hidden, dt);
+  obs(c, kFxA1, 0, c.ah, m.head_hidden);
   for (uint32_t i = 0; i < m.head_hidden; ++i) c.ah[i] = tanh_f(c.ah[i]);
   float mu[DTPPO_RT_ACT_DIM];
   linear(c.act_w2, c.act_b2, c.ah, 0, mu, 0, 1, DTPPO_RT_ACT_DIM, m.head_hidden);
+  obs(c, kFxMu, 0, mu, DTPPO_RT_ACT_DIM);
   const float lim = c.bundle.action_clip;
   for (uint32_t i = 0; i < DTPPO_RT_ACT_DIM; ++i)
     action[i] = mu[i] > lim ? lim : (mu[i] < -lim ? -lim : mu[i]);

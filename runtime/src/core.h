@@ -20,6 +20,8 @@ struct Block {
 struct Core {
   ModelConfig cfg;
   formats::BlobBundle bundle;
+  dtppo_rt_observer observe;  // host tooling hook, null in flight
+  void* observe_user;
   uint32_t steps;             // decisions since reset (saturates at 2^32-1)
   uint32_t slot;              // ring / KV slot of the next decision (t mod L)
   uint32_t filled;            // valid ring / KV slots: min(t, L)

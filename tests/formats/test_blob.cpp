@@ -136,7 +136,17 @@ TEST(Blob, EveryBadInputHasItsOwnError) {
   const std::size_t last = kEntry0 + (n - 1) * DTPPO_BLOB_ENTRY_BYTES;
   const std::vector<Mutation> ms = {
       {"wrong magic", DTPPO_FMT_E_MAGIC, false, [](auto& b) { b[0] = 'X'; }},
-      {"newer version", DTPPO_FMT_E_VERSION_NEWER, false, [](auto& b) { put_u32(b, 4, 2); }},
+      {"newer version", DTPPO_FMT_E_VERSION_NEWER, false, [](auto& b) { put_u32(b, 4, 3); }},
+      {"version 2 with an unknown flag", DTPPO_FMT_E_FLAGS, true,
+       [](auto& b) {
+         put_u32(b, 4, 2);
+         put_u32(b, 20, 3);
+       }},
+      {"version 2 fixed flag, f32 tensors", DTPPO_FMT_E_TENSOR_COUNT, true,
+       [](auto& b) {
+         put_u32(b, 4, 2);
+         put_u32(b, 20, 1);
+       }},
       {"version 0", DTPPO_FMT_E_VERSION, false, [](auto& b) { put_u32(b, 4, 0); }},
       {"header size", DTPPO_FMT_E_HEADER, false, [](auto& b) { put_u32(b, 8, 64); }},
       {"total_size past the end", DTPPO_FMT_E_TRUNCATED, false,
@@ -144,7 +154,7 @@ TEST(Blob, EveryBadInputHasItsOwnError) {
       {"crc mismatch", DTPPO_FMT_E_CRC, false, [](auto& b) { b[b.size() - 1] ^= 1; }},
       {"crc field", DTPPO_FMT_E_CRC, false, [](auto& b) { b[16] ^= 0x80; }},
       {"unknown flag", DTPPO_FMT_E_FLAGS, true, [](auto& b) { put_u32(b, 20, 2); }},
-      {"fixed flag (reserved)", DTPPO_FMT_E_FLAGS, true, [](auto& b) { put_u32(b, 20, 1); }},
+      {"fixed flag in a version 1 blob", DTPPO_FMT_E_FLAGS, true, [](auto& b) { put_u32(b, 20, 1); }},
       {"reserved byte", DTPPO_FMT_E_HEADER, true, [](auto& b) { b[120] = 1; }},
       {"encoder 9", DTPPO_FMT_E_CONFIG, true, [](auto& b) { put_u32(b, 40 + 4 * 12, 9); }},
       {"d_model 0", DTPPO_FMT_E_CONFIG, true, [](auto& b) { put_u32(b, 40 + 4 * 3, 0); }},

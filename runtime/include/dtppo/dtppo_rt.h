@@ -55,6 +55,22 @@ typedef struct dtppo_rt_agent {
   float prev_reward;
 } dtppo_rt_agent;
 
+/* The same inputs in Q16.16 fixed point (value = q / 65536), for FPU-less
+ * cores running a fixed-point blob: no float is touched on this path. */
+typedef struct dtppo_rt_agent_q16 {
+  const int32_t* obs;
+  int32_t rel_pos[3];
+  int32_t rel_vel[3];
+  int32_t prev_action[DTPPO_RT_ACT_DIM];
+  int32_t prev_reward;
+} dtppo_rt_agent_q16;
+
+/* Host tooling (calibration, per-layer error reports): called for every row
+ * of every activation site of a step; f32 (float path) or q with `frac`
+ * fractional bits (fixed path). site: the fx site ids of formats/tensors.h. */
+typedef void (*dtppo_rt_observer)(void* user, uint32_t site, uint32_t layer, const float* f32,
+                                  const int16_t* q, int32_t frac, uint32_t n);
+
 /* Caller-allocated context; treat as opaque. */
 typedef struct dtppo_rt_ctx {
   uint64_t opaque[24];
@@ -77,6 +93,18 @@ int dtppo_rt_reset(dtppo_rt_ctx* ctx);
 int dtppo_rt_step(dtppo_rt_ctx* ctx, const dtppo_rt_agent* self, const dtppo_rt_agent* neighbors,
                   uint32_t n_neighbors, float action[DTPPO_RT_ACT_DIM]);
 
+/* One decision of a fixed-point blob with integer inputs and outputs
+ * (action in Q16.16, clipped to [-1, 1] = [-65536, 65536]). Integer only.
+ * A float32 blob returns DTPPO_RT_E_UNSUPPORTED. No NaN can occur. */
+int dtppo_rt_step_q16(dtppo_rt_ctx* ctx, const dtppo_rt_agent_q16* self, const dtppo_rt_agent_q16* neighbors,
+                      uint32_t n_neighbors, int32_t action[DTPPO_RT_ACT_DIM]);
+
+/* 1 when the context runs a fixed-point blob. */
+int dtppo_rt_is_fixed(const dtppo_rt_ctx* ctx);
+
+/* Installs an observer (null to remove); costs one branch per site when unset. */
+int dtppo_rt_set_observer(dtppo_rt_ctx* ctx, dtppo_rt_observer fn, void* user);
+
 /* Maps an action to a velocity setpoint with the blob's speed limit:
  * v = speed_limit |a3| a[0:3]/|a[0:3]| (0 when a[0:3] = 0). */
 int dtppo_rt_velocity(const dtppo_rt_ctx* ctx, const float action[DTPPO_RT_ACT_DIM], float velocity[3]);
@@ -86,6 +114,8 @@ int dtppo_rt_arena_size(const void* blob, size_t blob_len, size_t* bytes);
 /* Arena bytes a model config needs (the converter stores this in the blob);
  * 0 for an invalid config. */
 size_t dtppo_rt_arena_bytes_for_config(const dtppo_model_config* config);
+/* The same for a fixed-point blob of that config. */
+size_t dtppo_rt_arena_bytes_fixed(const dtppo_model_config* config);
 
 size_t dtppo_rt_required_arena(const dtppo_rt_ctx* ctx); /* after init, even a failed one */
 int dtppo_rt_blob_error(const dtppo_rt_ctx* ctx);        /* dtppo_fmt_error of the last init */

@@ -14,11 +14,14 @@ extern "C" {
 #endif
 
 #define DTPPO_BLOB_MAGIC "DTPB"
-#define DTPPO_BLOB_VERSION 1u
+#define DTPPO_BLOB_VERSION 2u /* 1: float32 only; 2: adds fixed-point blobs (flag bit 0) */
 #define DTPPO_BLOB_HEADER_BYTES 128u
 #define DTPPO_BLOB_ENTRY_BYTES 64u
 #define DTPPO_BLOB_ALIGN 16u
-#define DTPPO_BLOB_FLAG_FIXED 1u /* reserved: fixed-point numerics (not in version 1) */
+#define DTPPO_BLOB_FLAG_FIXED 1u /* fixed-point numerics (version 2) */
+#define DTPPO_SCALE_NONE 0u
+#define DTPPO_SCALE_TENSOR 1u  /* one {i32 m, i32 e} record: real = q m 2^-e */
+#define DTPPO_SCALE_CHANNEL 2u /* shape[0] records, one per output channel */
 
 enum dtppo_dtype { DTPPO_DTYPE_F32 = 0, DTPPO_DTYPE_I8 = 1, DTPPO_DTYPE_I16 = 2, DTPPO_DTYPE_I32 = 3 };
 
@@ -102,12 +105,16 @@ class BlobView {
   bool tensor(std::uint32_t index, BlobTensor* out) const;
   // Looks a tensor up by name; nullptr if absent. Valid only after open() == 0.
   const float* find_f32(const char* name) const;
+  // Any dtype; false if absent.
+  bool find(const char* name, BlobTensor* out) const;
+  bool fixed() const { return (flags_ & DTPPO_BLOB_FLAG_FIXED) != 0u; }
+  std::uint32_t version() const { return version_; }
 
  private:
   const std::uint8_t* base_ = nullptr;
   ModelConfig config_{};
   BlobBundle bundle_{};
-  std::uint32_t flags_ = 0, arena_bytes_ = 0, total_ = 0, crc_ = 0, n_tensors_ = 0;
+  std::uint32_t flags_ = 0, arena_bytes_ = 0, total_ = 0, crc_ = 0, n_tensors_ = 0, version_ = 0;
 };
 
 // Little-endian loads (the blob's byte order, whatever the host's).

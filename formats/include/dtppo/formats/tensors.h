@@ -148,6 +148,63 @@ inline std::uint32_t tensor_count(const ModelConfig& c) {
   return for_each_tensor(c, [](std::uint32_t, const TensorSpec&) {});
 }
 
+// Fixed-point blobs (format version 2, flag bit 0): every canonical tensor
+// keeps its name and shape; 2-D weight matrices are int8 with per-output-channel
+// scale records, norm.* stay float32 (bundle truth, unused by the integer step),
+// everything else (vectors, sp.pos, tp.pos, sp.exists) is int32 with one
+// per-tensor record; then one extra tensor "fx.params" (int32) at the end.
+enum FxSite : std::uint32_t {
+  kFxIn = 0,
+  kFxSpX,
+  kFxSpLn,
+  kFxSpQ,
+  kFxSpK,
+  kFxSpV,
+  kFxSpHid,
+  kFxH,
+  kFxTpX,
+  kFxTpLn,
+  kFxTpQ,
+  kFxTpK,
+  kFxTpV,
+  kFxTpHid,
+  kFxY,
+  kFxMlpHid,
+  kFxGru,
+  kFxZ,
+  kFxA1,
+  kFxMu,
+  kFxSites
+};
+constexpr const char* kFxParamsName = "fx.params";
+constexpr std::uint32_t kFxParamsVersion = 1;
+// fx.params: [version, frac of each site (kFxSites), then per feature f:
+// mean (Q16.16), inv_std multiplier m, inv_std exponent e (inv_std = m 2^-e)].
+inline std::uint32_t fx_params_len(const ModelConfig& c) {
+  return 1u + kFxSites + 3u * feat_dim(c);
+}
+
+inline bool name_starts(const char* name, const char* prefix) {
+  while (*prefix != '\0')
+    if (*name++ != *prefix++) return false;
+  return true;
+}
+inline bool name_is(const char* a, const char* b) {
+  while (*a != '\0' && *a == *b) {
+    ++a;
+    ++b;
+  }
+  return *a == *b;
+}
+// dtype of a canonical tensor in a fixed-point blob (0 f32, 1 i8, 3 i32).
+inline std::uint32_t fixed_dtype(const TensorSpec& s) {
+  if (name_starts(s.name, "norm.")) return 0u;
+  if (s.ndim == 2 && !name_is(s.name, "sp.pos") && !name_is(s.name, "tp.pos") &&
+      !name_is(s.name, "sp.exists"))
+    return 1u;
+  return 3u;
+}
+
 inline std::uint32_t spec_numel(const TensorSpec& s) {
   std::uint32_t n = 1;
   for (std::uint32_t i = 0; i < s.ndim; ++i) n *= s.shape[i];

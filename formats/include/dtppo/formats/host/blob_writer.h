@@ -19,7 +19,16 @@ struct BlobContents {
   std::uint32_t arena_bytes = 0;  // what the runtime needs (runtime: dtppo_rt_arena_bytes_for_config)
   // Every tensor of for_each_tensor(config), by name, row-major values.
   // Extra names are an error (the converter drops what the blob does not hold).
+  // In a fixed blob only the float32 tensors (norm.*) are here.
   std::map<std::string, std::vector<float>> tensors;
+
+  // Fixed-point blob (format version 2, flag bit 0): int8 / int32 tensors by
+  // name (fixed_dtype() says which), their {m, e} scale records, and
+  // i32["fx.params"].
+  bool fixed = false;
+  std::map<std::string, std::vector<std::int8_t>> i8;
+  std::map<std::string, std::vector<std::int32_t>> i32;
+  std::map<std::string, std::vector<std::int32_t>> scales;
 };
 
 // Serialises per formats/SPEC.md (canonical order, 16-byte aligned data,

@@ -1,0 +1,95 @@
+// Integer kernels of the fixed-point path (docs/RUNTIME.md, "Fixed point").
+// No float anywhere: this header and fixed.cpp are compiled with
+// -mfloat-abi=soft in a test that checks no float helper is referenced.
+//
+// The one rounding rule: shift_round(v, s) = floor((v + 2^(s-1)) / 2^s) for
+// 0 < s < 62 (round half up), 0 for s >= 62, v * 2^-s exactly for s <= 0
+// (saturated). Signed right
+// shifts are arithmetic (two's complement; GCC and Clang define it, C++20
+// mandates it; checked below). No shift ever has a negative or >= 64 count.
+#pragma once
+
+#include <stdint.h>
+
+namespace dtppo::rt::fx {
+
+static_assert((-5 >> 1) == -3, "arithmetic right shift required");
+
+constexpr int64_t kI64Max = 0x7FFFFFFFFFFFFFFFll;
+
+inline int64_t shift_round(int64_t v, int s) {
+  if (s > 0) {
+    if (s >= 62) return 0;  // |v| < 2^61 everywhere in this path
+    return (v + (int64_t{1} << (s - 1))) >> s;
+  }
+  if (s == 0) return v;
+  const int l = -s;
+  if (l >= 62) return v == 0 ? 0 : (v > 0 ? kI64Max : -kI64Max);
+  const int64_t lim = kI64Max >> l;
+  if (v > lim) return kI64Max;
+  if (v < -lim) return -kI64Max;
+  return v * (int64_t{1} << l);
+}
+
+// Value with `from` fractional bits re-expressed with `to` fractional bits.
+inline int64_t rescale(int64_t v, int from, int to) {
+  return shift_round(v, from - to);
+}
+
+inline int16_t sat16(int64_t v) {
+  return static_cast<int16_t>(v > 32767 ? 32767 : (v < -32768 ? -32768 : v));
+}
+inline int32_t sat32(int64_t v) {
+  return static_cast<int32_t>(v > 2147483647ll ? 2147483647ll
+                                               : (v < -2147483647ll - 1 ? -2147483647ll - 1 : v));
+}
+
+// floor(a / b) for b > 0.
+inline int64_t floor_div(int64_t a, int64_t b) {
+  const int64_t q = a / b;
+  return (a % b != 0 && a < 0) ? q - 1 : q;
+}
+
+// floor(sqrt(n)), bit by bit.
+inline uint64_t isqrt(uint64_t n) {
+  uint64_t r = 0, b = uint64_t{1} << 62;
+  while (b > n) b >>= 2;
+  while (b != 0) {
+    if (n >= r + b) {
+      n -= r + b;
+      r = (r >> 1) + b;
+    } else {
+      r >>= 1;
+    }
+    b >>= 2;
+  }
+  return r;
+}
+
+// Y[r] = sat16(shift_round(sum_i W[o,i] X[r,i] * m_o, e_o + fx - fy) + bias_o) with
+// W int8 [out, in], per-row records rec[2o] = m_o, rec[2o+1] = e_o (real scale
+// m_o 2^-e_o), bias int32 with `fb` fractional bits (may be null), X int16 with
+// fx fractional bits, Y int16 with fy.
+void qlinear(const int8_t* W, const int32_t* rec, const int32_t* bias, int fb, const int16_t* X, uint32_t ldx,
+             int fx, int16_t* Y, uint32_t ldy, int fy, uint32_t rows, uint32_t out, uint32_t in);
+
+// LayerNorm (MODEL.md) of n int16 values with fx fractional bits; g with fg
+// and b with fb fractional bits (int32); output int16 with fy.
+void qlayernorm(const int16_t* x, uint32_t n, int fx, const int32_t* g, int fg, const int32_t* b, int fb,
+                int16_t* y, int fy);
+
+// Table functions: x with fx fractional bits -> Q16 (int32).
+int32_t gelu_q16(int64_t x, int fx);
+int32_t tanh_q16(int64_t x, int fx);
+int32_t sigmoid_q16(int64_t x, int fx);
+// exp(d) for d <= 0 given in Q16 -> Q30.
+int64_t exp_neg_q30(int64_t d_q16);
+
+// One attention query: q (fq), keys/values rows ldk apart (fk, fv), nkeys, key
+// mask (nullable), per-head output o (fv). score_m = floor(2^30 / sqrt(head_dim)).
+// p: scratch of nkeys int64.
+void qattend(const int16_t* q, int fq, const int16_t* K, int fk, const int16_t* V, uint32_t ldk,
+             uint32_t nkeys, const uint8_t* mask, uint32_t heads, uint32_t hd, int64_t score_m, int64_t* p,
+             int16_t* o);
+
+}  // namespace dtppo::rt::fx
