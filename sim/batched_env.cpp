@@ -57,8 +57,18 @@ BatchedEnv::BatchedEnv(const SimDef& def, const std::vector<MapDef>& maps, bool 
   terminated_.assign(n, 0);
   truncated_.assign(n, 0);
   ended_.assign(maps.size(), 0);
+  episodes_.assign(maps.size(), 0);
   metrics_.resize(maps.size());
+  if (def.episode.random_starts)
+    for (int b = 0; b < num_envs(); ++b)
+      env_reset(*models_[static_cast<size_t>(b)], datas_[static_cast<size_t>(b)], episode_seed(b));
   for (int b = 0; b < num_envs(); ++b) gather(b, false);
+}
+
+std::uint64_t BatchedEnv::episode_seed(int b) {
+  const auto ub = static_cast<size_t>(b);
+  const std::uint64_t e = ++episodes_[ub];
+  return (models_[ub]->map().def.seed * 1000003ull + ub) * 1000033ull + e;
 }
 
 void BatchedEnv::gather(int b, bool final_only) {
@@ -76,7 +86,7 @@ void BatchedEnv::gather(int b, bool final_only) {
 
 void BatchedEnv::reset(ThreadPool* pool) {
   auto task = [this](int b) {
-    env_reset(*models_[static_cast<size_t>(b)], datas_[static_cast<size_t>(b)]);
+    env_reset(*models_[static_cast<size_t>(b)], datas_[static_cast<size_t>(b)], episode_seed(b));
     ended_[static_cast<size_t>(b)] = 0;
     gather(b, false);
   };
@@ -91,7 +101,7 @@ void BatchedEnv::step_env(int b, const double* actions) {
   const WorldModel& m = *models_[ub];
   EnvData& d = datas_[ub];
   const size_t off = static_cast<size_t>(offsets_[ub]);
-  if (d.done) env_reset(m, d);  // only without auto_reset
+  if (d.done) env_reset(m, d, episode_seed(b));  // only without auto_reset
   env_step(m, d, actions + 4 * off);
   for (size_t i = 0; i < d.drones.size(); ++i) {
     rewards_[off + i] = d.reward[i];
@@ -102,7 +112,7 @@ void BatchedEnv::step_env(int b, const double* actions) {
   if (d.done) {
     metrics_[ub] = d.metrics;
     gather(b, true);
-    if (auto_reset_) env_reset(m, d);
+    if (auto_reset_) env_reset(m, d, episode_seed(b));
   }
   gather(b, false);
 }

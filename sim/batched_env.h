@@ -20,6 +20,8 @@ namespace dtppo::sim {
 class BatchedEnv {
  public:
   // Generates every map (throws std::invalid_argument for a bad definition).
+  // With SimDef::episode.random_starts, episode e of env b draws its start/goal
+  // pairs with seed (map seed, b, e): deterministic, independent of threads.
   // With auto_reset, an env whose episode ended is reset inside step(): its rows
   // of obs()/features() are then the new episode's first observation, and
   // final_features() keeps the features of the state the episode ended in.
@@ -55,6 +57,7 @@ class BatchedEnv {
  private:
   void step_env(int b, const double* actions);
   void gather(int b, bool final_only);
+  std::uint64_t episode_seed(int b);  // advances env b's episode counter
 
   std::vector<std::shared_ptr<const WorldModel>> models_;
   std::vector<EnvData> datas_;
@@ -64,6 +67,7 @@ class BatchedEnv {
   std::vector<double> obs_, features_, final_features_, rewards_;
   std::vector<std::uint8_t> terminated_, truncated_, ended_;
   std::vector<EpisodeMetrics> metrics_;
+  std::vector<std::uint64_t> episodes_;  // per env: episodes started (seeds random starts)
 };
 
 // FNV-1a of one env's data (states, controllers, histories, outputs).

@@ -36,6 +36,7 @@ struct EnvData {
   std::vector<std::uint8_t> terminated;        // this step: arrived, or collided in terminate mode
   std::vector<std::uint8_t> truncated;         // this step: time limit while still flying
   std::vector<std::uint8_t> collided;          // this step: any contact
+  std::vector<Eigen::Vector3d> starts, goals;  // this episode's, one per drone
   int step = 0;
   bool done = false;       // every drone terminated or truncated
   EpisodeMetrics metrics;  // valid once done
@@ -44,6 +45,7 @@ struct EnvData {
   std::vector<Eigen::Vector3d> step_start;  // drone positions before a control step
   std::vector<int> neighbour_idx;
   std::vector<double> neighbour_d2;
+  std::vector<int> slot_order;
 };
 
 EnvData make_env_data(const WorldModel& m);

@@ -5,6 +5,7 @@
 #include <cstring>
 
 #include "sim/observation_layout.h"
+#include "sim/rng.h"
 
 namespace dtppo::sim {
 namespace {
@@ -19,7 +20,7 @@ double clip1(double v) {
 void write_observation(const WorldModel& m, const EnvData& d, int i, double* o) {
   const DroneData& dr = d.drones[static_cast<size_t>(i)];
   const QuadState& s = dr.state;
-  const Eigen::Vector3d& goal = m.map().goals[static_cast<size_t>(i)];
+  const Eigen::Vector3d& goal = d.goals[static_cast<size_t>(i)];
   for (int k = 0; k < 3; ++k) {
     o[kObsGoalRel + k] = goal[k] - s.pos[k];
     o[kObsRpy + k] = s.rpy[k];
@@ -191,6 +192,32 @@ void finish_metrics(const WorldModel& m, EnvData& d) {
   for (auto t : d.truncated) e.truncated = e.truncated || t;
 }
 
+// Random distinct start/goal slots; falls back to the map's own layout if the
+// greedy draw cannot place every drone (it always can for the map's drone count
+// in practice, since that layout is one of the candidates).
+void draw_starts(const WorldModel& m, EnvData& d, std::uint64_t seed) {
+  const Map& map = m.map();
+  const double sep = 2 * (map.def.drone_radius + map.def.path_margin);
+  Rng rng(seed * 0x9E3779B97F4A7C15ull + 0x5851F42D4C957F2Dull);
+  for (size_t k = 0; k < d.slot_order.size(); ++k) d.slot_order[k] = static_cast<int>(k);
+  for (size_t k = d.slot_order.size(); k > 1; --k) std::swap(d.slot_order[k - 1], d.slot_order[rng.below(k)]);
+  size_t chosen = 0;
+  for (size_t k = 0; k < d.slot_order.size() && chosen < d.starts.size(); ++k) {
+    const auto s = static_cast<size_t>(d.slot_order[k]);
+    bool ok = true;
+    for (size_t c = 0; c < chosen && ok; ++c)
+      ok = (map.slot_starts[s] - d.starts[c]).norm() >= sep &&
+           (map.slot_goals[s] - d.goals[c]).norm() >= sep &&
+           (map.slot_starts[s] - d.goals[c]).norm() >= sep && (map.slot_goals[s] - d.starts[c]).norm() >= sep;
+    if (!ok) continue;
+    d.starts[chosen] = map.slot_starts[s];
+    d.goals[chosen] = map.slot_goals[s];
+    ++chosen;
+  }
+  if (chosen < d.starts.size())
+    for (size_t i = 0; i < d.starts.size(); ++i) d.starts[i] = map.starts[i], d.goals[i] = map.goals[i];
+}
+
 }  // namespace
 
 EnvData make_env_data(const WorldModel& m) {
@@ -211,17 +238,21 @@ EnvData make_env_data(const WorldModel& m) {
   d.step_start.resize(n);
   d.neighbour_idx.resize(n);
   d.neighbour_d2.resize(n);
+  d.starts = m.map().starts;
+  d.goals = m.map().goals;
+  d.slot_order.resize(m.map().slot_starts.size());
   env_reset(m, d);
   return d;
 }
 
-void env_reset(const WorldModel& m, EnvData& d) {
+void env_reset(const WorldModel& m, EnvData& d, std::uint64_t episode_seed) {
   const int n = m.drones();
+  if (m.def().episode.random_starts) draw_starts(m, d, episode_seed);
   for (int i = 0; i < n; ++i) {
     DroneData& dr = d.drones[static_cast<size_t>(i)];
     dr = DroneData{};
-    dr.state = state_at_rest(m.map().starts[static_cast<size_t>(i)]);
-    dr.prev_dist = (m.map().goals[static_cast<size_t>(i)] - dr.state.pos).norm();
+    dr.state = state_at_rest(d.starts[static_cast<size_t>(i)]);
+    dr.prev_dist = (d.goals[static_cast<size_t>(i)] - dr.state.pos).norm();
   }
   std::fill(d.action_history.begin(), d.action_history.end(), 0.0);
   std::fill(d.reward.begin(), d.reward.end(), 0.0);
@@ -272,7 +303,7 @@ void env_step(const WorldModel& m, EnvData& d, const double* actions) {
     const auto u = static_cast<size_t>(i);
     if (!acting[u]) continue;
     DroneData& dr = d.drones[u];
-    const double dist = (m.map().goals[u] - dr.state.pos).norm();
+    const double dist = (d.goals[u] - dr.state.pos).norm();
     const double r_trans = (dr.prev_dist - dist) + std::max(0.0, 2.0 - dist * dist);
     const double r_col = d.collided[u] ? rw.collision_penalty : 0.0;
     const double r_free = (!d.collided[u] && in_free_space(m, d, i)) ? rw.free_reward : 0.0;

@@ -8,8 +8,10 @@
 
 namespace dtppo::sim {
 
-// Drones at rest at their starts, fresh controllers, zero histories.
-void env_reset(const WorldModel& m, EnvData& d);
+// Drones at rest at their starts, fresh controllers, zero histories. With
+// EpisodeDef::random_starts the start/goal pairs are drawn from the map's slots
+// using `episode_seed` (distinct, at least 2 (radius + margin) apart).
+void env_reset(const WorldModel& m, EnvData& d, std::uint64_t episode_seed = 0);
 
 // One policy decision step. `actions`: drones x 4 in [-1, 1] (clipped here).
 // Inactive drones ignore their action. Requires !d.done.

@@ -45,7 +45,11 @@ struct Map {
   MapDef def;
   std::vector<Obstacle> obstacles;
   std::vector<Eigen::Vector3d> starts, goals;  // one per drone
-  double density = 0;                          // achieved, fraction of the arena volume
+  // Every start/goal slot of the layout (both directions of every node pair at
+  // every altitude); all are path-checked. Episodes may draw from them
+  // (EpisodeDef::random_starts).
+  std::vector<Eigen::Vector3d> slot_starts, slot_goals;
+  double density = 0;  // achieved, fraction of the arena volume
 };
 
 // Throws std::invalid_argument naming the first bad field.

@@ -192,6 +192,13 @@ void place_drones(const MapDef& d, const Grid& g, Rng& rng, Map& m) {
     throw std::invalid_argument("sim.drones " + std::to_string(d.drones) +
                                 " is more than this arena holds (" + std::to_string(slots) +
                                 " start/goal slots)");
+  for (const auto& p : pairs)
+    for (double z : levels)
+      for (int flip = 0; flip < 2; ++flip) {
+        const int i = flip ? g.nx - p.i : p.i, j = flip ? g.ny - p.j : p.j;
+        m.slot_starts.emplace_back(i * g.cx, j * g.cy, z);
+        m.slot_goals.emplace_back(d.arena.size_x - i * g.cx, d.arena.size_y - j * g.cy, h - z);
+      }
   for (size_t i = pairs.size(); i > 1; --i) std::swap(pairs[i - 1], pairs[rng.below(i)]);
   std::vector<std::vector<bool>> used(pairs.size(), std::vector<bool>(levels.size(), false));
   for (int k = 0; k < d.drones; ++k) {

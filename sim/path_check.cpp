@@ -79,6 +79,10 @@ PathCheckResult check_paths(const Map& map, double voxel) {
     return label[static_cast<size_t>(index(i, j, k))];
   };
   r.all_connected = true;
+  for (size_t n = 0; n < map.slot_starts.size(); ++n) {
+    const int a = label_at(map.slot_starts[n]), b = label_at(map.slot_goals[n]);
+    r.all_connected = r.all_connected && a >= 0 && a == b;
+  }
   for (size_t n = 0; n < map.starts.size(); ++n) {
     const int a = label_at(map.starts[n]), b = label_at(map.goals[n]);
     const bool ok = a >= 0 && a == b;

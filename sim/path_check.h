@@ -11,7 +11,7 @@
 namespace dtppo::sim {
 
 struct PathCheckResult {
-  bool all_connected = false;
+  bool all_connected = false;   // every drone and every slot of Map::slot_starts
   std::vector<bool> connected;  // per drone
   long free_voxels = 0, total_voxels = 0;
 };

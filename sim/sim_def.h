@@ -33,6 +33,9 @@ enum class CollisionResponse : std::uint8_t { Bounce, Terminate };
 struct EpisodeDef {
   double max_seconds = 60;  // time limit (truncation, not termination)
   CollisionResponse response = CollisionResponse::Bounce;
+  // Draw the drones' start/goal pairs from Map::slot_starts at every reset
+  // (seeded by the reset's episode seed) instead of using Map::starts.
+  bool random_starts = false;
 };
 
 struct SimDef {

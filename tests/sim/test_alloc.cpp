@@ -71,6 +71,7 @@ TEST(simAlloc, EnvStepAndResetAllocateNothing) {
 TEST(simAlloc, BatchedStepAllocatesNothingWithAPool) {
   SimDef def = DefaultSimDef();
   def.episode.max_seconds = 1.0;  // exercise auto-reset
+  def.episode.random_starts = true;
   BatchedEnv env(def, {preset_map("I-50"), preset_map("III-25")});
   ThreadPool pool(2);
   std::vector<double> a(static_cast<size_t>(4 * env.total_drones()), -0.3);

@@ -14,6 +14,7 @@ namespace {
 std::uint64_t run(int threads) {
   SimDef def = DefaultSimDef();
   def.episode.max_seconds = 8;  // several auto-resets inside 1000 steps
+  def.episode.random_starts = true;
   BatchedEnv env(def,
                  {preset_map("I-25"), preset_map("II-50"), preset_map("III-50"), preset_map("III-10-test")});
   ThreadPool pool(threads);

@@ -230,3 +230,35 @@ TEST(simEnv, NanActionsAreNoCommand) {
 
 }  // namespace
 }  // namespace dtppo::sim
+
+namespace dtppo::sim {
+namespace {
+
+TEST(simEnv, RandomStartsAreSeededDistinctAndFromTheSlots) {
+  SimDef def = DefaultSimDef();
+  def.episode.random_starts = true;
+  const WorldModel m(def, generate_map(preset_map("II-25")));
+  EnvData a = make_env_data(m), b = make_env_data(m);
+  env_reset(m, a, 11);
+  env_reset(m, b, 11);
+  for (int i = 0; i < m.drones(); ++i)
+    EXPECT_EQ(a.starts[static_cast<size_t>(i)], b.starts[static_cast<size_t>(i)]);
+  env_reset(m, b, 12);
+  int moved = 0;
+  for (int i = 0; i < m.drones(); ++i)
+    moved += a.starts[static_cast<size_t>(i)] != b.starts[static_cast<size_t>(i)];
+  EXPECT_GT(moved, 0);
+  for (int i = 0; i < m.drones(); ++i) {
+    const auto u = static_cast<size_t>(i);
+    EXPECT_EQ(a.drones[u].state.pos, a.starts[u]);
+    EXPECT_DOUBLE_EQ(a.obs[u * 91 + 0], a.goals[u][0] - a.starts[u][0]);
+    bool found = false;
+    for (size_t s = 0; s < m.map().slot_starts.size(); ++s)
+      found = found || (m.map().slot_starts[s] == a.starts[u] && m.map().slot_goals[s] == a.goals[u]);
+    EXPECT_TRUE(found);
+    for (size_t j = 0; j < u; ++j) EXPECT_GE((a.starts[u] - a.starts[j]).norm(), 0.2);
+  }
+}
+
+}  // namespace
+}  // namespace dtppo::sim

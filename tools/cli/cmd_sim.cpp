@@ -103,7 +103,7 @@ int run_render(const SimOptions& o, const config::Config& cfg) {
 void straight_actions(const sim::WorldModel& m, const sim::EnvData& d, std::vector<double>& a) {
   for (int i = 0; i < m.drones(); ++i) {
     const auto u = static_cast<size_t>(i);
-    const Eigen::Vector3d g = m.map().goals[u] - d.drones[u].state.pos;
+    const Eigen::Vector3d g = d.goals[u] - d.drones[u].state.pos;
     for (int k = 0; k < 3; ++k) a[4 * u + static_cast<size_t>(k)] = g[k];
     a[4 * u + 3] = 1.0;
   }
@@ -152,7 +152,7 @@ int run_run(const SimOptions& o, const config::Config& cfg) {
                 << "\n";
   };
   for (int ep = 0; ep < o.episodes; ++ep) {
-    sim::env_reset(model, d);
+    sim::env_reset(model, d, seed * 1000003ull + static_cast<std::uint64_t>(ep));
     sim::Rng rng(seed * 1000003ull + static_cast<std::uint64_t>(ep));
     auto log = [&] {
       if (ep != 0 || !trace.is_open()) return;

@@ -24,6 +24,7 @@ sim::SimDef sim_def_from_config(const config::Config& cfg) {
   d.reward.free_distance = cfg.get_double("sim.reward.free_distance");
   d.reward.goal_radius = cfg.get_double("sim.reward.goal_radius");
   d.episode.max_seconds = cfg.get_double("sim.episode.max_seconds");
+  d.episode.random_starts = cfg.get_bool("sim.episode.random_starts");
   const std::string& resp = cfg.get_string("sim.collision.response");
   if (resp == "bounce")
     d.episode.response = sim::CollisionResponse::Bounce;

@@ -36,6 +36,8 @@ void add_sim_keys(Schema& s) {
         "free space: nothing within this of the drone's surface (m)");
   s.add("sim.reward.goal_radius", Type::Double, 0.25, "success radius around the goal (m)");
   s.add("sim.episode.max_seconds", Type::Double, 60.0, "episode time limit (s): truncation");
+  s.add("sim.episode.random_starts", Type::Bool, false,
+        "draw start/goal pairs from the map's slots each episode");
   s.add("sim.collision.response", Type::String, std::string("bounce"), "bounce | terminate");
 }
 
