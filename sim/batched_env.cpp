@@ -56,6 +56,7 @@ BatchedEnv::BatchedEnv(const SimDef& def, const std::vector<MapDef>& maps, bool 
   rewards_.assign(n, 0.0);
   terminated_.assign(n, 0);
   truncated_.assign(n, 0);
+  collided_.assign(n, 0);
   ended_.assign(maps.size(), 0);
   episodes_.assign(maps.size(), 0);
   metrics_.resize(maps.size());
@@ -107,6 +108,7 @@ void BatchedEnv::step_env(int b, const double* actions) {
     rewards_[off + i] = d.reward[i];
     terminated_[off + i] = d.terminated[i];
     truncated_[off + i] = d.truncated[i];
+    collided_[off + i] = d.collided[i];
   }
   ended_[ub] = d.done;
   if (d.done) {

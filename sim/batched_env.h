@@ -44,6 +44,7 @@ class BatchedEnv {
   const double* rewards() const { return rewards_.data(); }
   const std::uint8_t* terminated() const { return terminated_.data(); }  // arrived / terminating collision
   const std::uint8_t* truncated() const { return truncated_.data(); }    // time limit
+  const std::uint8_t* collided() const { return collided_.data(); }      // any contact this step
   // Whether env b's episode ended in the last step, and its metrics.
   bool episode_ended(int b) const { return ended_[static_cast<size_t>(b)] != 0; }
   const EpisodeMetrics& episode_metrics(int b) const { return metrics_[static_cast<size_t>(b)]; }
@@ -65,7 +66,7 @@ class BatchedEnv {
   int total_drones_ = 0, obs_dim_ = 0, feature_dim_ = 0;
   bool auto_reset_;
   std::vector<double> obs_, features_, final_features_, rewards_;
-  std::vector<std::uint8_t> terminated_, truncated_, ended_;
+  std::vector<std::uint8_t> terminated_, truncated_, collided_, ended_;
   std::vector<EpisodeMetrics> metrics_;
   std::vector<std::uint64_t> episodes_;  // per env: episodes started (seeds random starts)
 };

@@ -6,6 +6,7 @@
 
 #include <cmath>
 
+#include "sim/batched_env.h"
 #include "sim/env_step.h"
 #include "sim/map_generator.h"
 #include "sim/map_presets.h"
@@ -109,6 +110,23 @@ void sim_part_free_space(benchmark::State& st) {
   st.SetItemsProcessed(st.iterations() * 8);
 }
 BENCHMARK(sim_part_free_space);
+
+// The trainer's path: a BatchedEnv of 4 envs x 8 drones (I-50, II-50, III-50, III-50-test)
+// on a pool of range(0) threads. Items = drone-decision-steps.
+void sim_batched_step(benchmark::State& st) {
+  SimDef def = DefaultSimDef();
+  BatchedEnv env(def,
+                 {preset_map("I-50"), preset_map("II-50"), preset_map("III-50"), preset_map("III-50-test")});
+  ThreadPool pool(static_cast<int>(st.range(0)));
+  Rng rng(7);
+  std::vector<double> a(static_cast<size_t>(4 * env.total_drones()));
+  for (auto _ : st) {
+    random_actions(rng, a);
+    env.step(a.data(), &pool);
+  }
+  st.SetItemsProcessed(st.iterations() * env.total_drones());
+}
+BENCHMARK(sim_batched_step)->Arg(1)->Arg(2)->UseRealTime();
 
 }  // namespace
 }  // namespace dtppo::sim

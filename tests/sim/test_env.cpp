@@ -262,3 +262,26 @@ TEST(simEnv, RandomStartsAreSeededDistinctAndFromTheSlots) {
 
 }  // namespace
 }  // namespace dtppo::sim
+
+namespace dtppo::sim {
+namespace {
+
+TEST(simEnv, GymPybulletDronesRateProfileFlies) {
+  SimDef def = DefaultSimDef();
+  def.flight.rates = GymPybulletDronesRates();  // 240 / 48 / 48: 5 sub-steps per control step
+  def.episode.max_seconds = 2;
+  BatchedEnv env(def, {preset_map("III-50")});
+  std::vector<double> a(static_cast<size_t>(4 * env.total_drones()), 0.0);
+  for (int i = 0; i < env.total_drones(); ++i)
+    a[static_cast<size_t>(4 * i)] = a[static_cast<size_t>(4 * i + 3)] = 1;
+  int steps = 0;
+  while (!env.episode_ended(0)) {
+    env.step(a.data());
+    ++steps;
+  }
+  EXPECT_EQ(steps, 96);
+  for (int i = 0; i < env.total_drones(); ++i) EXPECT_EQ(env.truncated()[i] + env.terminated()[i] <= 1, true);
+}
+
+}  // namespace
+}  // namespace dtppo::sim
