@@ -133,4 +133,63 @@ void block_backward(ThreadPool* pool, T* dx, BlockScratch<T>& s, const BlockWeig
                          w, true);
 }
 
+// The last block of a stack when only the rows `rows[0..nr)` of its output are needed (the spatial decision
+// tokens, the temporal output tokens): LN1 and QKV run on every row (keys and values), attention, the
+// output projection, LN2 and the MLP only on the nr query rows. c.x holds the full input [n, w]; y [nr, w].
+// The caches ao, probs, xm, ln2, m2, r2, hpre, hact hold nr rows.
+template <class T>
+void block_forward_rows(ThreadPool* pool, T* y, BlockCache<T>& c, const BlockWeights<const T>& p, const BlockDims& d,
+                        const AttnMask& m, int n, const int* rows, int nr) {
+  using namespace layers;
+  const int w = d.w, I = d.inner();
+  c.reserve(n, d, m.maxk);
+  par_layernorm_forward(pool, c.ln1.data(), c.m1.data(), c.r1.data(), c.x.data(), p.ln1g, p.ln1b, n, w);
+  par_linear_forward(pool, c.qkv.data(), c.ln1.data(), p.wqkv, p.bqkv, n, w, 3 * I);
+  const int nt = n_par(pool, nr, 8);
+  auto attn = [&](int t) {
+    attention_forward(c.ao.data(), c.probs.data(), c.qkv.data(), m.kbeg, m.kend, m.key_ok, n, d.n_heads, d.head_dim,
+                      m.maxk, nr * t / nt, nr * (t + 1) / nt, rows);
+  };
+  if (nt == 1) attn(0); else pool->run(nt, attn);
+  for (int q = 0; q < nr; ++q)
+    std::copy(c.x.data() + static_cast<std::size_t>(rows[q]) * w, c.x.data() + static_cast<std::size_t>(rows[q] + 1) * w,
+              c.xm.data() + static_cast<std::size_t>(q) * w);
+  par_linear_forward(pool, c.xm.data(), c.ao.data(), p.wo, p.bo, nr, I, w, true);
+  par_layernorm_forward(pool, c.ln2.data(), c.m2.data(), c.r2.data(), c.xm.data(), p.ln2g, p.ln2b, nr, w);
+  par_linear_forward(pool, c.hpre.data(), c.ln2.data(), p.w1, p.b1, nr, w, d.hid);
+  gelu_forward(c.hact.data(), c.hpre.data(), static_cast<std::size_t>(nr) * d.hid);
+  std::copy(c.xm.data(), c.xm.data() + static_cast<std::size_t>(nr) * w, y);
+  par_linear_forward(pool, y, c.hact.data(), p.w2, p.b2, nr, d.hid, w, true);
+}
+
+// Backward of block_forward_rows: dy [nr, w] (not modified), dx [n, w] receives the full input gradient.
+template <class T>
+void block_backward_rows(ThreadPool* pool, T* dx, BlockScratch<T>& s, const BlockWeights<T>& g, const BlockCache<T>& c,
+                         const BlockWeights<const T>& p, const BlockDims& d, const AttnMask& m, const T* dy, int n,
+                         const int* rows, int nr) {
+  using namespace layers;
+  const int w = d.w, I = d.inner();
+  s.reserve(n, d);
+  const std::size_t nrw = static_cast<std::size_t>(nr) * w;
+  T* dxm = s.dxm.data();
+  std::copy(dy, dy + nrw, dxm);
+  par_linear_backward(pool, s.dh.data(), g.w2, g.b2, dy, c.hact.data(), p.w2, nr, d.hid, w);
+  gelu_backward(s.dh.data(), s.dh.data(), c.hpre.data(), static_cast<std::size_t>(nr) * d.hid);
+  par_linear_backward(pool, s.dln.data(), g.w1, g.b1, s.dh.data(), c.ln2.data(), p.w1, nr, w, d.hid);
+  par_layernorm_backward(pool, s.lnred, dxm, g.ln2g, g.ln2b, s.dln.data(), c.xm.data(), c.m2.data(), c.r2.data(), p.ln2g,
+                         nr, w, true);
+  par_linear_backward(pool, s.dao.data(), g.wo, g.bo, dxm, c.ao.data(), p.wo, nr, I, w);
+  const std::size_t nq = static_cast<std::size_t>(n) * 3 * I;
+  std::fill(s.dqkv.data(), s.dqkv.data() + nq, T(0));
+  // Query rows of different groups may share keys only inside a group; one thread keeps it simple (nr is small).
+  attention_backward(s.dqkv.data(), s.dao.data(), c.probs.data(), c.qkv.data(), m.kbeg, m.kend, n, d.n_heads, d.head_dim,
+                     m.maxk, 0, nr, rows);
+  par_linear_backward(pool, s.dln.data(), g.wqkv, g.bqkv, s.dqkv.data(), c.ln1.data(), p.wqkv, n, w, 3 * I);
+  std::fill(dx, dx + static_cast<std::size_t>(n) * w, T(0));
+  for (int q = 0; q < nr; ++q)
+    MapR<T>(dx + static_cast<std::size_t>(rows[q]) * w, w) += CMapR<T>(dxm + static_cast<std::size_t>(q) * w, w);
+  par_layernorm_backward(pool, s.lnred, dx, g.ln1g, g.ln1b, s.dln.data(), c.x.data(), c.m1.data(), c.r1.data(), p.ln1g, n,
+                         w, true);
+}
+
 }  // namespace dtppo::trainer

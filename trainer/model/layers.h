@@ -162,6 +162,8 @@ void tanh_backward(T* dx, const T* dy, const T* y, std::size_t n) {
 // (kbeg = max(i - L + 1, episode start), kend = i + 1).
 // out [n, inner] = concat_h softmax(q_h k_h^T / sqrt(head_dim)) v_h; probs [n, n_heads, maxk] keeps the
 // softmax (entry j - kbeg[i]); maxk >= max(kend - kbeg). Rows [r0, r1) only (default: all).
+// qrows (optional): compute only the query rows qrows[r0..r1) (out, probs and dout are then indexed by the
+// position in qrows; keys and dq stay indexed by row) — the last block of a stack needs few outputs.
 template <class T, int HD>
 using VecH = Eigen::Map<Eigen::Matrix<T, 1, HD>>;  // one head's slice of a row (HD = head_dim or Dynamic)
 template <class T, int HD>
@@ -169,15 +171,16 @@ using CVecH = Eigen::Map<const Eigen::Matrix<T, 1, HD>>;
 
 template <class T, int HD>
 void attention_forward_k(T* out, T* probs, const T* qkv, const int* kbeg, const int* kend, const std::uint8_t* key_ok,
-                       int n, int n_heads, int head_dim, int maxk, int r0, int r1) {
+                       int n, int n_heads, int head_dim, int maxk, int r0, int r1, const int* qrows) {
   if (r1 < 0) r1 = n;
   const int inner = n_heads * head_dim, stride = 3 * inner;
   const T scale = T(1) / std::sqrt(T(head_dim));
-  for (int i = r0; i < r1; ++i) {
+  for (int qi = r0; qi < r1; ++qi) {
+    const int i = qrows != nullptr ? qrows[qi] : qi;
     const int kb = kbeg[i], ke = kend[i];
     for (int h = 0; h < n_heads; ++h) {
       CVecH<T, HD> q(qkv + static_cast<std::size_t>(i) * stride + h * head_dim, head_dim);
-      T* p = probs + (static_cast<std::size_t>(i) * n_heads + h) * maxk;
+      T* p = probs + (static_cast<std::size_t>(qi) * n_heads + h) * maxk;
       T mx = -std::numeric_limits<T>::infinity();
       for (int j = kb; j < ke; ++j) {
         if (key_ok != nullptr && key_ok[j] == 0) {
@@ -189,7 +192,7 @@ void attention_forward_k(T* out, T* probs, const T* qkv, const int* kbeg, const 
         p[j - kb] = s;
         mx = std::max(mx, s);
       }
-      VecH<T, HD> o(out + static_cast<std::size_t>(i) * inner + h * head_dim, head_dim);
+      VecH<T, HD> o(out + static_cast<std::size_t>(qi) * inner + h * head_dim, head_dim);
       o.setZero();
       if (mx == -std::numeric_limits<T>::infinity()) {  // no allowed key: output 0, probs 0
         for (int j = kb; j < ke; ++j) p[j - kb] = T(0);
@@ -215,16 +218,17 @@ void attention_forward_k(T* out, T* probs, const T* qkv, const int* kbeg, const 
 // zeroes dqkv first and, when splitting rows over threads, splits at boundaries no key range crosses.
 template <class T, int HD>
 void attention_backward_k(T* dqkv, const T* dout, const T* probs, const T* qkv, const int* kbeg, const int* kend,
-                        int n, int n_heads, int head_dim, int maxk, int r0, int r1) {
+                        int n, int n_heads, int head_dim, int maxk, int r0, int r1, const int* qrows) {
   if (r1 < 0) r1 = n;
   const int inner = n_heads * head_dim, stride = 3 * inner;
   const T scale = T(1) / std::sqrt(T(head_dim));
   T dp[1024];
-  for (int i = r0; i < r1; ++i) {
+  for (int qi = r0; qi < r1; ++qi) {
+    const int i = qrows != nullptr ? qrows[qi] : qi;
     const int kb = kbeg[i], ke = kend[i];
     for (int h = 0; h < n_heads; ++h) {
-      const T* p = probs + (static_cast<std::size_t>(i) * n_heads + h) * maxk;
-      CVecH<T, HD> dO(dout + static_cast<std::size_t>(i) * inner + h * head_dim, head_dim);
+      const T* p = probs + (static_cast<std::size_t>(qi) * n_heads + h) * maxk;
+      CVecH<T, HD> dO(dout + static_cast<std::size_t>(qi) * inner + h * head_dim, head_dim);
       CVecH<T, HD> q(qkv + static_cast<std::size_t>(i) * stride + h * head_dim, head_dim);
       VecH<T, HD> dq(dqkv + static_cast<std::size_t>(i) * stride + h * head_dim, head_dim);
       T dot = T(0);
@@ -253,23 +257,27 @@ void attention_backward_k(T* dqkv, const T* dout, const T* probs, const T* qkv, 
 // a dynamic-size kernel otherwise. Same arithmetic, same results up to the order of a dot product.
 template <class T>
 void attention_forward(T* out, T* probs, const T* qkv, const int* kbeg, const int* kend, const std::uint8_t* key_ok,
-                       int n, int n_heads, int head_dim, int maxk, int r0 = 0, int r1 = -1) {
+                       int n, int n_heads, int head_dim, int maxk, int r0 = 0, int r1 = -1,
+                       const int* qrows = nullptr) {
   if (head_dim == 16)
-    attention_forward_k<T, 16>(out, probs, qkv, kbeg, kend, key_ok, n, n_heads, head_dim, maxk, r0, r1);
+    attention_forward_k<T, 16>(out, probs, qkv, kbeg, kend, key_ok, n, n_heads, head_dim, maxk, r0, r1, qrows);
   else if (head_dim == 25)
-    attention_forward_k<T, 25>(out, probs, qkv, kbeg, kend, key_ok, n, n_heads, head_dim, maxk, r0, r1);
+    attention_forward_k<T, 25>(out, probs, qkv, kbeg, kend, key_ok, n, n_heads, head_dim, maxk, r0, r1, qrows);
   else
-    attention_forward_k<T, Eigen::Dynamic>(out, probs, qkv, kbeg, kend, key_ok, n, n_heads, head_dim, maxk, r0, r1);
+    attention_forward_k<T, Eigen::Dynamic>(out, probs, qkv, kbeg, kend, key_ok, n, n_heads, head_dim, maxk, r0, r1,
+                                           qrows);
 }
 template <class T>
 void attention_backward(T* dqkv, const T* dout, const T* probs, const T* qkv, const int* kbeg, const int* kend,
-                        int n, int n_heads, int head_dim, int maxk, int r0 = 0, int r1 = -1) {
+                        int n, int n_heads, int head_dim, int maxk, int r0 = 0, int r1 = -1,
+                        const int* qrows = nullptr) {
   if (head_dim == 16)
-    attention_backward_k<T, 16>(dqkv, dout, probs, qkv, kbeg, kend, n, n_heads, head_dim, maxk, r0, r1);
+    attention_backward_k<T, 16>(dqkv, dout, probs, qkv, kbeg, kend, n, n_heads, head_dim, maxk, r0, r1, qrows);
   else if (head_dim == 25)
-    attention_backward_k<T, 25>(dqkv, dout, probs, qkv, kbeg, kend, n, n_heads, head_dim, maxk, r0, r1);
+    attention_backward_k<T, 25>(dqkv, dout, probs, qkv, kbeg, kend, n, n_heads, head_dim, maxk, r0, r1, qrows);
   else
-    attention_backward_k<T, Eigen::Dynamic>(dqkv, dout, probs, qkv, kbeg, kend, n, n_heads, head_dim, maxk, r0, r1);
+    attention_backward_k<T, Eigen::Dynamic>(dqkv, dout, probs, qkv, kbeg, kend, n, n_heads, head_dim, maxk, r0, r1,
+                                            qrows);
 }
 
 // ---------------------------------------------------------------------------------------------------------

@@ -50,13 +50,13 @@ struct WorkspaceImpl {
   std::vector<int> sp_splits, tp_splits, split_scratch;
   // indices
   std::vector<int> seg_start, ep_lo;
-  std::vector<int> sp_kbeg, sp_kend, tp_kbeg, tp_kend, tp_step, tp_pos, out_row, exists_idx;
+  std::vector<int> dec_rows, sp_kbeg, sp_kend, tp_kbeg, tp_kend, tp_step, tp_pos, out_row, exists_idx;
   AVec<std::uint8_t> sp_keyok, gru_valid;
   int n_tp_rows = 0;
   // forward
-  AVec<T> xn, to, ta, xsp_out, xdec, sp_m, sp_r, H, C;
+  AVec<T> xn, to, ta, xdec, sp_m, sp_r, H, C;
   std::vector<BlockCache<T>> sp_blk, tp_blk;
-  AVec<T> G, xtp_out, yraw, tp_m, tp_r, Y, GI;
+  AVec<T> G, yraw, tp_m, tp_r, Y, GI;
   AVec<T> g_all, gh_all, r_all, z_all, n_all;  // GRU per window slot [L, n_samples, ...]
   AVec<T> mlp_hpre, mlp_hact, S, Z, a_hpre, a_hact, c_hpre, c_hact, pin, p_hpre, p_hact;
   // backward
@@ -212,20 +212,21 @@ void Model<T>::forward(const Batch<T>& b, Workspace<T>& ws, Outputs<T>& out) con
         if (k > 0 && e == 0) w.sp_keyok[ro] = w.sp_keyok[ro + 1] = w.sp_keyok[ro + 2] = 0;
       }
     }
-    grow(w.xsp_out, static_cast<std::size_t>(Nsp) * d);
     attention_splits(w.sp_splits, w.split_scratch, w.sp_kbeg.data(), Nsp, w.n_threads);
     const AttnMask m{w.sp_kbeg.data(), w.sp_kend.data(), w.sp_keyok.data(), NT, w.sp_splits.data(),
                      static_cast<int>(w.sp_splits.size()) - 1};
-    for (int j = 0; j < c.n_spatial_layers; ++j) {
-      T* y = j + 1 < c.n_spatial_layers ? w.sp_blk[j + 1].x.data() : w.xsp_out.data();
-      block_forward(w.pool.get(), y, w.sp_blk[j], block_views<const T, T>(P, table_, "sp.blk" + std::to_string(j) + "."), bd, m,
-                    Nsp);
-    }
+    grow(w.dec_rows, N);
+    for (int t = 0; t < N; ++t) w.dec_rows[t] = t * NT;
     grow(w.xdec, static_cast<std::size_t>(N) * d);
+    const int nl = c.n_spatial_layers;
+    for (int j = 0; j + 1 < nl; ++j)
+      block_forward(w.pool.get(), w.sp_blk[j + 1].x.data(), w.sp_blk[j],
+                    block_views<const T, T>(P, table_, "sp.blk" + std::to_string(j) + "."), bd, m, Nsp);
+    // Last block: only the decision tokens are needed.
+    block_forward_rows(w.pool.get(), w.xdec.data(), w.sp_blk[nl - 1],
+                       block_views<const T, T>(P, table_, "sp.blk" + std::to_string(nl - 1) + "."), bd, m, Nsp,
+                       w.dec_rows.data(), N);
     grow(w.sp_m, N); grow(w.sp_r, N);
-    for (int t = 0; t < N; ++t)
-      std::copy(w.xsp_out.data() + static_cast<std::size_t>(t) * NT * d,
-                w.xsp_out.data() + static_cast<std::size_t>(t) * NT * d + d, w.xdec.data() + static_cast<std::size_t>(t) * d);
     layernorm_forward(w.H.data(), w.sp_m.data(), w.sp_r.data(), w.xdec.data(), at("sp.lnf.g"), at("sp.lnf.b"), N, d);
   } else if (c.encoder == Encoder::NoSpatial) {
     grow(w.C, static_cast<std::size_t>(N) * c.concat_dim());
@@ -277,20 +278,19 @@ void Model<T>::forward(const Batch<T>& b, Workspace<T>& ws, Outputs<T>& out) con
         u = CMapR<T>(w.G.data() + static_cast<std::size_t>(w.tp_step[r]) * dt, dt) +
             CMapR<T>(tpos + static_cast<std::size_t>(w.tp_pos[r]) * dt, dt);
     }
-    grow(w.xtp_out, static_cast<std::size_t>(NTr) * dt);
     attention_splits(w.tp_splits, w.split_scratch, w.tp_kbeg.data(), NTr, w.n_threads);
     const AttnMask m{w.tp_kbeg.data(), w.tp_kend.data(), nullptr, L, w.tp_splits.data(),
                      static_cast<int>(w.tp_splits.size()) - 1};
-    for (int j = 0; j < c.n_temporal_layers; ++j) {
-      T* y = j + 1 < c.n_temporal_layers ? w.tp_blk[j + 1].x.data() : w.xtp_out.data();
-      block_forward(w.pool.get(), y, w.tp_blk[j], block_views<const T, T>(P, table_, "tp.blk" + std::to_string(j) + "."), bd, m,
-                    NTr);
-    }
     grow(w.yraw, static_cast<std::size_t>(NS) * dt);
+    const int nl = c.n_temporal_layers;
+    for (int j = 0; j + 1 < nl; ++j)
+      block_forward(w.pool.get(), w.tp_blk[j + 1].x.data(), w.tp_blk[j],
+                    block_views<const T, T>(P, table_, "tp.blk" + std::to_string(j) + "."), bd, m, NTr);
+    // Last block: only the output token of each sample is needed.
+    block_forward_rows(w.pool.get(), w.yraw.data(), w.tp_blk[nl - 1],
+                       block_views<const T, T>(P, table_, "tp.blk" + std::to_string(nl - 1) + "."), bd, m, NTr,
+                       w.out_row.data(), NS);
     grow(w.tp_m, NS); grow(w.tp_r, NS);
-    for (int i = 0; i < NS; ++i)
-      std::copy(w.xtp_out.data() + static_cast<std::size_t>(w.out_row[i]) * dt,
-                w.xtp_out.data() + static_cast<std::size_t>(w.out_row[i]) * dt + dt, w.yraw.data() + static_cast<std::size_t>(i) * dt);
     layernorm_forward(w.Y.data(), w.tp_m.data(), w.tp_r.data(), w.yraw.data(), at("tp.lnf.g"), at("tp.lnf.b"), NS, dt);
   } else if (c.encoder == Encoder::GruTemporal) {
     const int H3 = 3 * dt;
@@ -446,12 +446,15 @@ void Model<T>::backward(const Batch<T>& b, Workspace<T>& ws, const OutputGrads<T
                        w.tp_r.data(), at("tp.lnf.g"), NS, dt, false);
     const std::size_t nt = static_cast<std::size_t>(NTr) * dt;
     grow(w.dxtp, nt);
-    std::fill(w.dxtp.data(), w.dxtp.data() + nt, T(0));
-    for (int i = 0; i < NS; ++i)
-      MapR<T>(w.dxtp.data() + static_cast<std::size_t>(w.out_row[i]) * dt, dt) += CMapR<T>(w.dyraw.data() + static_cast<std::size_t>(i) * dt, dt);
     const AttnMask m{w.tp_kbeg.data(), w.tp_kend.data(), nullptr, L, w.tp_splits.data(),
                      static_cast<int>(w.tp_splits.size()) - 1};
-    for (int j = c.n_temporal_layers - 1; j >= 0; --j) {
+    {
+      const int jl = c.n_temporal_layers - 1;
+      const std::string pre = "tp.blk" + std::to_string(jl) + ".";
+      block_backward_rows(w.pool.get(), w.dxtp.data(), w.tp_scr, block_views<T, T>(Gd, table_, pre), w.tp_blk[jl],
+                          block_views<const T, T>(P, table_, pre), bd, m, w.dyraw.data(), NTr, w.out_row.data(), NS);
+    }
+    for (int j = c.n_temporal_layers - 2; j >= 0; --j) {
       const std::string pre = "tp.blk" + std::to_string(j) + ".";
       block_backward(w.pool.get(), w.dxtp.data(), w.tp_scr, block_views<T, T>(Gd, table_, pre), w.tp_blk[j],
                      block_views<const T, T>(P, table_, pre), bd, m, w.dxtp.data(), NTr);
@@ -507,13 +510,15 @@ void Model<T>::backward(const Batch<T>& b, Workspace<T>& ws, const OutputGrads<T
                      w.sp_r.data(), at("sp.lnf.g"), N, d, false);
   const std::size_t nx = static_cast<std::size_t>(Nsp) * d;
   grow(w.dxsp, nx);
-  std::fill(w.dxsp.data(), w.dxsp.data() + nx, T(0));
-  for (int t = 0; t < N; ++t)
-    std::copy(w.dxdec.data() + static_cast<std::size_t>(t) * d, w.dxdec.data() + static_cast<std::size_t>(t + 1) * d,
-              w.dxsp.data() + static_cast<std::size_t>(t) * NT * d);
   const AttnMask m{w.sp_kbeg.data(), w.sp_kend.data(), w.sp_keyok.data(), NT, w.sp_splits.data(),
                    static_cast<int>(w.sp_splits.size()) - 1};
-  for (int j = c.n_spatial_layers - 1; j >= 0; --j) {
+  {
+    const int jl = c.n_spatial_layers - 1;
+    const std::string pre = "sp.blk" + std::to_string(jl) + ".";
+    block_backward_rows(w.pool.get(), w.dxsp.data(), w.sp_scr, block_views<T, T>(Gd, table_, pre), w.sp_blk[jl],
+                        block_views<const T, T>(P, table_, pre), bd, m, w.dxdec.data(), Nsp, w.dec_rows.data(), N);
+  }
+  for (int j = c.n_spatial_layers - 2; j >= 0; --j) {
     const std::string pre = "sp.blk" + std::to_string(j) + ".";
     block_backward(w.pool.get(), w.dxsp.data(), w.sp_scr, block_views<T, T>(Gd, table_, pre), w.sp_blk[j],
                    block_views<const T, T>(P, table_, pre), bd, m, w.dxsp.data(), Nsp);
@@ -552,20 +557,26 @@ double Model<T>::train_flops(const Batch<T>& b) const {
   const ModelConfig& c = cfg_;
   const double N = b.n_steps, NS = b.n_samples(), na = c.n_agents(), L = c.window;
   const double d = c.d_model, dt = c.d_temporal, I = c.inner(), hh = c.head_hidden;
+  // Matrix products as computed: the last block of each stack runs attention, Wo and the MLP only on its
+  // output rows (decision tokens / output tokens).
   auto block = [&](double rows, double wd, double keys) {
     const double mm = rows * (3 * I * wd + I * wd + 2 * c.mlp_ratio * wd * wd);
     return mm + rows * keys * I * 2;  // QK^T and AV
   };
+  auto last_block = [&](double rows, double out_rows, double wd, double keys) {
+    return rows * 3 * I * wd + out_rows * (I * wd + 2 * c.mlp_ratio * wd * wd + keys * I * 2);
+  };
   double macs = 0;
   if (c.has_spatial()) {
     macs += N * na * (c.feat_dim() + c.act_dim) * d;
-    macs += c.n_spatial_layers * block(N * c.n_tokens(), d, c.n_tokens());
+    macs += (c.n_spatial_layers - 1) * block(N * c.n_tokens(), d, c.n_tokens()) +
+            last_block(N * c.n_tokens(), N, d, c.n_tokens());
   }
   if (c.encoder == Encoder::NoSpatial) macs += N * c.concat_dim() * d;
   if (c.has_temporal_transformer()) {
     macs += N * d * dt;
     const double rows = c.temporal_mode == TemporalMode::Window ? NS * L : N;
-    macs += c.n_temporal_layers * block(rows, dt, L);
+    macs += (c.n_temporal_layers - 1) * block(rows, dt, L) + last_block(rows, NS, dt, L);
   }
   if (c.encoder == Encoder::GruTemporal) macs += N * d * 3 * dt + NS * L * dt * 3 * dt;
   if (c.encoder == Encoder::Mlp) macs += NS * (c.concat_dim() * d + d * dt);
