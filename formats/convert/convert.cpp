@@ -1,8 +1,11 @@
 #include "convert.h"
 
+#include <array>
 #include <cctype>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
+#include <map>
 #include <set>
 #include <sstream>
 #include <stdexcept>
@@ -54,12 +57,15 @@ bool is_model_prefix(const std::string& n) {
 
 }  // namespace
 
+namespace {
+ConvertResult convert_fixed(const ConvertResult& f32, const BlobContents& bc, const CalibData& calib);
+}
+
 ConvertResult convert_checkpoint(const Safetensors& ck, const ConvertOptions& opt) {
-  if (opt.dtype == "fixed")
-    throw std::runtime_error(
-        "--dtype fixed: the fixed-point path is not implemented in this version (blob format 1 is float32 "
-        "only)");
-  if (opt.dtype != "f32") throw std::runtime_error("--dtype must be f32 or fixed, not '" + opt.dtype + "'");
+  if (opt.dtype != "f32" && opt.dtype != "fixed")
+    throw std::runtime_error("--dtype must be f32 or fixed, not '" + opt.dtype + "'");
+  if (opt.dtype == "fixed" && opt.calib == nullptr && opt.calib_path.empty())
+    throw std::runtime_error("--dtype fixed needs --calib OBS_FILE (recorded decision inputs)");
   ConvertResult r;
   r.config = config_from_json(meta(ck, kMetaModel));
   const double layout = meta_number(ck, kMetaObsLayout);
@@ -113,8 +119,336 @@ ConvertResult convert_checkpoint(const Safetensors& ck, const ConvertOptions& op
     r.ignored.push_back(t.name);
   }
   r.blob = write_blob(bc);
+  if (opt.dtype == "fixed") {
+    const CalibData loaded = opt.calib == nullptr ? read_calib(opt.calib_path, r.config) : CalibData{};
+    const CalibData& cd = opt.calib != nullptr ? *opt.calib : loaded;
+    ConvertResult q = convert_fixed(r, bc, cd);
+    q.ignored = r.ignored;
+    return q;
+  }
   return r;
 }
+
+const char* fx_site_name(std::uint32_t s) {
+  static const char* const names[kFxSites] = {"input",      "sp.stream", "sp.ln", "sp.q",      "sp.k",
+                                              "sp.v",       "sp.hidden", "h",     "tp.stream", "tp.ln",
+                                              "tp.q",       "tp.k",      "tp.v",  "tp.hidden", "y",
+                                              "mlp.hidden", "gru.gates", "z",     "actor.pre", "mu"};
+  return s < kFxSites ? names[s] : "?";
+}
+
+namespace {
+
+std::vector<float> tensor_values(const Safetensors& f, const char* name, std::vector<std::int64_t> shape,
+                                 const std::string& path) {
+  const StTensor* t = f.find(name);
+  if (t == nullptr) throw std::runtime_error(path + ": calibration file has no tensor '" + name + "'");
+  if (t->shape != shape)
+    throw std::runtime_error(path + ": calibration tensor '" + name + "' has shape " + shape_str(t->shape) +
+                             ", expected " + shape_str(shape));
+  return to_f32(*t);
+}
+
+}  // namespace
+
+CalibData read_calib(const std::string& path, const ModelConfig& cfg) {
+  const Safetensors f = read_safetensors(path);
+  const StTensor* o = f.find("obs");
+  if (o == nullptr || o->shape.size() != 3)
+    throw std::runtime_error(path + ": calibration file needs obs [N, A, obs_dim]");
+  CalibData d;
+  d.n = static_cast<std::uint32_t>(o->shape[0]);
+  d.agents = n_agents(cfg);
+  d.obs_dim = cfg.obs_dim;
+  const std::int64_t N = d.n, A = d.agents;
+  d.obs = tensor_values(f, "obs", {N, A, cfg.obs_dim}, path);
+  d.rel = tensor_values(f, "rel", {N, A, 6}, path);
+  d.prev_action = tensor_values(f, "prev_action", {N, A, 4}, path);
+  d.prev_reward = tensor_values(f, "prev_reward", {N, A}, path);
+  d.exists = tensor_values(f, "exists", {N, A}, path);
+  d.episode_start = tensor_values(f, "episode_start", {N}, path);
+  if (d.n == 0 || d.episode_start[0] != 1.0f) throw std::runtime_error(path + ": episode_start[0] must be 1");
+  return d;
+}
+
+Safetensors calib_to_safetensors(const CalibData& d) {
+  Safetensors s;
+  const std::int64_t N = d.n, A = d.agents;
+  s.tensors.push_back(tensor_f32("obs", {N, A, d.obs_dim}, d.obs.data()));
+  s.tensors.push_back(tensor_f32("rel", {N, A, 6}, d.rel.data()));
+  s.tensors.push_back(tensor_f32("prev_action", {N, A, 4}, d.prev_action.data()));
+  s.tensors.push_back(tensor_f32("prev_reward", {N, A}, d.prev_reward.data()));
+  s.tensors.push_back(tensor_f32("exists", {N, A}, d.exists.data()));
+  s.tensors.push_back(tensor_f32("episode_start", {N}, d.episode_start.data()));
+  return s;
+}
+
+namespace {
+
+struct Rt {
+  AlignedBlob blob;
+  std::vector<std::uint8_t> arena;
+  dtppo_rt_ctx ctx{};
+  explicit Rt(const std::vector<std::uint8_t>& bytes, const ModelConfig& c)
+      : blob(aligned_copy(bytes.data(), bytes.size())) {
+    size_t need = 0;
+    if (dtppo_rt_arena_size(blob.data(), blob.size, &need) != DTPPO_RT_OK)
+      throw std::runtime_error("convert: internal error: blob does not validate");
+    arena.resize(need + 16);
+    auto* a = arena.data() + ((16u - (reinterpret_cast<std::uintptr_t>(arena.data()) & 15u)) & 15u);
+    BlobView v;
+    v.open(blob.data(), blob.size);
+    const dtppo_rt_feed feed{v.bundle().obs_layout_version, c.obs_dim, c.n_neighbors,
+                             v.bundle().decision_mhz};
+    const int rc = dtppo_rt_init(&ctx, blob.data(), blob.size, a, need, &feed);
+    if (rc != DTPPO_RT_OK)
+      throw std::runtime_error(std::string("convert: runtime init: ") + dtppo_rt_strerror(rc));
+  }
+};
+
+// Runs every calibration row; calls after(row, action) after each step.
+template <class F>
+void run_calib(Rt& rt, const CalibData& d, F&& after) {
+  const std::uint32_t A = d.agents, od = d.obs_dim;
+  std::vector<dtppo_rt_agent> ag(A);
+  for (std::uint32_t t = 0; t < d.n; ++t) {
+    if (d.episode_start[t] != 0.0f) dtppo_rt_reset(&rt.ctx);
+    std::uint32_t present = 0;
+    for (std::uint32_t k = 0; k < A; ++k) {
+      const std::size_t r = static_cast<std::size_t>(t) * A + k;
+      if (d.exists[r] == 0.0f) break;
+      dtppo_rt_agent& a = ag[k];
+      a.obs = d.obs.data() + r * od;
+      for (int i = 0; i < 3; ++i) {
+        a.rel_pos[i] = d.rel[r * 6 + i];
+        a.rel_vel[i] = d.rel[r * 6 + 3 + i];
+      }
+      for (int i = 0; i < 4; ++i) a.prev_action[i] = d.prev_action[r * 4 + i];
+      a.prev_reward = d.prev_reward[r];
+      ++present;
+    }
+    if (present == 0)
+      throw std::runtime_error("calibration: row " + std::to_string(t) + " has no self agent");
+    float act[4];
+    const int rc = dtppo_rt_step(&rt.ctx, &ag[0], present > 1 ? &ag[1] : nullptr, present - 1, act);
+    if (rc != DTPPO_RT_OK)
+      throw std::runtime_error("calibration: row " + std::to_string(t) + ": " + dtppo_rt_strerror(rc));
+    after(t, act);
+  }
+}
+
+struct Obs {
+  std::uint32_t site, layer;
+  std::vector<double> v;
+};
+
+void record(void* user, uint32_t site, uint32_t layer, const float* f, const int16_t* q, int32_t frac,
+            uint32_t n) {
+  auto* out = static_cast<std::vector<Obs>*>(user);
+  Obs o{site, layer, std::vector<double>(n)};
+  for (uint32_t i = 0; i < n; ++i)
+    o.v[i] = f != nullptr ? f[i] : std::ldexp(static_cast<double>(q[i]), -frac);
+  out->push_back(std::move(o));
+}
+
+// m 2^-e = s with m in [2^14, 2^15)
+void mult_exp(double s, std::int32_t* m, std::int32_t* e) {
+  if (!(s > 0)) {
+    *m = 16384;
+    *e = 61;
+    return;
+  }
+  int ex = static_cast<int>(std::ceil(std::log2(16384.0 / s)));
+  double mm = std::round(s * std::ldexp(1.0, ex));
+  if (mm >= 32768) {
+    --ex;
+    mm = std::round(s * std::ldexp(1.0, ex));
+  }
+  if (ex < 0 || ex > 61)
+    throw std::runtime_error("fixed point: a scale out of range (" + std::to_string(s) + ")");
+  *m = static_cast<std::int32_t>(mm);
+  *e = ex;
+}
+
+int frac_for(double maxabs) {
+  if (!(maxabs > 0)) return 8;
+  const int f = static_cast<int>(std::floor(std::log2(32767.0 / (1.25 * maxabs))));
+  return f < 0 ? 0 : (f > 15 ? 15 : f);
+}
+
+bool ends_with(const std::string& s, const char* suf) {
+  const std::size_t n = std::strlen(suf);
+  return s.size() >= n && s.compare(s.size() - n, n, suf) == 0;
+}
+
+// Fractional bits of a vector tensor of the fixed blob.
+int vector_frac(const std::string& n, const std::int32_t* fr) {
+  const bool sp = n.rfind("sp.", 0) == 0, tp = n.rfind("tp.", 0) == 0;
+  if (ends_with(n, ".g")) return 16;
+  if (sp || tp) {
+    const int X = fr[sp ? kFxSpX : kFxTpX], Ln = fr[sp ? kFxSpLn : kFxTpLn];
+    if (ends_with(n, "attn.bq")) return fr[sp ? kFxSpQ : kFxTpQ];
+    if (ends_with(n, "attn.bk")) return fr[sp ? kFxSpK : kFxTpK];
+    if (ends_with(n, "attn.bv")) return fr[sp ? kFxSpV : kFxTpV];
+    if (ends_with(n, "mlp.b1")) return fr[sp ? kFxSpHid : kFxTpHid];
+    if (ends_with(n, "ln1.b") || ends_with(n, "ln2.b")) return Ln;
+    if (n == "sp.lnf.b") return fr[kFxH];
+    if (n == "tp.lnf.b") return fr[kFxY];
+    return X;  // dec, pos, exists, in_*.b, attn.bo, mlp.b2, tp.in.b
+  }
+  if (n == "ns.in.b") return fr[kFxH];
+  if (n == "mlp_enc.b1") return fr[kFxMlpHid];
+  if (n == "mlp_enc.b2") return fr[kFxY];
+  if (n.rfind("gru.", 0) == 0) return fr[kFxGru];
+  if (n == "res.b") return fr[kFxZ];
+  if (n == "actor.b1") return fr[kFxA1];
+  if (n == "actor.b2") return fr[kFxMu];
+  throw std::runtime_error("fixed point: no site for tensor " + n);
+}
+
+ConvertResult convert_fixed(const ConvertResult& f32, const BlobContents& bc, const CalibData& calib) {
+  const ModelConfig& cfg = f32.config;
+  if (calib.agents != n_agents(cfg) || calib.obs_dim != cfg.obs_dim)
+    throw std::runtime_error("calibration data: agents/obs_dim do not match the model");
+  // 1. ranges of every activation site on the float32 runtime
+  std::vector<double> maxabs(kFxSites, 0.0);
+  {
+    Rt rt(f32.blob, cfg);
+    std::vector<Obs> seen;
+    dtppo_rt_set_observer(&rt.ctx, record, &seen);
+    run_calib(rt, calib, [&](std::uint32_t, const float*) {
+      for (const auto& o : seen)
+        for (double v : o.v) maxabs[o.site] = std::max(maxabs[o.site], std::fabs(v));
+      seen.clear();
+    });
+  }
+  std::int32_t fr[kFxSites];
+  for (std::uint32_t s = 0; s < kFxSites; ++s) fr[s] = frac_for(maxabs[s]);
+  fr[kFxIn] = 11;  // inputs are clipped to [-10, 10]
+  // 2. quantise
+  BlobContents q;
+  q.config = cfg;
+  q.bundle = bc.bundle;
+  q.fixed = true;
+  q.arena_bytes = static_cast<std::uint32_t>(dtppo_rt_arena_bytes_fixed(&cfg));
+  for_each_tensor(cfg, [&](std::uint32_t, const TensorSpec& s) {
+    const std::vector<float>& v = bc.tensors.at(s.name);
+    const std::uint32_t dt = fixed_dtype(s);
+    if (dt == DTPPO_DTYPE_F32) {
+      q.tensors[s.name] = v;
+    } else if (dt == DTPPO_DTYPE_I8) {
+      const std::uint32_t out = s.shape[0], in = s.shape[1];
+      std::vector<std::int8_t> w(v.size());
+      std::vector<std::int32_t> rec(2u * out);
+      for (std::uint32_t o = 0; o < out; ++o) {
+        double mx = 0;
+        for (std::uint32_t i = 0; i < in; ++i)
+          mx = std::max(mx, std::fabs(static_cast<double>(v[o * in + i])));
+        mult_exp(mx / 127.0, &rec[2 * o], &rec[2 * o + 1]);
+        const double scale = std::ldexp(static_cast<double>(rec[2 * o]), -rec[2 * o + 1]);
+        for (std::uint32_t i = 0; i < in; ++i) {
+          const double qq = mx > 0 ? std::round(v[o * in + i] / scale) : 0.0;
+          w[o * in + i] = static_cast<std::int8_t>(std::max(-127.0, std::min(127.0, qq)));
+        }
+      }
+      q.i8[s.name] = std::move(w);
+      q.scales[s.name] = std::move(rec);
+    } else {
+      const int f = vector_frac(s.name, fr);
+      std::vector<std::int32_t> iv(v.size());
+      for (std::size_t i = 0; i < v.size(); ++i) {
+        const double x = std::round(std::ldexp(static_cast<double>(v[i]), f));
+        if (std::fabs(x) > 2147483647.0)
+          throw std::runtime_error(std::string("fixed point: tensor ") + s.name +
+                                   " does not fit int32 at its scale");
+        iv[i] = static_cast<std::int32_t>(x);
+      }
+      q.i32[s.name] = std::move(iv);
+      q.scales[s.name] = {1, f};
+    }
+  });
+  std::vector<std::int32_t> params(fx_params_len(cfg));
+  params[0] = static_cast<std::int32_t>(kFxParamsVersion);
+  for (std::uint32_t s = 0; s < kFxSites; ++s) params[1 + s] = fr[s];
+  const auto& mean = bc.tensors.at("norm.mean");
+  const auto& var = bc.tensors.at("norm.var");
+  for (std::uint32_t i = 0; i < feat_dim(cfg); ++i) {
+    const double m = std::round(static_cast<double>(mean[i]) * 65536.0);
+    if (std::fabs(m) > 2147483647.0) throw std::runtime_error("fixed point: norm.mean beyond Q16.16");
+    params[1 + kFxSites + 3 * i] = static_cast<std::int32_t>(m);
+    mult_exp(1.0 / std::sqrt(static_cast<double>(var[i]) + 1e-8), &params[1 + kFxSites + 3 * i + 1],
+             &params[1 + kFxSites + 3 * i + 2]);
+  }
+  q.i32[kFxParamsName] = std::move(params);
+  ConvertResult r;
+  r.config = cfg;
+  r.bundle = f32.bundle;
+  r.blob = write_blob(q);
+  // 3. per-layer error report: both runtimes over the calibration inputs
+  Rt a(f32.blob, cfg), b(r.blob, cfg);
+  std::vector<Obs> fa, fb;
+  dtppo_rt_set_observer(&a.ctx, record, &fa);
+  dtppo_rt_set_observer(&b.ctx, record, &fb);
+  std::vector<std::array<float, 4>> acts;
+  run_calib(a, calib, [&](std::uint32_t, const float* act) {
+    acts.push_back({act[0], act[1], act[2], act[3]});
+  });
+  std::map<std::pair<std::uint32_t, std::uint32_t>, LayerError> table;
+  double amax = 0, asum = 0;
+  std::size_t idx = 0;
+  bool aligned = true;
+  run_calib(b, calib, [&](std::uint32_t t, const float* act) {
+    for (int i = 0; i < 4; ++i) {
+      const double e = std::fabs(static_cast<double>(act[i]) - acts[t][i]);
+      amax = std::max(amax, e);
+      asum += e;
+    }
+    for (const auto& o : fb) {
+      if (idx >= fa.size() || fa[idx].site != o.site || fa[idx].layer != o.layer ||
+          fa[idx].v.size() != o.v.size()) {
+        aligned = false;
+        break;
+      }
+      LayerError& le = table[{o.site, o.layer}];
+      le.site = fx_site_name(o.site);
+      le.layer = o.layer;
+      le.frac = fr[o.site];
+      for (std::size_t i = 0; i < o.v.size(); ++i) {
+        const double e = std::fabs(o.v[i] - fa[idx].v[i]);
+        le.max_err = std::max(le.max_err, e);
+        le.mean_err += e;
+        le.max_abs_ref = std::max(le.max_abs_ref, std::fabs(fa[idx].v[i]));
+        ++le.count;
+      }
+      ++idx;
+    }
+    fb.clear();
+  });
+  if (!aligned)
+    throw std::runtime_error("convert: internal error: float and fixed observations differ in order");
+  std::ostringstream rep;
+  rep << "fixed point vs float32 on " << calib.n << " calibration decisions\n";
+  char line[200];
+  std::snprintf(line, sizeof line, "  %-12s %5s %4s %12s %12s %12s\n", "site", "layer", "frac", "max|f32|",
+                "max err", "mean err");
+  rep << line;
+  for (auto& [key, le] : table) {
+    if (le.count != 0) le.mean_err /= static_cast<double>(le.count);
+    std::snprintf(line, sizeof line, "  %-12s %5u %4d %12.4g %12.4g %12.4g\n", le.site.c_str(), le.layer,
+                  le.frac, le.max_abs_ref, le.max_err, le.mean_err);
+    rep << line;
+    r.layers.push_back(le);
+  }
+  r.action_max_err = amax;
+  r.action_mean_err = calib.n != 0 ? asum / (4.0 * calib.n) : 0;
+  std::snprintf(line, sizeof line, "  %-12s %5s %4s %12s %12.4g %12.4g\n", "action", "", "", "", amax,
+                r.action_mean_err);
+  rep << line;
+  r.report = rep.str();
+  return r;
+}
+
+}  // namespace
 
 CArray emit_c_array(const std::vector<std::uint8_t>& blob, const std::string& sym,
                     const std::string& header_name, std::uint32_t arena_bytes) {

@@ -14,8 +14,32 @@
 namespace dtppo::formats {
 
 struct ConvertOptions {
-  std::string dtype = "f32";  // "f32" (fixed point: not in blob version 1)
-  std::string calib_path;     // --calib (fixed point only)
+  std::string dtype = "f32";                // "f32" or "fixed"
+  std::string calib_path;                   // --calib (fixed point): recorded decision inputs, see CalibData
+  const struct CalibData* calib = nullptr;  // in-memory alternative to calib_path (tests)
+};
+
+// Recorded decision inputs (the --calib file: a safetensors file with these
+// tensors, F32 or F64; A = 1 + n_neighbors of the model, N decisions):
+//   obs [N, A, obs_dim] raw, rel [N, A, 6] (p_k - p_i, v_k - v_i),
+//   prev_action [N, A, 4], prev_reward [N, A], exists [N, A] (0/1; agent 0
+//   always 1, present neighbours first), episode_start [N] (1 where an episode
+//   starts; row 0 must be 1).
+struct CalibData {
+  std::uint32_t n = 0, agents = 0, obs_dim = 0;
+  std::vector<float> obs, rel, prev_action, prev_reward, exists, episode_start;
+};
+CalibData read_calib(const std::string& path, const ModelConfig& cfg);
+Safetensors calib_to_safetensors(const CalibData& d);
+
+// Per (site, layer) error of the fixed-point path against float32 on the
+// calibration inputs (real units), and the action error.
+struct LayerError {
+  std::string site;
+  std::uint32_t layer = 0;
+  int frac = 0;
+  double max_abs_ref = 0, max_err = 0, mean_err = 0;
+  std::uint64_t count = 0;
 };
 
 struct ConvertResult {
@@ -23,7 +47,13 @@ struct ConvertResult {
   ModelConfig config{};
   BlobBundle bundle{};
   std::vector<std::string> ignored;  // checkpoint tensors the blob does not hold
+  // fixed point only:
+  std::vector<LayerError> layers;
+  double action_max_err = 0, action_mean_err = 0;
+  std::string report;  // the table of `layers`, one line each
 };
+
+const char* fx_site_name(std::uint32_t site);
 
 // Metadata keys of the checkpoint the converter reads.
 constexpr const char* kMetaModel = "model";                   // JSON of MODEL.md's table

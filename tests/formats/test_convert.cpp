@@ -117,7 +117,7 @@ TEST(Convert, BadCheckpointsGetOneLineErrors) {
   expect_error(ck, "not part of a dual_t model");
   ConvertOptions fixed;
   fixed.dtype = "fixed";
-  expect_error(good, "not implemented", fixed);
+  expect_error(good, "needs --calib", fixed);
 }
 
 int sh(const std::string& cmd) {

@@ -36,6 +36,7 @@ int run_convert(const ConvertArgs& a) {
   } catch (const std::runtime_error& e) {
     throw UsageError(a.input + ": " + e.what());
   }
+  if (a.dtype == "f32" && !a.calib.empty()) throw UsageError("--calib is only used with --dtype fixed");
   if (a.emit == "blob") {
     formats::write_file_atomic(a.output, r.blob.data(), r.blob.size());
   } else {
@@ -73,9 +74,12 @@ void add_convert_command(CLI::App& app, Runner& run) {
       ->check(CLI::ExistingFile);
   cmd->add_option("-o,--output", a->output, "output file: the blob, or the .c file with --emit c")
       ->required();
-  cmd->add_option("--dtype", a->dtype, "numerics of the blob: f32 | fixed (fixed: not implemented yet)")
+  cmd->add_option("--dtype", a->dtype,
+                  "numerics of the blob: f32 | fixed (int8 weights, int16 activations; needs --calib)")
       ->check(CLI::IsMember({"f32", "fixed"}));
-  cmd->add_option("--calib", a->calib, "recorded observations for fixed-point calibration (--dtype fixed)");
+  cmd->add_option("--calib", a->calib,
+                  "recorded decision inputs for fixed-point calibration (safetensors: obs, rel, prev_action, "
+                  "prev_reward, exists, episode_start; docs/RUNTIME.md)");
   cmd->add_option("--emit", a->emit, "blob | c (an alignas(16) C array + header next to it)")
       ->check(CLI::IsMember({"blob", "c"}));
   cmd->add_option("--name", a->name, "C symbol of the array (--emit c)");
