@@ -12,15 +12,14 @@ void qlinear(const int8_t* W, const int32_t* rec, const int32_t* bias, int fb, c
     for (uint32_t o = 0; o < out; ++o) {
       const int8_t* w = W + static_cast<uint64_t>(o) * in;
       int64_t acc = 0;
-      int32_t part = 0;  // 256 products of int8 x int16 fit in int32 exactly
-      for (uint32_t i = 0; i < in; ++i) {
-        part += static_cast<int32_t>(w[i]) * static_cast<int32_t>(x[i]);
-        if ((i & 255u) == 255u) {
-          acc += part;
-          part = 0;
-        }
+      // 256 products of int8 x int16 (each |p| < 2^22) sum exactly in int32
+      for (uint32_t i0 = 0; i0 < in; i0 += 256u) {
+        const uint32_t n = in - i0 < 256u ? in - i0 : 256u;
+        int32_t part = 0;
+        for (uint32_t i = 0; i < n; ++i)
+          part += static_cast<int32_t>(w[i0 + i]) * static_cast<int32_t>(x[i0 + i]);
+        acc += part;
       }
-      acc += part;
       int64_t v = shift_round(acc * rec[2 * o], rec[2 * o + 1] + fx - fy);
       if (bias != nullptr) v += rescale(bias[o], fb, fy);
       y[o] = sat16(v);

@@ -11,6 +11,7 @@
 #include <Eigen/Dense>
 #include <ctime>
 
+#include "convert.h"
 #include "rt_test_util.h"
 
 namespace {
@@ -99,6 +100,71 @@ void BM_Runtime(benchmark::State& st, const char* preset, std::uint32_t mode) {
   st.counters["of_roofline"] = benchmark::Counter(
       flops * static_cast<double>(st.iterations()) / 1e9 / g_eigen_gflops, benchmark::Counter::kIsRate);
 }
+// Fixed point: the same presets, converted with calibration on random episodes.
+void BM_RuntimeFixed(benchmark::State& st, const char* preset, std::uint32_t mode) {
+  using namespace dtppo::formats;
+  ModelConfig cfg{};
+  config_preset(preset, &cfg);
+  cfg.temporal_mode = mode;
+  const auto w = dtppo::reference::random_weights(cfg, 1);
+  Safetensors ck;
+  ck.metadata[kMetaModel] = config_to_json(cfg);
+  ck.metadata[kMetaObsLayout] = "1";
+  ck.metadata[kMetaDecisionHz] = "48";
+  ck.metadata[kMetaSpeedLimit] = "0.25";
+  for_each_tensor(cfg, [&](std::uint32_t, const TensorSpec& s) {
+    ck.tensors.push_back(
+        tensor_f64(s.name, std::vector<std::int64_t>(s.shape, s.shape + s.ndim), w.at(s.name).data()));
+  });
+  CalibData cd;
+  cd.agents = n_agents(cfg);
+  cd.obs_dim = cfg.obs_dim;
+  const auto ep = dtppo::reference::random_episode(cfg, 64, 4, 2);
+  for (std::size_t t = 0; t < ep.size(); ++t) {
+    cd.episode_start.push_back(t == 0 ? 1.0f : 0.0f);
+    for (const auto& a : ep[t]) {
+      for (double v : a.obs) cd.obs.push_back(static_cast<float>(v));
+      for (int i = 0; i < 3; ++i) cd.rel.push_back(static_cast<float>(a.rel_pos[i]));
+      for (int i = 0; i < 3; ++i) cd.rel.push_back(static_cast<float>(a.rel_vel[i]));
+      for (double v : a.prev_action) cd.prev_action.push_back(static_cast<float>(v));
+      cd.prev_reward.push_back(static_cast<float>(a.prev_reward));
+      cd.exists.push_back(a.exists ? 1.0f : 0.0f);
+    }
+    ++cd.n;
+  }
+  ConvertOptions o;
+  o.dtype = "fixed";
+  o.calib = &cd;
+  const auto r = convert_checkpoint(ck, o);
+  AlignedBlob blob = aligned_copy(r.blob.data(), r.blob.size());
+  std::vector<std::uint8_t> arena(dtppo_rt_arena_bytes_fixed(&cfg) + 16);
+  auto* ar = arena.data() + ((16u - (reinterpret_cast<std::uintptr_t>(arena.data()) & 15u)) & 15u);
+  const dtppo_rt_feed feed{1, cfg.obs_dim, cfg.n_neighbors, 48000};
+  dtppo_rt_ctx ctx;
+  if (dtppo_rt_init(&ctx, blob.data(), blob.size, ar, arena.size() - 16, &feed) != DTPPO_RT_OK) {
+    st.SkipWithError("init");
+    return;
+  }
+  std::vector<dtppo::test::RtStep> steps;
+  for (const auto& s : ep) steps.push_back(dtppo::test::to_rt(s));
+  float a[4];
+  for (std::uint32_t i = 0; i < cfg.window + 2; ++i)
+    dtppo_rt_step(&ctx, &steps[i].agents[0], &steps[i].agents[1], steps[i].n_neighbors, a);
+  std::size_t i = 0;
+  for (auto _ : st) {
+    auto& s = steps[i++ % steps.size()];
+    dtppo_rt_step(&ctx, &s.agents[0], &s.agents[1], s.n_neighbors, a);
+    benchmark::DoNotOptimize(a);
+  }
+  st.counters["MFLOP"] = nominal_flops(cfg) / 1e6;
+  st.counters["arena_B"] = static_cast<double>(dtppo_rt_arena_bytes_fixed(&cfg));
+  st.counters["blob_B"] = static_cast<double>(r.blob.size());
+}
+BENCHMARK_CAPTURE(BM_RuntimeFixed, paper_window, "paper", 0u)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_RuntimeFixed, paper_causal, "paper", 1u)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_RuntimeFixed, mcu_window, "mcu", 0u)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_RuntimeFixed, mcu_causal, "mcu", 1u)->Unit(benchmark::kMicrosecond);
+
 BENCHMARK_CAPTURE(BM_Runtime, paper_window, "paper", 0u)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_Runtime, paper_causal, "paper", 1u)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_Runtime, quick_window, "quick", 0u)->Unit(benchmark::kMicrosecond);
