@@ -52,16 +52,11 @@ int32_t to_q16(float v) {
   return static_cast<int32_t>(s >= 0.0f ? s + 0.5f : s - 0.5f);
 }
 
-constexpr uint32_t kMaxFixedObs = 4096;  // formats kMaxDim
-
 bool fixed_step_from_float(dtppo::rt::fx::QCore* q, const dtppo_rt_agent* self, const dtppo_rt_agent* nb,
                            uint32_t n_nb, float* out) {
-  // Converts agent by agent into a small stack buffer (obs_dim <= 4096 words per agent).
-  static_assert(DTPPO_RT_MAX_NEIGHBORS <= 16u, "stack budget");
+  // Observations are converted into the arena (no large stack buffer).
   const uint32_t od = q->cfg.obs_dim;
-  if (od > kMaxFixedObs) return false;
-  int32_t obs[(DTPPO_RT_MAX_NEIGHBORS + 1u) * 128u];
-  if ((n_nb + 1u) * od > sizeof obs / sizeof obs[0]) return false;
+  int32_t* obs = q->in_q16;
   dtppo_rt_agent_q16 a[DTPPO_RT_MAX_NEIGHBORS + 1u];
   for (uint32_t k = 0; k <= n_nb; ++k) {
     const dtppo_rt_agent& f = k == 0 ? *self : nb[k - 1];

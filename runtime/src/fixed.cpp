@@ -279,6 +279,7 @@ size_t layout(const ModelConfig& m, uint8_t* base) {
   c->tmp3 = a.take<int16_t>(3u * dt);
   c->tmp3b = a.take<int16_t>(3u * dt);
   c->ah = a.take<int16_t>(max_u(m.head_hidden, m.d_model));
+  c->in_q16 = a.take<int32_t>(static_cast<size_t>(na) * m.obs_dim);
   return (a.off + 15u) & ~static_cast<size_t>(15u);
 }
 

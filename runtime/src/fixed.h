@@ -58,6 +58,7 @@ struct QCore {
   uint8_t* mask;
   int16_t *h, *y, *z, *g14, *ah, *tmp3, *tmp3b;
   int32_t* g16;
+  int32_t* in_q16;  // [n_agents][obs_dim]: the float API's converted observations
 };
 
 size_t layout(const ModelConfig& cfg, uint8_t* base);  // bytes; assigns pointers when base != nullptr

@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <new>
 
+#include "convert.h"
 #include "rt_test_util.h"
 
 namespace {
@@ -109,6 +110,61 @@ TEST(ZeroAlloc, ThousandsOfStepsOfEveryVariant) {
     EXPECT_EQ(rc, DTPPO_RT_OK) << dtppo_rt_strerror(rc);
     EXPECT_TRUE(sum == sum);
   }
+}
+
+TEST(ZeroAlloc, FixedPointStepsToo) {
+  formats::ModelConfig cfg{};
+  formats::config_preset("mcu", &cfg);
+  cfg.temporal_mode = DTPPO_TEMPORAL_CAUSAL;
+  const auto w = reference::random_weights(cfg, 4);
+  formats::Safetensors ck;
+  ck.metadata[formats::kMetaModel] = formats::config_to_json(cfg);
+  ck.metadata[formats::kMetaObsLayout] = "1";
+  ck.metadata[formats::kMetaDecisionHz] = "48";
+  ck.metadata[formats::kMetaSpeedLimit] = "0.25";
+  formats::for_each_tensor(cfg, [&](std::uint32_t, const formats::TensorSpec& s) {
+    ck.tensors.push_back(formats::tensor_f64(s.name, std::vector<std::int64_t>(s.shape, s.shape + s.ndim),
+                                             w.at(s.name).data()));
+  });
+  const auto ep = reference::random_episode(cfg, 40, 3, 5);
+  formats::CalibData cd;
+  cd.agents = formats::n_agents(cfg);
+  cd.obs_dim = cfg.obs_dim;
+  for (std::size_t t = 0; t < ep.size(); ++t) {
+    cd.episode_start.push_back(t == 0 ? 1.0f : 0.0f);
+    for (const auto& a : ep[t]) {
+      for (double v : a.obs) cd.obs.push_back(static_cast<float>(v));
+      for (int i = 0; i < 3; ++i) cd.rel.push_back(static_cast<float>(a.rel_pos[i]));
+      for (int i = 0; i < 3; ++i) cd.rel.push_back(static_cast<float>(a.rel_vel[i]));
+      for (double v : a.prev_action) cd.prev_action.push_back(static_cast<float>(v));
+      cd.prev_reward.push_back(static_cast<float>(a.prev_reward));
+      cd.exists.push_back(a.exists ? 1.0f : 0.0f);
+    }
+    ++cd.n;
+  }
+  formats::ConvertOptions o;
+  o.dtype = "fixed";
+  o.calib = &cd;
+  const auto r = formats::convert_checkpoint(ck, o);
+  const auto blob = formats::aligned_copy(r.blob.data(), r.blob.size());
+  const std::size_t need = dtppo_rt_arena_bytes_fixed(&cfg);
+  std::vector<std::uint8_t> storage(need + 16);
+  std::uint8_t* arena =
+      storage.data() + ((16u - (reinterpret_cast<std::uintptr_t>(storage.data()) & 15u)) & 15u);
+  std::vector<RtStep> steps;
+  for (const auto& s : ep) steps.push_back(to_rt(s));
+  const dtppo_rt_feed feed = default_feed(cfg);
+  dtppo_rt_ctx ctx;
+  g_armed = true;
+  int rc = dtppo_rt_init(&ctx, blob.data(), blob.size, arena, need, &feed);
+  for (int i = 0; i < 3000 && rc == DTPPO_RT_OK; ++i) {
+    if (i % 700 == 0) rc = dtppo_rt_reset(&ctx);
+    RtStep& s = steps[static_cast<std::size_t>(i) % steps.size()];
+    float a[4];
+    rc = dtppo_rt_step(&ctx, &s.agents[0], &s.agents[1], s.n_neighbors, a);
+  }
+  g_armed = false;
+  EXPECT_EQ(rc, DTPPO_RT_OK) << dtppo_rt_strerror(rc);
 }
 
 }  // namespace
