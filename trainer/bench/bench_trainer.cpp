@@ -6,6 +6,7 @@
 #include <benchmark/benchmark.h>
 
 #include <Eigen/Core>
+#include <ctime>
 #include <string>
 
 #include "model/model.h"
@@ -17,6 +18,12 @@ using namespace dtppo::trainer;
 namespace {
 
 const char* kPresets[] = {"paper", "quick", "mcu"};
+
+double process_cpu_seconds() {
+  timespec ts;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
 
 SyntheticBatchSpec spec_for(const ModelConfig& c, int samples) {
   SyntheticBatchSpec s;
@@ -54,11 +61,18 @@ void model_train_step(benchmark::State& state) {
     adam_step(m.params.data(), m.grads.data(), opt, AdamConfig{}, 5e-4);
   };
   step();  // sizes the workspace (allocation + first-touch page faults): not timed
+  const double cpu0 = process_cpu_seconds();
   for (auto _ : state) {
     step();
     benchmark::ClobberMemory();
   }
+  // On a shared machine wall time includes waiting for the core; also report the rate per CPU-second of
+  // this process (all its threads): with 1 thread that is what an idle core would give.
+  const double cpu = process_cpu_seconds() - cpu0;
   const double flops = m.train_flops(b);
+  const double it = static_cast<double>(state.iterations());
+  state.counters["samples/cpu_s"] = samples * it / cpu;
+  state.counters["GFLOP/cpu_s"] = flops * it / cpu * 1e-9;
   state.counters["samples/s"] = benchmark::Counter(static_cast<double>(samples), benchmark::Counter::kIsIterationInvariantRate);
   state.counters["GFLOP/s"] = benchmark::Counter(flops * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
   state.counters["drone_steps"] = b.n_steps;
@@ -72,11 +86,15 @@ void eigen_gemm(benchmark::State& state) {
   const int M = samples * c.window, K = c.d_temporal, N = c.mlp_ratio * c.d_temporal;
   using Mat = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
   Mat a = Mat::Random(M, K), w = Mat::Random(N, K), y(M, N);
+  y.noalias() = a * w.transpose();
+  const double cpu0 = process_cpu_seconds();
   for (auto _ : state) {
     y.noalias() = a * w.transpose();
     benchmark::DoNotOptimize(y.data());
   }
+  const double cpu = process_cpu_seconds() - cpu0;
   state.counters["GFLOP/s"] = benchmark::Counter(2.0 * M * N * K * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["GFLOP/cpu_s"] = 2.0 * M * N * K * 1e-9 * static_cast<double>(state.iterations()) / cpu;
   state.SetLabel(std::string(kPresets[state.range(0)]) + " " + std::to_string(M) + "x" + std::to_string(K) + "x" +
                  std::to_string(N));
 }
@@ -89,6 +107,11 @@ BENCHMARK(model_train_step)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime()
     ->MinTime(0.5);
-BENCHMARK(eigen_gemm)->ArgsProduct({{0, 1, 2}, {64, 512}})->ArgNames({"preset", "samples"})->Unit(benchmark::kMillisecond)->MinTime(0.3);
+BENCHMARK(eigen_gemm)
+    ->ArgsProduct({{0, 1, 2}, {64, 512}})
+    ->ArgNames({"preset", "samples"})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->MinTime(0.3);
 
 BENCHMARK_MAIN();
