@@ -13,14 +13,22 @@
 #include "sim/map_generator.h"
 #include "sim/map_presets.h"
 
+// Under AddressSanitizer the allocator belongs to ASan: count nothing, skip.
+#if defined(__SANITIZE_ADDRESS__)
+#define DTPPO_COUNT_ALLOCS 0
+#else
+#define DTPPO_COUNT_ALLOCS 1
+#endif
+
 namespace {
 std::atomic<long> g_allocs{0};
 std::atomic<bool> g_counting{false};
-void note() {
+[[maybe_unused]] void note() {
   if (g_counting.load(std::memory_order_relaxed)) g_allocs.fetch_add(1, std::memory_order_relaxed);
 }
 }  // namespace
 
+#if DTPPO_COUNT_ALLOCS
 void* operator new(std::size_t n) {
   note();
   if (void* p = std::malloc(n ? n : 1)) return p;
@@ -48,11 +56,13 @@ extern "C" void* malloc(std::size_t n) {
   note();
   return __libc_malloc(n);
 }
+#endif
 
 namespace dtppo::sim {
 namespace {
 
 TEST(simAlloc, EnvStepAndResetAllocateNothing) {
+  if (!DTPPO_COUNT_ALLOCS) GTEST_SKIP() << "allocation counting is off under ASan";
   const WorldModel m(DefaultSimDef(), generate_map(preset_map("III-50")));
   EnvData d = make_env_data(m);
   std::vector<double> a(static_cast<size_t>(4 * m.drones()), 0.7);
@@ -69,6 +79,7 @@ TEST(simAlloc, EnvStepAndResetAllocateNothing) {
 }
 
 TEST(simAlloc, BatchedStepAllocatesNothingWithAPool) {
+  if (!DTPPO_COUNT_ALLOCS) GTEST_SKIP() << "allocation counting is off under ASan";
   SimDef def = DefaultSimDef();
   def.episode.max_seconds = 1.0;  // exercise auto-reset
   def.episode.random_starts = true;
@@ -84,6 +95,7 @@ TEST(simAlloc, BatchedStepAllocatesNothingWithAPool) {
 }
 
 TEST(simAlloc, TheCounterWorks) {
+  if (!DTPPO_COUNT_ALLOCS) GTEST_SKIP() << "allocation counting is off under ASan";
   g_allocs = 0;
   g_counting = true;
   auto* v = new std::vector<int>(100);
