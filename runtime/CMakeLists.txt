@@ -7,3 +7,11 @@ target_link_libraries(dtppo_runtime PUBLIC dtppo_formats)
 # sqrtf becomes one instruction (no errno); nothing else changes IEEE semantics.
 target_compile_options(dtppo_runtime PRIVATE -fno-math-errno)
 dtppo_freestanding(dtppo_runtime)
+
+# Replays recorded Q16.16 inputs through a fixed-point blob (host and aarch64
+# Linux; tests/runtime compares the two for bit identity under qemu-aarch64).
+if(NOT CMAKE_SYSTEM_NAME STREQUAL "Generic")
+  add_executable(fixed_replay tools/fixed_replay.cpp)
+  target_link_libraries(fixed_replay PRIVATE dtppo_runtime)
+  dtppo_warnings(fixed_replay)
+endif()

@@ -181,5 +181,47 @@ TEST(Fixed, IntegerApiEqualsFloatApiAndIsDeterministic) {
   EXPECT_EQ(dtppo_rt_step_q16(&f.ctx, &x, nullptr, 0, out), DTPPO_RT_E_UNSUPPORTED);
 }
 
+// Writes a fixed blob and Q16.16 inputs for runtime.fixed_bit_identical_aarch64
+// (the host and the aarch64 build of fixed_replay must print the same actions).
+TEST(Fixed, WritesReplayFixture) {
+  ModelConfig cfg{};
+  config_preset("mcu", &cfg);
+  cfg.temporal_mode = DTPPO_TEMPORAL_CAUSAL;
+  const auto w = reference::random_weights(cfg, 31);
+  std::vector<std::vector<reference::StepInput>> eps;
+  for (std::uint32_t e = 0; e < 3; ++e)
+    eps.push_back(reference::random_episode(cfg, cfg.window + 10, e + 2, 70 + e));
+  const CalibData cd = calib_from(cfg, eps);
+  ConvertOptions o;
+  o.dtype = "fixed";
+  o.calib = &cd;
+  const auto r = convert_checkpoint(checkpoint(cfg, w), o);
+  const std::string dir = std::string(DTPPO_BIN_DIR) + "/../fixed_replay";
+  ASSERT_EQ(std::system(("mkdir -p " + dir).c_str()), 0);
+  write_file_atomic(dir + "/blob.bin", r.blob.data(), r.blob.size());
+  std::vector<std::uint8_t> in;
+  auto put = [&](std::int32_t v) {
+    for (int i = 0; i < 4; ++i)
+      in.push_back(static_cast<std::uint8_t>(static_cast<std::uint32_t>(v) >> (8 * i)));
+  };
+  auto q16 = [](double v) { return static_cast<std::int32_t>(std::lround(v * 65536.0)); };
+  for (const auto& ep : eps)
+    for (std::size_t t = 0; t < ep.size(); ++t) {
+      put(t == 0 ? 1 : 0);
+      std::int32_t n = 0;
+      for (const auto& a : ep[t]) n += a.exists ? 1 : 0;
+      put(n);
+      for (const auto& a : ep[t]) {
+        if (!a.exists) continue;
+        for (double v : a.obs) put(q16(v));
+        for (int i = 0; i < 3; ++i) put(q16(a.rel_pos[i]));
+        for (int i = 0; i < 3; ++i) put(q16(a.rel_vel[i]));
+        for (double v : a.prev_action) put(q16(v));
+        put(q16(a.prev_reward));
+      }
+    }
+  write_file_atomic(dir + "/inputs.bin", in.data(), in.size());
+}
+
 }  // namespace
 }  // namespace dtppo::formats

@@ -16,3 +16,12 @@ add_test(NAME runtime.fixed_point_uses_no_float
   COMMAND bash -c "set -e; d=$(mktemp -d); for f in fixed fixed_kernels; do arm-none-eabi-g++ -std=c++17 -O2 -mcpu=cortex-m4 -mthumb -mfloat-abi=soft -fno-exceptions -fno-rtti -Wall -Wextra -Werror -Iruntime/include -Iruntime/src -Iformats/include -c runtime/src/$f.cpp -o $d/$f.o; done; u=$(arm-none-eabi-nm -u $d/fixed.o $d/fixed_kernels.o | awk '{print $NF}' | sort -u); echo \"$u\"; rm -rf $d; if echo \"$u\" | grep -E '^__aeabi_([fd]|[iul]+2[fd])|^__(add|sub|mul|div|neg|cmp|eq|ne|lt|le|gt|ge|unord)[sd]f|^__float|^__fix|^__extend|^__trunc|^(sqrt|exp|exp2|tanh|log|pow|floor|ceil|round|lrint|ldexp)f?$'; then echo 'float helper referenced'; exit 1; fi"
   WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
 set_tests_properties(runtime.fixed_point_uses_no_float PROPERTIES LABELS cross)
+
+# Host and target results of the fixed-point path are bit-identical: replay the
+# same Q16.16 inputs through the host build and the aarch64 build (qemu-aarch64)
+# of fixed_replay and compare every action. (Cortex-M under qemu-system-arm is
+# the HIL issue's.)
+add_test(NAME runtime.fixed_bit_identical_aarch64
+  COMMAND bash -c "set -e; b=build/aarch64-rt; cmake --preset aarch64 -B $b >/dev/null && cmake --build $b --target fixed_replay >/dev/null; d=${CMAKE_BINARY_DIR}/fixed_replay; ${CMAKE_BINARY_DIR}/bin/test_formats_fixed --gtest_filter=Fixed.WritesReplayFixture >/dev/null; ${CMAKE_BINARY_DIR}/bin/fixed_replay $d/blob.bin $d/inputs.bin > $d/host.txt; qemu-aarch64 -L /usr/aarch64-linux-gnu $b/bin/fixed_replay $d/blob.bin $d/inputs.bin > $d/aarch64.txt; cmp $d/host.txt $d/aarch64.txt; echo \"bit-identical: $(wc -l < $d/host.txt) decisions\""
+  WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
+set_tests_properties(runtime.fixed_bit_identical_aarch64 PROPERTIES LABELS cross TIMEOUT 900)
