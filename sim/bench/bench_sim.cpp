@@ -20,6 +20,14 @@ const WorldModel& scene3() {
   return m;
 }
 
+// Uniform points in the 10 x 10 x 3 arena: drone positions for the part benchmarks.
+std::vector<Eigen::Vector3d> random_points(std::uint64_t seed) {
+  Rng rng(seed);
+  std::vector<Eigen::Vector3d> pts(4096);
+  for (auto& p : pts) p = {rng.uniform(0, 10), rng.uniform(0, 10), rng.uniform(0, 3)};
+  return pts;
+}
+
 void random_actions(Rng& rng, std::vector<double>& a) {
   for (auto& x : a) x = rng.uniform(-1, 1);
 }
@@ -61,9 +69,7 @@ BENCHMARK(sim_part_control_physics);
 // Obstacle + arena contact queries for 8 drones x 5 control steps, at random spots.
 void sim_part_collision(benchmark::State& st) {
   const WorldModel& m = scene3();
-  Rng rng(2);
-  std::vector<Eigen::Vector3d> pts(4096);
-  for (auto& p : pts) p = {rng.uniform(0, 10), rng.uniform(0, 10), rng.uniform(0, 3)};
+  const auto pts = random_points(2);
   Contact c[16];
   size_t k = 0;
   for (auto _ : st) {
@@ -81,9 +87,7 @@ BENCHMARK(sim_part_collision);
 // The 18-ray range scan of 8 drones.
 void sim_part_range_scan(benchmark::State& st) {
   const WorldModel& m = scene3();
-  Rng rng(3);
-  std::vector<Eigen::Vector3d> pts(4096);
-  for (auto& p : pts) p = {rng.uniform(0, 10), rng.uniform(0, 10), rng.uniform(0, 3)};
+  const auto pts = random_points(3);
   size_t k = 0;
   for (auto _ : st) {
     double s = 0;
@@ -98,9 +102,7 @@ BENCHMARK(sim_part_range_scan);
 // The free-space clearance query (reward) of 8 drones.
 void sim_part_free_space(benchmark::State& st) {
   const WorldModel& m = scene3();
-  Rng rng(4);
-  std::vector<Eigen::Vector3d> pts(4096);
-  for (auto& p : pts) p = {rng.uniform(0, 10), rng.uniform(0, 10), rng.uniform(0, 3)};
+  const auto pts = random_points(4);
   size_t k = 0;
   for (auto _ : st) {
     double s = 0;
