@@ -50,7 +50,7 @@ struct Pack {
 
 }  // namespace
 
-TEST(LayerGrad, Linear) {
+TEST(trainer_LayerGrad, Linear) {
   std::mt19937_64 g(1);
   const int n = 5, in = 7, out = 4;
   Pack P;
@@ -68,7 +68,7 @@ TEST(LayerGrad, Linear) {
   report("linear", gradcheck(P.theta, grad, loss));
 }
 
-TEST(LayerGrad, Embedding) {
+TEST(trainer_LayerGrad, Embedding) {
   std::mt19937_64 g(2);
   const int n = 6, w = 5;
   Pack P;
@@ -85,7 +85,7 @@ TEST(LayerGrad, Embedding) {
   report("embedding", gradcheck(P.theta, grad, loss));
 }
 
-TEST(LayerGrad, LayerNorm) {
+TEST(trainer_LayerGrad, LayerNorm) {
   std::mt19937_64 g(3);
   const int n = 4, w = 9;
   Pack P;
@@ -103,7 +103,7 @@ TEST(LayerGrad, LayerNorm) {
   report("layernorm", gradcheck(P.theta, grad, loss));
 }
 
-TEST(LayerGrad, GeluAndTanh) {
+TEST(trainer_LayerGrad, GeluAndTanh) {
   std::mt19937_64 g(4);
   for (int act = 0; act < 2; ++act) {
     Pack P;
@@ -128,7 +128,7 @@ TEST(LayerGrad, GeluAndTanh) {
 }
 
 // Three masks: groups with masked keys (spatial), right-aligned window with a masked prefix, banded causal.
-TEST(LayerGrad, AttentionMasks) {
+TEST(trainer_LayerGrad, AttentionMasks) {
   const int H = 2, hd = 3, I = H * hd;
   for (int mode = 0; mode < 3; ++mode) {
     std::mt19937_64 g(10 + mode);
@@ -176,7 +176,7 @@ TEST(LayerGrad, AttentionMasks) {
   }
 }
 
-TEST(LayerGrad, Mlp2TanhAndGelu) {
+TEST(trainer_LayerGrad, Mlp2TanhAndGelu) {
   for (int a = 0; a < 2; ++a) {
     std::mt19937_64 g(20 + a);
     const int n = 4, in = 5, hid = 7, nout = 3;
@@ -199,7 +199,7 @@ TEST(LayerGrad, Mlp2TanhAndGelu) {
   }
 }
 
-TEST(LayerGrad, TransformerBlock) {
+TEST(trainer_LayerGrad, TransformerBlock) {
   std::mt19937_64 g(30);
   const BlockDims bd{5, 2, 3, 10};
   const int n = 8, w = bd.w, I = bd.inner();
@@ -243,7 +243,7 @@ TEST(LayerGrad, TransformerBlock) {
   report("pre-LN transformer block", gradcheck(P.theta, grad, loss));
 }
 
-TEST(LayerGrad, GruSequence) {
+TEST(trainer_LayerGrad, GruSequence) {
   std::mt19937_64 g(40);
   const int n = 3, Hd = 4, steps = 3;
   Pack P;
@@ -270,7 +270,7 @@ TEST(LayerGrad, GruSequence) {
   report("gru (window, empty slots)", gradcheck(P.theta, grad, loss));
 }
 
-TEST(LayerGrad, GaussianPolicy) {
+TEST(trainer_LayerGrad, GaussianPolicy) {
   std::mt19937_64 g(50);
   const int n = 5, A = 3;
   Pack P;
@@ -291,7 +291,7 @@ TEST(LayerGrad, GaussianPolicy) {
   report("gaussian log-prob + entropy", gradcheck(P.theta, grad, loss));
 }
 
-TEST(LayerFloat, BlockFloatMatchesDouble) {
+TEST(trainer_LayerFloat, BlockFloatMatchesDouble) {
   std::mt19937_64 g(60);
   const BlockDims bd{16, 2, 8, 32};
   const int n = 16, w = bd.w, I = bd.inner();

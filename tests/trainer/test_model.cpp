@@ -35,7 +35,7 @@ SyntheticBatchSpec tiny_spec() {
 
 }  // namespace
 
-TEST(ModelGrad, AllVariantsMatchFiniteDifferences) {
+TEST(trainer_ModelGrad, AllVariantsMatchFiniteDifferences) {
   for (const ModelConfig& c : all_variants()) {
     Model<double> m(c);
     randomize(m, 7);
@@ -69,7 +69,7 @@ TEST(ModelGrad, AllVariantsMatchFiniteDifferences) {
   }
 }
 
-TEST(ModelFloat, Float32ForwardMatchesDouble) {
+TEST(trainer_ModelFloat, Float32ForwardMatchesDouble) {
   for (ModelConfig c : all_variants()) {
     Model<double> md(c);
     randomize(md, 3, 0.1);
@@ -93,7 +93,7 @@ TEST(ModelFloat, Float32ForwardMatchesDouble) {
 }
 
 // Paper-size model in float vs double (the 1e-4 claim at the real width).
-TEST(ModelFloat, PaperPresetFloat32MatchesDouble) {
+TEST(trainer_ModelFloat, PaperPresetFloat32MatchesDouble) {
   ModelConfig c = model_preset("paper");
   Model<double> md(c);
   md.init(5);
@@ -144,7 +144,7 @@ double max_diff(const double* a, const double* b, int n) {
 // Window mode: the batched forward (spatial embeddings shared by every window) gives each sample exactly
 // what a forward over its own window alone gives; causal mode: each output only depends on the past
 // (truncating the segment after t changes nothing), and with enough burn-in the oldest context is irrelevant.
-TEST(ModelSemantics, SharedSpatialEmbeddingsAndCausality) {
+TEST(trainer_ModelSemantics, SharedSpatialEmbeddingsAndCausality) {
   for (ModelConfig c : all_variants()) {
     Model<double> m(c);
     randomize(m, 9);
@@ -181,7 +181,7 @@ TEST(ModelSemantics, SharedSpatialEmbeddingsAndCausality) {
 
 // Causal mode, receptive field: with a burn-in of n_temporal_layers*(L-1) steps the output equals the one
 // computed from the episode start; with less it differs (the documented truncation).
-TEST(ModelSemantics, CausalBurnIn) {
+TEST(trainer_ModelSemantics, CausalBurnIn) {
   ModelConfig c = tiny_config(Encoder::DualT, TemporalMode::Causal, true);
   Model<double> m(c);
   randomize(m, 13);
@@ -200,7 +200,7 @@ TEST(ModelSemantics, CausalBurnIn) {
 
 // The thread-parallel path (row splits, split weight gradients, attention chunks at group boundaries)
 // computes the same function: 2 threads == 1 thread up to rounding, for every variant.
-TEST(ModelThreads, TwoThreadsMatchOneThread) {
+TEST(trainer_ModelThreads, TwoThreadsMatchOneThread) {
   for (ModelConfig c : all_variants()) {
     c.d_model = 24; c.d_temporal = 20; c.head_hidden = 16;  // enough rows and columns to split
     Model<double> m1(c);

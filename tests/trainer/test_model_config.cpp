@@ -20,7 +20,7 @@ ModelConfig from_config(const dtppo::config::Config& cfg) {
 }
 }  // namespace
 
-TEST(ModelConfig, PresetsAreTheModelMdTable) {
+TEST(trainer_ModelConfig, PresetsAreTheModelMdTable) {
   const ModelConfig p = model_preset("paper"), q = model_preset("quick"), m = model_preset("mcu");
   EXPECT_EQ(p.to_json(),
             R"({"obs_dim":91,"act_dim":4,"n_neighbors":4,"d_model":149,"n_heads":6,"head_dim":25,"mlp_ratio":4,"n_spatial_layers":3,"d_temporal":149,"n_temporal_layers":3,"window":20,"head_hidden":149,"encoder":"dual_t","temporal_mode":"window","residual":true})");
@@ -33,7 +33,7 @@ TEST(ModelConfig, PresetsAreTheModelMdTable) {
   EXPECT_THROW(model_preset("huge"), std::invalid_argument);
 }
 
-TEST(ModelConfig, ConfigKeysOverrideThePreset) {
+TEST(trainer_ModelConfig, ConfigKeysOverrideThePreset) {
   dtppo::config::Config cfg(dtppo::config::toolkit_schema());
   EXPECT_EQ(from_config(cfg), model_preset("quick"));
   cfg.set("model.preset=paper");
@@ -52,7 +52,7 @@ TEST(ModelConfig, ConfigKeysOverrideThePreset) {
   EXPECT_THROW(from_config(cfg), std::invalid_argument);
 }
 
-TEST(ModelConfig, ParameterTableNamesAndShapes) {
+TEST(trainer_ModelConfig, ParameterTableNamesAndShapes) {
   const ParamTable t(model_preset("paper"));
   EXPECT_EQ(t.at("sp.in_o.w").shape, (std::vector<std::int64_t>{149, 97}));
   EXPECT_EQ(t.at("sp.blk2.attn.wq").shape, (std::vector<std::int64_t>{150, 149}));

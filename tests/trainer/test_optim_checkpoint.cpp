@@ -58,7 +58,7 @@ ModelConfig small_config() {
 
 }  // namespace
 
-TEST(Adam, MatchesTheTorchFormula) {
+TEST(trainer_Adam, MatchesTheTorchFormula) {
   std::vector<double> p{1.0, -2.0}, g{0.5, -0.25};
   AdamState<double> s;
   s.reset(2);
@@ -70,7 +70,7 @@ TEST(Adam, MatchesTheTorchFormula) {
   EXPECT_EQ(s.step, 1);
 }
 
-TEST(Adam, GlobalNormClipping) {
+TEST(trainer_Adam, GlobalNormClipping) {
   std::vector<float> g{3.0f, 4.0f};
   EXPECT_NEAR(clip_grad_norm(g.data(), 2, 1.0), 5.0, 1e-9);
   EXPECT_NEAR(global_grad_norm(g.data(), 2), 1.0, 1e-5);
@@ -79,7 +79,7 @@ TEST(Adam, GlobalNormClipping) {
   EXPECT_EQ(h[0], 0.3f);
 }
 
-TEST(Determinism, HundredStepsAreBitIdentical) {
+TEST(trainer_Determinism, HundredStepsAreBitIdentical) {
   for (int threads : {1, 2}) {
     std::uint64_t hp[2], hm[2];
     for (int run = 0; run < 2; ++run) {
@@ -98,7 +98,7 @@ TEST(Determinism, HundredStepsAreBitIdentical) {
   }
 }
 
-TEST(Checkpoint, RoundTripAndBitExactResume) {
+TEST(trainer_Checkpoint, RoundTripAndBitExactResume) {
   const auto dir = std::filesystem::temp_directory_path() / "dtppo_trainer_ckpt_test";
   std::filesystem::create_directories(dir);
   for (ModelConfig c : {small_config(), [] {
@@ -153,7 +153,7 @@ TEST(Checkpoint, RoundTripAndBitExactResume) {
   std::filesystem::remove_all(dir);
 }
 
-TEST(Checkpoint, RejectsMismatchedTensors) {
+TEST(trainer_Checkpoint, RejectsMismatchedTensors) {
   const auto dir = std::filesystem::temp_directory_path() / "dtppo_trainer_ckpt_bad";
   std::filesystem::create_directories(dir);
   const std::string path = (dir / "bad.safetensors").string();

@@ -84,7 +84,7 @@ Episode make_episode(const ModelConfig& c, int T, std::uint64_t seed) {
 
 }  // namespace
 
-TEST(RuntimeParity, TrainerForwardEqualsRuntimeStep) {
+TEST(trainer_RuntimeParity, TrainerForwardEqualsRuntimeStep) {
   using E = Encoder;
   using M = TemporalMode;
   const auto dir = std::filesystem::temp_directory_path() / "dtppo_trainer_parity";
