@@ -120,16 +120,29 @@ void resolve_collisions(const WorldModel& m, EnvData& d) {
       break;
     }
   }
-  // Drone-drone: sphere-sphere.
+  // Drone-drone: sphere-sphere, swept: the closest approach of the two straight
+  // paths of this control step, so fast drones cannot pass through each other.
+  const double contact2 = 4 * r * r;
   for (int i = 0; i < n; ++i) {
     DroneData& a = d.drones[static_cast<size_t>(i)];
     if (!a.active) continue;
+    const Eigen::Vector3d a0 = d.step_start[static_cast<size_t>(i)];
     for (int j = i + 1; j < n; ++j) {
       DroneData& b = d.drones[static_cast<size_t>(j)];
       if (!b.active) continue;
-      const Eigen::Vector3d delta = b.state.pos - a.state.pos;
+      const Eigen::Vector3d b0 = d.step_start[static_cast<size_t>(j)];
+      Eigen::Vector3d delta = b.state.pos - a.state.pos;
+      if (delta.squaredNorm() >= contact2) {
+        const Eigen::Vector3d d0 = b0 - a0, dd = delta - d0;
+        const double len2 = dd.squaredNorm();
+        const double t = len2 > 0 ? std::min(1.0, std::max(0.0, -d0.dot(dd) / len2)) : 1.0;
+        if ((d0 + t * dd).squaredNorm() >= contact2) continue;
+        // They crossed inside the step: continue from the closest approach.
+        a.state.pos = a0 + t * (a.state.pos - a0);
+        b.state.pos = b0 + t * (b.state.pos - b0);
+        delta = b.state.pos - a.state.pos;
+      }
       const double dist2 = delta.squaredNorm();
-      if (dist2 >= 4 * r * r) continue;
       d.collided[static_cast<size_t>(i)] = d.collided[static_cast<size_t>(j)] = 1;
       if (terminate) continue;
       const double dist = std::sqrt(dist2);

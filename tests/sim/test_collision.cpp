@@ -100,3 +100,30 @@ TEST(simCollision, FastDroneNeverTunnelsThroughTheThinnestObstacle) {
 
 }  // namespace
 }  // namespace dtppo::sim
+
+namespace dtppo::sim {
+namespace {
+
+TEST(simCollision, FastDronesDoNotPassThroughEachOther) {
+  MapDef md = DefaultMapDef();
+  md.density_pct = 0;
+  md.drones = 2;
+  Map map = generate_map(md);
+  map.starts[0] = {3.925, 5, 1.5};  // 2.15 m apart: samples at 0.15 m and -0.18 m
+  map.starts[1] = {6.075, 5, 1.5};
+  const WorldModel model(DefaultSimDef(), map);
+  EnvData d = make_env_data(model);
+  d.drones[0].state.vel = {40, 0, 0};  // closing at 80 m/s: 0.33 m per control step > 2 r
+  d.drones[1].state.vel = {-40, 0, 0};
+  const double a[8] = {0};
+  bool hit = false;
+  for (int k = 0; k < 4 && !d.done; ++k) {
+    env_step(model, d, a);
+    hit = hit || d.collided[0];
+    EXPECT_LT(d.drones[0].state.pos[0], d.drones[1].state.pos[0]) << "passed through";
+  }
+  EXPECT_TRUE(hit);
+}
+
+}  // namespace
+}  // namespace dtppo::sim
