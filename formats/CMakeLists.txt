@@ -20,7 +20,7 @@ endif()
 
 if(DTPPO_FUZZ)
   add_executable(fuzz_blob_reader fuzz/fuzz_blob_reader.cpp)
-  target_link_libraries(fuzz_blob_reader PRIVATE dtppo_formats)
+  target_link_libraries(fuzz_blob_reader PRIVATE dtppo_formats dtppo_runtime)
   target_compile_options(fuzz_blob_reader PRIVATE -fsanitize=fuzzer,address,undefined)
   target_link_options(fuzz_blob_reader PRIVATE -fsanitize=fuzzer,address,undefined)
   dtppo_warnings(fuzz_blob_reader)

@@ -15,3 +15,7 @@ if(NOT CMAKE_SYSTEM_NAME STREQUAL "Generic")
   target_link_libraries(fixed_replay PRIVATE dtppo_runtime)
   dtppo_warnings(fixed_replay)
 endif()
+
+if(DTPPO_FUZZ)  # formats/fuzz_blob_reader also runs init/step: coverage and sanitizers here too
+  target_compile_options(dtppo_runtime PRIVATE -fsanitize=fuzzer-no-link,address,undefined)
+endif()

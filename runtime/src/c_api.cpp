@@ -162,6 +162,10 @@ int dtppo_rt_step(dtppo_rt_ctx* ctx, const dtppo_rt_agent* self, const dtppo_rt_
   } else {
     dtppo::rt::step(c->core, self, neighbors, n_neighbors, out);
   }
+  // Finite inputs and weights can still overflow inside (absurd weights): never fly that.
+  bool out_ok = true;
+  for (uint32_t i = 0; i < DTPPO_RT_ACT_DIM; ++i) out_ok = out_ok && finite(out[i]);
+  if (!out_ok) return DTPPO_RT_E_NONFINITE;
   for (uint32_t i = 0; i < DTPPO_RT_ACT_DIM; ++i) action[i] = out[i];
   return DTPPO_RT_OK;
 }

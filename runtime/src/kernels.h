@@ -29,7 +29,9 @@ void layernorm(const float* x, const float* g, const float* b, float* y, uint32_
 // outside. Branch-free, so loops over arrays vectorize, and the same on every
 // target (no libm differences).
 inline float exp_f(float x) {
-  x = x > 88.3f ? 88.3f : (x < -87.3f ? -87.3f : x);
+  // (written so that NaN, which fails every comparison, becomes the upper bound)
+  x = x < 88.3f ? x : 88.3f;
+  x = x > -87.3f ? x : -87.3f;
   const float n = __builtin_floorf(x * 1.44269504088896341f + 0.5f);
   float r = x - n * 0.693359375f;
   r = r - n * -2.12194440e-4f;

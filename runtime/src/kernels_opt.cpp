@@ -3,6 +3,10 @@
 // On targets without a vector unit (Cortex-M) it is the reference kernel.
 #include "kernels.h"
 
+// The 8-wide helpers are internal (anonymous namespace, inlined): the ABI note
+// compilers give for wide vectors passed without AVX enabled does not apply.
+#pragma GCC diagnostic ignored "-Wpsabi"
+
 namespace dtppo::rt::opt {
 
 #if defined(__ARM_ARCH_ISA_THUMB) && !defined(__ARM_NEON)

@@ -89,7 +89,9 @@ int dtppo_rt_reset(dtppo_rt_ctx* ctx);
 /* One decision. self: this drone; neighbors: n_neighbors agents nearest first
  * (may be null when n_neighbors == 0); absent slots are padded inside.
  * action: 4 floats, clip(mu, -clip, clip). On any error the action is the
- * safe action (all zeros: zero velocity) and the temporal state is unchanged. */
+ * safe action (all zeros: zero velocity) and the temporal state is unchanged,
+ * except DTPPO_RT_E_NONFINITE for a non-finite *output* (finite inputs that
+ * overflow inside a model with absurd weights): safe action, step counted. */
 int dtppo_rt_step(dtppo_rt_ctx* ctx, const dtppo_rt_agent* self, const dtppo_rt_agent* neighbors,
                   uint32_t n_neighbors, float action[DTPPO_RT_ACT_DIM]);
 
