@@ -38,11 +38,15 @@ void linear_forward(T* y, const T* x, const T* w, const T* b, int n, int in, int
   if (n <= 0) return;
   MapM<T> Y(y, n, out);
   CMapM<T> X(x, n, in), W(w, out, in);
-  if (accumulate)
+  if (accumulate) {
     Y.noalias() += X * W.transpose();
-  else
+    if (b != nullptr) Y.rowwise() += CMapR<T>(b, out);
+  } else if (b != nullptr) {  // start from the bias: saves Eigen's zero-fill of Y and a second pass
+    Y.rowwise() = CMapR<T>(b, out);
+    Y.noalias() += X * W.transpose();
+  } else {
     Y.noalias() = X * W.transpose();
-  if (b != nullptr) Y.rowwise() += CMapR<T>(b, out);
+  }
 }
 
 // dw += dy^T x; db += sum over rows of dy; dx = dy w (dx += dy w when accumulate_dx). Null pointers skip.
