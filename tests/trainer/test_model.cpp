@@ -229,3 +229,54 @@ TEST(trainer_ModelThreads, TwoThreadsMatchOneThread) {
     EXPECT_LE(eg, 1e-11 * std::max(1.0, gmax)) << variant_name(c);
   }
 }
+
+// Shapes PPO can produce: no samples, one-step segments, no neighbours, window 1, all neighbours absent.
+TEST(trainer_ModelEdgeCases, DegenerateBatchesAndConfigs) {
+  for (ModelConfig c : all_variants()) {
+    for (int variant = 0; variant < 3; ++variant) {
+      ModelConfig cc = c;
+      if (variant == 1) cc.n_neighbors = 0;
+      if (variant == 2) cc.window = 1;
+      Model<double> m(cc);
+      randomize(m, 2);
+      SyntheticBatchSpec s;
+      s.n_segments = 3; s.seg_len = 1; s.n_context = 0; s.first_ep_step = 0; s.episode_restart = -1;
+      s.p_absent = 1.0;  // every neighbour is padding
+      Batch<double> b = synthetic_batch<double>(cc, s, 1);
+      Workspace<double> ws(2);
+      Outputs<double> o;
+      m.forward(b, ws, o);
+      ASSERT_EQ(o.mu.size(), 3u * cc.act_dim) << variant_name(cc);
+      EXPECT_EQ(o.n_pairs(), 0);
+      for (double v : o.mu) EXPECT_TRUE(std::isfinite(v)) << variant_name(cc);
+      OutputGrads<double> d;
+      d.dmu.assign(o.mu.size(), 1.0);
+      d.dvalue.assign(o.value.size(), 1.0);
+      m.zero_grad();
+      m.backward(b, ws, d);
+      for (double g : m.grads) ASSERT_TRUE(std::isfinite(g)) << variant_name(cc);
+      // No samples at all.
+      b.samples.clear();
+      m.forward(b, ws, o);
+      EXPECT_TRUE(o.mu.empty());
+      m.backward(b, ws, OutputGrads<double>{});
+    }
+  }
+}
+
+TEST(trainer_ModelEdgeCases, BadBatchesAreRejected) {
+  const ModelConfig c = tiny_config(Encoder::DualT, TemporalMode::Causal, true);
+  Model<double> m(c);
+  m.init(1);
+  Workspace<double> ws;
+  Outputs<double> o;
+  Batch<double> b = synthetic_batch<double>(c, tiny_spec(), 3);
+  b.ep_step[4] += 2;  // a gap inside a segment
+  EXPECT_THROW(m.forward(b, ws, o), std::invalid_argument);
+  b = synthetic_batch<double>(c, tiny_spec(), 3);
+  b.samples = {5, 3};
+  EXPECT_THROW(m.forward(b, ws, o), std::invalid_argument);
+  b = synthetic_batch<double>(c, tiny_spec(), 3);
+  b.exists[0] = 0;  // self must exist
+  EXPECT_THROW(m.forward(b, ws, o), std::invalid_argument);
+}

@@ -54,8 +54,10 @@ TemporalMode temporal_mode_from_string(const std::string& s) {
 void ModelConfig::validate() const {
   ModelConfig c = *this;
   for (const char* f : kModelIntFields) {
-    if (*int_field(c, f) < 1) throw std::invalid_argument(std::string("model.") + f + " must be >= 1");
+    const int lo = std::string(f) == "n_neighbors" ? 0 : 1;  // a lone drone has no neighbours
+    if (*int_field(c, f) < lo) throw std::invalid_argument(std::string("model.") + f + " must be >= " + std::to_string(lo));
   }
+  if (window > 1024 || n_tokens() > 1024) throw std::invalid_argument("model.window and 1 + 3 n_agents must be <= 1024");
 }
 
 std::string ModelConfig::to_json() const {
