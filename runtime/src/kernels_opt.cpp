@@ -52,10 +52,25 @@ inline void tile(const float* W, const float* b, const float* X, size_t ldx, flo
       for (int r = 0; r < R; ++r) acc[o][r] += wv * xv[r];
     }
   }
+  // Tail: one overlapping vector over the last 8 elements, the lanes already
+  // summed masked to zero (no scalar loop unless in < 8).
+  uint32_t scalar_from = i;
+  if (i < in && in >= 8) {
+    const uint32_t t0 = in - 8, skip = i - t0;  // lanes [0, skip) were done
+    v8 mask;
+    for (uint32_t k = 0; k < 8; ++k) mask[k] = k >= skip ? 1.0f : 0.0f;
+    v8 xv[R];
+    for (int r = 0; r < R; ++r) xv[r] = load(x[r] + t0);
+    for (int o = 0; o < O; ++o) {
+      const v8 wv = load(w[o] + t0) * mask;
+      for (int r = 0; r < R; ++r) acc[o][r] += wv * xv[r];
+    }
+    scalar_from = in;
+  }
   for (int o = 0; o < O; ++o) {
     for (int r = 0; r < R; ++r) {
       float sum = hsum(acc[o][r]);
-      for (uint32_t k = i; k < in; ++k) sum += w[o][k] * x[r][k];
+      for (uint32_t k = scalar_from; k < in; ++k) sum += w[o][k] * x[r][k];
       Y[(r0 + r) * ldy + o0 + o] = sum + (b != nullptr ? b[o0 + o] : 0.0f);
     }
   }
