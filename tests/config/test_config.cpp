@@ -62,7 +62,7 @@ TEST(Config, WrongTypeNamesKeyFileAndValue) {
       << msg;
   msg = error_of([&] { c.set("sim.speed_limit=fast"); });
   EXPECT_NE(msg.find("--set: key 'sim.speed_limit' must be a number"), std::string::npos) << msg;
-  msg = error_of([&] { c.merge_yaml("train: {maps: 3}\n", "t.yaml"); });
+  msg = error_of([&] { c.merge_yaml("sim: {map: {train: 3}}\n", "t.yaml"); });
   EXPECT_NE(msg.find("must be a list of strings"), std::string::npos) << msg;
   // A failed merge leaves earlier values untouched.
   EXPECT_EQ(c.get_int("sim.physics_hz"), 240);
@@ -79,11 +79,11 @@ TEST(Config, BadSyntaxAndMissingFileAreErrors) {
 TEST(Config, PrintedConfigLoadsBackToTheSameValues) {
   Config a(toolkit_schema());
   a.set("sim.ctrl_hz=48");
-  a.set("train.maps=[I-10, II-50]");
+  a.set("sim.map.train=[I-10, II-50]");
   Config b(toolkit_schema());
   b.merge_file(write_temp("dtppo_roundtrip.yaml", a.to_yaml()));
   EXPECT_EQ(a.to_json(), b.to_json());
-  EXPECT_EQ(b.get_strings("train.maps"), (std::vector<std::string>{"I-10", "II-50"}));
+  EXPECT_EQ(b.get_strings("sim.map.train"), (std::vector<std::string>{"I-10", "II-50"}));
 }
 
 TEST(Config, ShippedConfigsAreValid) {

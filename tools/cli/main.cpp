@@ -74,6 +74,10 @@ int main(int argc, char** argv) {
   } catch (const UsageError& e) {
     std::cerr << "dtppo: error: " << one_line(e.what()) << "\n";
     return kExitUsage;
+  } catch (const std::invalid_argument& e) {
+    // Libraries throw invalid_argument for a bad definition: bad input, not a failure.
+    std::cerr << "dtppo: error: " << one_line(e.what()) << "\n";
+    return kExitUsage;
   } catch (const std::exception& e) {
     std::cerr << "dtppo: failed: " << one_line(e.what()) << "\n";
     return kExitFailure;

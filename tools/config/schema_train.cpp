@@ -2,8 +2,30 @@
 
 namespace dtppo::config {
 
+// The train.* and ppo.* keys (tools/cli/train_config.cpp maps them onto
+// ppo::TrainDef). The co-training maps are sim.map.train.
 void add_train_keys(Schema& s) {
-  s.add("train.maps", Type::StringList, std::vector<std::string>{}, "training map presets (co-training set)");
+  s.add("train.updates", Type::Int, std::int64_t{50}, "PPO updates (one rollout + epochs each)");
+  s.add("train.checkpoint_every", Type::Int, std::int64_t{5}, "write the checkpoint every N updates");
+  s.add("ppo.rollout_steps", Type::Int, std::int64_t{0},
+        "decision steps per drone per rollout (0: the episode time limit)");
+  s.add("ppo.epochs", Type::Int, std::int64_t{4}, "epochs over each rollout");
+  s.add("ppo.minibatches", Type::Int, std::int64_t{4},
+        "minibatches per epoch (groups of drone trajectories)");
+  s.add("ppo.lr", Type::Double, 5e-4, "Adam learning rate (paper: 5e-4)");
+  s.add("ppo.anneal_lr", Type::Bool, true, "anneal the learning rate linearly to 0");
+  s.add("ppo.gamma", Type::Double, 0.99, "discount (paper: 0.99)");
+  s.add("ppo.gae_lambda", Type::Double, 0.95, "GAE lambda");
+  s.add("ppo.clip", Type::Double, 0.2, "PPO clip epsilon (paper: 0.2)");
+  s.add("ppo.actor_coef", Type::Double, 1.0, "actor loss weight (paper: 1.0)");
+  s.add("ppo.critic_coef", Type::Double, 1.0, "critic loss weight (paper: 1.0)");
+  s.add("ppo.pred_coef", Type::Double, 0.01, "dynamic-predictor loss weight (paper: 0.01)");
+  s.add("ppo.ent_coef", Type::Double, 0.01, "entropy bonus weight (paper: 0.01)");
+  s.add("ppo.max_grad_norm", Type::Double, 0.5, "global gradient-norm clip");
+  s.add("ppo.clip_value", Type::Bool, false, "clip the value loss (CleanRL clip_vloss)");
+  s.add("ppo.norm_adv", Type::Bool, true, "normalise advantages per minibatch");
+  s.add("ppo.obs_norm", Type::Bool, true, "running observation normaliser (saved in the model)");
+  s.add("ppo.init_log_std", Type::Double, -0.5, "initial log standard deviation of the policy");
 }
 
 }  // namespace dtppo::config

@@ -1,0 +1,104 @@
+// PPO co-training end to end on a tiny setting: it runs, it is deterministic,
+// and a run resumed from a checkpoint ends bit-identical to an uninterrupted one.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "ppo/ppo_trainer.h"
+#include "sim/map_presets.h"
+
+using namespace dtppo;
+
+namespace {
+
+ppo::TrainDef tiny_def() {
+  ppo::TrainDef d;
+  d.sim.flight.rates.decision_hz = 12;
+  d.sim.flight.speed_limit = 1.0;
+  d.sim.episode.max_seconds = 1.5;  // 18 decision steps
+  d.map_base.arena = {6, 6, 3};
+  d.map_base.drones = 2;
+  d.maps = {"I-10", "II-25"};
+  d.model = trainer::model_preset("mcu");
+  d.ppo.epochs = 2;
+  d.ppo.minibatches = 2;
+  d.total_updates = 3;
+  d.threads = 1;
+  d.seed = 5;
+  return d;
+}
+
+std::string temp_path(const std::string& name) {
+  return (std::filesystem::temp_directory_path() / name).string();
+}
+
+}  // namespace
+
+TEST(PpoTrainer, RunsAndReportsFiniteStatistics) {
+  ppo::PpoTrainer t(tiny_def());
+  EXPECT_EQ(t.drones(), 4);
+  const auto s = t.run_update();
+  EXPECT_EQ(s.update, 1);
+  EXPECT_EQ(s.env_steps, 18 * 4);
+  EXPECT_GE(s.episodes, 2);  // every env ends within one rollout (the time limit)
+  EXPECT_TRUE(std::isfinite(s.actor_loss) && std::isfinite(s.critic_loss) && std::isfinite(s.pred_loss));
+  EXPECT_GT(s.entropy, 0.0);
+  EXPECT_GT(s.grad_norm, 0.0);
+}
+
+TEST(PpoTrainer, SameSeedSameParameters) {
+  ppo::PpoTrainer a(tiny_def()), b(tiny_def());
+  for (int i = 0; i < 2; ++i) {
+    a.run_update();
+    b.run_update();
+  }
+  EXPECT_EQ(a.state_hash(), b.state_hash());
+  auto other = tiny_def();
+  other.seed = 6;
+  ppo::PpoTrainer c(other);
+  c.run_update();
+  c.run_update();
+  EXPECT_NE(a.state_hash(), c.state_hash());
+}
+
+TEST(PpoTrainer, ResumedRunEndsBitIdentical) {
+  const auto path = temp_path("dtppo_resume_test.safetensors");
+  ppo::PpoTrainer full(tiny_def());
+  for (int i = 0; i < 3; ++i) full.run_update();
+
+  {
+    ppo::PpoTrainer first(tiny_def());
+    first.run_update();
+    first.run_update();
+    first.save(path);
+  }
+  ppo::PpoTrainer resumed(tiny_def());
+  resumed.load(path);
+  EXPECT_EQ(resumed.updates_done(), 2);
+  resumed.run_update();
+  EXPECT_EQ(resumed.state_hash(), full.state_hash());
+  EXPECT_EQ(resumed.env_steps(), full.env_steps());
+}
+
+TEST(PpoTrainer, RefusesACheckpointOfAnotherModel) {
+  const auto path = temp_path("dtppo_resume_other.safetensors");
+  ppo::PpoTrainer a(tiny_def());
+  a.save(path);
+  auto d = tiny_def();
+  d.model = trainer::model_preset("quick");
+  ppo::PpoTrainer b(d);
+  EXPECT_THROW(b.load(path), std::runtime_error);
+  EXPECT_THROW(b.load(temp_path("no_such_checkpoint.safetensors")), std::runtime_error);
+}
+
+TEST(PpoTrainer, BadDefinitionsAreClearErrors) {
+  auto d = tiny_def();
+  d.maps.clear();
+  EXPECT_THROW(ppo::PpoTrainer{d}, std::invalid_argument);
+  d = tiny_def();
+  d.ppo.epochs = 0;
+  EXPECT_THROW(ppo::PpoTrainer{d}, std::invalid_argument);
+  d = tiny_def();
+  d.model.obs_dim = 50;
+  EXPECT_THROW(ppo::PpoTrainer{d}, std::invalid_argument);
+}

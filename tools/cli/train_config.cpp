@@ -1,0 +1,98 @@
+#include "train_config.h"
+
+#include <cmath>
+#include <sstream>
+
+#include "command.h"
+#include "sim/observation_layout.h"
+#include "sim_config.h"
+
+namespace dtppo::cli {
+namespace {
+
+std::string text_of(const config::Config& cfg, const config::KeyDef& k) {
+  switch (k.type) {
+    case config::Type::Int: return std::to_string(cfg.get_int(k.key));
+    case config::Type::Bool: return cfg.get_bool(k.key) ? "true" : "false";
+    case config::Type::String: return cfg.get_string(k.key);
+    case config::Type::Double: {
+      std::ostringstream o;
+      o.precision(17);
+      o << cfg.get_double(k.key);
+      return o.str();
+    }
+    default: return "";
+  }
+}
+
+int positive_int(const config::Config& cfg, const std::string& key) {
+  const auto v = cfg.get_int(key);
+  if (v <= 0 || v > 1'000'000'000)
+    throw UsageError(key + " must be a positive integer (got " + std::to_string(v) + ")");
+  return static_cast<int>(v);
+}
+
+}  // namespace
+
+trainer::ModelConfig model_config_from_config(const config::Config& cfg) {
+  trainer::ModelConfig m;
+  try {
+    m = trainer::model_preset(cfg.get_string("model.preset"));
+    bool obs_dim_set = false;
+    for (const auto& [key, def] : cfg.schema().keys()) {
+      if (key.rfind("model.", 0) != 0 || key == "model.preset") continue;
+      if (cfg.source_of(key) == "default") continue;  // only what the config says overrides the preset
+      set_model_field(m, key.substr(6), text_of(cfg, def));
+      obs_dim_set |= key == "model.obs_dim";
+    }
+    if (!obs_dim_set) {
+      const int rays = static_cast<int>(cfg.get_int("sim.sensing.horizontal_rays")) +
+                       (cfg.get_bool("sim.sensing.vertical_rays") ? 2 : 0);
+      m.obs_dim = sim::obs_dim(rays);
+    }
+    m.validate();
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("model: ") + e.what());
+  }
+  return m;
+}
+
+ppo::TrainDef train_def_from_config(const config::Config& cfg) {
+  ppo::TrainDef d;
+  d.sim = sim_def_from_config(cfg);
+  d.map_base = map_base_from_config(cfg);
+  d.maps = cfg.get_strings("sim.map.train");
+  d.model = model_config_from_config(cfg);
+  auto& p = d.ppo;
+  p.rollout_steps = static_cast<int>(cfg.get_int("ppo.rollout_steps"));
+  p.epochs = positive_int(cfg, "ppo.epochs");
+  p.minibatches = positive_int(cfg, "ppo.minibatches");
+  p.lr = cfg.get_double("ppo.lr");
+  p.anneal_lr = cfg.get_bool("ppo.anneal_lr");
+  p.gamma = cfg.get_double("ppo.gamma");
+  p.gae_lambda = cfg.get_double("ppo.gae_lambda");
+  p.clip = cfg.get_double("ppo.clip");
+  p.actor_coef = cfg.get_double("ppo.actor_coef");
+  p.critic_coef = cfg.get_double("ppo.critic_coef");
+  p.pred_coef = cfg.get_double("ppo.pred_coef");
+  p.ent_coef = cfg.get_double("ppo.ent_coef");
+  p.max_grad_norm = cfg.get_double("ppo.max_grad_norm");
+  p.clip_value = cfg.get_bool("ppo.clip_value");
+  p.norm_adv = cfg.get_bool("ppo.norm_adv");
+  p.obs_norm = cfg.get_bool("ppo.obs_norm");
+  p.init_log_std = cfg.get_double("ppo.init_log_std");
+  d.total_updates = positive_int(cfg, "train.updates");
+  d.checkpoint_every = positive_int(cfg, "train.checkpoint_every");
+  d.threads = positive_int(cfg, "threads");
+  d.seed = static_cast<std::uint64_t>(cfg.get_int("seed"));
+  d.run_dir = cfg.get_string("run.dir");
+  d.config_text = cfg.to_json();
+  try {
+    ppo::validate(d);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(e.what());
+  }
+  return d;
+}
+
+}  // namespace dtppo::cli

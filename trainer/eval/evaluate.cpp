@@ -1,0 +1,129 @@
+#include "evaluate.h"
+
+#include <iomanip>
+#include <sstream>
+#include <stdexcept>
+
+#include "sim/batched_env.h"
+#include "sim/map_presets.h"
+#include "sim/thread_pool.h"
+
+namespace dtppo::eval {
+
+std::vector<MapResult> evaluate(const EvalDef& def, const std::function<EvalPolicy(int, int)>& make_policy) {
+  if (def.maps.empty()) throw std::invalid_argument("eval: no maps");
+  if (def.episodes <= 0) throw std::invalid_argument("eval: episodes must be positive");
+  std::vector<sim::MapDef> maps;
+  for (const auto& name : def.maps)
+    for (int k = 0; k < def.episodes; ++k) {
+      sim::MapDef m = sim::preset_map(name, def.map_base);
+      m.seed += 7919u * static_cast<std::uint64_t>(k);
+      maps.push_back(m);
+    }
+  sim::BatchedEnv env(def.sim, maps, /*auto_reset=*/false);
+  sim::ThreadPool pool(def.threads);
+  EvalPolicy policy = make_policy(env.total_drones(), env.feature_dim());
+  env.reset(&pool);
+  const int B = env.num_envs(), F = env.feature_dim();
+  for (int b = 0; b < B; ++b) policy.reset(env.drone_offset(b), env.drones(b));
+  std::vector<double> actions(static_cast<std::size_t>(env.total_drones()) * 4, 0.0);
+  std::vector<std::uint8_t> finished(static_cast<std::size_t>(B), 0);
+  std::vector<sim::EpisodeMetrics> metrics(static_cast<std::size_t>(B));
+  int left = B;
+  auto act = [&](int b) {
+    if (finished[static_cast<std::size_t>(b)]) return;
+    const int o = env.drone_offset(b);
+    policy.act(o, env.drones(b), env.features() + static_cast<std::size_t>(o) * F, actions.data() + 4 * o);
+  };
+  while (left > 0) {
+    pool.parallel_for(B, act);
+    env.step(actions.data(), &pool);
+    for (int b = 0; b < B; ++b)
+      if (!finished[static_cast<std::size_t>(b)] && env.episode_ended(b)) {
+        finished[static_cast<std::size_t>(b)] = 1;
+        metrics[static_cast<std::size_t>(b)] = env.episode_metrics(b);
+        --left;
+      }
+  }
+
+  std::vector<MapResult> out;
+  for (std::size_t i = 0; i < def.maps.size(); ++i) {
+    MapResult r;
+    r.map = def.maps[i];
+    r.episodes = def.episodes;
+    double ttg = 0;
+    int ttg_n = 0;
+    for (int k = 0; k < def.episodes; ++k) {
+      const auto& m = metrics[i * static_cast<std::size_t>(def.episodes) + static_cast<std::size_t>(k)];
+      r.r_trans += m.mean_r_trans / def.episodes;
+      r.abs_r_col += m.mean_abs_r_col / def.episodes;
+      r.r_free += m.mean_r_free / def.episodes;
+      r.reward += m.mean_reward / def.episodes;
+      r.success_rate += m.success_rate / def.episodes;
+      r.collision_steps += m.mean_collision_steps / def.episodes;
+      if (m.mean_time_to_goal >= 0) {
+        ttg += m.mean_time_to_goal;
+        ++ttg_n;
+      }
+    }
+    r.time_to_goal = ttg_n > 0 ? ttg / ttg_n : -1;
+    out.push_back(r);
+  }
+  return out;
+}
+
+namespace {
+
+struct Metric {
+  const char* name;
+  double (*get)(const MapResult&);
+};
+const Metric kMetrics[] = {
+    {"average transfer reward", [](const MapResult& r) { return r.r_trans; }},
+    {"average collision penalty", [](const MapResult& r) { return r.abs_r_col; }},
+    {"average free-space reward", [](const MapResult& r) { return r.r_free; }},
+    {"success rate", [](const MapResult& r) { return r.success_rate; }},
+    {"time to goal (s)", [](const MapResult& r) { return r.time_to_goal; }},
+};
+
+std::string num(double v) {
+  std::ostringstream o;
+  o << std::fixed << std::setprecision(3) << v;
+  return o.str();
+}
+
+}  // namespace
+
+std::string table_markdown(const std::vector<MethodResults>& methods) {
+  if (methods.empty()) return "";
+  std::ostringstream o;
+  o << "| metric | method |";
+  for (const auto& m : methods[0].maps) o << " " << m.map << " |";
+  o << "\n|---|---|";
+  for (std::size_t i = 0; i < methods[0].maps.size(); ++i) o << "---:|";
+  o << "\n";
+  for (const auto& metric : kMetrics)
+    for (const auto& method : methods) {
+      o << "| " << metric.name << " | " << method.method << " |";
+      for (const auto& m : method.maps) o << " " << num(metric.get(m)) << " |";
+      o << "\n";
+    }
+  return o.str();
+}
+
+std::string table_csv(const std::vector<MethodResults>& methods) {
+  std::ostringstream o;
+  o << "metric,method";
+  if (!methods.empty())
+    for (const auto& m : methods[0].maps) o << "," << m.map;
+  o << "\n";
+  for (const auto& metric : kMetrics)
+    for (const auto& method : methods) {
+      o << metric.name << "," << method.method;
+      for (const auto& m : method.maps) o << "," << num(metric.get(m));
+      o << "\n";
+    }
+  return o.str();
+}
+
+}  // namespace dtppo::eval

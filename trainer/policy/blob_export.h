@@ -1,0 +1,27 @@
+// Trainer model -> runtime blob, in memory. Rollouts, evaluation and the demo
+// fly the policy through the same runtime that flies on the drone, so what is
+// trained and measured is what is deployed.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "dtppo/formats/host/blob_writer.h"
+#include "model/model.h"
+
+namespace dtppo::policy {
+
+struct BundleDef {
+  std::uint32_t obs_layout_version = 1;
+  double decision_hz = 48;
+  double speed_limit = 0.25;
+  double action_clip = 1.0;  // the runtime outputs clip(mu, -clip, clip)
+};
+
+formats::ModelConfig to_blob_config(const trainer::ModelConfig& c);
+
+// Every tensor the blob holds (MODEL.md names; the predictor stays behind), the
+// normaliser and the bundle, serialised per formats/SPEC.md (f32).
+std::vector<std::uint8_t> export_blob(const trainer::Model<float>& m, const BundleDef& bundle);
+
+}  // namespace dtppo::policy

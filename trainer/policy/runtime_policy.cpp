@@ -1,0 +1,84 @@
+#include "runtime_policy.h"
+
+#include <cmath>
+#include <stdexcept>
+
+namespace dtppo::policy {
+namespace {
+
+constexpr std::size_t kAlign = DTPPO_RT_ARENA_ALIGN;
+
+std::size_t round_up(std::size_t n) {
+  return (n + kAlign - 1) / kAlign * kAlign;
+}
+
+}  // namespace
+
+RuntimePolicy::RuntimePolicy(std::vector<std::uint8_t> blob, int drones, std::uint32_t obs_dim,
+                             double decision_hz)
+    : blob_(formats::aligned_copy(blob.data(), blob.size())), obs_dim_(obs_dim) {
+  if (drones <= 0) throw std::invalid_argument("RuntimePolicy: no drones");
+  std::size_t need = 0;
+  if (const int rc = dtppo_rt_arena_size(blob_.data(), blob_.size, &need); rc != DTPPO_RT_OK)
+    throw std::runtime_error(std::string("policy blob: ") + dtppo_rt_strerror(rc));
+  arena_per_drone_ = round_up(need);
+  arena_storage_.assign(arena_per_drone_ * static_cast<std::size_t>(drones) + kAlign, 0);
+  ctx_.resize(static_cast<std::size_t>(drones));
+  const auto base = reinterpret_cast<std::uintptr_t>(arena_storage_.data());
+  const std::size_t pad = (kAlign - base % kAlign) % kAlign;
+
+  dtppo_rt_feed feed{};
+  feed.obs_layout_version = 1;
+  feed.obs_dim = obs_dim;
+  for (int d = 0; d < drones; ++d) {
+    const dtppo_model_config* cfg = nullptr;
+    void* arena = arena_storage_.data() + pad + arena_per_drone_ * static_cast<std::size_t>(d);
+    if (d == 0) {
+      // The feed must agree with the bundle: take the neighbour count from the blob.
+      feed.max_neighbors = 0;
+      feed.decision_mhz = static_cast<std::uint32_t>(std::lround(decision_hz * 1000.0));
+      dtppo_rt_ctx probe{};
+      const int rc = dtppo_rt_init(&probe, blob_.data(), blob_.size, arena, arena_per_drone_, &feed);
+      if (rc != DTPPO_RT_OK) throw std::runtime_error(std::string("policy blob: ") + dtppo_rt_strerror(rc));
+      cfg = dtppo_rt_config(&probe);
+      n_neighbors_ = cfg->n_neighbors;
+      feed.max_neighbors = n_neighbors_;
+    }
+    const int rc = dtppo_rt_init(&ctx_[static_cast<std::size_t>(d)], blob_.data(), blob_.size, arena,
+                                 arena_per_drone_, &feed);
+    if (rc != DTPPO_RT_OK) throw std::runtime_error(std::string("policy blob: ") + dtppo_rt_strerror(rc));
+  }
+  obs_scratch_.assign(static_cast<std::size_t>(drones) * (1 + n_neighbors_) * obs_dim, 0.0f);
+}
+
+void RuntimePolicy::reset(int drone) {
+  dtppo_rt_reset(&ctx_[static_cast<std::size_t>(drone)]);
+}
+
+int RuntimePolicy::step(int drone, const double* f, float action[4]) {
+  const std::size_t slot_dim = 7 + obs_dim_ + 4 + 1;
+  const std::size_t n_agents = 1 + n_neighbors_;
+  float* obs = obs_scratch_.data() + static_cast<std::size_t>(drone) * n_agents * obs_dim_;
+  dtppo_rt_agent agents[1 + DTPPO_RT_MAX_NEIGHBORS];
+  std::uint32_t present = 0;
+  for (std::size_t k = 0; k < n_agents; ++k) {
+    const double* s = f + k * slot_dim;
+    if (k > 0 && s[0] == 0.0) continue;  // absent neighbour: the runtime pads
+    float* o = obs + present * obs_dim_;
+    for (std::uint32_t j = 0; j < obs_dim_; ++j) o[j] = static_cast<float>(s[7 + j]);
+    dtppo_rt_agent& a = agents[present];
+    a.obs = o;
+    for (int j = 0; j < 3; ++j) {
+      a.rel_pos[j] = static_cast<float>(s[1 + j]);
+      a.rel_vel[j] = static_cast<float>(s[4 + j]);
+    }
+    for (int j = 0; j < 4; ++j)
+      a.prev_action[j] = static_cast<float>(s[7 + obs_dim_ + static_cast<std::size_t>(j)]);
+    a.prev_reward = static_cast<float>(s[7 + obs_dim_ + 4]);
+    ++present;
+  }
+  return dtppo_rt_step(&ctx_[static_cast<std::size_t>(drone)], &agents[0], present > 1 ? &agents[1] : nullptr,
+                       present - 1, action);
+}
+
+}  // namespace dtppo::policy

@@ -1,0 +1,579 @@
+#include "ppo/ppo_trainer.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <nlohmann/json.hpp>
+#include <stdexcept>
+
+#include "model/checkpoint.h"
+#include "model/layers.h"
+#include "model/optimizer.h"
+#include "policy/blob_export.h"
+#include "policy/runtime_policy.h"
+#include "ppo/gae.h"
+#include "ppo/ppo_loss.h"
+#include "ppo/rollout_storage.h"
+#include "sim/batched_env.h"
+#include "sim/map_presets.h"
+#include "sim/observation_layout.h"
+#include "sim/thread_pool.h"
+
+namespace dtppo::ppo {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+// splitmix64: the trainer's one random stream (exploration noise, minibatch
+// order). Its whole state is one word, so a checkpoint restores it exactly.
+std::uint64_t next_u64(std::uint64_t& s) {
+  std::uint64_t z = (s += 0x9e3779b97f4a7c15ull);
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+  return z ^ (z >> 31);
+}
+double next_uniform(std::uint64_t& s) {
+  return (static_cast<double>(next_u64(s) >> 11) + 0.5) * 0x1.0p-53;
+}
+// Box-Muller without a cached second value (no hidden state).
+double next_normal(std::uint64_t& s) {
+  const double u1 = next_uniform(s), u2 = next_uniform(s);
+  return std::sqrt(-2.0 * std::log(u1)) * std::cos(6.283185307179586 * u2);
+}
+
+std::uint64_t fnv(std::uint64_t h, const void* p, std::size_t n) {
+  const auto* b = static_cast<const unsigned char*>(p);
+  for (std::size_t i = 0; i < n; ++i) {
+    h ^= b[i];
+    h *= 1099511628211ull;
+  }
+  return h;
+}
+
+template <class V>
+bool all_finite(const V& v) {
+  for (float x : v)
+    if (!std::isfinite(x)) return false;
+  return true;
+}
+
+trainer::AdamConfig adam_config(const PpoDef& p) {
+  trainer::AdamConfig c;
+  c.lr = p.lr;
+  c.beta1 = p.adam_beta1;
+  c.beta2 = p.adam_beta2;
+  c.eps = p.adam_eps;
+  return c;
+}
+
+}  // namespace
+
+void validate(const TrainDef& d) {
+  sim::validate(d.sim);
+  if (d.maps.empty()) throw std::invalid_argument("train.maps: at least one training map is needed");
+  d.model.validate();
+  const auto& p = d.ppo;
+  if (p.rollout_steps < 0) throw std::invalid_argument("ppo.rollout_steps must be >= 0 (0: one episode)");
+  if (p.epochs <= 0) throw std::invalid_argument("ppo.epochs must be positive");
+  if (p.minibatches <= 0) throw std::invalid_argument("ppo.minibatches must be positive");
+  if (!(p.lr > 0)) throw std::invalid_argument("ppo.lr must be positive");
+  if (!(p.gamma > 0 && p.gamma <= 1)) throw std::invalid_argument("ppo.gamma must be in (0, 1]");
+  if (!(p.gae_lambda >= 0 && p.gae_lambda <= 1))
+    throw std::invalid_argument("ppo.gae_lambda must be in [0, 1]");
+  if (!(p.clip > 0)) throw std::invalid_argument("ppo.clip must be positive");
+  if (!(p.max_grad_norm > 0)) throw std::invalid_argument("ppo.max_grad_norm must be positive");
+  if (d.total_updates <= 0) throw std::invalid_argument("train.updates must be positive");
+  if (d.threads <= 0) throw std::invalid_argument("threads must be positive");
+  if (d.checkpoint_every <= 0) throw std::invalid_argument("train.checkpoint_every must be positive");
+  if (d.model.obs_dim != sim::obs_dim(d.sim.sensing.rays()))
+    throw std::invalid_argument("model.obs_dim (" + std::to_string(d.model.obs_dim) +
+                                ") does not match the sim's observation (" +
+                                std::to_string(sim::obs_dim(d.sim.sensing.rays())) + " with " +
+                                std::to_string(d.sim.sensing.rays()) + " rays)");
+  if (d.model.n_neighbors != sim::kNeighbours)
+    throw std::invalid_argument("model.n_neighbors must be " + std::to_string(sim::kNeighbours));
+}
+
+struct PpoTrainer::Impl {
+  sim::ThreadPool pool;
+  sim::BatchedEnv env;
+  FeatureLayout layout;
+  RolloutStorage store;
+  trainer::Workspace<float> ws;
+  trainer::Batch<float> batch;
+  trainer::Outputs<float> out;
+  std::vector<int> ep_step;  // per drone
+
+  Impl(const TrainDef& d, const std::vector<sim::MapDef>& maps)
+      : pool(d.threads), env(d.sim, maps, /*auto_reset=*/true), ws(d.threads) {
+    layout.obs_dim = env.obs_dim();
+    layout.n_agents = 1 + sim::kNeighbours;
+  }
+};
+
+namespace {
+
+std::vector<sim::MapDef> make_maps(const TrainDef& d) {
+  std::vector<sim::MapDef> maps;
+  for (const auto& name : d.maps) maps.push_back(sim::preset_map(name, d.map_base));
+  return maps;
+}
+
+}  // namespace
+
+PpoTrainer::PpoTrainer(TrainDef def)
+    : def_(std::move(def)),
+      norm_stats_(def_.model.feat_dim()),
+      rng_state_(def_.seed * 0x2545F4914F6CDD1Dull + 1) {
+  validate(def_);
+  model_ = std::make_unique<trainer::Model<float>>(def_.model);
+  model_->init(def_.seed);
+  float* log_std = model_->param("actor.log_std");
+  for (int j = 0; j < def_.model.act_dim; ++j) log_std[j] = static_cast<float>(def_.ppo.init_log_std);
+  opt_.reset(model_->params.size());
+  impl_ = std::make_unique<Impl>(def_, make_maps(def_));
+}
+
+PpoTrainer::~PpoTrainer() = default;
+
+int PpoTrainer::drones() const {
+  return impl_->env.total_drones();
+}
+
+UpdateStats PpoTrainer::run_update() {
+  const auto t_start = Clock::now();
+  Impl& I = *impl_;
+  sim::BatchedEnv& env = I.env;
+  const PpoDef& P = def_.ppo;
+  const int T = P.rollout_steps > 0 ? P.rollout_steps : def_.sim.max_decision_steps();
+  const int E = env.total_drones(), A = def_.model.act_dim;
+  const int F = env.feature_dim();
+  UpdateStats st;
+
+  // ---- Rollout --------------------------------------------------------------------------------------
+  policy::BundleDef bundle;
+  bundle.decision_hz = def_.sim.flight.rates.decision_hz;
+  bundle.speed_limit = def_.sim.flight.speed_limit;
+  bundle.action_clip = 1e30;  // rollouts need the unclipped mean: the env clips the sampled action
+  policy::RuntimePolicy pol(policy::export_blob(*model_, bundle), E,
+                            static_cast<std::uint32_t>(env.obs_dim()), bundle.decision_hz);
+  RolloutStorage& S = I.store;
+  S.resize(T, E);
+  for (auto& tr : S.tracks) {
+    tr.rows.clear();
+    tr.prefix = 0;
+  }
+  I.ep_step.assign(static_cast<std::size_t>(E), 0);
+  auto t0 = Clock::now();
+  env.reset(&I.pool);
+  st.seconds_sim += seconds_since(t0);
+  for (int e = 0; e < E; ++e) pol.reset(e);
+
+  std::vector<float> mu(static_cast<std::size_t>(E) * 4);
+  std::vector<double> act(static_cast<std::size_t>(E) * 4);
+  std::vector<int> env_of(static_cast<std::size_t>(E));
+  for (int b = 0; b < env.num_envs(); ++b)
+    for (int i = 0; i < env.drones(b); ++i) env_of[static_cast<std::size_t>(env.drone_offset(b) + i)] = b;
+  // Bootstrap states that are not rows of a track: (t, e, feature row).
+  struct Bootstrap {
+    int t, e;
+    StepRow row;
+  };
+  std::vector<Bootstrap> boots;
+  const float* log_std = model_->log_std();
+  double sum_reward = 0, sum_success = 0, sum_trans = 0, sum_col = 0, sum_free = 0;
+
+  for (int t = 0; t < T; ++t) {
+    t0 = Clock::now();
+    for (int e = 0; e < E; ++e) {
+      auto& tr = S.tracks[static_cast<std::size_t>(e)];
+      tr.rows.emplace_back();
+      features_to_row(I.layout, env.features() + static_cast<std::size_t>(e) * F,
+                      I.ep_step[static_cast<std::size_t>(e)], tr.rows.back());
+      const int b = env_of[static_cast<std::size_t>(e)];
+      S.active[S.at(t, e)] =
+          env.data(b).drones[static_cast<std::size_t>(e - env.drone_offset(b))].active ? 1 : 0;
+    }
+    // Policy: every drone's runtime context is its own; envs run in parallel.
+    auto policy_task = [&](int b) {
+      for (int i = 0; i < env.drones(b); ++i) {
+        const int e = env.drone_offset(b) + i;
+        pol.step(e, env.features() + static_cast<std::size_t>(e) * F, mu.data() + 4 * e);
+      }
+    };
+    I.pool.parallel_for(env.num_envs(), policy_task);
+    st.seconds_policy += seconds_since(t0);
+    for (int e = 0; e < E; ++e)
+      for (int j = 0; j < A; ++j) {
+        const double a = mu[static_cast<std::size_t>(4 * e + j)] +
+                         std::exp(static_cast<double>(log_std[j])) * next_normal(rng_state_);
+        S.actions[S.at(t, e) * 4 + static_cast<std::size_t>(j)] = static_cast<float>(a);
+        act[static_cast<std::size_t>(4 * e + j)] = std::clamp(a, -1.0, 1.0);
+      }
+    t0 = Clock::now();
+    env.step(act.data(), &I.pool);
+    st.seconds_sim += seconds_since(t0);
+    for (int e = 0; e < E; ++e) {
+      const std::size_t k = S.at(t, e);
+      S.rewards[k] = env.rewards()[e];
+      S.terminated[k] = env.terminated()[e];
+      S.truncated[k] = env.truncated()[e];
+      if (!S.active[k]) S.terminated[k] = 1;  // a landed drone's rows are not samples and chain nothing
+    }
+    for (int b = 0; b < env.num_envs(); ++b) {
+      const bool ended = env.episode_ended(b);
+      if (ended) {
+        const auto& m = env.episode_metrics(b);
+        ++st.episodes;
+        sum_reward += m.mean_reward;
+        sum_success += m.success_rate;
+        sum_trans += m.mean_r_trans;
+        sum_col += m.mean_abs_r_col;
+        sum_free += m.mean_r_free;
+      }
+      for (int i = 0; i < env.drones(b); ++i) {
+        const int e = env.drone_offset(b) + i;
+        const std::size_t k = S.at(t, e);
+        int& es = I.ep_step[static_cast<std::size_t>(e)];
+        // Still flying when the episode hit its time limit, or when the rollout ends: bootstrap from the
+        // state reached (the final state of the episode, or the current one).
+        const bool flying = S.active[k] && !S.terminated[k];
+        if (flying && (ended || t == T - 1)) {
+          Bootstrap bs{t, e, {}};
+          const double* f = (ended ? env.final_features() : env.features()) + static_cast<std::size_t>(e) * F;
+          features_to_row(I.layout, f, es + 1, bs.row);
+          boots.push_back(std::move(bs));
+          if (ended) S.truncated[k] = 1;
+        }
+        if (ended) {
+          es = 0;
+          pol.reset(e);
+        } else {
+          ++es;
+        }
+      }
+    }
+  }
+  env_steps_ += static_cast<long>(T) * E;
+
+  // ---- Values and old log-probabilities: one forward over the rollout ------------------------------
+  const int groups = std::min(P.minibatches, E);
+  std::vector<std::vector<int>> group_of(static_cast<std::size_t>(groups));
+  auto build_group_batch = [&](const std::vector<int>& drones_in) {
+    clear_batch(I.batch);
+    std::vector<int> rows;
+    for (int e : drones_in) {
+      rows.clear();
+      for (int t = 0; t < T; ++t)
+        if (S.active[S.at(t, e)]) rows.push_back(t);
+      append_segment(S.tracks[static_cast<std::size_t>(e)], 0, T, rows, I.batch);
+    }
+  };
+  // Sample order of a group batch: drone by drone, active steps in time order.
+  auto sample_index = [&](const std::vector<int>& drones_in) {
+    std::vector<std::size_t> idx;
+    for (int e : drones_in)
+      for (int t = 0; t < T; ++t)
+        if (S.active[S.at(t, e)]) idx.push_back(S.at(t, e));
+    return idx;
+  };
+  t0 = Clock::now();
+  std::vector<float> logp(static_cast<std::size_t>(E) * T, 0.0f);
+  for (int g = 0; g < groups; ++g) {
+    std::vector<int> ds;
+    for (int e = g; e < E; e += groups) ds.push_back(e);
+    build_group_batch(ds);
+    if (I.batch.n_samples() == 0) continue;
+    I.batch.validate(def_.model);
+    model_->forward(I.batch, I.ws, I.out);
+    const auto idx = sample_index(ds);
+    std::vector<float> a(idx.size() * 4), lp(idx.size());
+    for (std::size_t i = 0; i < idx.size(); ++i)
+      for (int j = 0; j < 4; ++j)
+        a[4 * i + static_cast<std::size_t>(j)] = S.actions[idx[i] * 4 + static_cast<std::size_t>(j)];
+    trainer::layers::gaussian_log_prob(lp.data(), I.out.mu.data(), log_std, a.data(),
+                                       static_cast<int>(idx.size()), A);
+    for (std::size_t i = 0; i < idx.size(); ++i) {
+      S.values[idx[i]] = I.out.value[i];
+      S.logp[idx[i]] = lp[i];
+    }
+  }
+  // Bootstrap values.
+  std::vector<double> boot_value(boots.size(), 0.0);
+  if (!boots.empty()) {
+    clear_batch(I.batch);
+    const int history = def_.model.temporal_mode == trainer::TemporalMode::Causal
+                            ? def_.model.n_temporal_layers * (def_.model.window - 1)
+                            : def_.model.window - 1;
+    for (const auto& bs : boots)
+      append_bootstrap_segment(S.tracks[static_cast<std::size_t>(bs.e)], bs.t + 1, history, bs.row, I.batch);
+    I.batch.validate(def_.model);
+    model_->forward(I.batch, I.ws, I.out);
+    for (std::size_t i = 0; i < boots.size(); ++i) boot_value[i] = I.out.value[i];
+  }
+  st.seconds_forward += seconds_since(t0);
+  for (int t = 0; t < T; ++t)
+    for (int e = 0; e < E; ++e)
+      if (t + 1 < T) S.next_values[S.at(t, e)] = S.values[S.at(t + 1, e)];
+  for (std::size_t i = 0; i < boots.size(); ++i) S.next_values[S.at(boots[i].t, boots[i].e)] = boot_value[i];
+
+  std::vector<double> adv, ret;
+  GaeInput gi{
+      T, E, S.rewards.data(), S.values.data(), S.next_values.data(), S.terminated.data(), S.truncated.data()};
+  compute_gae(gi, GaeParams{P.gamma, P.gae_lambda}, adv, ret);
+
+  // ---- PPO epochs ------------------------------------------------------------------------------------
+  const double lr = P.anneal_lr ? annealed_lr(P.lr, update_, def_.total_updates) : P.lr;
+  st.lr = lr;
+  std::vector<int> order(static_cast<std::size_t>(E));
+  int n_mb = 0;
+  trainer::OutputGrads<float> d;
+  for (int epoch = 0; epoch < P.epochs; ++epoch) {
+    for (int e = 0; e < E; ++e) order[static_cast<std::size_t>(e)] = e;
+    for (int e = E - 1; e > 0; --e)  // Fisher-Yates with the trainer's stream
+      std::swap(order[static_cast<std::size_t>(e)],
+                order[next_u64(rng_state_) % static_cast<std::uint64_t>(e + 1)]);
+    for (int g = 0; g < groups; ++g) {
+      std::vector<int> ds;
+      for (int k = g; k < E; k += groups) ds.push_back(order[static_cast<std::size_t>(k)]);
+      std::sort(ds.begin(), ds.end());
+      build_group_batch(ds);
+      const auto idx = sample_index(ds);
+      const int n = static_cast<int>(idx.size());
+      if (n == 0) continue;
+      t0 = Clock::now();
+      model_->forward(I.batch, I.ws, I.out);
+      st.seconds_forward += seconds_since(t0);
+
+      std::vector<float> a(idx.size() * 4), lp(idx.size());
+      for (std::size_t i = 0; i < idx.size(); ++i)
+        for (int j = 0; j < 4; ++j)
+          a[4 * i + static_cast<std::size_t>(j)] = S.actions[idx[i] * 4 + static_cast<std::size_t>(j)];
+      trainer::layers::gaussian_log_prob(lp.data(), I.out.mu.data(), model_->log_std(), a.data(), n, A);
+      std::vector<double> lpd(idx.size()), lpo(idx.size()), ad(idx.size()), vd(idx.size()), vo(idx.size()),
+          rd(idx.size());
+      for (std::size_t i = 0; i < idx.size(); ++i) {
+        lpd[i] = lp[i];
+        lpo[i] = S.logp[idx[i]];
+        ad[i] = adv[idx[i]];
+        vd[i] = I.out.value[i];
+        vo[i] = S.values[idx[i]];
+        rd[i] = ret[idx[i]];
+      }
+      PpoLossParams lp_params{P.clip, P.actor_coef, P.critic_coef, P.clip_value, P.norm_adv};
+      const PpoLossResult L =
+          ppo_loss({n, lpd.data(), lpo.data(), ad.data(), vd.data(), vo.data(), rd.data()}, lp_params);
+      const double ent = trainer::layers::gaussian_entropy(model_->log_std(), A);
+      double pred_loss = 0;
+      const int np = I.out.n_pairs(), dt = def_.model.d_temporal;
+      d.dpred.assign(static_cast<std::size_t>(np) * dt, 0.0f);
+      for (std::size_t k = 0; k < d.dpred.size(); ++k) {
+        const double diff = I.out.pred[k] - I.out.pred_target[k];
+        pred_loss += diff * diff;
+        d.dpred[k] = static_cast<float>(P.pred_coef * 2.0 * diff / (static_cast<double>(np) * dt));
+      }
+      if (np > 0) pred_loss /= static_cast<double>(np) * dt;
+      const double total = L.total + P.pred_coef * pred_loss - P.ent_coef * ent;
+      if (!std::isfinite(total))
+        throw NonFiniteError("loss is " + std::to_string(total) + " at update " +
+                             std::to_string(update_ + 1) + " (actor " + std::to_string(L.actor_loss) +
+                             ", critic " + std::to_string(L.critic_loss) + ")");
+
+      d.dmu.assign(static_cast<std::size_t>(n) * A, 0.0f);
+      d.dvalue.assign(static_cast<std::size_t>(n), 0.0f);
+      d.dlog_std.assign(static_cast<std::size_t>(A), 0.0f);
+      std::vector<float> dlogp(idx.size());
+      for (std::size_t i = 0; i < idx.size(); ++i) {
+        dlogp[i] = static_cast<float>(L.d_logp[i]);
+        d.dvalue[i] = static_cast<float>(L.d_value[i]);
+      }
+      trainer::layers::gaussian_log_prob_backward(d.dmu.data(), d.dlog_std.data(), dlogp.data(),
+                                                  I.out.mu.data(), model_->log_std(), a.data(), n, A);
+      trainer::layers::gaussian_entropy_backward(d.dlog_std.data(), static_cast<float>(-P.ent_coef), A);
+
+      t0 = Clock::now();
+      model_->zero_grad();
+      model_->backward(I.batch, I.ws, d);
+      st.seconds_backward += seconds_since(t0);
+
+      t0 = Clock::now();
+      const double norm =
+          trainer::clip_grad_norm(model_->grads.data(), model_->grads.size(), P.max_grad_norm);
+      if (!std::isfinite(norm))
+        throw NonFiniteError("gradient norm is not finite at update " + std::to_string(update_ + 1));
+      trainer::adam_step(model_->params.data(), model_->grads.data(), opt_, adam_config(P), lr);
+      st.seconds_optim += seconds_since(t0);
+
+      ++n_mb;
+      st.actor_loss += L.actor_loss;
+      st.critic_loss += L.critic_loss;
+      st.pred_loss += pred_loss;
+      st.entropy += ent;
+      st.approx_kl += L.approx_kl;
+      st.clip_fraction += L.clip_fraction;
+      st.grad_norm += norm;
+    }
+  }
+  if (!all_finite(model_->params))
+    throw NonFiniteError("parameters became non-finite at update " + std::to_string(update_ + 1));
+  if (n_mb > 0) {
+    st.actor_loss /= n_mb;
+    st.critic_loss /= n_mb;
+    st.pred_loss /= n_mb;
+    st.entropy /= n_mb;
+    st.approx_kl /= n_mb;
+    st.clip_fraction /= n_mb;
+    st.grad_norm /= n_mb;
+  }
+
+  // Explained variance of the rollout's values (a critic health check).
+  {
+    double mr = 0, n = 0;
+    for (std::size_t k = 0; k < ret.size(); ++k)
+      if (S.active[k]) {
+        mr += ret[k];
+        ++n;
+      }
+    if (n > 1) {
+      mr /= n;
+      double vr = 0, ve = 0;
+      for (std::size_t k = 0; k < ret.size(); ++k)
+        if (S.active[k]) {
+          vr += (ret[k] - mr) * (ret[k] - mr);
+          ve += (ret[k] - S.values[k]) * (ret[k] - S.values[k]);
+        }
+      st.explained_variance = vr > 0 ? 1.0 - ve / vr : 0.0;
+    }
+  }
+
+  // ---- Observation normaliser: merge this rollout's present agents ----------------------------------
+  if (P.obs_norm) {
+    const int fd = def_.model.feat_dim(), na = def_.model.n_agents(), od = def_.model.obs_dim;
+    std::vector<double> rows;
+    for (const auto& tr : S.tracks)
+      for (const auto& r : tr.rows)
+        for (int k = 0; k < na; ++k) {
+          if (r.exists[static_cast<std::size_t>(k)] == 0.0f) continue;
+          const float* f = r.feat.data() + k * fd;
+          for (int j = 0; j < fd; ++j) rows.push_back(f[j]);
+          // The self agent's relative entries are 0 by definition and not normalised: do not let them
+          // pull the neighbour statistics toward zero.
+          if (k == 0) {
+            const std::size_t base = rows.size() - static_cast<std::size_t>(fd);
+            for (int j = od; j < fd; ++j) rows[base + static_cast<std::size_t>(j)] = std::nan("");
+          }
+        }
+    // Merge per column, skipping the NaN placeholders.
+    const std::size_t n_rows = rows.size() / static_cast<std::size_t>(fd);
+    std::vector<double> bm(static_cast<std::size_t>(fd), 0.0), bv(static_cast<std::size_t>(fd), 0.0),
+        bc(static_cast<std::size_t>(fd), 0.0);
+    for (std::size_t r = 0; r < n_rows; ++r)
+      for (int j = 0; j < fd; ++j) {
+        const double x = rows[r * static_cast<std::size_t>(fd) + static_cast<std::size_t>(j)];
+        if (std::isnan(x)) continue;
+        bm[static_cast<std::size_t>(j)] += x;
+        bc[static_cast<std::size_t>(j)] += 1;
+      }
+    for (int j = 0; j < fd; ++j)
+      bm[static_cast<std::size_t>(j)] /= std::max(1.0, bc[static_cast<std::size_t>(j)]);
+    for (std::size_t r = 0; r < n_rows; ++r)
+      for (int j = 0; j < fd; ++j) {
+        const double x = rows[r * static_cast<std::size_t>(fd) + static_cast<std::size_t>(j)];
+        if (std::isnan(x)) continue;
+        const double dx = x - bm[static_cast<std::size_t>(j)];
+        bv[static_cast<std::size_t>(j)] += dx * dx;
+      }
+    for (int j = 0; j < fd; ++j)
+      bv[static_cast<std::size_t>(j)] /= std::max(1.0, bc[static_cast<std::size_t>(j)]);
+    // Columns see different counts (neighbour entries are rarer); merge with the obs count, which is
+    // the larger, so every column's statistics move at the same rate.
+    norm_stats_.merge(bm, bv, static_cast<double>(bc[0]));
+    for (int j = 0; j < fd; ++j) {
+      model_->norm_mean[static_cast<std::size_t>(j)] =
+          static_cast<float>(norm_stats_.mean()[static_cast<std::size_t>(j)]);
+      model_->norm_var[static_cast<std::size_t>(j)] =
+          static_cast<float>(norm_stats_.var()[static_cast<std::size_t>(j)]);
+    }
+  }
+
+  ++update_;
+  st.update = update_;
+  st.env_steps = env_steps_;
+  if (st.episodes > 0) {
+    st.mean_reward = sum_reward / st.episodes;
+    st.success_rate = sum_success / st.episodes;
+    st.r_trans = sum_trans / st.episodes;
+    st.abs_r_col = sum_col / st.episodes;
+    st.r_free = sum_free / st.episodes;
+  }
+  st.seconds_total = seconds_since(t_start);
+  return st;
+}
+
+// ---- Checkpoints ----------------------------------------------------------------------------------------
+
+void PpoTrainer::save(const std::string& path) const {
+  trainer::CheckpointMeta meta;
+  meta.decision_hz = def_.sim.flight.rates.decision_hz;
+  meta.speed_limit = def_.sim.flight.speed_limit;
+  meta.config_json = def_.config_text;
+  // The rest of the training state: counters, the random stream, the normaliser's running moments.
+  nlohmann::json state = {{"update", update_},
+                          {"env_steps", env_steps_},
+                          {"rng_state", std::to_string(rng_state_)},
+                          {"norm_count", norm_stats_.count()},
+                          {"norm_mean", norm_stats_.mean()},
+                          {"norm_var", norm_stats_.var()}};
+  meta.extra["trainer_state"] = state.dump();
+  const auto cfg = adam_config(def_.ppo);
+  trainer::save_checkpoint(path, *model_, &opt_, &cfg, meta);
+}
+
+void PpoTrainer::load(const std::string& path) {
+  trainer::Checkpoint c = trainer::load_checkpoint(path);
+  if (c.model.config() != def_.model)
+    throw std::runtime_error(path + ": its model config differs from the run's");
+  if (!c.has_optimizer)
+    throw std::runtime_error(path + ": holds no optimizer state (not a training checkpoint)");
+  auto it = c.meta.extra.find("trainer_state");
+  if (it == c.meta.extra.end()) throw std::runtime_error(path + ": holds no trainer state");
+  long update = 0, env_steps = 0;
+  std::uint64_t rng = 0;
+  RunningStats stats(def_.model.feat_dim());
+  try {
+    const auto state = nlohmann::json::parse(it->second);
+    update = state.at("update").get<long>();
+    env_steps = state.at("env_steps").get<long>();
+    rng = std::stoull(state.at("rng_state").get<std::string>());
+    stats.restore(state.at("norm_mean").get<std::vector<double>>(),
+                  state.at("norm_var").get<std::vector<double>>(), state.at("norm_count").get<double>());
+  } catch (const std::exception& e) {
+    throw std::runtime_error(path + ": bad trainer state: " + e.what());
+  }
+  // Everything read and checked: only now replace the live state.
+  model_->params = c.model.params;
+  model_->norm_mean = c.model.norm_mean;
+  model_->norm_var = c.model.norm_var;
+  opt_ = c.opt;
+  norm_stats_ = stats;
+  update_ = update;
+  env_steps_ = env_steps;
+  rng_state_ = rng;
+}
+
+std::uint64_t PpoTrainer::state_hash() const {
+  std::uint64_t h = 1469598103934665603ull;
+  h = fnv(h, model_->params.data(), model_->params.size() * sizeof(float));
+  h = fnv(h, opt_.m.data(), opt_.m.size() * sizeof(float));
+  h = fnv(h, opt_.v.data(), opt_.v.size() * sizeof(float));
+  h = fnv(h, model_->norm_mean.data(), model_->norm_mean.size() * sizeof(float));
+  h = fnv(h, model_->norm_var.data(), model_->norm_var.size() * sizeof(float));
+  h = fnv(h, &rng_state_, sizeof rng_state_);
+  return h;
+}
+
+}  // namespace dtppo::ppo

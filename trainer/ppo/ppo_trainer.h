@@ -1,0 +1,79 @@
+// PPO co-training of one shared policy for every drone of every training map
+// (`dtppo train`). One update = one rollout + several epochs of minibatch SGD:
+//  - rollout: every env is reset, then stepped T decision steps (one episode,
+//    plus restarts for envs that finish early); the policy runs in the runtime
+//    (policy/runtime_policy.h), one context per drone, in parallel on the pool;
+//  - values and old log-probabilities: one batched trainer forward over the
+//    rollout; GAE with termination and time-limit truncation kept apart;
+//  - epochs x minibatches (groups of drone trajectories): forward, PPO loss,
+//    predictor loss, entropy; backward; global grad-norm clip; Adam.
+// Because each rollout starts from a reset, a checkpoint taken between updates
+// holds the whole training state: resuming is bit-identical at a given thread
+// count (the test kills a run with SIGKILL and compares).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "model/model.h"
+#include "model/optimizer.h"
+#include "ppo/running_stats.h"
+#include "ppo/train_def.h"
+
+namespace dtppo::ppo {
+
+// A NaN or Inf in the loss or the parameters: training stops, nothing is saved.
+class NonFiniteError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct UpdateStats {
+  long update = 0;     // 1-based index of the update just done
+  long env_steps = 0;  // drone decision steps so far
+  int episodes = 0;    // env episodes that ended in this rollout
+  double mean_reward = 0, success_rate = 0, r_trans = 0, abs_r_col = 0, r_free = 0;  // per drone, averaged
+  double actor_loss = 0, critic_loss = 0, pred_loss = 0, entropy = 0, approx_kl = 0, clip_fraction = 0;
+  double grad_norm = 0, lr = 0, explained_variance = 0;
+  double seconds_sim = 0, seconds_policy = 0, seconds_forward = 0, seconds_backward = 0, seconds_optim = 0;
+  double seconds_total = 0;
+};
+
+class PpoTrainer {
+ public:
+  explicit PpoTrainer(TrainDef def);
+  ~PpoTrainer();
+  PpoTrainer(const PpoTrainer&) = delete;
+  PpoTrainer& operator=(const PpoTrainer&) = delete;
+
+  const TrainDef& def() const { return def_; }
+  long updates_done() const { return update_; }
+  long env_steps() const { return env_steps_; }
+  int drones() const;
+  const trainer::Model<float>& model() const { return *model_; }
+
+  UpdateStats run_update();
+
+  // Checkpoint (safetensors): model, normaliser, optimizer moments, RNG and
+  // counters, the resolved config. Written atomically.
+  void save(const std::string& path) const;
+  // Restores a checkpoint of the same model config; throws std::runtime_error.
+  void load(const std::string& path);
+
+  // FNV-1a of parameters, optimizer moments and normaliser (determinism tests).
+  std::uint64_t state_hash() const;
+
+ private:
+  struct Impl;
+  TrainDef def_;
+  std::unique_ptr<trainer::Model<float>> model_;
+  trainer::AdamState<float> opt_;
+  RunningStats norm_stats_;
+  std::uint64_t rng_state_;
+  long update_ = 0, env_steps_ = 0;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace dtppo::ppo

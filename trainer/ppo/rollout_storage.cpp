@@ -1,0 +1,99 @@
+#include "rollout_storage.h"
+
+#include <algorithm>
+
+namespace dtppo::ppo {
+
+void features_to_row(const FeatureLayout& l, const double* f, int ep_step, StepRow& row) {
+  const int fd = l.obs_dim + 6;
+  row.feat.assign(static_cast<std::size_t>(l.n_agents * fd), 0.0f);
+  row.act_prev.assign(static_cast<std::size_t>(l.n_agents * 4), 0.0f);
+  row.rew_prev.assign(static_cast<std::size_t>(l.n_agents), 0.0f);
+  row.exists.assign(static_cast<std::size_t>(l.n_agents), 0.0f);
+  row.ep_step = ep_step;
+  for (int k = 0; k < l.n_agents; ++k) {
+    const double* s = f + k * l.slot_dim();
+    float* o = row.feat.data() + k * fd;
+    for (int j = 0; j < l.obs_dim; ++j) o[j] = static_cast<float>(s[7 + j]);
+    for (int j = 0; j < 6; ++j) o[l.obs_dim + j] = static_cast<float>(s[1 + j]);
+    for (int j = 0; j < 4; ++j)
+      row.act_prev[static_cast<std::size_t>(k * 4 + j)] = static_cast<float>(s[7 + l.obs_dim + j]);
+    row.rew_prev[static_cast<std::size_t>(k)] = static_cast<float>(s[7 + l.obs_dim + 4]);
+    row.exists[static_cast<std::size_t>(k)] = k == 0 ? 1.0f : static_cast<float>(s[0]);
+  }
+}
+
+void RolloutStorage::resize(int t, int e) {
+  steps = t;
+  drones = e;
+  tracks.resize(static_cast<std::size_t>(e));
+  const std::size_t n = static_cast<std::size_t>(t) * static_cast<std::size_t>(e);
+  actions.assign(n * 4, 0.0f);
+  logp.assign(n, 0.0);
+  values.assign(n, 0.0);
+  next_values.assign(n, 0.0);
+  rewards.assign(n, 0.0);
+  terminated.assign(n, 0);
+  truncated.assign(n, 0);
+  active.assign(n, 0);
+}
+
+void RolloutStorage::carry_over(int keep) {
+  for (auto& tr : tracks) {
+    const int n = static_cast<int>(tr.rows.size());
+    const int k = std::min(keep, n);
+    tr.rows.erase(tr.rows.begin(), tr.rows.begin() + (n - k));
+    tr.prefix = k;
+  }
+}
+
+namespace {
+
+void append_row(const StepRow& r, trainer::Batch<float>& b) {
+  b.feat.insert(b.feat.end(), r.feat.begin(), r.feat.end());
+  b.act_prev.insert(b.act_prev.end(), r.act_prev.begin(), r.act_prev.end());
+  b.rew_prev.insert(b.rew_prev.end(), r.rew_prev.begin(), r.rew_prev.end());
+  b.exists.insert(b.exists.end(), r.exists.begin(), r.exists.end());
+  b.ep_step.push_back(r.ep_step);
+  ++b.n_steps;
+}
+
+void begin_segment(trainer::Batch<float>& b) {
+  if (b.seg_offsets.empty()) b.seg_offsets.push_back(0);
+}
+
+}  // namespace
+
+void clear_batch(trainer::Batch<float>& b) {
+  b.n_steps = 0;
+  b.seg_offsets.clear();
+  b.feat.clear();
+  b.act_prev.clear();
+  b.rew_prev.clear();
+  b.exists.clear();
+  b.ep_step.clear();
+  b.samples.clear();
+}
+
+void append_segment(const DroneTrack& track, int first, int last, const std::vector<int>& sample_rows,
+                    trainer::Batch<float>& b) {
+  begin_segment(b);
+  const int base = b.n_steps - first;
+  for (int i = first; i < last; ++i) append_row(track.rows[static_cast<std::size_t>(i)], b);
+  for (int r : sample_rows) b.samples.push_back(base + r);
+  b.seg_offsets.push_back(b.n_steps);
+}
+
+void append_bootstrap_segment(const DroneTrack& track, int end, int history, const StepRow& extra,
+                              trainer::Batch<float>& b) {
+  begin_segment(b);
+  // Rows of the same episode only: older ones would be masked anyway.
+  int first = std::max(0, end - history);
+  if (extra.ep_step == 0) first = end;
+  for (int i = first; i < end; ++i) append_row(track.rows[static_cast<std::size_t>(i)], b);
+  append_row(extra, b);
+  b.samples.push_back(b.n_steps - 1);
+  b.seg_offsets.push_back(b.n_steps);
+}
+
+}  // namespace dtppo::ppo

@@ -1,0 +1,56 @@
+// Everything a training run is made of (Box2D-style definition structs with
+// defaults). The CLI fills these from the YAML config; the resolved config
+// text is stored in every checkpoint.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "model/model_config.h"
+#include "sim/map_def.h"
+#include "sim/sim_def.h"
+
+namespace dtppo::ppo {
+
+struct PpoDef {
+  int rollout_steps = 0;  // T decision steps per drone per update (0: the episode time limit); envs reset at
+                          // each rollout start
+  int epochs = 4;
+  int minibatches = 4;  // drones are split into this many groups per epoch
+  double lr = 5e-4;     // paper
+  bool anneal_lr = true;
+  double gamma = 0.99;  // paper
+  double gae_lambda = 0.95;
+  double clip = 0.2;                                                              // paper
+  double actor_coef = 1.0, critic_coef = 1.0, pred_coef = 0.01, ent_coef = 0.01;  // paper's loss weights
+  double max_grad_norm = 0.5;
+  bool clip_value = false;
+  bool norm_adv = true;
+  bool obs_norm = true;  // running observation normaliser, stored in the model
+  double adam_beta1 = 0.9, adam_beta2 = 0.999, adam_eps = 1e-5;
+  double init_log_std = -0.5;  // initial exploration noise (log sigma)
+};
+
+inline PpoDef DefaultPpoDef() {
+  return PpoDef{};
+}
+
+struct TrainDef {
+  sim::SimDef sim = sim::DefaultSimDef();
+  sim::MapDef map_base = sim::DefaultMapDef();  // arena, drones, corridor; scene/density/seed from each name
+  std::vector<std::string> maps;                // co-training set (map preset names)
+  trainer::ModelConfig model;
+  PpoDef ppo = DefaultPpoDef();
+  long total_updates = 50;
+  int threads = 2;
+  std::uint64_t seed = 1;
+  std::string run_dir = "runs/default";
+  int checkpoint_every = 5;  // updates
+  std::string config_text;   // the resolved config (JSON), stored in checkpoints
+};
+
+// Throws std::invalid_argument naming the first bad field.
+void validate(const TrainDef& d);
+
+}  // namespace dtppo::ppo
