@@ -510,25 +510,31 @@ std::string describe_blob(const std::uint8_t* bytes, std::size_t size) {
   const int rc = v.open(a.data(), a.size);
   if (rc != DTPPO_FMT_OK) throw std::runtime_error(dtppo_fmt_strerror(rc));
   std::ostringstream o;
-  o << "DTPPO runtime blob, format version " << DTPPO_BLOB_VERSION << ", " << v.total_bytes()
-    << " bytes, crc32 0x" << std::hex << v.crc() << std::dec << ", flags " << v.flags() << " (float32)\n";
+  o << "DTPPO runtime blob, format version " << v.version() << ", " << v.total_bytes() << " bytes, crc32 0x"
+    << std::hex << v.crc() << std::dec << ", flags " << v.flags()
+    << (v.fixed() ? " (fixed point)\n" : " (float32)\n");
   describe_config(o, v.config());
   const auto& b = v.bundle();
   o << "bundle: obs_layout_version " << b.obs_layout_version << ", decision rate " << b.decision_mhz / 1000.0
     << " Hz, speed_limit " << b.speed_limit << " m/s, action clip +-" << b.action_clip << "\n";
-  o << "arena: " << v.arena_bytes() << " bytes stated by the blob, "
-    << dtppo_rt_arena_bytes_for_config(&v.config()) << " bytes needed by this runtime\n";
+  std::size_t need = 0;
+  dtppo_rt_arena_size(a.data(), a.size, &need);
+  o << "arena: " << v.arena_bytes() << " bytes stated by the blob, " << need
+    << " bytes needed by this runtime\n";
   o << "tensors: " << v.tensor_count() << "\n";
   std::uint64_t params = 0;
+  static const char* const dtype_names[] = {"f32", "i8", "i16", "i32"};
   for (std::uint32_t i = 0; i < v.tensor_count(); ++i) {
     BlobTensor t{};
     v.tensor(i, &t);
     std::vector<std::int64_t> shape(t.shape, t.shape + t.ndim);
-    char line[160];
-    std::snprintf(line, sizeof line, "  %-22s f32 %-12s %9u bytes at %u\n", t.name, shape_str(shape).c_str(),
-                  t.bytes, static_cast<unsigned>(static_cast<const std::uint8_t*>(t.data) - a.data()));
+    char line[200];
+    std::snprintf(line, sizeof line, "  %-22s %-3s %-12s %9u bytes at %u%s\n", t.name,
+                  dtype_names[t.dtype & 3u], shape_str(shape).c_str(), t.bytes,
+                  static_cast<unsigned>(static_cast<const std::uint8_t*>(t.data) - a.data()),
+                  t.n_scales > 1 ? ", per-channel scales" : (t.n_scales == 1 ? ", per-tensor scale" : ""));
     o << line;
-    params += t.bytes / 4u;
+    params += t.bytes / (t.dtype == DTPPO_DTYPE_I8 ? 1u : 4u);
   }
   o << "parameters: " << params << "\n";
   return o.str();

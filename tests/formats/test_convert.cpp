@@ -154,6 +154,39 @@ TEST(Convert, CliConvertInspectAndEmitC) {
   EXPECT_NE(hdr.find("MY_POLICY_ARENA_BYTES"), std::string::npos);
   EXPECT_EQ(sh("cc -std=c11 -Wall -Wextra -Werror -c " + csrc + " -o " + tmp_path("p.o")), 0);
   EXPECT_EQ(sh("c++ -std=c++17 -Wall -Werror -x c++ -c " + csrc + " -o " + tmp_path("pp.o")), 0);
+  // fixed point through the CLI: --calib file in the documented format
+  {
+    const auto ep = reference::random_episode(cfg, cfg.window + 4, 2, 4);
+    CalibData cd;
+    cd.agents = n_agents(cfg);
+    cd.obs_dim = cfg.obs_dim;
+    for (std::size_t t = 0; t < ep.size(); ++t) {
+      cd.episode_start.push_back(t == 0 ? 1.0f : 0.0f);
+      for (const auto& a : ep[t]) {
+        for (double x : a.obs) cd.obs.push_back(static_cast<float>(x));
+        for (int i = 0; i < 3; ++i) cd.rel.push_back(static_cast<float>(a.rel_pos[i]));
+        for (int i = 0; i < 3; ++i) cd.rel.push_back(static_cast<float>(a.rel_vel[i]));
+        for (double x : a.prev_action) cd.prev_action.push_back(static_cast<float>(x));
+        cd.prev_reward.push_back(static_cast<float>(a.prev_reward));
+        cd.exists.push_back(a.exists ? 1.0f : 0.0f);
+      }
+      ++cd.n;
+    }
+    const std::string calib = tmp_path("calib.safetensors"), qblob = tmp_path("q.blob");
+    write_safetensors(calib, calib_to_safetensors(cd));
+    ASSERT_EQ(std::system((dtppo + " convert " + ckp + " -o " + qblob + " --dtype fixed --calib " + calib +
+                           " 2> " + tmp_path("report.txt"))
+                              .c_str()),
+              0);
+    EXPECT_NE(slurp(tmp_path("report.txt")).find("tp.ln"), std::string::npos);
+    ASSERT_EQ(std::system((dtppo + " inspect " + qblob + " > " + tmp_path("inspect3.txt")).c_str()), 0);
+    const std::string q = slurp(tmp_path("inspect3.txt"));
+    EXPECT_NE(q.find("(fixed point)"), std::string::npos) << q;
+    EXPECT_NE(q.find("per-channel scales"), std::string::npos);
+    EXPECT_NE(q.find("fx.params"), std::string::npos);
+    EXPECT_EQ(WEXITSTATUS(sh(dtppo + " convert " + ckp + " -o " + qblob + " --dtype fixed --calib " + ckp)),
+              2);
+  }
   // bad input: exit 2 with one line
   std::ofstream(tmp_path("junk.bin")) << "DTPBjunk";
   EXPECT_EQ(WEXITSTATUS(sh(dtppo + " inspect " + tmp_path("junk.bin"))), 2);

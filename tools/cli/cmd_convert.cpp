@@ -27,6 +27,7 @@ int run_convert(const ConvertArgs& a) {
   } catch (const std::runtime_error& e) {
     throw UsageError(e.what());
   }
+  if (a.dtype == "f32" && !a.calib.empty()) throw UsageError("--calib is only used with --dtype fixed");
   formats::ConvertOptions opt;
   opt.dtype = a.dtype;
   opt.calib_path = a.calib;
@@ -36,7 +37,6 @@ int run_convert(const ConvertArgs& a) {
   } catch (const std::runtime_error& e) {
     throw UsageError(a.input + ": " + e.what());
   }
-  if (a.dtype == "f32" && !a.calib.empty()) throw UsageError("--calib is only used with --dtype fixed");
   if (a.emit == "blob") {
     formats::write_file_atomic(a.output, r.blob.data(), r.blob.size());
   } else {
@@ -60,14 +60,15 @@ int run_convert(const ConvertArgs& a) {
   if (!r.ignored.empty())
     std::cerr << ", ignored " << r.ignored.size() << " checkpoint tensors (critic/pred/opt)";
   std::cerr << "\n";
+  if (!r.report.empty()) std::cerr << r.report;
   return kExitOk;
 }
 
 }  // namespace
 
 void add_convert_command(CLI::App& app, Runner& run) {
-  auto* cmd =
-      app.add_subcommand("convert", "turn a checkpoint into a runtime blob (f32) or a C array for firmware");
+  auto* cmd = app.add_subcommand(
+      "convert", "turn a checkpoint into a runtime blob (f32 or fixed point) or a C array for firmware");
   auto a = std::make_shared<ConvertArgs>();  // outlives parsing: the runner reads it
   cmd->add_option("checkpoint", a->input, "trainer checkpoint (safetensors with \"model\" metadata)")
       ->required()
