@@ -1,25 +1,112 @@
-// `dtppo demo`: the main job: train quick, convert, fly through HIL, print metrics
+// `dtppo demo`: the main job, end to end, each stage a `dtppo` subcommand so a
+// user can rerun any of them by hand: train `quick` -> convert (blob + C array
+// for firmware) -> fly the unseen maps through the HIL link (each drone's policy
+// in its own firmware process) -> the paper-style metrics table -> a PNG of the
+// flown paths.
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <filesystem>
 #include <iostream>
 #include <memory>
+#include <vector>
 
 #include "command.h"
 
 namespace dtppo::cli {
+namespace {
+
+struct DemoOptions {
+  std::string config = "configs/quick.yaml";
+  std::string out = "runs/demo";
+  long updates = 0;  // 0: the config's train.updates
+  int episodes = 2;
+  std::string hil_map = "I-10-test";
+};
+
+int run_self(std::vector<std::string> args) {
+  args.insert(args.begin(), "dtppo");
+  std::cerr << "  $";
+  for (const auto& a : args) std::cerr << " " << a;
+  std::cerr << "\n";
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  const pid_t pid = fork();
+  if (pid < 0) throw std::runtime_error("demo: fork failed");
+  if (pid == 0) {
+    execv("/proc/self/exe", argv.data());
+    _exit(127);
+  }
+  int status = 0;
+  waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : kExitFailure;
+}
+
+void stage(int i, const char* what) {
+  std::cerr << "\ndemo [" << i << "/5] " << what << "\n";
+}
+
+int run_demo(const DemoOptions& o) {
+  std::string config = o.config;
+  if (!std::filesystem::exists(config)) {
+    // Run from elsewhere: the configs next to the build (build/<preset>/bin/dtppo).
+    const auto here = std::filesystem::read_symlink("/proc/self/exe").parent_path() / "../../.." / o.config;
+    if (!std::filesystem::exists(here)) throw UsageError("demo: no config " + o.config);
+    config = here.lexically_normal().string();
+  }
+  const std::string ckpt = o.out + "/checkpoint.safetensors", blob = o.out + "/policy.blob";
+  auto must = [](int rc, const char* what) {
+    if (rc != 0)
+      throw std::runtime_error(std::string("demo: ") + what + " failed (exit " + std::to_string(rc) + ")");
+  };
+
+  stage(1, "train the quick policy with PPO on the 9 training maps");
+  std::vector<std::string> train = {"train", "--config", config, "--set", "run.dir=" + o.out};
+  if (o.updates > 0) train.insert(train.end(), {"--updates", std::to_string(o.updates)});
+  must(run_self(train), "training");
+
+  stage(2, "convert the checkpoint: runtime blob (f32) and the C array firmware links in");
+  must(run_self({"convert", ckpt, "-o", blob}), "convert");
+  must(run_self(
+           {"convert", ckpt, "--emit", "c", "-o", o.out + "/policy_blob.c", "--name", "dtppo_policy_blob"}),
+       "convert --emit c");
+  must(run_self({"inspect", blob}), "inspect");
+
+  stage(3,
+        "fly an unseen map through the HIL link: one host firmware process per drone, checked step by step");
+  const int hil = run_self({"hil", "--config", o.out + "/config.yaml", "--blob", blob, "--fw", "host",
+                            "--map", o.hil_map, "--episodes", "1", "--compare"});
+  if (hil != 0) std::cerr << "demo: the HIL flight did not complete (exit " << hil << "); continuing\n";
+
+  stage(4, "zero-shot evaluation on the 6 unseen maps (the paper's Table 1), next to a random policy");
+  must(run_self({"eval", ckpt, "--names", "DTPPO-quick", "--maps", "unseen", "--episodes",
+                 std::to_string(o.episodes), "--baseline", "random", "--csv", o.out + "/table1.csv",
+                 "--trace", o.out + "/paths.csv"}),
+       "eval");
+
+  stage(5, "render the flown paths of the first unseen map");
+  must(run_self({"sim", "render", "--config", o.out + "/config.yaml", "--map", "I-10-test", "--trace",
+                 o.out + "/paths.csv", "-o", o.out + "/paths.png"}),
+       "render");
+  std::cerr << "\ndemo: done. " << o.out
+            << "/ holds the checkpoint, policy.blob, policy_blob.c/.h, table1.csv, "
+            << "paths.png and the training metrics (metrics.csv, metrics.jsonl)\n";
+  return hil == 0 ? kExitOk : kExitFailure;
+}
+
+}  // namespace
 
 void add_demo_command(CLI::App& app, Runner& run) {
   auto* cmd =
       app.add_subcommand("demo", "the main job: train quick, convert, fly through HIL, print metrics");
-  auto opts = std::make_shared<ConfigOptions>();  // outlives parsing: the runner reads it
-  add_config_options(cmd, *opts);
-  cmd->callback([&run, opts] {
-    run = [opts] {
-      bool printed = false;
-      load_config(*opts, &printed);
-      if (printed) return kExitOk;
-      std::cerr << "dtppo demo: not implemented yet (issue #7)\n";
-      return kExitFailure;
-    };
-  });
+  auto o = std::make_shared<DemoOptions>();
+  cmd->add_option("--config", o->config, "training config")->capture_default_str();
+  cmd->add_option("--out", o->out, "output directory")->capture_default_str();
+  cmd->add_option("--updates", o->updates, "PPO updates (default: the config's)");
+  cmd->add_option("--episodes", o->episodes, "evaluation episodes per unseen map")->capture_default_str();
+  cmd->add_option("--hil-map", o->hil_map, "map flown through the HIL link")->capture_default_str();
+  cmd->callback([&run, o] { run = [o] { return run_demo(*o); }; });
 }
 
 }  // namespace dtppo::cli

@@ -27,6 +27,7 @@ struct EvalOptions {
   std::string maps = "unseen";
   int episodes = 4;
   std::string csv;
+  std::string trace;
 };
 
 std::vector<std::string> map_list(const config::Config& cfg, const std::string& spec) {
@@ -136,9 +137,11 @@ int run_eval(const EvalOptions& o) {
                                  : o.names[i];
     std::cerr << "eval: " << name << " on " << def.maps.size() << " maps x " << def.episodes << " episodes\n";
     const auto& c = ckpts[i];
+    def.trace_csv = i == 0 ? o.trace : std::string();
     methods.push_back({name.empty() ? o.checkpoints[i] : name,
                        eval::evaluate(def, [&](int drones, int) { return checkpoint_policy(c, drones); })});
   }
+  def.trace_csv.clear();
   for (const auto& b : o.baselines) {
     std::cerr << "eval: baseline " << b << "\n";
     if (b == "random")
@@ -173,6 +176,8 @@ void add_eval_command(CLI::App& app, Runner& run) {
   cmd->add_option("--maps", o->maps, "unseen | seen | comma-separated preset names")->capture_default_str();
   cmd->add_option("--episodes", o->episodes, "episodes (distinct layouts) per map")->capture_default_str();
   cmd->add_option("--csv", o->csv, "also write the table as CSV");
+  cmd->add_option("--trace", o->trace,
+                  "write the first checkpoint's paths on the first map (for sim render)");
   cmd->callback([&run, o] { run = [o] { return run_eval(*o); }; });
 }
 

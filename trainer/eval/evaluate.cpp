@@ -1,5 +1,6 @@
 #include "evaluate.h"
 
+#include <fstream>
 #include <iomanip>
 #include <sstream>
 #include <stdexcept>
@@ -30,6 +31,24 @@ std::vector<MapResult> evaluate(const EvalDef& def, const std::function<EvalPoli
   std::vector<std::uint8_t> finished(static_cast<std::size_t>(B), 0);
   std::vector<sim::EpisodeMetrics> metrics(static_cast<std::size_t>(B));
   int left = B;
+  // Paths of env 0 (the first episode of the first map), for `dtppo sim render --trace`.
+  std::ofstream trace;
+  if (!def.trace_csv.empty()) {
+    trace.open(def.trace_csv);
+    if (!trace) throw std::runtime_error("eval: cannot write " + def.trace_csv);
+    trace << "drone,t,x,y,z\n" << std::setprecision(9);
+  }
+  int step = 0;
+  auto record = [&] {
+    if (!trace.is_open() || finished[0]) return;
+    const auto& d = env.data(0);
+    for (std::size_t i = 0; i < d.drones.size(); ++i) {
+      const auto& p = d.drones[i].state.pos;
+      trace << i << ',' << step / static_cast<double>(def.sim.flight.rates.decision_hz) << ',' << p[0] << ','
+            << p[1] << ',' << p[2] << '\n';
+    }
+  };
+  record();
   auto act = [&](int b) {
     if (finished[static_cast<std::size_t>(b)]) return;
     const int o = env.drone_offset(b);
@@ -38,6 +57,8 @@ std::vector<MapResult> evaluate(const EvalDef& def, const std::function<EvalPoli
   while (left > 0) {
     pool.parallel_for(B, act);
     env.step(actions.data(), &pool);
+    ++step;
+    record();
     for (int b = 0; b < B; ++b)
       if (!finished[static_cast<std::size_t>(b)] && env.episode_ended(b)) {
         finished[static_cast<std::size_t>(b)] = 1;

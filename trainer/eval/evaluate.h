@@ -24,6 +24,7 @@ struct EvalDef {
   std::vector<std::string> maps;  // map preset names
   int episodes = 4;               // per map
   int threads = 2;
+  std::string trace_csv;  // if set: the drone positions of the first episode of the first map (drone,t,x,y,z)
 };
 
 struct MapResult {
