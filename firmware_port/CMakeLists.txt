@@ -57,6 +57,12 @@ else()
   target_link_libraries(fw_host PRIVATE dtppo_fw)
   dtppo_fw_add_model(fw_host)
 
+  # The host side of the link as a library for tools (dtppo hil).
+  add_library(dtppo_fw_peer STATIC peer/firmware_process.cpp)
+  target_include_directories(dtppo_fw_peer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/peer)
+  target_link_libraries(dtppo_fw_peer PUBLIC dtppo_fw)
+  dtppo_warnings(dtppo_fw_peer)
+
   add_executable(fw_peer peer/fw_peer.cpp targets/host/posix_hal.cpp)
   dtppo_warnings(fw_peer)
   target_link_libraries(fw_peer PRIVATE dtppo_fw dtppo_fw_runtime)

@@ -75,34 +75,76 @@ add_test(NAME fw.make_mcu_blob
   COMMAND bash -c "mkdir -p ${_model_dir} && ${_bin}/fw_make_test_blob mcu 7 ${_model_dir}")
 set_tests_properties(fw.make_mcu_blob PROPERTIES FIXTURES_SETUP fw_model)
 
-add_test(NAME fw.host_peer_mcu_f32
-  COMMAND ${_peer} --blob ${_mcu_blob} --ticks 30 -- ${_bin}/fw_host --blob ${_mcu_blob})
-set_tests_properties(fw.host_peer_mcu_f32 PROPERTIES FIXTURES_REQUIRED fw_model TIMEOUT 60)
-
-foreach(_t cortex-m7 cortex-m4)
-  if(_t STREQUAL "cortex-m7")
-    set(_elf fw_mps2_an500.elf)
-    set(_machine -M mps2-an500 -cpu cortex-m7)
+# Per numeric mode: host bit for bit against the in-process runtime; the
+# Cortex-M images (the blob's C array linked in) and aarch64: fixed point bit
+# for bit, f32 within 1e-5 (the float kernels may round differently per ISA).
+foreach(_mode f32 fixed)
+  set(_blob ${_model_dir}/mcu_${_mode}.blob)
+  if(_mode STREQUAL "f32")
+    set(_tol 1e-5)
   else()
-    set(_elf fw_stm32f405.elf)
-    set(_machine -M netduinoplus2)
+    set(_tol 0)
   endif()
-  add_test(NAME fw.build_${_t}_mcu
-    COMMAND bash -c "cmake --preset ${_t} -B build/fw-${_t}-mcu -DDTPPO_FW_MODEL_C=${_model_dir}/mcu_f32.c >/dev/null && cmake --build build/fw-${_t}-mcu -j2 --target ${_elf} | tail -2"
-    WORKING_DIRECTORY ${_src})
-  set_tests_properties(fw.build_${_t}_mcu PROPERTIES FIXTURES_REQUIRED fw_model FIXTURES_SETUP fw_${_t}_mcu
-                       LABELS cross TIMEOUT 600)
-  # f32 on another ISA: equal to the host runtime within 1e-5 (not bit for bit:
-  # the runtime's kernels may sum in a different order per target).
-  add_test(NAME fw.qemu_${_t}_mcu_f32
-    COMMAND ${_peer} --blob ${_mcu_blob} --tol 1e-5 --ticks 8 --icount-shift 0 --wait-s 60
-            --report ${CMAKE_BINARY_DIR}/fw_report_${_t}_mcu_f32.json
-            -- qemu-system-arm ${_machine} ${_qemu_common} -kernel ${_src}/build/fw-${_t}-mcu/bin/${_elf})
-  set_tests_properties(fw.qemu_${_t}_mcu_f32 PROPERTIES FIXTURES_REQUIRED "fw_model;fw_${_t}_mcu" LABELS cross
-                       TIMEOUT 180)
+  add_test(NAME fw.host_peer_mcu_${_mode}
+    COMMAND ${_peer} --blob ${_blob} --ticks 30 -- ${_bin}/fw_host --blob ${_blob})
+  set_tests_properties(fw.host_peer_mcu_${_mode} PROPERTIES FIXTURES_REQUIRED fw_model TIMEOUT 60)
+  foreach(_t cortex-m7 cortex-m4)
+    if(_t STREQUAL "cortex-m7")
+      set(_elf fw_mps2_an500.elf)
+      set(_machine -M mps2-an500 -cpu cortex-m7)
+    else()
+      set(_elf fw_stm32f405.elf)
+      set(_machine -M netduinoplus2)
+    endif()
+    set(_dir build/fw-${_t}-mcu-${_mode})
+    add_test(NAME fw.build_${_t}_mcu_${_mode}
+      COMMAND bash -c "cmake --preset ${_t} -B ${_dir} -DDTPPO_FW_MODEL_C=${_model_dir}/mcu_${_mode}.c >/dev/null && cmake --build ${_dir} -j2 --target ${_elf} | tail -2"
+      WORKING_DIRECTORY ${_src})
+    set_tests_properties(fw.build_${_t}_mcu_${_mode} PROPERTIES FIXTURES_REQUIRED fw_model
+                         FIXTURES_SETUP fw_${_t}_mcu_${_mode} LABELS cross TIMEOUT 600)
+    add_test(NAME fw.qemu_${_t}_mcu_${_mode}
+      COMMAND ${_peer} --blob ${_blob} --tol ${_tol} --ticks 8 --icount-shift 0 --wait-s 60
+              --report ${CMAKE_BINARY_DIR}/fw_report_${_t}_mcu_${_mode}.json
+              -- qemu-system-arm ${_machine} ${_qemu_common} -kernel ${_src}/${_dir}/bin/${_elf})
+    set_tests_properties(fw.qemu_${_t}_mcu_${_mode} PROPERTIES
+                         FIXTURES_REQUIRED "fw_model;fw_${_t}_mcu_${_mode}" LABELS cross TIMEOUT 180)
+  endforeach()
+  add_test(NAME fw.qemu_user_aarch64_mcu_${_mode}
+    COMMAND ${_peer} --blob ${_blob} --tol ${_tol} --ticks 20 --wait-s 60
+            -- qemu-aarch64 -L /usr/aarch64-linux-gnu ${_src}/build/fw-aarch64/bin/fw_host --blob ${_blob})
+  set_tests_properties(fw.qemu_user_aarch64_mcu_${_mode} PROPERTIES FIXTURES_REQUIRED "fw_model;fw_aarch64"
+                       LABELS cross TIMEOUT 120)
 endforeach()
-add_test(NAME fw.qemu_user_aarch64_mcu_f32
-  COMMAND ${_peer} --blob ${_mcu_blob} --tol 1e-5 --ticks 20 --wait-s 60
-          -- qemu-aarch64 -L /usr/aarch64-linux-gnu ${_src}/build/fw-aarch64/bin/fw_host --blob ${_mcu_blob})
-set_tests_properties(fw.qemu_user_aarch64_mcu_f32 PROPERTIES FIXTURES_REQUIRED "fw_model;fw_aarch64" LABELS cross
-                     TIMEOUT 120)
+
+# `dtppo hil` (tools/cli/cmd_hil.cpp) uses the host side of the link and the
+# runtime adapter. (Linked from here because firmware_port/ is configured
+# before tools/; the lead may move these two lines to tools/CMakeLists.txt.)
+target_link_libraries(dtppo PRIVATE dtppo_fw_peer dtppo_fw_runtime)
+add_dependencies(dtppo fw_host)
+
+# dtppo hil: the sim flies every drone through its own firmware instance.
+# (1) no faults: every setpoint equals the in-process runtime step for step
+# (fixed point bit for bit; f32 bit for bit on the host); (3) 5% dropped and
+# 1% corrupted frames: nothing crashes, every corrupted frame is counted by
+# the firmware, no setpoint answers a damaged tick; (2) qemu M7/M4 fly one
+# drone with the fixed-point image, bit for bit with the host runtime.
+set(_fixed ${_model_dir}/mcu_fixed.blob)
+add_test(NAME fw.hil_host_compare_fixed
+  COMMAND ${_bin}/dtppo hil --fw host --blob ${_fixed} --drones 3 --max-steps 96 --compare)
+add_test(NAME fw.hil_host_compare_f32
+  COMMAND ${_bin}/dtppo hil --fw host --blob ${_mcu_blob} --drones 3 --max-steps 96 --compare)
+add_test(NAME fw.hil_host_faults
+  COMMAND ${_bin}/dtppo hil --fw host --blob ${_fixed} --drones 3 --max-steps 240 --drop 0.05 --corrupt 0.01
+          --kill-drone 2@150 --delay-steps 1)
+set_tests_properties(fw.hil_host_compare_fixed fw.hil_host_compare_f32 fw.hil_host_faults PROPERTIES
+                     FIXTURES_REQUIRED fw_model TIMEOUT 120)
+add_test(NAME fw.hil_qemu_m7_fixed
+  COMMAND ${_bin}/dtppo hil --fw qemu-m7 --elf ${_src}/build/fw-cortex-m7-mcu-fixed/bin/fw_mps2_an500.elf
+          --blob ${_fixed} --drones 1 --max-steps 240 --compare --tol 0)
+add_test(NAME fw.hil_qemu_m4_fixed
+  COMMAND ${_bin}/dtppo hil --fw qemu-m4 --elf ${_src}/build/fw-cortex-m4-mcu-fixed/bin/fw_stm32f405.elf
+          --blob ${_fixed} --drones 1 --max-steps 96 --compare --tol 0)
+set_tests_properties(fw.hil_qemu_m7_fixed PROPERTIES FIXTURES_REQUIRED "fw_model;fw_cortex-m7_mcu_fixed"
+                     LABELS cross TIMEOUT 300)
+set_tests_properties(fw.hil_qemu_m4_fixed PROPERTIES FIXTURES_REQUIRED "fw_model;fw_cortex-m4_mcu_fixed"
+                     LABELS cross TIMEOUT 300)

@@ -4,7 +4,10 @@
 // so firmware images can be built and flown with a real model before a
 // trained checkpoint exists.
 //
-//   fw_make_test_blob PRESET SEED OUT_DIR    -> OUT_DIR/PRESET_f32.{blob,c,h}
+// The fixed-point blob goes through the converter (`--dtype fixed`) with
+// calibration inputs from the reference model's random episodes.
+//
+//   fw_make_test_blob PRESET SEED OUT_DIR    -> OUT_DIR/PRESET_{f32,fixed}.{blob,c,h}
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
@@ -17,6 +20,57 @@
 #include "reference_model.h"
 
 using namespace dtppo;
+
+namespace {
+
+void write_all(const std::string& dir, const std::string& name, const std::vector<std::uint8_t>& blob,
+               std::uint32_t arena) {
+  const std::string stem = dir + "/" + name;
+  formats::write_file_atomic(stem + ".blob", blob.data(), blob.size());
+  const auto arr = formats::emit_c_array(blob, "dtppo_policy_blob", name + ".h", arena);
+  formats::write_file_atomic(stem + ".c", reinterpret_cast<const std::uint8_t*>(arr.source.data()),
+                             arr.source.size());
+  formats::write_file_atomic(stem + ".h", reinterpret_cast<const std::uint8_t*>(arr.header.data()),
+                             arr.header.size());
+  std::printf("%s.{blob,c,h}: %zu blob bytes, %u arena bytes\n", stem.c_str(), blob.size(), arena);
+}
+
+formats::Safetensors checkpoint(const formats::ModelConfig& cfg, const reference::Weights& w) {
+  formats::Safetensors ck;
+  ck.metadata[formats::kMetaModel] = formats::config_to_json(cfg);
+  ck.metadata[formats::kMetaObsLayout] = "1";
+  ck.metadata[formats::kMetaDecisionHz] = "48";
+  ck.metadata[formats::kMetaSpeedLimit] = "0.25";
+  formats::for_each_tensor(cfg, [&](std::uint32_t, const formats::TensorSpec& s) {
+    ck.tensors.push_back(formats::tensor_f64(s.name, std::vector<std::int64_t>(s.shape, s.shape + s.ndim),
+                                             w.at(s.name).data()));
+  });
+  return ck;
+}
+
+formats::CalibData calib(const formats::ModelConfig& cfg, std::uint32_t seed) {
+  formats::CalibData d;
+  d.agents = formats::n_agents(cfg);
+  d.obs_dim = cfg.obs_dim;
+  for (std::uint32_t e = 0; e < 6; ++e) {
+    const auto ep = reference::random_episode(cfg, cfg.window + 6, e % 5, seed + e);
+    for (std::size_t t = 0; t < ep.size(); ++t) {
+      d.episode_start.push_back(t == 0 ? 1.0f : 0.0f);
+      for (const auto& a : ep[t]) {
+        for (double v : a.obs) d.obs.push_back(static_cast<float>(v));
+        for (int i = 0; i < 3; ++i) d.rel.push_back(static_cast<float>(a.rel_pos[i]));
+        for (int i = 0; i < 3; ++i) d.rel.push_back(static_cast<float>(a.rel_vel[i]));
+        for (double v : a.prev_action) d.prev_action.push_back(static_cast<float>(v));
+        d.prev_reward.push_back(static_cast<float>(a.prev_reward));
+        d.exists.push_back(a.exists ? 1.0f : 0.0f);
+      }
+      ++d.n;
+    }
+  }
+  return d;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   if (argc != 4) {
@@ -39,15 +93,15 @@ int main(int argc, char** argv) {
       bc.tensors[s.name] = std::vector<float>(v.begin(), v.end());
     });
     const auto blob = formats::write_blob(bc);
-    const std::string stem = std::string(argv[3]) + "/" + argv[1] + "_f32";
-    formats::write_file_atomic(stem + ".blob", blob.data(), blob.size());
-    const auto arr =
-        formats::emit_c_array(blob, "dtppo_policy_blob", std::string(argv[1]) + "_f32.h", bc.arena_bytes);
-    formats::write_file_atomic(stem + ".c", reinterpret_cast<const std::uint8_t*>(arr.source.data()),
-                               arr.source.size());
-    formats::write_file_atomic(stem + ".h", reinterpret_cast<const std::uint8_t*>(arr.header.data()),
-                               arr.header.size());
-    std::printf("%s.{blob,c,h}: %zu blob bytes, %u arena bytes\n", stem.c_str(), blob.size(), bc.arena_bytes);
+    const std::string dir = argv[3];
+    write_all(dir, std::string(argv[1]) + "_f32", blob, bc.arena_bytes);
+    const formats::CalibData cd = calib(cfg, 500);
+    formats::ConvertOptions o;
+    o.dtype = "fixed";
+    o.calib = &cd;
+    const formats::ConvertResult r = formats::convert_checkpoint(checkpoint(cfg, w), o);
+    write_all(dir, std::string(argv[1]) + "_fixed", r.blob,
+              static_cast<std::uint32_t>(dtppo_rt_arena_bytes_fixed(&cfg)));
   } catch (const std::exception& e) {
     std::fprintf(stderr, "fw_make_test_blob: %s\n", e.what());
     return 1;
