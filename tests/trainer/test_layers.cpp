@@ -3,6 +3,7 @@
 
 #include <cstdio>
 #include <random>
+#include <string>
 
 #include "gradcheck.h"
 #include "model/block.h"
@@ -129,8 +130,10 @@ TEST(trainer_LayerGrad, GeluAndTanh) {
 
 // Three masks: groups with masked keys (spatial), right-aligned window with a masked prefix, banded causal.
 TEST(trainer_LayerGrad, AttentionMasks) {
-  const int H = 2, hd = 3, I = H * hd;
+  // head_dim 3 runs the dynamic-size kernel, 16 and 25 the fixed-size ones (quick/mcu, paper).
+  for (const int hd : {3, 16, 25})
   for (int mode = 0; mode < 3; ++mode) {
+    const int H = 2, I = H * hd;
     std::mt19937_64 g(10 + mode);
     const int n = 12;
     std::vector<int> kb(n), ke(n);
@@ -165,7 +168,7 @@ TEST(trainer_LayerGrad, AttentionMasks) {
     std::vector<double> grad(P.theta.size(), 0.0);
     attention_backward(grad.data(), R.data(), probs.data(), P.p(Q), kb.data(), ke.data(), n, H, hd, maxk);
     const char* names[3] = {"attention (key mask)", "attention (window)", "attention (banded causal)"};
-    report(names[mode], gradcheck(P.theta, grad, loss));
+    report((std::string(names[mode]) + " hd" + std::to_string(hd)).c_str(), gradcheck(P.theta, grad, loss));
     // Masked keys get exactly zero gradient in K and V.
     if (mode == 0) {
       for (int i = 0; i < n; ++i) {
