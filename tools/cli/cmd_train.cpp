@@ -2,6 +2,7 @@
 // <run>/metrics.csv and <run>/metrics.jsonl every update, the checkpoint to
 // <run>/checkpoint.safetensors every train.checkpoint_every updates (atomic).
 // `--resume RUN_DIR` continues from the checkpoint with the config stored in it.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -83,7 +84,9 @@ int run_train(const TrainOptions& o) {
   if (printed) return kExitOk;
   if (!o.resume.empty()) cfg.set("run.dir=" + o.resume);
   ppo::TrainDef def = train_def_from_config(cfg);
-  if (o.updates > 0) def.total_updates = o.updates;
+  // --updates stops early; the learning-rate schedule still spans train.updates, so a run
+  // stopped and resumed follows the same schedule as one that never stopped.
+  const long stop_at = o.updates > 0 ? std::min(o.updates, def.total_updates) : def.total_updates;
   const std::filesystem::path dir = def.run_dir;
   std::filesystem::create_directories(dir);
   const std::string ckpt = (dir / "checkpoint.safetensors").string();
@@ -98,8 +101,8 @@ int run_train(const TrainOptions& o) {
   } else {
     std::ofstream(dir / "config.yaml") << cfg.to_yaml();
   }
-  if (trainer.updates_done() >= def.total_updates) {
-    std::cerr << "train: already at update " << trainer.updates_done() << " of " << def.total_updates << "\n";
+  if (trainer.updates_done() >= stop_at) {
+    std::cerr << "train: already at update " << trainer.updates_done() << " of " << stop_at << "\n";
     return kExitOk;
   }
 
@@ -133,7 +136,7 @@ int run_train(const TrainOptions& o) {
   const long start = trainer.updates_done();
   const long steps_at_start = trainer.env_steps();
   double elapsed = 0;
-  while (trainer.updates_done() < def.total_updates) {
+  while (trainer.updates_done() < stop_at) {
     ppo::UpdateStats s;
     try {
       s = trainer.run_update();
@@ -145,16 +148,16 @@ int run_train(const TrainOptions& o) {
     elapsed += s.seconds_total;
     csv << csv_row(s) << "\n" << std::flush;
     jsonl << json_row(s) << "\n" << std::flush;
-    const long done = s.update - start, left = def.total_updates - s.update;
+    const long done = s.update - start, left = stop_at - s.update;
     if (!o.quiet) {
       std::fprintf(stderr,
                    "update %ld/%ld  steps %ld  episodes %d  return %.3f  success %.1f%%  collisions %.2f  "
                    "%.0f steps/s  ETA %.0fs\n",
-                   s.update, def.total_updates, s.env_steps, s.episodes, s.mean_reward, 100 * s.success_rate,
+                   s.update, stop_at, s.env_steps, s.episodes, s.mean_reward, 100 * s.success_rate,
                    s.abs_r_col, static_cast<double>(s.env_steps - steps_at_start) / elapsed,
                    elapsed / static_cast<double>(done) * static_cast<double>(left));
     }
-    if (s.update % def.checkpoint_every == 0 || s.update == def.total_updates) trainer.save(ckpt);
+    if (s.update % def.checkpoint_every == 0 || s.update == stop_at) trainer.save(ckpt);
   }
   std::cerr << "train: done, checkpoint " << ckpt << "\n";
   return kExitOk;
@@ -168,7 +171,8 @@ void add_train_command(CLI::App& app, Runner& run) {
   auto o = std::make_shared<TrainOptions>();
   add_config_options(cmd, o->cfg);
   cmd->add_option("--resume", o->resume, "continue the run in this directory from its checkpoint");
-  cmd->add_option("--updates", o->updates, "stop after this many updates in total (default: train.updates)");
+  cmd->add_option("--updates", o->updates,
+                  "stop after this many updates in total (the schedule still spans train.updates)");
   cmd->add_flag("--quiet", o->quiet, "no per-update progress line");
   cmd->callback([&run, o] { run = [o] { return run_train(*o); }; });
 }

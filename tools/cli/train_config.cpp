@@ -38,14 +38,13 @@ trainer::ModelConfig model_config_from_config(const config::Config& cfg) {
   trainer::ModelConfig m;
   try {
     m = trainer::model_preset(cfg.get_string("model.preset"));
-    bool obs_dim_set = false;
+    // Integer fields: 0 keeps the preset's value (schema_model.cpp); the variant fields always apply.
     for (const auto& [key, def] : cfg.schema().keys()) {
       if (key.rfind("model.", 0) != 0 || key == "model.preset") continue;
-      if (cfg.source_of(key) == "default") continue;  // only what the config says overrides the preset
+      if (def.type == config::Type::Int && cfg.get_int(key) == 0) continue;
       set_model_field(m, key.substr(6), text_of(cfg, def));
-      obs_dim_set |= key == "model.obs_dim";
     }
-    if (!obs_dim_set) {
+    if (cfg.get_int("model.obs_dim") == 0) {  // follows the sim's ray count
       const int rays = static_cast<int>(cfg.get_int("sim.sensing.horizontal_rays")) +
                        (cfg.get_bool("sim.sensing.vertical_rays") ? 2 : 0);
       m.obs_dim = sim::obs_dim(rays);

@@ -1,0 +1,103 @@
+// `dtppo train` killed with SIGKILL and resumed ends bit-identical to a run
+// that was never interrupted (single-threaded), and bad input fails cleanly.
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "model/checkpoint.h"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+const char* kTiny =
+    "threads: 1\nseed: 3\nmodel: {preset: mcu}\n"
+    "sim:\n  decision_hz: 12\n  speed_limit: 1.0\n  drones: 2\n  arena: {size: [6.0, 6.0, 3.0]}\n"
+    "  episode: {max_seconds: 2.0}\n  map: {train: [I-10, III-25]}\n"
+    "train: {updates: 40, checkpoint_every: 2}\n";
+
+pid_t spawn(const std::vector<std::string>& args) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    std::vector<char*> argv;
+    std::string exe = DTPPO_BIN_DIR "/dtppo";
+    argv.push_back(exe.data());
+    std::vector<std::string> copy = args;
+    for (auto& a : copy) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    const int null = ::open("/dev/null", O_WRONLY);
+    dup2(null, 2);
+    execv(exe.c_str(), argv.data());
+    _exit(127);
+  }
+  return pid;
+}
+
+int wait_exit(pid_t pid) {
+  int status = 0;
+  waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -WTERMSIG(status);
+}
+
+std::string setup_dir(const std::string& name) {
+  const auto dir = fs::temp_directory_path() / name;
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  std::ofstream(dir / "tiny.yaml") << kTiny;
+  return dir.string();
+}
+
+}  // namespace
+
+TEST(TrainCli, KilledRunResumesBitIdentical) {
+  const auto base = setup_dir("dtppo_kill_test");
+  const std::string cfg = base + "/tiny.yaml";
+  const int kStop = 6;
+  // Reference: uninterrupted, stopping at update 6.
+  ASSERT_EQ(wait_exit(spawn({"train", "--config", cfg, "--set", "run.dir=" + base + "/full", "--updates",
+                             std::to_string(kStop), "--quiet"})),
+            0);
+  // Interrupted: SIGKILL as soon as the first checkpoint exists (it has 40 updates to go).
+  const std::string run = base + "/killed";
+  const pid_t pid = spawn({"train", "--config", cfg, "--set", "run.dir=" + run, "--quiet"});
+  const auto ckpt = run + "/checkpoint.safetensors";
+  for (int i = 0; i < 3000 && !fs::exists(ckpt); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  ASSERT_TRUE(fs::exists(ckpt));
+  kill(pid, SIGKILL);
+  ASSERT_EQ(wait_exit(pid), -SIGKILL) << "the run finished before it could be killed";
+  const auto at_kill = dtppo::trainer::load_checkpoint(ckpt);
+  ASSERT_LT(std::stoi(nlohmann::json::parse(at_kill.meta.extra.at("trainer_state")).at("update").dump()),
+            kStop);
+
+  ASSERT_EQ(wait_exit(spawn({"train", "--resume", run, "--updates", std::to_string(kStop), "--quiet"})), 0);
+  const auto a = dtppo::trainer::load_checkpoint(base + "/full/checkpoint.safetensors");
+  const auto b = dtppo::trainer::load_checkpoint(ckpt);
+  ASSERT_EQ(a.model.params.size(), b.model.params.size());
+  EXPECT_EQ(0,
+            std::memcmp(a.model.params.data(), b.model.params.data(), a.model.params.size() * sizeof(float)));
+  EXPECT_EQ(0, std::memcmp(a.opt.m.data(), b.opt.m.data(), a.opt.m.size() * sizeof(float)));
+  EXPECT_EQ(a.meta.extra.at("trainer_state"), b.meta.extra.at("trainer_state"));
+  // The metrics of the resumed run have one row per update, no duplicates.
+  std::ifstream csv(run + "/metrics.csv");
+  int rows = 0;
+  for (std::string line; std::getline(csv, line);) ++rows;
+  EXPECT_EQ(rows, 1 + kStop);
+}
+
+TEST(TrainCli, BadInputIsOneLineAndExit2) {
+  const auto base = setup_dir("dtppo_bad_train");
+  EXPECT_EQ(wait_exit(spawn({"train", "--set", "ppo.epochs=0", "--set", "run.dir=" + base + "/r"})), 2);
+  EXPECT_EQ(wait_exit(spawn({"train", "--set", "sim.map.train=[]", "--set", "run.dir=" + base + "/r"})), 2);
+  EXPECT_EQ(wait_exit(spawn({"train", "--resume", base + "/nothing-here"})), 2);
+  EXPECT_EQ(wait_exit(spawn({"eval", base + "/missing.safetensors"})), 2);
+}
