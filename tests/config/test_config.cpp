@@ -87,7 +87,7 @@ TEST(Config, PrintedConfigLoadsBackToTheSameValues) {
 }
 
 TEST(Config, ShippedConfigsAreValid) {
-  for (const auto& entry : std::filesystem::directory_iterator(DTPPO_SOURCE_DIR "/configs")) {
+  for (const auto& entry : std::filesystem::recursive_directory_iterator(DTPPO_SOURCE_DIR "/configs")) {
     if (entry.path().extension() != ".yaml") continue;
     Config c(toolkit_schema());
     EXPECT_NO_THROW(c.merge_file(entry.path().string())) << entry.path();

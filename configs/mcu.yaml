@@ -1,0 +1,19 @@
+# mcu: the quick setting with the `mcu` model (width 32, 2 x 16 heads, 2 + 2 layers, MLP ratio 2), the
+# policy that fits an STM32F405 (1 MB flash, 192 KB RAM).
+seed: 1
+threads: 2
+run:
+  dir: runs/mcu
+model:
+  preset: mcu
+sim:
+  decision_hz: 12
+  speed_limit: 1.0
+  drones: 4
+  arena:
+    size: [10.0, 10.0, 3.0]
+  episode:
+    max_seconds: 25.0
+train:
+  updates: 30
+  checkpoint_every: 5
