@@ -1,6 +1,7 @@
 // sysid recovers perturbed drone parameters from a log the sim made.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <random>
 #include <sstream>
 
@@ -81,6 +82,7 @@ TEST(Sysid, NoiseFreeLogRecoversParametersWithinOnePercent) {
   ASSERT_EQ(r.parameters.size(), 5u);
   for (const auto& p : r.parameters) {
     const double t = truth_of(truth, p.name);
+    std::printf("noise-free  %-4s fit/true - 1 = %+.2e\n", p.name.c_str(), p.value / t - 1.0);
     EXPECT_NEAR(p.value / t, 1.0, 0.01) << p.name;
     EXPECT_GT(std::abs(p.initial / t - 1.0), 0.04) << p.name << ": the test must start away from the truth";
   }
@@ -92,6 +94,8 @@ TEST(Sysid, NoisyLogRecoversParametersWithinTheReportedUncertainty) {
   const auto r = tune::fit_drone_model(def_with_measured_mass(truth), make_log(truth, 2e-4, 2e-3, 2400));
   for (const auto& p : r.parameters) {
     const double t = truth_of(truth, p.name);
+    std::printf("noisy       %-4s fit/true - 1 = %+.2e  sigma/true = %.2e  |err|/sigma = %.2f\n",
+                p.name.c_str(), p.value / t - 1.0, p.stddev / t, std::abs(p.value - t) / p.stddev);
     EXPECT_GT(p.stddev, 0.0) << p.name;
     EXPECT_LT(p.stddev / t, 0.05) << p.name << ": the uncertainty must be informative";
     EXPECT_LT(std::abs(p.value - t), 3 * p.stddev) << p.name << " = " << p.value << " +- " << p.stddev;
