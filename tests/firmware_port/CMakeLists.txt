@@ -139,7 +139,7 @@ add_test(NAME fw.hil_host_faults
 set_tests_properties(fw.hil_host_compare_fixed fw.hil_host_compare_f32 fw.hil_host_faults PROPERTIES
                      FIXTURES_REQUIRED fw_model TIMEOUT 120)
 # qemu: 2 s of flight (M7) and 1 s (M4) by default, to keep ctest short; the
-# issue's 5 s runs with -DDTPPO_FW_SLOW_TESTS=ON (M7 about 75 s, M4 about 150 s).
+# issue's 5 s runs with -DDTPPO_FW_SLOW_TESTS=ON (M7 about 75 s, M4 about 120 s).
 option(DTPPO_FW_SLOW_TESTS "Also fly 5 s of HIL under qemu on each Cortex-M image" OFF)
 set(_hil_runs m7:96 m4:48)
 if(DTPPO_FW_SLOW_TESTS)
