@@ -16,3 +16,7 @@ find_package(PNG REQUIRED)
 target_link_libraries(dtppo PRIVATE dtppo_sim PNG::PNG)  # dtppo sim (render writes PNG)
 dtppo_warnings(dtppo)
 target_link_libraries(dtppo PRIVATE dtppo_convert)
+# `dtppo hil` drives firmware instances over the link (firmware_port/peer) and
+# checks them against the runtime adapter; `--fw host` spawns fw_host.
+target_link_libraries(dtppo PRIVATE dtppo_fw_peer dtppo_fw_runtime)
+add_dependencies(dtppo fw_host)

@@ -1,5 +1,7 @@
 #include "dtppo/fw/runtime_policy.h"
 
+#include "dtppo/formats/blob.h"
+
 extern "C" {
 // Defined by the generated .c of `dtppo convert --emit c` (default --name).
 extern const unsigned char dtppo_policy_blob[] __attribute__((weak));
@@ -39,6 +41,10 @@ void reset(void* ctx) {
 
 int RuntimePolicy::init(const void* blob, size_t blob_len, void* arena, size_t arena_len,
                         uint32_t decision_mhz) {
+  if (decision_mhz == 0u) {
+    formats::BlobView view;
+    if (view.open(blob, blob_len) == 0) decision_mhz = view.bundle().decision_mhz;  // else init reports it
+  }
   const dtppo_rt_feed feed{1u, static_cast<uint32_t>(kObsDim), static_cast<uint32_t>(kMaxNeighbors),
                            decision_mhz};
   const int rc = dtppo_rt_init(&ctx, blob, blob_len, arena, arena_len, &feed);

@@ -116,11 +116,6 @@ foreach(_mode f32 fixed)
                        LABELS cross TIMEOUT 120)
 endforeach()
 
-# `dtppo hil` (tools/cli/cmd_hil.cpp) uses the host side of the link and the
-# runtime adapter. (Linked from here because firmware_port/ is configured
-# before tools/; the lead may move these two lines to tools/CMakeLists.txt.)
-target_link_libraries(dtppo PRIVATE dtppo_fw_peer dtppo_fw_runtime)
-add_dependencies(dtppo fw_host)
 
 # dtppo hil: the sim flies every drone through its own firmware instance.
 # (1) no faults: every setpoint equals the in-process runtime step for step

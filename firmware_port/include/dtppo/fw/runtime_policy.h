@@ -16,8 +16,10 @@ struct RuntimePolicy {
   bool ready = false;
 
   // dtppo_rt_init with the feed the link carries (layout 1, 91 floats, 4
-  // neighbour slots, 48 Hz). Returns a dtppo_rt_error (0 = ok).
-  int init(const void* blob, size_t blob_len, void* arena, size_t arena_len, uint32_t decision_mhz = 48000u);
+  // neighbour slots) at `decision_mhz`; 0 takes the rate the blob was trained
+  // for (the firmware flies at the rate of the policy it ships with).
+  // Returns a dtppo_rt_error (0 = ok).
+  int init(const void* blob, size_t blob_len, void* arena, size_t arena_len, uint32_t decision_mhz = 0u);
   // Step/reset through dtppo_rt_step/dtppo_rt_reset. Present neighbours are
   // passed nearest first, compacted (a padding slot between two present ones
   // is skipped); the runtime pads the rest.
