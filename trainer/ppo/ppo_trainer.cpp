@@ -163,10 +163,7 @@ UpdateStats PpoTrainer::run_update() {
                             static_cast<std::uint32_t>(env.obs_dim()), bundle.decision_hz);
   RolloutStorage& S = I.store;
   S.resize(T, E);
-  for (auto& tr : S.tracks) {
-    tr.rows.clear();
-    tr.prefix = 0;
-  }
+  for (auto& tr : S.tracks) tr.rows.clear();
   I.ep_step.assign(static_cast<std::size_t>(E), 0);
   auto t0 = Clock::now();
   env.reset(&I.pool);

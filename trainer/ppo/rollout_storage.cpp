@@ -38,15 +38,6 @@ void RolloutStorage::resize(int t, int e) {
   active.assign(n, 0);
 }
 
-void RolloutStorage::carry_over(int keep) {
-  for (auto& tr : tracks) {
-    const int n = static_cast<int>(tr.rows.size());
-    const int k = std::min(keep, n);
-    tr.rows.erase(tr.rows.begin(), tr.rows.begin() + (n - k));
-    tr.prefix = k;
-  }
-}
-
 namespace {
 
 void append_row(const StepRow& r, trainer::Batch<float>& b) {

@@ -1,8 +1,7 @@
-// What one PPO rollout keeps: for every drone, its recent decision steps (a
-// history prefix carried over from the previous rollout, then the T new steps)
-// as model inputs, plus per new step the sampled action, its log-probability,
-// the value, reward and episode flags. Rows are stored in the model's own
-// layout (trainer::Batch), so building a minibatch is a copy of ranges.
+// What one PPO rollout keeps: for every drone, its T decision steps (every
+// rollout starts from an env reset) as model inputs, plus per new step the sampled action, its
+// log-probability, the value, reward and episode flags. Rows are stored in the model's own layout
+// (trainer::Batch), so building a minibatch is a copy of ranges.
 #pragma once
 
 #include <cstdint>
@@ -33,8 +32,7 @@ struct StepRow {
 void features_to_row(const FeatureLayout& l, const double* features, int ep_step, StepRow& row);
 
 struct DroneTrack {
-  std::vector<StepRow> rows;  // history prefix, then this rollout's steps
-  int prefix = 0;             // rows before this rollout's first step
+  std::vector<StepRow> rows;  // this rollout's steps, in time order
 };
 
 struct RolloutStorage {
@@ -51,8 +49,6 @@ struct RolloutStorage {
   std::size_t at(int t, int e) const {
     return static_cast<std::size_t>(t) * static_cast<std::size_t>(drones) + static_cast<std::size_t>(e);
   }
-  // Keeps the last `keep` rows of every track as the next rollout's prefix.
-  void carry_over(int keep);
 };
 
 // Appends rows [first, last) of a track as one segment of `b`; marks the rows
