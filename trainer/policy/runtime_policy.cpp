@@ -3,6 +3,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "dtppo/formats/blob.h"
+
 namespace dtppo::policy {
 namespace {
 
@@ -30,20 +32,14 @@ RuntimePolicy::RuntimePolicy(std::vector<std::uint8_t> blob, int drones, std::ui
   dtppo_rt_feed feed{};
   feed.obs_layout_version = 1;
   feed.obs_dim = obs_dim;
+  // The feed must agree with the bundle: the neighbour count comes from the blob itself.
+  formats::BlobView view;
+  if (view.open(blob_.data(), blob_.size) != 0) throw std::runtime_error("policy blob: invalid");
+  n_neighbors_ = view.config().n_neighbors;
+  feed.max_neighbors = n_neighbors_;
+  feed.decision_mhz = static_cast<std::uint32_t>(std::lround(decision_hz * 1000.0));
   for (int d = 0; d < drones; ++d) {
-    const dtppo_model_config* cfg = nullptr;
     void* arena = arena_storage_.data() + pad + arena_per_drone_ * static_cast<std::size_t>(d);
-    if (d == 0) {
-      // The feed must agree with the bundle: take the neighbour count from the blob.
-      feed.max_neighbors = 0;
-      feed.decision_mhz = static_cast<std::uint32_t>(std::lround(decision_hz * 1000.0));
-      dtppo_rt_ctx probe{};
-      const int rc = dtppo_rt_init(&probe, blob_.data(), blob_.size, arena, arena_per_drone_, &feed);
-      if (rc != DTPPO_RT_OK) throw std::runtime_error(std::string("policy blob: ") + dtppo_rt_strerror(rc));
-      cfg = dtppo_rt_config(&probe);
-      n_neighbors_ = cfg->n_neighbors;
-      feed.max_neighbors = n_neighbors_;
-    }
     const int rc = dtppo_rt_init(&ctx_[static_cast<std::size_t>(d)], blob_.data(), blob_.size, arena,
                                  arena_per_drone_, &feed);
     if (rc != DTPPO_RT_OK) throw std::runtime_error(std::string("policy blob: ") + dtppo_rt_strerror(rc));

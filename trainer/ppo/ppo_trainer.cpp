@@ -278,8 +278,18 @@ UpdateStats PpoTrainer::run_update() {
         if (S.active[S.at(t, e)]) idx.push_back(S.at(t, e));
     return idx;
   };
+  // The stored actions of the samples `idx` and their log-probability under the last forward's mu.
+  std::vector<float> a, lp;
+  auto sample_logp = [&](const std::vector<std::size_t>& idx, const float* log_std_now) {
+    a.resize(idx.size() * 4);
+    lp.resize(idx.size());
+    for (std::size_t i = 0; i < idx.size(); ++i)
+      std::copy_n(S.actions.data() + idx[i] * 4, 4, a.data() + 4 * i);
+    trainer::layers::gaussian_log_prob(lp.data(), I.out.mu.data(), log_std_now, a.data(),
+                                       static_cast<int>(idx.size()), A);
+  };
   t0 = Clock::now();
-  std::vector<float> logp(static_cast<std::size_t>(E) * T, 0.0f);
+
   for (int g = 0; g < groups; ++g) {
     std::vector<int> ds;
     for (int e = g; e < E; e += groups) ds.push_back(e);
@@ -288,12 +298,7 @@ UpdateStats PpoTrainer::run_update() {
     I.batch.validate(def_.model);
     model_->forward(I.batch, I.ws, I.out);
     const auto idx = sample_index(ds);
-    std::vector<float> a(idx.size() * 4), lp(idx.size());
-    for (std::size_t i = 0; i < idx.size(); ++i)
-      for (int j = 0; j < 4; ++j)
-        a[4 * i + static_cast<std::size_t>(j)] = S.actions[idx[i] * 4 + static_cast<std::size_t>(j)];
-    trainer::layers::gaussian_log_prob(lp.data(), I.out.mu.data(), log_std, a.data(),
-                                       static_cast<int>(idx.size()), A);
+    sample_logp(idx, log_std);
     for (std::size_t i = 0; i < idx.size(); ++i) {
       S.values[idx[i]] = I.out.value[i];
       S.logp[idx[i]] = lp[i];
@@ -346,11 +351,7 @@ UpdateStats PpoTrainer::run_update() {
       model_->forward(I.batch, I.ws, I.out);
       st.seconds_forward += seconds_since(t0);
 
-      std::vector<float> a(idx.size() * 4), lp(idx.size());
-      for (std::size_t i = 0; i < idx.size(); ++i)
-        for (int j = 0; j < 4; ++j)
-          a[4 * i + static_cast<std::size_t>(j)] = S.actions[idx[i] * 4 + static_cast<std::size_t>(j)];
-      trainer::layers::gaussian_log_prob(lp.data(), I.out.mu.data(), model_->log_std(), a.data(), n, A);
+      sample_logp(idx, model_->log_std());
       std::vector<double> lpd(idx.size()), lpo(idx.size()), ad(idx.size()), vd(idx.size()), vo(idx.size()),
           rd(idx.size());
       for (std::size_t i = 0; i < idx.size(); ++i) {
