@@ -332,11 +332,13 @@ void env_step(const WorldModel& m, EnvData& d, const double* actions) {
     dr.stats.collision_steps += d.collided[u];
     dr.prev_dist = dist;
     dr.prev_reward = r;
-    if (dr.active && dist <= rw.goal_radius) {
+    if (dr.active && !dr.stats.success && dist <= rw.goal_radius) {
       dr.stats.success = true;
       dr.stats.time_to_goal = (d.step + 1) * ctrl_s;
-      dr.active = false;
-      d.terminated[u] = 1;
+      if (def.episode.on_arrival == ArrivalResponse::Terminate) {
+        dr.active = false;
+        d.terminated[u] = 1;
+      }
     }
     double* h = d.action_history.data() + u * kActionHistory * kActionDim;
     std::memmove(h, h + kActionDim, sizeof(double) * (kActionHistory - 1) * kActionDim);
@@ -344,14 +346,16 @@ void env_step(const WorldModel& m, EnvData& d, const double* actions) {
     write_observation(m, d, i, d.obs.data() + u * static_cast<size_t>(od));
   }
   ++d.step;
-  bool any_active = false;
+  // The episode ends at the time limit or when no drone is still on its way (every drone arrived or
+  // stopped); the drones still flying then (hovering at their goals, or out of time) are truncated.
+  bool any_en_route = false;
   for (int i = 0; i < n; ++i) {
-    const auto u = static_cast<size_t>(i);
-    d.truncated[u] = 0;
-    if (d.drones[u].active && d.step >= def.max_decision_steps()) d.truncated[u] = 1;
-    any_active = any_active || d.drones[u].active;
+    const DroneData& dr = d.drones[static_cast<size_t>(i)];
+    any_en_route = any_en_route || (dr.active && !dr.stats.success);
   }
-  d.done = !any_active || d.step >= def.max_decision_steps();
+  d.done = !any_en_route || d.step >= def.max_decision_steps();
+  for (int i = 0; i < n; ++i)
+    d.truncated[static_cast<size_t>(i)] = d.done && d.drones[static_cast<size_t>(i)].active ? 1 : 0;
   write_features(m, d);
   if (d.done) finish_metrics(m, d);
 }

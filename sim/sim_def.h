@@ -30,9 +30,17 @@ struct RewardDef {
 
 enum class CollisionResponse : std::uint8_t { Bounce, Terminate };
 
+// What reaching the goal does. Hover: the drone keeps flying (and keeps earning the paper's near-goal
+// term max(0, 2 - d^2)); the episode ends when every drone has arrived or the time limit hits, and the
+// drones still flying then are truncated, not terminated. Terminate: the drone stops at arrival. With the
+// paper's reward, Terminate makes arriving worse than hovering just outside the goal radius (it forfeits
+// up to 0.9 per step of near-goal reward), so a policy trained that way learns not to arrive.
+enum class ArrivalResponse : std::uint8_t { Hover, Terminate };
+
 struct EpisodeDef {
   double max_seconds = 60;  // time limit (truncation, not termination)
   CollisionResponse response = CollisionResponse::Bounce;
+  ArrivalResponse on_arrival = ArrivalResponse::Hover;
   // Draw the drones' start/goal pairs from Map::slot_starts at every reset
   // (seeded by the reset's episode seed) instead of using Map::starts.
   bool random_starts = false;

@@ -108,6 +108,7 @@ TEST(simEnv, RewardMatchesTheFormula) {
 
 TEST(simEnv, ArrivalTerminatesAndTimeLimitTruncates) {
   SimDef def = DefaultSimDef();
+  def.episode.on_arrival = ArrivalResponse::Terminate;
   def.episode.max_seconds = 0.5;  // 24 decision steps
   const WorldModel m(def, open_map(2));
   EnvData d = make_env_data(m);
@@ -131,6 +132,31 @@ TEST(simEnv, ArrivalTerminatesAndTimeLimitTruncates) {
   EXPECT_TRUE(d.metrics.truncated);
   EXPECT_DOUBLE_EQ(d.metrics.success_rate, 0.5);
   EXPECT_NEAR(d.metrics.mean_time_to_goal, 1.0 / 48, 1e-15);
+}
+
+TEST(simEnv, HoverArrivalKeepsFlyingAndEndsWhenAllArrived) {
+  SimDef def = DefaultSimDef();   // on_arrival = Hover
+  def.episode.max_seconds = 0.5;  // 24 decision steps
+  const WorldModel m(def, open_map(2));
+  EnvData d = make_env_data(m);
+  d.drones[0].state.pos = m.map().goals[0] + Eigen::Vector3d(0.1, 0, 0);  // inside the goal radius
+  double a[8] = {0};
+  env_step(m, d, a);
+  EXPECT_EQ(d.terminated[0], 0);
+  EXPECT_EQ(d.truncated[0], 0);
+  EXPECT_TRUE(d.drones[0].stats.success);
+  EXPECT_TRUE(d.drones[0].active);  // still flying, still an obstacle for the others
+  EXPECT_GT(d.r_trans[0], 1.9);     // and still earning the near-goal term
+  EXPECT_FALSE(d.done);
+  // Drone 1 arrives too: nobody is en route any more, the episode ends, both are truncated (bootstrap).
+  d.drones[1].state.pos = m.map().goals[1] + Eigen::Vector3d(0, 0.1, 0);
+  env_step(m, d, a);
+  EXPECT_TRUE(d.done);
+  EXPECT_EQ(d.truncated[0], 1);
+  EXPECT_EQ(d.truncated[1], 1);
+  EXPECT_EQ(d.terminated[0] + d.terminated[1], 0);
+  EXPECT_DOUBLE_EQ(d.metrics.success_rate, 1.0);
+  EXPECT_NEAR(d.metrics.mean_time_to_goal, (1.0 / 48 + 2.0 / 48) / 2, 1e-12);
 }
 
 TEST(simEnv, BounceKeepsDronesOutOfObstaclesAndCountsContacts) {

@@ -32,6 +32,13 @@ sim::SimDef sim_def_from_config(const config::Config& cfg) {
     d.episode.response = sim::CollisionResponse::Terminate;
   else
     throw std::invalid_argument("sim.collision.response must be 'bounce' or 'terminate', got '" + resp + "'");
+  const std::string& arr = cfg.get_string("sim.episode.on_arrival");
+  if (arr == "hover")
+    d.episode.on_arrival = sim::ArrivalResponse::Hover;
+  else if (arr == "terminate")
+    d.episode.on_arrival = sim::ArrivalResponse::Terminate;
+  else
+    throw std::invalid_argument("sim.episode.on_arrival must be 'hover' or 'terminate', got '" + arr + "'");
   sim::validate(d);
   return d;
 }

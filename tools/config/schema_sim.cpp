@@ -39,6 +39,8 @@ void add_sim_keys(Schema& s) {
   s.add("sim.episode.random_starts", Type::Bool, false,
         "draw start/goal pairs from the map's slots each episode");
   s.add("sim.collision.response", Type::String, std::string("bounce"), "bounce | terminate");
+  s.add("sim.episode.on_arrival", Type::String, std::string("hover"),
+        "hover (keep flying at the goal) | terminate (stop at arrival)");
 }
 
 }  // namespace dtppo::config
