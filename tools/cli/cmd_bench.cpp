@@ -1,15 +1,22 @@
 // `dtppo bench`: runs the Google Benchmark executables that sit next to dtppo
-// (bench_sim, bench_runtime, bench_trainer). Speed targets are checked with
-// these, never with timed unit tests.
+// (bench_sim, bench_runtime, bench_trainer), and `--suite train`: whole PPO
+// updates (rollout + learning) of a config, in environment steps per second
+// with the share of each phase. Speed targets are checked with these, never
+// with timed unit tests.
 #include <sys/wait.h>
+#include <time.h>
 #include <unistd.h>
 
+#include <chrono>
+#include <cstdio>
 #include <filesystem>
 #include <iostream>
 #include <memory>
 #include <vector>
 
 #include "command.h"
+#include "ppo/ppo_trainer.h"
+#include "train_config.h"
 
 namespace dtppo::cli {
 namespace {
@@ -19,7 +26,70 @@ struct BenchOptions {
   std::string filter;
   std::string out_json;
   double min_time = 0;
+  std::vector<std::string> train_configs;  // --suite train
+  int train_updates = 2;
+  int rollout_steps = 240;
 };
+
+double process_cpu_seconds() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
+// One warm-up update (first-touch allocations), then `train_updates` timed ones. Shares come from the
+// trainer's own phase clocks; "rollout policy" is the runtime inference that chooses the actions,
+// "forward" the learner's forward passes (values, log-probs, epochs), "other" GAE, batching, bookkeeping.
+int run_train_suite(const BenchOptions& o) {
+  if (o.train_configs.empty())
+    throw UsageError("--suite train needs --train-config FILE (e.g. configs/quick.yaml)");
+  if (o.train_updates < 1) throw UsageError("--train-updates must be at least 1");
+  if (o.rollout_steps < 1) throw UsageError("--rollout-steps must be at least 1");
+  std::printf(
+      "| config | model | drones | rollout steps | env steps/s (wall) | env steps per CPU-s | sim | rollout "
+      "policy | forward | backward | optimizer | other "
+      "|\n|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  for (const auto& file : o.train_configs) {
+    ConfigOptions co;
+    co.files = {file};
+    co.overrides = {"ppo.rollout_steps=" + std::to_string(o.rollout_steps)};
+    bool printed = false;
+    config::Config cfg = load_config(co, &printed);
+    ppo::TrainDef def = train_def_from_config(cfg);
+    def.total_updates = o.train_updates + 1;
+    std::cerr << "bench train: " << file << ": building " << def.maps.size() << " maps\n";
+    ppo::PpoTrainer trainer(def);
+    trainer.run_update();  // warm-up
+    ppo::UpdateStats sum;
+    long steps = 0;
+    const double cpu0 = process_cpu_seconds();
+    const auto w0 = std::chrono::steady_clock::now();
+    for (int u = 0; u < o.train_updates; ++u) {
+      const long before = trainer.env_steps();
+      const ppo::UpdateStats s = trainer.run_update();
+      steps += trainer.env_steps() - before;
+      sum.seconds_sim += s.seconds_sim;
+      sum.seconds_policy += s.seconds_policy;
+      sum.seconds_forward += s.seconds_forward;
+      sum.seconds_backward += s.seconds_backward;
+      sum.seconds_optim += s.seconds_optim;
+      sum.seconds_total += s.seconds_total;
+    }
+    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
+    const double cpu = process_cpu_seconds() - cpu0;
+    const double t = sum.seconds_total > 0 ? sum.seconds_total : 1;
+    const double other = t - sum.seconds_sim - sum.seconds_policy - sum.seconds_forward -
+                         sum.seconds_backward - sum.seconds_optim;
+    auto pct = [&](double x) { return 100.0 * x / t; };
+    std::printf("| %s | %s | %d | %d | %.0f | %.0f | %.1f%% | %.1f%% | %.1f%% | %.1f%% | %.1f%% | %.1f%% |\n",
+                file.c_str(), cfg.get_string("model.preset").c_str(), trainer.drones(), o.rollout_steps,
+                static_cast<double>(steps) / wall, static_cast<double>(steps) / cpu, pct(sum.seconds_sim),
+                pct(sum.seconds_policy), pct(sum.seconds_forward), pct(sum.seconds_backward),
+                pct(sum.seconds_optim), pct(other));
+    std::fflush(stdout);
+  }
+  return kExitOk;
+}
 
 std::filesystem::path bin_dir() {
   return std::filesystem::read_symlink("/proc/self/exe").parent_path();
@@ -60,7 +130,15 @@ void add_bench_command(CLI::App& app, Runner& run) {
       app.add_subcommand("bench", "run the speed benchmarks (Google Benchmark: sim, runtime, trainer)");
   auto o = std::make_shared<BenchOptions>();
   cmd->add_option("--suite", o->suites, "suites to run")
-      ->check(CLI::IsMember({"sim", "runtime", "trainer"}))
+      ->check(CLI::IsMember({"sim", "runtime", "trainer", "train"}))
+      ->capture_default_str();
+  cmd->add_option(
+      "--train-config", o->train_configs,
+      "--suite train: configs to time whole PPO updates of (e.g. configs/quick.yaml configs/paper.yaml)");
+  cmd->add_option("--train-updates", o->train_updates,
+                  "--suite train: timed updates per config (after one warm-up)")
+      ->capture_default_str();
+  cmd->add_option("--rollout-steps", o->rollout_steps, "--suite train: decision steps per rollout")
       ->capture_default_str();
   cmd->add_option("--filter", o->filter, "regex of benchmarks to run (--benchmark_filter)");
   cmd->add_option("--min-time", o->min_time, "minimum seconds per benchmark");
@@ -69,7 +147,7 @@ void add_bench_command(CLI::App& app, Runner& run) {
     run = [o] {
       int rc = kExitOk;
       for (const auto& s : o->suites)
-        if (run_suite(s, *o) != kExitOk) rc = kExitFailure;
+        if ((s == "train" ? run_train_suite(*o) : run_suite(s, *o)) != kExitOk) rc = kExitFailure;
       return rc;
     };
   });
