@@ -16,8 +16,12 @@ using formats::n_agents;
 using formats::n_tokens;
 
 inline void linear(const float* W, const float* b, const float* X, size_t ldx, float* Y, size_t ldy,
-                   uint32_t rows, uint32_t out, uint32_t in) {
-  opt::linear(W, b, X, ldx, Y, ldy, rows, out, in);
+                   uint32_t rows, uint32_t out, uint32_t in, Epilogue epi = kEpiNone) {
+  opt::linear_ex(W, in, b, X, ldx, Y, ldy, rows, out, in, epi);
+}
+inline void layernorm(const float* X, size_t ldx, const float* g, const float* b, float* Y, size_t ldy,
+                      uint32_t rows, uint32_t n) {
+  opt::layernorm_rows(X, ldx, g, b, Y, ldy, rows, n);
 }
 
 inline uint32_t max_u(uint32_t a, uint32_t b) {
@@ -57,57 +61,27 @@ bool causal(const ModelConfig& c) {
   return has_temporal_transformer(c) && c.temporal_mode == DTPPO_TEMPORAL_CAUSAL;
 }
 
-// Attention of one query over nkeys keys/values (rows ldk apart), optional key mask.
-void attend(const Core& c, const float* q, const float* K, const float* V, size_t ldk, uint32_t nkeys,
-            const uint8_t* mask, float* o) {
-  const uint32_t hd = c.cfg.head_dim;
-  float* P = c.P;
-  for (uint32_t h = 0; h < c.cfg.n_heads; ++h) {
-    const float* qh = q + h * hd;
-    float mx = -3.402823466e38f;
-    for (uint32_t j = 0; j < nkeys; ++j) {
-      if (mask != nullptr && mask[j] == 0) continue;
-      const float* kh = K + j * ldk + h * hd;
-      float s = 0.0f;
-      for (uint32_t i = 0; i < hd; ++i) s += qh[i] * kh[i];
-      s *= c.attn_scale;
-      P[j] = s;
-      if (s > mx) mx = s;
-    }
-    float sum = 0.0f;
-    for (uint32_t j = 0; j < nkeys; ++j) {
-      if (mask != nullptr && mask[j] == 0) {
-        P[j] = 0.0f;
-        continue;
-      }
-      P[j] = exp_f(P[j] - mx);
-      sum += P[j];
-    }
-    const float inv = 1.0f / sum;
-    float* oh = o + h * hd;
-    for (uint32_t i = 0; i < hd; ++i) oh[i] = 0.0f;
-    for (uint32_t j = 0; j < nkeys; ++j) {
-      if (P[j] == 0.0f) continue;
-      const float p = P[j] * inv;
-      const float* vh = V + j * ldk + h * hd;
-      for (uint32_t i = 0; i < hd; ++i) oh[i] += p * vh[i];
-    }
-  }
+void attend(const Core& c, const float* Q, const float* K, const float* V, size_t ldk, uint32_t nq,
+            uint32_t nkeys, const uint8_t* mask, float* O) {
+  opt::attention(Q, c.inner, K, V, ldk, nq, nkeys, mask, c.cfg.n_heads, c.cfg.head_dim, c.attn_scale, O,
+                 c.inner, c.P);
 }
 
 // The second half of a pre-LN block for rows [q0, q1): X += W2 GELU(W1 LN2(X) + b1) + b2.
 void block_mlp(const Core& c, const Block& B, const Sites& s, uint32_t layer, float* X, uint32_t w,
                uint32_t q0, uint32_t q1) {
   const uint32_t ld = c.W, hidden = c.cfg.mlp_ratio * w, rows = q1 - q0;
-  for (uint32_t r = q0; r < q1; ++r) layernorm(X + r * ld, B.ln2g, B.ln2b, c.Y + r * ld, w);
+  layernorm(X + q0 * ld, ld, B.ln2g, B.ln2b, c.Y + q0 * ld, ld, rows, w);
   obs_rows(c, s.Ln, layer, c.Y, ld, q0, q1, w);
-  linear(B.w1, B.b1, c.Y + q0 * ld, ld, c.H + q0 * c.hid, c.hid, rows, hidden, w);
-  obs_rows(c, s.Hid, layer, c.H, c.hid, q0, q1, hidden);
-  for (uint32_t r = q0; r < q1; ++r)
-    for (uint32_t i = 0; i < hidden; ++i) c.H[r * c.hid + i] = gelu(c.H[r * c.hid + i]);
-  linear(B.w2, B.b2, c.H + q0 * c.hid, c.hid, c.Y + q0 * ld, ld, rows, w, hidden);
-  for (uint32_t r = q0; r < q1; ++r)
-    for (uint32_t i = 0; i < w; ++i) X[r * ld + i] += c.Y[r * ld + i];
+  float* H = c.H + q0 * c.hid;
+  if (c.observe == nullptr) {
+    linear(B.w1, B.b1, c.Y + q0 * ld, ld, H, c.hid, rows, hidden, w, kEpiGelu);
+  } else {  // the observer sees the pre-activation (same values as the fused path)
+    linear(B.w1, B.b1, c.Y + q0 * ld, ld, H, c.hid, rows, hidden, w);
+    obs_rows(c, s.Hid, layer, c.H, c.hid, q0, q1, hidden);
+    for (uint32_t r = 0; r < rows; ++r) opt::gelu_inplace(H + r * c.hid, hidden);
+  }
+  linear(B.w2, B.b2, H, c.hid, X + q0 * ld, ld, rows, w, hidden, kEpiAccum);
   obs_rows(c, s.X, layer, X, ld, q0, q1, w);
 }
 
@@ -116,7 +90,7 @@ void block_mlp(const Core& c, const Block& B, const Sites& s, uint32_t layer, fl
 void block(const Core& c, const Block& B, const Sites& s, uint32_t layer, float* X, uint32_t T, uint32_t w,
            const uint8_t* mask, uint32_t q0, uint32_t q1) {
   const uint32_t ld = c.W, in = c.inner;
-  for (uint32_t r = 0; r < T; ++r) layernorm(X + r * ld, B.ln1g, B.ln1b, c.Y + r * ld, w);
+  layernorm(X, ld, B.ln1g, B.ln1b, c.Y, ld, T, w);
   obs_rows(c, s.Ln, layer, c.Y, ld, 0, T, w);
   linear(B.wq, B.bq, c.Y + q0 * ld, ld, c.Q + q0 * in, in, q1 - q0, in, w);
   linear(B.wk, B.bk, c.Y, ld, c.K, in, T, in, w);
@@ -124,10 +98,8 @@ void block(const Core& c, const Block& B, const Sites& s, uint32_t layer, float*
   obs_rows(c, s.Q, layer, c.Q, in, q0, q1, in);
   obs_rows(c, s.K, layer, c.K, in, 0, T, in);
   obs_rows(c, s.V, layer, c.V, in, 0, T, in);
-  for (uint32_t r = q0; r < q1; ++r) attend(c, c.Q + r * in, c.K, c.V, in, T, mask, c.O + r * in);
-  linear(B.wo, B.bo, c.O + q0 * in, in, c.Y + q0 * ld, ld, q1 - q0, w, in);
-  for (uint32_t r = q0; r < q1; ++r)
-    for (uint32_t i = 0; i < w; ++i) X[r * ld + i] += c.Y[r * ld + i];
+  attend(c, c.Q + q0 * in, c.K, c.V, in, q1 - q0, T, mask, c.O + q0 * in);
+  linear(B.wo, B.bo, c.O + q0 * in, in, X + q0 * ld, ld, q1 - q0, w, in, kEpiAccum);
   obs_rows(c, s.X, layer, X, ld, q0, q1, w);
   block_mlp(c, B, s, layer, X, w, q0, q1);
 }
@@ -137,7 +109,7 @@ void block_causal(const Core& c, const Block& B, uint32_t layer, float* X) {
   const uint32_t w = c.cfg.d_temporal, in = c.inner, L = c.cfg.window;
   float* Kc = c.kv + static_cast<size_t>(layer) * 2u * L * in;
   float* Vc = Kc + static_cast<size_t>(L) * in;
-  layernorm(X, B.ln1g, B.ln1b, c.Y, w);
+  layernorm(X, 0, B.ln1g, B.ln1b, c.Y, 0, 1, w);
   obs(c, kTp.Ln, layer, c.Y, w);
   linear(B.wq, B.bq, c.Y, 0, c.Q, 0, 1, in, w);
   linear(B.wk, B.bk, c.Y, 0, Kc + c.slot * in, 0, 1, in, w);
@@ -146,9 +118,8 @@ void block_causal(const Core& c, const Block& B, uint32_t layer, float* X) {
   obs(c, kTp.K, layer, Kc + c.slot * in, in);
   obs(c, kTp.V, layer, Vc + c.slot * in, in);
   const uint32_t nkeys = c.filled < L ? c.filled + 1u : L;  // slots 0..t while filling, then all L
-  attend(c, c.Q, Kc, Vc, in, nkeys, nullptr, c.O);
-  linear(B.wo, B.bo, c.O, 0, c.Y, 0, 1, w, in);
-  for (uint32_t i = 0; i < w; ++i) X[i] += c.Y[i];
+  attend(c, c.Q, Kc, Vc, in, 1, nkeys, nullptr, c.O);
+  linear(B.wo, B.bo, c.O, 0, X, 0, 1, w, in, kEpiAccum);
   obs(c, kTp.X, layer, X, w);
   block_mlp(c, B, kTp, layer, X, w, 0, 1);
 }
@@ -218,7 +189,7 @@ void spatial(Core& c) {
     const bool last = j + 1 == m.n_spatial_layers;
     block(c, c.sp_blk[j], kSp, j, X, T, d, c.mask, 0, last ? 1u : T);
   }
-  layernorm(X, c.sp_lnf_g, c.sp_lnf_b, c.h, d);
+  layernorm(X, 0, c.sp_lnf_g, c.sp_lnf_b, c.h, 0, 1, d);
   obs(c, kFxH, 0, c.h, d);
 }
 
@@ -258,7 +229,7 @@ size_t layout(Core* core, const ModelConfig& m, uint8_t* base) {
   c->V = a.take<float>(attn ? T * c->inner : 0u);
   c->O = a.take<float>(attn ? T * c->inner : 0u);
   c->H = a.take<float>(attn ? T * c->hid : 0u);
-  c->P = a.take<float>(T);
+  c->P = a.take<float>(attention_scratch(c->T, c->T));
   c->mask = a.take<uint8_t>(T);
   c->h = a.take<float>(max_u(m.d_model, 1u));
   c->y = a.take<float>(dt);
@@ -380,7 +351,7 @@ void step(Core* cp, const dtppo_rt_agent* self, const dtppo_rt_agent* nb, uint32
     build_concat(c);
     linear(c.mlp_w1, c.mlp_b1, c.concat, 0, c.ah, 0, 1, m.d_model, concat_dim(m));
     obs(c, kFxMlpHid, 0, c.ah, m.d_model);
-    for (uint32_t i = 0; i < m.d_model; ++i) c.ah[i] = gelu(c.ah[i]);
+    opt::gelu_inplace(c.ah, m.d_model);
     linear(c.mlp_w2, c.mlp_b2, c.ah, 0, c.y, 0, 1, dt, m.d_model);
   } else {
     if (m.encoder == DTPPO_ENCODER_NO_SPATIAL) {
@@ -414,7 +385,7 @@ void step(Core* cp, const dtppo_rt_agent* self, const dtppo_rt_agent* nb, uint32
       for (uint32_t i = 0; i < dt; ++i) X[i] += c.tp_pos[c.slot * dt + i];
       obs(c, kFxTpX, 0, X, dt);
       for (uint32_t j = 0; j < m.n_temporal_layers; ++j) block_causal(c, c.tp_blk[j], j, X);
-      layernorm(X, c.tp_lnf_g, c.tp_lnf_b, c.y, dt);
+      layernorm(X, 0, c.tp_lnf_g, c.tp_lnf_b, c.y, 0, 1, dt);
     } else {
       linear(c.tp_in_w, c.tp_in_b, c.h, 0, c.ring + c.slot * c.ring_w, 0, 1, dt, m.d_model);
       const uint32_t n = c.filled < L ? c.filled + 1u : L;
@@ -430,7 +401,7 @@ void step(Core* cp, const dtppo_rt_agent* self, const dtppo_rt_agent* nb, uint32
         const bool last = j + 1 == m.n_temporal_layers;
         block(c, c.tp_blk[j], kTp, j, X, n, dt, nullptr, last ? n - 1u : 0u, n);
       }
-      layernorm(X + (n - 1u) * ld, c.tp_lnf_g, c.tp_lnf_b, c.y, dt);
+      layernorm(X + (n - 1u) * ld, 0, c.tp_lnf_g, c.tp_lnf_b, c.y, 0, 1, dt);
     }
   }
 
@@ -444,9 +415,13 @@ void step(Core* cp, const dtppo_rt_agent* self, const dtppo_rt_agent* nb, uint32
     for (uint32_t i = 0; i < dt; ++i) c.z[i] = c.y[i];
   }
   obs(c, kFxZ, 1, c.z, dt);
-  linear(c.act_w1, c.act_b1, c.z, 0, c.ah, 0, 1, m.head_hidden, dt);
-  obs(c, kFxA1, 0, c.ah, m.head_hidden);
-  for (uint32_t i = 0; i < m.head_hidden; ++i) c.ah[i] = tanh_f(c.ah[i]);
+  if (c.observe == nullptr) {
+    linear(c.act_w1, c.act_b1, c.z, 0, c.ah, 0, 1, m.head_hidden, dt, kEpiTanh);
+  } else {
+    linear(c.act_w1, c.act_b1, c.z, 0, c.ah, 0, 1, m.head_hidden, dt);
+    obs(c, kFxA1, 0, c.ah, m.head_hidden);
+    opt::tanh_inplace(c.ah, m.head_hidden);
+  }
   float mu[DTPPO_RT_ACT_DIM];
   linear(c.act_w2, c.act_b2, c.ah, 0, mu, 0, 1, DTPPO_RT_ACT_DIM, m.head_hidden);
   obs(c, kFxMu, 0, mu, DTPPO_RT_ACT_DIM);

@@ -55,7 +55,7 @@ struct Core {
   float *X, *Y;                              // [T][W] tokens, LN output
   float *Q, *K, *V, *O;                      // [T][inner]
   float* H;                                  // [T][hidden]
-  float* P;                                  // [T] attention probabilities
+  float* P;                                  // attention scratch (attention_scratch(T, T))
   uint8_t* mask;                             // [T] key may be attended
   float *h, *y, *z, *g, *tmp3, *tmp3b, *ah;  // vectors
 };

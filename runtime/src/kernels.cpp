@@ -18,6 +18,77 @@ void linear(const float* W, const float* b, const float* X, size_t ldx, float* Y
   }
 }
 
+void linear_ex(const float* W, size_t ldw, const float* b, const float* X, size_t ldx, float* Y, size_t ldy,
+               uint32_t rows, uint32_t out, uint32_t in, Epilogue epi) {
+  for (uint32_t r = 0; r < rows; ++r) {
+    const float* x = X + r * ldx;
+    float* y = Y + r * ldy;
+    for (uint32_t o = 0; o < out; ++o) {
+      const float* w = W + static_cast<size_t>(o) * ldw;
+      float acc = 0.0f;
+      for (uint32_t i = 0; i < in; ++i) acc += w[i] * x[i];
+      const float v = acc + (b != nullptr ? b[o] : 0.0f);
+      switch (epi) {
+        case kEpiGelu: y[o] = gelu(v); break;
+        case kEpiTanh: y[o] = tanh_f(v); break;
+        case kEpiAccum: y[o] += v; break;
+        default: y[o] = v; break;
+      }
+    }
+  }
+}
+
+void layernorm_rows(const float* X, size_t ldx, const float* g, const float* b, float* Y, size_t ldy,
+                    uint32_t rows, uint32_t n) {
+  for (uint32_t r = 0; r < rows; ++r) layernorm(X + r * ldx, g, b, Y + r * ldy, n);
+}
+
+void attention(const float* Q, size_t ldq, const float* K, const float* V, size_t ldk, uint32_t nq,
+               uint32_t nkeys, const uint8_t* mask, uint32_t n_heads, uint32_t hd, float scale, float* O,
+               size_t ldo, float* P) {
+  for (uint32_t q = 0; q < nq; ++q) {
+    for (uint32_t h = 0; h < n_heads; ++h) {
+      const float* qh = Q + q * ldq + h * hd;
+      float mx = -3.402823466e38f;
+      for (uint32_t j = 0; j < nkeys; ++j) {
+        if (mask != nullptr && mask[j] == 0) continue;
+        const float* kh = K + j * ldk + h * hd;
+        float s = 0.0f;
+        for (uint32_t i = 0; i < hd; ++i) s += qh[i] * kh[i];
+        s *= scale;
+        P[j] = s;
+        if (s > mx) mx = s;
+      }
+      float sum = 0.0f;
+      for (uint32_t j = 0; j < nkeys; ++j) {
+        if (mask != nullptr && mask[j] == 0) {
+          P[j] = 0.0f;
+          continue;
+        }
+        P[j] = exp_f(P[j] - mx);
+        sum += P[j];
+      }
+      const float inv = 1.0f / sum;
+      float* oh = O + q * ldo + h * hd;
+      for (uint32_t i = 0; i < hd; ++i) oh[i] = 0.0f;
+      for (uint32_t j = 0; j < nkeys; ++j) {
+        if (P[j] == 0.0f) continue;
+        const float p = P[j] * inv;
+        const float* vh = V + j * ldk + h * hd;
+        for (uint32_t i = 0; i < hd; ++i) oh[i] += p * vh[i];
+      }
+    }
+  }
+}
+
+void gelu_inplace(float* v, uint32_t n) {
+  for (uint32_t i = 0; i < n; ++i) v[i] = gelu(v[i]);
+}
+
+void tanh_inplace(float* v, uint32_t n) {
+  for (uint32_t i = 0; i < n; ++i) v[i] = tanh_f(v[i]);
+}
+
 }  // namespace ref
 
 void layernorm(const float* x, const float* g, const float* b, float* y, uint32_t n) {

@@ -9,17 +9,56 @@
 
 namespace dtppo::rt {
 
+// What a linear does with W x + b before it stores it (fused epilogues).
+enum Epilogue : uint32_t {
+  kEpiNone = 0,   // Y = W x + b
+  kEpiGelu = 1,   // Y = gelu(W x + b)
+  kEpiTanh = 2,   // Y = tanh(W x + b)
+  kEpiAccum = 3,  // Y += W x + b (residual add)
+};
+
 namespace ref {
 // Y[r] = W X[r] + b for r < rows; W is [out, in] row-major; b may be null.
 // X rows are ldx floats apart, Y rows ldy floats apart.
 void linear(const float* W, const float* b, const float* X, size_t ldx, float* Y, size_t ldy, uint32_t rows,
             uint32_t out, uint32_t in);
+// The same with W rows ldw floats apart and an epilogue.
+void linear_ex(const float* W, size_t ldw, const float* b, const float* X, size_t ldx, float* Y, size_t ldy,
+               uint32_t rows, uint32_t out, uint32_t in, Epilogue epi);
+// LayerNorm (below) of each of rows vectors of n.
+void layernorm_rows(const float* X, size_t ldx, const float* g, const float* b, float* Y, size_t ldy,
+                    uint32_t rows, uint32_t n);
+// Multi-head attention of nq queries (Q rows ldq apart) over nkeys keys and
+// values (K, V rows ldk apart); head h uses columns [h hd, (h+1) hd); keys with
+// mask[j] == 0 are never attended (mask may be null); scores are scaled by
+// scale. O rows ldo apart. scratch: attention_scratch(nq, nkeys) floats.
+void attention(const float* Q, size_t ldq, const float* K, const float* V, size_t ldk, uint32_t nq,
+               uint32_t nkeys, const uint8_t* mask, uint32_t n_heads, uint32_t hd, float scale, float* O,
+               size_t ldo, float* scratch);
+// v[i] = gelu(v[i]) / tanh(v[i]) for i < n.
+void gelu_inplace(float* v, uint32_t n);
+void tanh_inplace(float* v, uint32_t n);
 }  // namespace ref
 
 namespace opt {
 void linear(const float* W, const float* b, const float* X, size_t ldx, float* Y, size_t ldy, uint32_t rows,
             uint32_t out, uint32_t in);
+void linear_ex(const float* W, size_t ldw, const float* b, const float* X, size_t ldx, float* Y, size_t ldy,
+               uint32_t rows, uint32_t out, uint32_t in, Epilogue epi);
+void layernorm_rows(const float* X, size_t ldx, const float* g, const float* b, float* Y, size_t ldy,
+                    uint32_t rows, uint32_t n);
+void attention(const float* Q, size_t ldq, const float* K, const float* V, size_t ldk, uint32_t nq,
+               uint32_t nkeys, const uint8_t* mask, uint32_t n_heads, uint32_t hd, float scale, float* O,
+               size_t ldo, float* scratch);
+void gelu_inplace(float* v, uint32_t n);
+void tanh_inplace(float* v, uint32_t n);
 }  // namespace opt
+
+// Scratch floats attention() needs for up to nq queries and nkeys keys (both
+// versions; the optimized one keeps a score row per query and a key mask row).
+constexpr uint32_t attention_scratch(uint32_t nq, uint32_t nkeys) {
+  return (nq + 1u) * ((nkeys + 7u) & ~7u);
+}
 
 // LayerNorm of MODEL.md (biased variance, eps 1e-5) of one vector of n.
 void layernorm(const float* x, const float* g, const float* b, float* y, uint32_t n);

@@ -1,6 +1,14 @@
-// Optimized linear: register-blocked 2 outputs x 4 rows, 8-wide vectors via
-// the GCC/Clang vector extension (AVX2 on x86 with -march, NEON on aarch64).
-// On targets without a vector unit (Cortex-M) it is the reference kernel.
+// Optimized float32 kernels on 8-wide vectors of the GCC/Clang vector
+// extension (AVX2 + FMA on x86-64-v3, NEON on aarch64). On targets without a
+// vector unit (Cortex-M) every kernel is the reference one.
+//
+// linear: Y = X W^T + b with W in the blob's own [out, in] layout (no repacking,
+// so nothing is added to the arena): 4 outputs x 2 rows per register tile, 8
+// accumulators along `in`, reduced together by one transpose-add (a lane per
+// output); the 4 weight rows of a tile stay in L1 while every row pair of X
+// passes them, so each weight is read from memory once per call. Bias and the
+// epilogue (GELU, tanh, residual add) are applied to the reduced vector before
+// it is stored. One row (decoding, causal mode): 8 outputs per tile.
 #include "kernels.h"
 
 // The 8-wide helpers are internal (anonymous namespace, inlined): the ABI note
@@ -15,36 +23,115 @@ void linear(const float* W, const float* b, const float* X, size_t ldx, float* Y
             uint32_t out, uint32_t in) {
   ref::linear(W, b, X, ldx, Y, ldy, rows, out, in);
 }
+void linear_ex(const float* W, size_t ldw, const float* b, const float* X, size_t ldx, float* Y, size_t ldy,
+               uint32_t rows, uint32_t out, uint32_t in, Epilogue epi) {
+  ref::linear_ex(W, ldw, b, X, ldx, Y, ldy, rows, out, in, epi);
+}
+void layernorm_rows(const float* X, size_t ldx, const float* g, const float* b, float* Y, size_t ldy,
+                    uint32_t rows, uint32_t n) {
+  ref::layernorm_rows(X, ldx, g, b, Y, ldy, rows, n);
+}
+void attention(const float* Q, size_t ldq, const float* K, const float* V, size_t ldk, uint32_t nq,
+               uint32_t nkeys, const uint8_t* mask, uint32_t n_heads, uint32_t hd, float scale, float* O,
+               size_t ldo, float* scratch) {
+  ref::attention(Q, ldq, K, V, ldk, nq, nkeys, mask, n_heads, hd, scale, O, ldo, scratch);
+}
+void gelu_inplace(float* v, uint32_t n) {
+  ref::gelu_inplace(v, n);
+}
+void tanh_inplace(float* v, uint32_t n) {
+  ref::tanh_inplace(v, n);
+}
 
 #else
 
 namespace {
 
 typedef float v8 __attribute__((vector_size(32)));
+typedef int32_t v8i __attribute__((vector_size(32)));
 
 inline v8 load(const float* p) {
   v8 v;
   __builtin_memcpy(&v, p, sizeof v);
   return v;
 }
+inline void store(float* p, v8 v) {
+  __builtin_memcpy(p, &v, sizeof v);
+}
+inline v8 splat(float s) {
+  return v8{} + s;
+}
+inline uint32_t min_u(uint32_t a, uint32_t b) {
+  return a < b ? a : b;
+}
+
+// exp_f of kernels.h, lane by lane (same constants, same operation order; floor
+// by truncation and a correction, exact for the clamped range).
+inline v8 exp_v(v8 x) {
+  x = x < 88.3f ? x : splat(88.3f);  // NaN fails the comparison: upper bound, like exp_f
+  x = x > -87.3f ? x : splat(-87.3f);
+  const v8 t = x * 1.44269504088896341f + 0.5f;
+  v8 n = __builtin_convertvector(__builtin_convertvector(t, v8i), v8);
+  n = n > t ? n - 1.0f : n;
+  v8 r = x - n * 0.693359375f;
+  r = r - n * -2.12194440e-4f;
+  v8 p = splat(1.9875691500e-4f);
+  p = p * r + 1.3981999507e-3f;
+  p = p * r + 8.3334519073e-3f;
+  p = p * r + 4.1665795894e-2f;
+  p = p * r + 1.6666665459e-1f;
+  p = p * r + 5.0000001201e-1f;
+  p = p * r * r + r + 1.0f;
+  const v8i bits = (__builtin_convertvector(n, v8i) + 127) << 23;
+  v8 scale;
+  __builtin_memcpy(&scale, &bits, sizeof scale);
+  return p * scale;
+}
+inline v8 gelu_v(v8 x) {
+  const v8 u = 0.7978845608028654f * (x + 0.044715f * x * x * x);
+  return x / (1.0f + exp_v(-2.0f * u));
+}
+inline v8 tanh_v(v8 x) {
+  return 2.0f / (1.0f + exp_v(-2.0f * x)) - 1.0f;
+}
 
 inline float hsum(v8 v) {
   return ((v[0] + v[4]) + (v[1] + v[5])) + ((v[2] + v[6]) + (v[3] + v[7]));
 }
 
-// O outputs x R rows of Y = X W^T + b, 8-wide accumulators, scalar tail.
+// [a0+a1, a2+a3, b0+b1, b2+b3, a4+a5, a6+a7, b4+b5, b6+b7] (vhaddps)
+inline v8 hadd(v8 a, v8 b) {
+  return __builtin_shufflevector(a, b, 0, 2, 8, 10, 4, 6, 12, 14) +
+         __builtin_shufflevector(a, b, 1, 3, 9, 11, 5, 7, 13, 15);
+}
+// Lane k = the sum of the lanes of v[k].
+inline v8 reduce8(const v8* v) {
+  const v8 g0 = hadd(hadd(v[0], v[1]), hadd(v[2], v[3]));
+  const v8 g1 = hadd(hadd(v[4], v[5]), hadd(v[6], v[7]));
+  return __builtin_shufflevector(g0, g1, 0, 1, 2, 3, 8, 9, 10, 11) +
+         __builtin_shufflevector(g0, g1, 4, 5, 6, 7, 12, 13, 14, 15);
+}
+
+// Geometry of the reduction dimension: full vectors [0, nfull), then (if
+// tail) one vector over [in - 8, in) whose lanes below nfull are masked off.
+struct Span {
+  uint32_t in, nfull;
+  bool tail;
+  v8i keep;
+  explicit Span(uint32_t n) : in(n), nfull(n & ~7u), tail((n & 7u) != 0u) {
+    const uint32_t skip = nfull + 8u - n;  // lanes of the tail vector already summed
+    for (uint32_t k = 0; k < 8; ++k) keep[k] = k >= skip ? -1 : 0;
+  }
+};
+
+// Dot products of O weight rows with R input rows; lane r*O + o of the result
+// is w[o] . x[r] (O*R <= 8, unused lanes 0).
 template <int O, int R>
-inline void tile(const float* W, const float* b, const float* X, size_t ldx, float* Y, size_t ldy,
-                 uint32_t o0, uint32_t r0, uint32_t in) {
-  const float* w[O];
-  const float* x[R];
-  for (int o = 0; o < O; ++o) w[o] = W + static_cast<size_t>(o0 + o) * in;
-  for (int r = 0; r < R; ++r) x[r] = X + (r0 + r) * ldx;
+inline v8 tile(const float* const* w, const float* const* x, const Span& s) {
   v8 acc[O][R];
   for (int o = 0; o < O; ++o)
-    for (int r = 0; r < R; ++r) acc[o][r] = v8{0, 0, 0, 0, 0, 0, 0, 0};
-  uint32_t i = 0;
-  for (; i + 8 <= in; i += 8) {
+    for (int r = 0; r < R; ++r) acc[o][r] = v8{};
+  for (uint32_t i = 0; i < s.nfull; i += 8) {
     v8 xv[R];
     for (int r = 0; r < R; ++r) xv[r] = load(x[r] + i);
     for (int o = 0; o < O; ++o) {
@@ -52,46 +139,225 @@ inline void tile(const float* W, const float* b, const float* X, size_t ldx, flo
       for (int r = 0; r < R; ++r) acc[o][r] += wv * xv[r];
     }
   }
-  // Tail: one overlapping vector over the last 8 elements, the lanes already
-  // summed masked to zero (no scalar loop unless in < 8).
-  uint32_t scalar_from = i;
-  if (i < in && in >= 8) {
-    const uint32_t t0 = in - 8, skip = i - t0;  // lanes [0, skip) were done
-    v8 mask;
-    for (uint32_t k = 0; k < 8; ++k) mask[k] = k >= skip ? 1.0f : 0.0f;
+  if (s.tail) {
+    const uint32_t t0 = s.in - 8u;
     v8 xv[R];
-    for (int r = 0; r < R; ++r) xv[r] = load(x[r] + t0);
+    for (int r = 0; r < R; ++r) xv[r] = s.keep != 0 ? load(x[r] + t0) : v8{};
     for (int o = 0; o < O; ++o) {
-      const v8 wv = load(w[o] + t0) * mask;
+      const v8 wv = load(w[o] + t0);
       for (int r = 0; r < R; ++r) acc[o][r] += wv * xv[r];
     }
-    scalar_from = in;
   }
-  for (int o = 0; o < O; ++o) {
-    for (int r = 0; r < R; ++r) {
-      float sum = hsum(acc[o][r]);
-      for (uint32_t k = scalar_from; k < in; ++k) sum += w[o][k] * x[r][k];
-      Y[(r0 + r) * ldy + o0 + o] = sum + (b != nullptr ? b[o0 + o] : 0.0f);
+  v8 v[8];
+  for (int k = 0; k < 8; ++k) v[k] = v8{};
+  for (int r = 0; r < R; ++r)
+    for (int o = 0; o < O; ++o) v[r * O + o] = acc[o][r];
+  return reduce8(v);
+}
+
+template <uint32_t E>
+inline v8 apply(v8 v, v8 old) {
+  if (E == kEpiGelu) return gelu_v(v);
+  if (E == kEpiTanh) return tanh_v(v);
+  if (E == kEpiAccum) return old + v;
+  return v;
+}
+
+// Result lanes [k*G, k*G + G) belong to row k (G outputs from o0, n of them valid).
+template <uint32_t E, int G>
+inline void finish(v8 acc, const float* b, uint32_t o0, uint32_t n, float* const* y) {
+  constexpr int R = 8 / G;
+  v8 bias{}, old{};
+  for (int r = 0; r < R; ++r) {
+    for (uint32_t k = 0; k < n; ++k) {
+      if (b != nullptr) bias[r * G + k] = b[o0 + k];
+      if (E == kEpiAccum) old[r * G + k] = y[r][o0 + k];
     }
+  }
+  const v8 v = apply<E>(acc + bias, old);
+  for (int r = 0; r < R; ++r)
+    for (uint32_t k = 0; k < n; ++k) y[r][o0 + k] = v[r * G + k];
+}
+// The same for full groups (n == G), with vector loads and stores.
+template <uint32_t E, int G>
+inline void finish_full(v8 acc, const float* b, uint32_t o0, float* const* y) {
+  if (G == 8) {
+    const v8 bias = b != nullptr ? load(b + o0) : v8{};
+    const v8 old = E == kEpiAccum ? load(y[0] + o0) : v8{};
+    store(y[0] + o0, apply<E>(acc + bias, old));
+  } else {
+    finish<E, G>(acc, b, o0, static_cast<uint32_t>(G), y);
   }
 }
 
-template <int R>
-inline void row_block(const float* W, const float* b, const float* X, size_t ldx, float* Y, size_t ldy,
-                      uint32_t r0, uint32_t out, uint32_t in) {
-  uint32_t o = 0;
-  for (; o + 2 <= out; o += 2) tile<2, R>(W, b, X, ldx, Y, ldy, o, r0, in);
-  for (; o < out; ++o) tile<1, R>(W, b, X, ldx, Y, ldy, o, r0, in);
+template <uint32_t E>
+void linear_t(const float* W, size_t ldw, const float* b, const float* X, size_t ldx, float* Y, size_t ldy,
+              uint32_t rows, uint32_t out, uint32_t in) {
+  const Span s(in);
+  uint32_t r = 0;
+  if (rows >= 2) {
+    for (uint32_t o = 0; o < out; o += 4) {
+      const float* w[4];
+      for (uint32_t k = 0; k < 4; ++k) w[k] = W + static_cast<size_t>(min_u(o + k, out - 1u)) * ldw;
+      const uint32_t n = min_u(4u, out - o);
+      for (r = 0; r + 2 <= rows; r += 2) {
+        const float* x[2] = {X + r * ldx, X + (r + 1) * ldx};
+        float* y[2] = {Y + r * ldy, Y + (r + 1) * ldy};
+        const v8 acc = tile<4, 2>(w, x, s);
+        if (n == 4)
+          finish_full<E, 4>(acc, b, o, y);
+        else
+          finish<E, 4>(acc, b, o, n, y);
+      }
+    }
+    r = rows & ~1u;
+  }
+  if (r < rows) {
+    const float* x[1] = {X + r * ldx};
+    float* y[1] = {Y + r * ldy};
+    for (uint32_t o = 0; o < out; o += 8) {
+      const float* w[8];
+      for (uint32_t k = 0; k < 8; ++k) w[k] = W + static_cast<size_t>(min_u(o + k, out - 1u)) * ldw;
+      const v8 acc = tile<8, 1>(w, x, s);
+      const uint32_t n = min_u(8u, out - o);
+      if (n == 8)
+        finish_full<E, 8>(acc, b, o, y);
+      else
+        finish<E, 8>(acc, b, o, n, y);
+    }
+  }
 }
 
 }  // namespace
 
+void linear_ex(const float* W, size_t ldw, const float* b, const float* X, size_t ldx, float* Y, size_t ldy,
+               uint32_t rows, uint32_t out, uint32_t in, Epilogue epi) {
+  if (in < 8u || rows == 0u || out == 0u) {
+    ref::linear_ex(W, ldw, b, X, ldx, Y, ldy, rows, out, in, epi);
+    return;
+  }
+  switch (epi) {
+    case kEpiGelu: linear_t<kEpiGelu>(W, ldw, b, X, ldx, Y, ldy, rows, out, in); break;
+    case kEpiTanh: linear_t<kEpiTanh>(W, ldw, b, X, ldx, Y, ldy, rows, out, in); break;
+    case kEpiAccum: linear_t<kEpiAccum>(W, ldw, b, X, ldx, Y, ldy, rows, out, in); break;
+    default: linear_t<kEpiNone>(W, ldw, b, X, ldx, Y, ldy, rows, out, in); break;
+  }
+}
+
 void linear(const float* W, const float* b, const float* X, size_t ldx, float* Y, size_t ldy, uint32_t rows,
             uint32_t out, uint32_t in) {
-  uint32_t r = 0;
-  for (; r + 4 <= rows; r += 4) row_block<4>(W, b, X, ldx, Y, ldy, r, out, in);
-  for (; r + 2 <= rows; r += 2) row_block<2>(W, b, X, ldx, Y, ldy, r, out, in);
-  for (; r < rows; ++r) row_block<1>(W, b, X, ldx, Y, ldy, r, out, in);
+  linear_ex(W, in, b, X, ldx, Y, ldy, rows, out, in, kEpiNone);
+}
+
+void layernorm_rows(const float* X, size_t ldx, const float* g, const float* b, float* Y, size_t ldy,
+                    uint32_t rows, uint32_t n) {
+  if (n < 16u) {
+    ref::layernorm_rows(X, ldx, g, b, Y, ldy, rows, n);
+    return;
+  }
+  const float inv_n = 1.0f / static_cast<float>(n);
+  for (uint32_t r = 0; r < rows; ++r) {
+    const float* x = X + r * ldx;
+    float* y = Y + r * ldy;
+    v8 s0{}, s1{};
+    uint32_t i = 0;
+    for (; i + 16 <= n; i += 16) {
+      s0 += load(x + i);
+      s1 += load(x + i + 8);
+    }
+    for (; i + 8 <= n; i += 8) s0 += load(x + i);
+    float sum = hsum(s0 + s1);
+    for (; i < n; ++i) sum += x[i];
+    const float mean = sum * inv_n;
+    v8 q0{}, q1{};
+    for (i = 0; i + 16 <= n; i += 16) {
+      const v8 d0 = load(x + i) - mean, d1 = load(x + i + 8) - mean;
+      q0 += d0 * d0;
+      q1 += d1 * d1;
+    }
+    for (; i + 8 <= n; i += 8) {
+      const v8 d = load(x + i) - mean;
+      q0 += d * d;
+    }
+    float var = hsum(q0 + q1);
+    for (; i < n; ++i) var += (x[i] - mean) * (x[i] - mean);
+    const float inv = 1.0f / __builtin_sqrtf(var * inv_n + 1e-5f);
+    for (i = 0; i + 8 <= n; i += 8) store(y + i, load(g + i) * ((load(x + i) - mean) * inv) + load(b + i));
+    for (; i < n; ++i) y[i] = g[i] * ((x[i] - mean) * inv) + b[i];
+  }
+}
+
+void attention(const float* Q, size_t ldq, const float* K, const float* V, size_t ldk, uint32_t nq,
+               uint32_t nkeys, const uint8_t* mask, uint32_t n_heads, uint32_t hd, float scale, float* O,
+               size_t ldo, float* scratch) {
+  if (hd < 8u || nkeys == 0u) {
+    ref::attention(Q, ldq, K, V, ldk, nq, nkeys, mask, n_heads, hd, scale, O, ldo, scratch);
+    return;
+  }
+  const uint32_t np = (nkeys + 7u) & ~7u;
+  float* keep = scratch;    // [np] 1 for keys that may be attended, else 0
+  float* S = scratch + np;  // [nq][np] scores, then probabilities
+  for (uint32_t j = 0; j < np; ++j) keep[j] = j < nkeys && (mask == nullptr || mask[j] != 0) ? 1.0f : 0.0f;
+  // value columns of a head: 8-wide chunks, the last one overlapping (it
+  // recomputes the same sums for its first lanes, so the stores agree)
+  const uint32_t nchunks = (hd + 7u) / 8u;
+  auto off = [hd](uint32_t c) { return 8u * c + 8u <= hd ? 8u * c : hd - 8u; };
+  for (uint32_t h = 0; h < n_heads; ++h) {
+    const uint32_t c0 = h * hd;
+    linear_t<kEpiNone>(K + c0, ldk, nullptr, Q + c0, ldq, S, np, nq, nkeys, hd);
+    for (uint32_t q = 0; q < nq; ++q) {
+      float* p = S + q * np;
+      for (uint32_t j = nkeys; j < np; ++j) p[j] = 0.0f;
+      float mx = -3.402823466e38f;
+      for (uint32_t j = 0; j < nkeys; ++j) {
+        const float sj = p[j] * scale;
+        p[j] = sj;
+        if (keep[j] != 0.0f && sj > mx) mx = sj;
+      }
+      v8 sum{};
+      for (uint32_t j = 0; j < np; j += 8) {
+        const v8 e = exp_v(load(p + j) - mx) * load(keep + j);
+        store(p + j, e);
+        sum += e;
+      }
+      const float inv = 1.0f / hsum(sum);
+      for (uint32_t j = 0; j < np; j += 8) store(p + j, load(p + j) * inv);
+      float* o = O + q * ldo + c0;
+      for (uint32_t c = 0; c < nchunks; c += 4) {
+        const uint32_t nc = min_u(4u, nchunks - c);
+        v8 acc[4] = {v8{}, v8{}, v8{}, v8{}};
+        for (uint32_t j = 0; j < nkeys; ++j) {
+          if (p[j] == 0.0f) continue;
+          const v8 pj = splat(p[j]);
+          const float* vj = V + j * ldk + c0;
+          for (uint32_t k = 0; k < nc; ++k) acc[k] += pj * load(vj + off(c + k));
+        }
+        for (uint32_t k = 0; k < nc; ++k) store(o + off(c + k), acc[k]);
+      }
+    }
+  }
+}
+
+void gelu_inplace(float* v, uint32_t n) {
+  uint32_t i = 0;
+  for (; i + 8 <= n; i += 8) store(v + i, gelu_v(load(v + i)));
+  if (i < n) {
+    v8 t{};
+    for (uint32_t k = 0; i + k < n; ++k) t[k] = v[i + k];
+    t = gelu_v(t);
+    for (uint32_t k = 0; i + k < n; ++k) v[i + k] = t[k];
+  }
+}
+
+void tanh_inplace(float* v, uint32_t n) {
+  uint32_t i = 0;
+  for (; i + 8 <= n; i += 8) store(v + i, tanh_v(load(v + i)));
+  if (i < n) {
+    v8 t{};
+    for (uint32_t k = 0; i + k < n; ++k) t[k] = v[i + k];
+    t = tanh_v(t);
+    for (uint32_t k = 0; i + k < n; ++k) v[i + k] = t[k];
+  }
 }
 
 #endif

@@ -44,6 +44,141 @@ TEST(Kernels, OptimizedLinearEqualsReference) {
   }
 }
 
+// linear_ex: strided weight rows and every fused epilogue; one row (the
+// decoding tile), odd rows, outputs not a multiple of the tile.
+TEST(Kernels, OptimizedLinearExEqualsReference) {
+  std::mt19937 rng(2);
+  std::uniform_real_distribution<float> u(-1, 1);
+  const std::uint32_t shapes[][3] = {{1, 149, 149}, {1, 20, 25}, {16, 16, 25}, {20, 596, 149}, {5, 32, 97},
+                                     {3, 9, 8},     {2, 5, 33},  {1, 3, 7},    {7, 64, 32},    {20, 20, 16}};
+  for (const auto& s : shapes) {
+    const std::uint32_t rows = s[0], out = s[1], in = s[2];
+    const std::size_t ldw = in + 2, ldx = in + 3, ldy = out + 5;
+    std::vector<float> W(static_cast<std::size_t>(out) * ldw), b(out), X(rows * ldx), Y0(rows * ldy);
+    for (auto& v : W) v = u(rng);
+    for (auto& v : b) v = u(rng);
+    for (auto& v : X) v = 2 * u(rng);
+    for (auto& v : Y0) v = u(rng);
+    for (Epilogue e : {kEpiNone, kEpiGelu, kEpiTanh, kEpiAccum}) {
+      for (const float* bias : {static_cast<const float*>(b.data()), static_cast<const float*>(nullptr)}) {
+        std::vector<float> Y1 = Y0, Y2 = Y0;
+        ref::linear_ex(W.data(), ldw, bias, X.data(), ldx, Y1.data(), ldy, rows, out, in, e);
+        opt::linear_ex(W.data(), ldw, bias, X.data(), ldx, Y2.data(), ldy, rows, out, in, e);
+        for (std::uint32_t r = 0; r < rows; ++r) {
+          for (std::uint32_t o = 0; o < ldy; ++o) {
+            if (o >= out) {
+              EXPECT_EQ(Y2[r * ldy + o], Y0[r * ldy + o]) << "wrote past out";
+              continue;
+            }
+            double mag = 0;
+            for (std::uint32_t i = 0; i < in; ++i) mag += std::fabs(W[o * ldw + i] * X[r * ldx + i]);
+            EXPECT_NEAR(Y1[r * ldy + o], Y2[r * ldy + o], 1e-6 * (1 + mag))
+                << rows << "x" << out << "x" << in << " epilogue " << e;
+          }
+        }
+      }
+    }
+  }
+}
+
+TEST(Kernels, OptimizedLayerNormRowsEqualsReference) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> u(-3, 3);
+  for (std::uint32_t n : {5u, 16u, 17u, 32u, 64u, 149u, 150u}) {
+    const std::uint32_t rows = 7;
+    const std::size_t ld = n + 4;
+    std::vector<float> X(rows * ld), g(n), b(n), Y1(rows * ld, 7), Y2(rows * ld, 7);
+    for (auto& v : X) v = u(rng) + 5;  // a large mean
+    for (auto& v : g) v = u(rng);
+    for (auto& v : b) v = u(rng);
+    ref::layernorm_rows(X.data(), ld, g.data(), b.data(), Y1.data(), ld, rows, n);
+    opt::layernorm_rows(X.data(), ld, g.data(), b.data(), Y2.data(), ld, rows, n);
+    // both against the double formula (the two sum in different orders; with a
+    // mean of 5 over 149 values each is a few 1e-6 off)
+    for (std::uint32_t r = 0; r < rows; ++r) {
+      double mean = 0, var = 0;
+      for (std::uint32_t i = 0; i < n; ++i) mean += X[r * ld + i];
+      mean /= n;
+      for (std::uint32_t i = 0; i < n; ++i) var += (X[r * ld + i] - mean) * (X[r * ld + i] - mean);
+      const double inv = 1 / std::sqrt(var / n + 1e-5);
+      for (std::uint32_t i = 0; i < ld; ++i) {
+        if (i >= n) {
+          EXPECT_EQ(Y2[r * ld + i], 7.0f) << "wrote past n";
+          continue;
+        }
+        const double y = g[i] * (X[r * ld + i] - mean) * inv + b[i];
+        EXPECT_NEAR(Y1[r * ld + i], y, 1e-5 * (1 + std::fabs(y))) << n;
+        EXPECT_NEAR(Y2[r * ld + i], y, 1e-5 * (1 + std::fabs(y))) << n;
+      }
+    }
+  }
+}
+
+// Attention: head widths with and without an 8-wide tail and below 8 (the
+// reference path), key masks, one query (decoding) and many.
+TEST(Kernels, OptimizedAttentionEqualsReference) {
+  std::mt19937 rng(4);
+  std::uniform_real_distribution<float> u(-2, 2);
+  const std::uint32_t cases[][4] = {// heads, head_dim, queries, keys
+                                    {6, 25, 16, 16}, {6, 25, 1, 20}, {2, 16, 20, 20}, {2, 16, 1, 7},
+                                    {3, 8, 5, 9},    {1, 4, 3, 5},   {4, 33, 2, 17},  {1, 64, 1, 1}};
+  for (const auto& cs : cases) {
+    const std::uint32_t H = cs[0], hd = cs[1], nq = cs[2], nk = cs[3], inner = H * hd;
+    const std::size_t ldq = inner + 1, ldk = inner + 3, ldo = inner + 2;
+    std::vector<float> Q(nq * ldq), K(nk * ldk), V(nk * ldk), O1(nq * ldo, 5), O2(nq * ldo, 5);
+    for (auto& v : Q) v = u(rng);
+    for (auto& v : K) v = u(rng);
+    for (auto& v : V) v = u(rng);
+    std::vector<std::uint8_t> mask(nk);
+    for (std::uint32_t j = 0; j < nk; ++j) mask[j] = j == 0 || (j % 3) != 1 ? 1 : 0;
+    std::vector<float> s1(attention_scratch(nq, nk)), s2(attention_scratch(nq, nk));
+    for (const std::uint8_t* m :
+         {static_cast<const std::uint8_t*>(nullptr), static_cast<const std::uint8_t*>(mask.data())}) {
+      const float scale = 1.0f / std::sqrt(static_cast<float>(hd));
+      ref::attention(Q.data(), ldq, K.data(), V.data(), ldk, nq, nk, m, H, hd, scale, O1.data(), ldo,
+                     s1.data());
+      opt::attention(Q.data(), ldq, K.data(), V.data(), ldk, nq, nk, m, H, hd, scale, O2.data(), ldo,
+                     s2.data());
+      for (std::uint32_t q = 0; q < nq; ++q) {
+        for (std::uint32_t i = 0; i < ldo; ++i) {
+          if (i >= inner) {
+            EXPECT_EQ(O2[q * ldo + i], 5.0f) << "wrote past the heads";
+            continue;
+          }
+          EXPECT_NEAR(O1[q * ldo + i], O2[q * ldo + i], 2e-6) << H << "x" << hd << " q" << nq << " k" << nk;
+        }
+      }
+      if (m != nullptr) {  // a masked key's value does not matter
+        std::vector<float> V2 = V, O3(nq * ldo, 5);
+        if (nk > 1) {
+          for (std::uint32_t i = 0; i < inner; ++i) V2[1 * ldk + i] = 1e6f;
+          opt::attention(Q.data(), ldq, K.data(), V2.data(), ldk, nq, nk, m, H, hd, scale, O3.data(), ldo,
+                         s2.data());
+          for (std::uint32_t q = 0; q < nq; ++q)
+            for (std::uint32_t i = 0; i < inner; ++i) EXPECT_EQ(O3[q * ldo + i], O2[q * ldo + i]);
+        }
+      }
+    }
+  }
+}
+
+TEST(Kernels, VectorActivationsEqualScalar) {
+  std::vector<float> v, g, t;
+  for (float x = -95; x <= 95; x += 0.0731f) v.push_back(x);
+  v.push_back(__builtin_nanf(""));
+  g = v;
+  t = v;
+  opt::gelu_inplace(g.data(), static_cast<std::uint32_t>(g.size()));
+  opt::tanh_inplace(t.data(), static_cast<std::uint32_t>(t.size()));
+  for (std::size_t i = 0; i + 1 < v.size(); ++i) {
+    EXPECT_NEAR(g[i], gelu(v[i]), 1e-6 * (1 + std::fabs(v[i]))) << v[i];
+    EXPECT_NEAR(t[i], tanh_f(v[i]), 2e-7) << v[i];
+  }
+  // NaN maps like the scalar functions (exp_f clamps NaN to its upper bound)
+  EXPECT_EQ(std::isnan(g.back()), std::isnan(gelu(v.back())));
+  EXPECT_EQ(std::isnan(t.back()), std::isnan(tanh_f(v.back())));
+}
+
 TEST(Kernels, GoldenScalarFunctions) {
   for (double x = -12; x <= 12; x += 0.173) {
     const double expect = 0.5 * x * (1 + std::tanh(std::sqrt(2 / M_PI) * (x + 0.044715 * x * x * x)));
