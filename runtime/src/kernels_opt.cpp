@@ -49,6 +49,7 @@ namespace {
 
 typedef float v8 __attribute__((vector_size(32)));
 typedef int32_t v8i __attribute__((vector_size(32)));
+typedef float v4 __attribute__((vector_size(16)));
 
 inline v8 load(const float* p) {
   v8 v;
@@ -56,6 +57,14 @@ inline v8 load(const float* p) {
   return v;
 }
 inline void store(float* p, v8 v) {
+  __builtin_memcpy(p, &v, sizeof v);
+}
+inline v4 load4(const float* p) {
+  v4 v;
+  __builtin_memcpy(&v, p, sizeof v);
+  return v;
+}
+inline void store4(float* p, v4 v) {
   __builtin_memcpy(p, &v, sizeof v);
 }
 inline v8 splat(float s) {
@@ -185,8 +194,17 @@ inline void finish_full(v8 acc, const float* b, uint32_t o0, float* const* y) {
     const v8 bias = b != nullptr ? load(b + o0) : v8{};
     const v8 old = E == kEpiAccum ? load(y[0] + o0) : v8{};
     store(y[0] + o0, apply<E>(acc + bias, old));
-  } else {
-    finish<E, G>(acc, b, o0, static_cast<uint32_t>(G), y);
+  } else {  // G == 4: two rows
+    v8 bias{}, old{};
+    if (b != nullptr) {
+      const v4 b4 = load4(b + o0);
+      bias = __builtin_shufflevector(b4, b4, 0, 1, 2, 3, 0, 1, 2, 3);
+    }
+    if (E == kEpiAccum)
+      old = __builtin_shufflevector(load4(y[0] + o0), load4(y[1] + o0), 0, 1, 2, 3, 4, 5, 6, 7);
+    const v8 v = apply<E>(acc + bias, old);
+    store4(y[0] + o0, __builtin_shufflevector(v, v, 0, 1, 2, 3));
+    store4(y[1] + o0, __builtin_shufflevector(v, v, 4, 5, 6, 7));
   }
 }
 
