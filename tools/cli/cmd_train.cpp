@@ -31,7 +31,7 @@ struct TrainOptions {
 const char* kCsvHeader =
     "update,env_steps,episodes,mean_reward,success_rate,r_trans,abs_r_col,r_free,actor_loss,critic_loss,"
     "pred_loss,entropy,approx_kl,clip_fraction,grad_norm,explained_variance,lr,seconds,seconds_sim,"
-    "seconds_policy,seconds_forward,seconds_backward,seconds_optim";
+    "seconds_policy,seconds_forward,seconds_backward,seconds_optim,rollout_mu_gap";
 
 std::string csv_row(const ppo::UpdateStats& s) {
   std::ostringstream o;
@@ -40,7 +40,7 @@ std::string csv_row(const ppo::UpdateStats& s) {
     << s.actor_loss << ',' << s.critic_loss << ',' << s.pred_loss << ',' << s.entropy << ',' << s.approx_kl
     << ',' << s.clip_fraction << ',' << s.grad_norm << ',' << s.explained_variance << ',' << s.lr << ','
     << s.seconds_total << ',' << s.seconds_sim << ',' << s.seconds_policy << ',' << s.seconds_forward << ','
-    << s.seconds_backward << ',' << s.seconds_optim;
+    << s.seconds_backward << ',' << s.seconds_optim << ',' << s.rollout_mu_gap;
   return o.str();
 }
 
@@ -62,6 +62,7 @@ std::string json_row(const ppo::UpdateStats& s) {
                       {"grad_norm", s.grad_norm},
                       {"explained_variance", s.explained_variance},
                       {"lr", s.lr},
+                      {"rollout_mu_gap", s.rollout_mu_gap},
                       {"seconds", s.seconds_total}};
   return j.dump();
 }

@@ -171,6 +171,7 @@ UpdateStats PpoTrainer::run_update() {
   for (int e = 0; e < E; ++e) pol.reset(e);
 
   std::vector<float> mu(static_cast<std::size_t>(E) * 4);
+  std::vector<float> mu_rollout(static_cast<std::size_t>(T) * E * 4);  // what the runtime chose from
   std::vector<double> act(static_cast<std::size_t>(E) * 4);
   std::vector<int> env_of(static_cast<std::size_t>(E));
   for (int b = 0; b < env.num_envs(); ++b)
@@ -209,6 +210,7 @@ UpdateStats PpoTrainer::run_update() {
         const double a = mu[static_cast<std::size_t>(4 * e + j)] +
                          std::exp(static_cast<double>(log_std[j])) * next_normal(rng_state_);
         S.actions[S.at(t, e) * 4 + static_cast<std::size_t>(j)] = static_cast<float>(a);
+        mu_rollout[S.at(t, e) * 4 + static_cast<std::size_t>(j)] = mu[static_cast<std::size_t>(4 * e + j)];
         act[static_cast<std::size_t>(4 * e + j)] = std::clamp(a, -1.0, 1.0);
       }
     t0 = Clock::now();
@@ -302,6 +304,11 @@ UpdateStats PpoTrainer::run_update() {
     for (std::size_t i = 0; i < idx.size(); ++i) {
       S.values[idx[i]] = I.out.value[i];
       S.logp[idx[i]] = lp[i];
+      for (int j = 0; j < A; ++j)
+        st.rollout_mu_gap = std::max(
+            st.rollout_mu_gap, static_cast<double>(std::fabs(
+                                   I.out.mu[i * static_cast<std::size_t>(A) + static_cast<std::size_t>(j)] -
+                                   mu_rollout[idx[i] * 4 + static_cast<std::size_t>(j)])));
     }
   }
   // Bootstrap values.

@@ -37,6 +37,9 @@ struct UpdateStats {
   double mean_reward = 0, success_rate = 0, r_trans = 0, abs_r_col = 0, r_free = 0;  // per drone, averaged
   double actor_loss = 0, critic_loss = 0, pred_loss = 0, entropy = 0, approx_kl = 0, clip_fraction = 0;
   double grad_norm = 0, lr = 0, explained_variance = 0;
+  // max |mu| difference between the runtime that chose the rollout's actions and the learner's forward
+  // over the same histories: ~1e-6 (float rounding); anything larger means the two disagree.
+  double rollout_mu_gap = 0;
   double seconds_sim = 0, seconds_policy = 0, seconds_forward = 0, seconds_backward = 0, seconds_optim = 0;
   double seconds_total = 0;
 };
