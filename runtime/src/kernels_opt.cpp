@@ -3,12 +3,13 @@
 // vector unit (Cortex-M) every kernel is the reference one.
 //
 // linear: Y = X W^T + b with W in the blob's own [out, in] layout (no repacking,
-// so nothing is added to the arena): 4 outputs x 2 rows per register tile, 8
-// accumulators along `in`, reduced together by one transpose-add (a lane per
-// output); the 4 weight rows of a tile stay in L1 while every row pair of X
-// passes them, so each weight is read from memory once per call. Bias and the
-// epilogue (GELU, tanh, residual add) are applied to the reduced vector before
-// it is stored. One row (decoding, causal mode): 8 outputs per tile.
+// so nothing is added to the arena): 4 outputs x 3 rows per register tile (12
+// accumulators along `in`, 7 loads per 12 FMAs), reduced by transpose-adds (a
+// lane per output); the 4 weight rows of a tile stay in L1 while every row
+// triple of X passes them, so each weight is read from memory once per call.
+// Bias and the residual add are applied to the reduced vector before it is
+// stored; GELU and tanh are a vector pass over the stored rows. One row
+// (decoding, causal mode): 8 outputs per tile.
 #include "kernels.h"
 
 // The 8-wide helpers are internal (anonymous namespace, inlined): the ABI note
@@ -133,11 +134,9 @@ struct Span {
   }
 };
 
-// Dot products of O weight rows with R input rows; lane r*O + o of the result
-// is w[o] . x[r] (O*R <= 8, unused lanes 0).
+// Dot products of O weight rows with R input rows, 8-wide partial sums.
 template <int O, int R>
-inline v8 tile(const float* const* w, const float* const* x, const Span& s) {
-  v8 acc[O][R];
+inline void tile(const float* const* w, const float* const* x, const Span& s, v8 (&acc)[O][R]) {
   for (int o = 0; o < O; ++o)
     for (int r = 0; r < R; ++r) acc[o][r] = v8{};
   for (uint32_t i = 0; i < s.nfull; i += 8) {
@@ -157,92 +156,85 @@ inline v8 tile(const float* const* w, const float* const* x, const Span& s) {
       for (int r = 0; r < R; ++r) acc[o][r] += wv * xv[r];
     }
   }
-  v8 v[8];
-  for (int k = 0; k < 8; ++k) v[k] = v8{};
-  for (int r = 0; r < R; ++r)
-    for (int o = 0; o < O; ++o) v[r * O + o] = acc[o][r];
-  return reduce8(v);
 }
 
+// Lane o = the sum of the lanes of v[o], o < 4.
+inline v4 reduce4(v8 a, v8 b, v8 c, v8 d) {
+  const v8 g = hadd(hadd(a, b), hadd(c, d));
+  return __builtin_shufflevector(g, g, 0, 1, 2, 3) + __builtin_shufflevector(g, g, 4, 5, 6, 7);
+}
+
+// Stores 4 results of one row (n of them valid) after bias and epilogue
+// (kEpiNone or kEpiAccum; the activations are a separate pass).
 template <uint32_t E>
-inline v8 apply(v8 v, v8 old) {
-  if (E == kEpiGelu) return gelu_v(v);
-  if (E == kEpiTanh) return tanh_v(v);
-  if (E == kEpiAccum) return old + v;
-  return v;
+inline void finish4(v4 v, const float* b, uint32_t o0, uint32_t n, float* y) {
+  if (n == 4u) {
+    if (b != nullptr) v += load4(b + o0);
+    if (E == kEpiAccum) v += load4(y + o0);
+    store4(y + o0, v);
+    return;
+  }
+  for (uint32_t k = 0; k < n; ++k) {
+    float t = v[k] + (b != nullptr ? b[o0 + k] : 0.0f);
+    if (E == kEpiAccum) t += y[o0 + k];
+    y[o0 + k] = t;
+  }
+}
+template <uint32_t E>
+inline void finish8(v8 v, const float* b, uint32_t o0, uint32_t n, float* y) {
+  if (n == 8u) {
+    if (b != nullptr) v += load(b + o0);
+    if (E == kEpiAccum) v += load(y + o0);
+    store(y + o0, v);
+    return;
+  }
+  for (uint32_t k = 0; k < n; ++k) {
+    float t = v[k] + (b != nullptr ? b[o0 + k] : 0.0f);
+    if (E == kEpiAccum) t += y[o0 + k];
+    y[o0 + k] = t;
+  }
 }
 
-// Result lanes [k*G, k*G + G) belong to row k (G outputs from o0, n of them valid).
-template <uint32_t E, int G>
-inline void finish(v8 acc, const float* b, uint32_t o0, uint32_t n, float* const* y) {
-  constexpr int R = 8 / G;
-  v8 bias{}, old{};
-  for (int r = 0; r < R; ++r) {
-    for (uint32_t k = 0; k < n; ++k) {
-      if (b != nullptr) bias[r * G + k] = b[o0 + k];
-      if (E == kEpiAccum) old[r * G + k] = y[r][o0 + k];
-    }
-  }
-  const v8 v = apply<E>(acc + bias, old);
+// 4 outputs x R rows from row r0 (R = 1, 2, 3).
+template <uint32_t E, int R>
+inline void rows_tile(const float* const* w, const float* X, size_t ldx, float* Y, size_t ldy, uint32_t r0,
+                      const Span& s, const float* b, uint32_t o0, uint32_t n) {
+  const float* x[R];
+  for (int r = 0; r < R; ++r) x[r] = X + (r0 + r) * ldx;
+  v8 acc[4][R];
+  tile<4, R>(w, x, s, acc);
   for (int r = 0; r < R; ++r)
-    for (uint32_t k = 0; k < n; ++k) y[r][o0 + k] = v[r * G + k];
-}
-// The same for full groups (n == G), with vector loads and stores.
-template <uint32_t E, int G>
-inline void finish_full(v8 acc, const float* b, uint32_t o0, float* const* y) {
-  if (G == 8) {
-    const v8 bias = b != nullptr ? load(b + o0) : v8{};
-    const v8 old = E == kEpiAccum ? load(y[0] + o0) : v8{};
-    store(y[0] + o0, apply<E>(acc + bias, old));
-  } else {  // G == 4: two rows
-    v8 bias{}, old{};
-    if (b != nullptr) {
-      const v4 b4 = load4(b + o0);
-      bias = __builtin_shufflevector(b4, b4, 0, 1, 2, 3, 0, 1, 2, 3);
-    }
-    if (E == kEpiAccum)
-      old = __builtin_shufflevector(load4(y[0] + o0), load4(y[1] + o0), 0, 1, 2, 3, 4, 5, 6, 7);
-    const v8 v = apply<E>(acc + bias, old);
-    store4(y[0] + o0, __builtin_shufflevector(v, v, 0, 1, 2, 3));
-    store4(y[1] + o0, __builtin_shufflevector(v, v, 4, 5, 6, 7));
-  }
+    finish4<E>(reduce4(acc[0][r], acc[1][r], acc[2][r], acc[3][r]), b, o0, n, Y + (r0 + r) * ldy);
 }
 
+// Y = X W^T + b (E: none or accumulate). Several rows: 4 weight rows at a
+// time against 3 input rows (12 accumulators: 7 loads for 12 FMAs, enough
+// independent chains to hide the FMA latency), leftovers by 2 or 1; one row: 8
+// weight rows at a time.
 template <uint32_t E>
 void linear_t(const float* W, size_t ldw, const float* b, const float* X, size_t ldx, float* Y, size_t ldy,
               uint32_t rows, uint32_t out, uint32_t in) {
   const Span s(in);
-  uint32_t r = 0;
   if (rows >= 2) {
     for (uint32_t o = 0; o < out; o += 4) {
       const float* w[4];
       for (uint32_t k = 0; k < 4; ++k) w[k] = W + static_cast<size_t>(min_u(o + k, out - 1u)) * ldw;
       const uint32_t n = min_u(4u, out - o);
-      for (r = 0; r + 2 <= rows; r += 2) {
-        const float* x[2] = {X + r * ldx, X + (r + 1) * ldx};
-        float* y[2] = {Y + r * ldy, Y + (r + 1) * ldy};
-        const v8 acc = tile<4, 2>(w, x, s);
-        if (n == 4)
-          finish_full<E, 4>(acc, b, o, y);
-        else
-          finish<E, 4>(acc, b, o, n, y);
-      }
+      uint32_t r = 0;
+      for (; r + 3 <= rows; r += 3) rows_tile<E, 3>(w, X, ldx, Y, ldy, r, s, b, o, n);
+      if (rows - r == 2u) rows_tile<E, 2>(w, X, ldx, Y, ldy, r, s, b, o, n);
+      if (rows - r == 1u) rows_tile<E, 1>(w, X, ldx, Y, ldy, r, s, b, o, n);
     }
-    r = rows & ~1u;
+    return;
   }
-  if (r < rows) {
-    const float* x[1] = {X + r * ldx};
-    float* y[1] = {Y + r * ldy};
-    for (uint32_t o = 0; o < out; o += 8) {
-      const float* w[8];
-      for (uint32_t k = 0; k < 8; ++k) w[k] = W + static_cast<size_t>(min_u(o + k, out - 1u)) * ldw;
-      const v8 acc = tile<8, 1>(w, x, s);
-      const uint32_t n = min_u(8u, out - o);
-      if (n == 8)
-        finish_full<E, 8>(acc, b, o, y);
-      else
-        finish<E, 8>(acc, b, o, n, y);
-    }
+  const float* x[1] = {X};
+  for (uint32_t o = 0; o < out; o += 8) {
+    const float* w[8];
+    for (uint32_t k = 0; k < 8; ++k) w[k] = W + static_cast<size_t>(min_u(o + k, out - 1u)) * ldw;
+    v8 acc[8][1];
+    tile<8, 1>(w, x, s, acc);
+    const v8 v[8] = {acc[0][0], acc[1][0], acc[2][0], acc[3][0], acc[4][0], acc[5][0], acc[6][0], acc[7][0]};
+    finish8<E>(reduce8(v), b, o, min_u(8u, out - o), Y);
   }
 }
 
@@ -254,12 +246,17 @@ void linear_ex(const float* W, size_t ldw, const float* b, const float* X, size_
     ref::linear_ex(W, ldw, b, X, ldx, Y, ldy, rows, out, in, epi);
     return;
   }
-  switch (epi) {
-    case kEpiGelu: linear_t<kEpiGelu>(W, ldw, b, X, ldx, Y, ldy, rows, out, in); break;
-    case kEpiTanh: linear_t<kEpiTanh>(W, ldw, b, X, ldx, Y, ldy, rows, out, in); break;
-    case kEpiAccum: linear_t<kEpiAccum>(W, ldw, b, X, ldx, Y, ldy, rows, out, in); break;
-    default: linear_t<kEpiNone>(W, ldw, b, X, ldx, Y, ldy, rows, out, in); break;
+  if (epi == kEpiAccum) {
+    linear_t<kEpiAccum>(W, ldw, b, X, ldx, Y, ldy, rows, out, in);
+    return;
   }
+  linear_t<kEpiNone>(W, ldw, b, X, ldx, Y, ldy, rows, out, in);
+  // GELU and tanh as a pass over the stored rows: applied to each reduced tile
+  // they would put a long dependent chain (exp, divide) behind every tile.
+  if (epi == kEpiGelu)
+    for (uint32_t r = 0; r < rows; ++r) gelu_inplace(Y + r * ldy, out);
+  else if (epi == kEpiTanh)
+    for (uint32_t r = 0; r < rows; ++r) tanh_inplace(Y + r * ldy, out);
 }
 
 void linear(const float* W, const float* b, const float* X, size_t ldx, float* Y, size_t ldy, uint32_t rows,
