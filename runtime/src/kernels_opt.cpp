@@ -302,6 +302,54 @@ void layernorm_rows(const float* X, size_t ldx, const float* g, const float* b, 
   }
 }
 
+namespace {
+
+// Softmax of one score row p[0, np) in place: scaled, keys with keep 0 (and the
+// padding) get probability 0.
+inline void softmax_row(float* p, const float* keep, uint32_t np, float scale) {
+  v8 mx = splat(-3.402823466e38f);
+  for (uint32_t j = 0; j < np; j += 8) {
+    const v8 sj = load(p + j) * scale;
+    store(p + j, sj);
+    const v8 cand = load(keep + j) != 0.0f ? sj : mx;
+    mx = cand > mx ? cand : mx;
+  }
+  float m = mx[0];
+  for (int k = 1; k < 8; ++k) m = mx[k] > m ? mx[k] : m;
+  v8 sum{};
+  for (uint32_t j = 0; j < np; j += 8) {
+    const v8 e = exp_v(load(p + j) - m) * load(keep + j);
+    store(p + j, e);
+    sum += e;
+  }
+  const float inv = 1.0f / hsum(sum);
+  for (uint32_t j = 0; j < np; j += 8) store(p + j, load(p + j) * inv);
+}
+
+// O[q][off(c)..+8) = sum_j P[q][j] V[j][off(c)..+8) for QB queries and two
+// value chunks c0, c1 (the same chunk twice when only one is left).
+template <int QB>
+inline void pv_block(const float* P, uint32_t np, const float* V, size_t ldk, uint32_t nkeys, uint32_t c0,
+                     uint32_t c1, float* O, size_t ldo) {
+  v8 acc[QB][2];
+  for (int q = 0; q < QB; ++q) acc[q][0] = acc[q][1] = v8{};
+  for (uint32_t j = 0; j < nkeys; ++j) {
+    const float* vj = V + j * ldk;
+    const v8 v0 = load(vj + c0), v1 = load(vj + c1);
+    for (int q = 0; q < QB; ++q) {
+      const v8 pj = splat(P[q * np + j]);
+      acc[q][0] += pj * v0;
+      acc[q][1] += pj * v1;
+    }
+  }
+  for (int q = 0; q < QB; ++q) {
+    store(O + q * ldo + c0, acc[q][0]);
+    store(O + q * ldo + c1, acc[q][1]);
+  }
+}
+
+}  // namespace
+
 void attention(const float* Q, size_t ldq, const float* K, const float* V, size_t ldk, uint32_t nq,
                uint32_t nkeys, const uint8_t* mask, uint32_t n_heads, uint32_t hd, float scale, float* O,
                size_t ldo, float* scratch) {
@@ -313,42 +361,24 @@ void attention(const float* Q, size_t ldq, const float* K, const float* V, size_
   float* keep = scratch;    // [np] 1 for keys that may be attended, else 0
   float* S = scratch + np;  // [nq][np] scores, then probabilities
   for (uint32_t j = 0; j < np; ++j) keep[j] = j < nkeys && (mask == nullptr || mask[j] != 0) ? 1.0f : 0.0f;
-  // value columns of a head: 8-wide chunks, the last one overlapping (it
-  // recomputes the same sums for its first lanes, so the stores agree)
+  // Value columns of a head in 8-wide chunks, the last one overlapping (it
+  // recomputes the same sums for its first lanes, so the stores agree).
   const uint32_t nchunks = (hd + 7u) / 8u;
   auto off = [hd](uint32_t c) { return 8u * c + 8u <= hd ? 8u * c : hd - 8u; };
   for (uint32_t h = 0; h < n_heads; ++h) {
-    const uint32_t c0 = h * hd;
-    linear_t<kEpiNone>(K + c0, ldk, nullptr, Q + c0, ldq, S, np, nq, nkeys, hd);
+    const uint32_t h0 = h * hd;
+    linear_t<kEpiNone>(K + h0, ldk, nullptr, Q + h0, ldq, S, np, nq, nkeys, hd);
     for (uint32_t q = 0; q < nq; ++q) {
       float* p = S + q * np;
       for (uint32_t j = nkeys; j < np; ++j) p[j] = 0.0f;
-      float mx = -3.402823466e38f;
-      for (uint32_t j = 0; j < nkeys; ++j) {
-        const float sj = p[j] * scale;
-        p[j] = sj;
-        if (keep[j] != 0.0f && sj > mx) mx = sj;
-      }
-      v8 sum{};
-      for (uint32_t j = 0; j < np; j += 8) {
-        const v8 e = exp_v(load(p + j) - mx) * load(keep + j);
-        store(p + j, e);
-        sum += e;
-      }
-      const float inv = 1.0f / hsum(sum);
-      for (uint32_t j = 0; j < np; j += 8) store(p + j, load(p + j) * inv);
-      float* o = O + q * ldo + c0;
-      for (uint32_t c = 0; c < nchunks; c += 4) {
-        const uint32_t nc = min_u(4u, nchunks - c);
-        v8 acc[4] = {v8{}, v8{}, v8{}, v8{}};
-        for (uint32_t j = 0; j < nkeys; ++j) {
-          if (p[j] == 0.0f) continue;
-          const v8 pj = splat(p[j]);
-          const float* vj = V + j * ldk + c0;
-          for (uint32_t k = 0; k < nc; ++k) acc[k] += pj * load(vj + off(c + k));
-        }
-        for (uint32_t k = 0; k < nc; ++k) store(o + off(c + k), acc[k]);
-      }
+      softmax_row(p, keep, np, scale);
+    }
+    const float* Vh = V + h0;
+    for (uint32_t c = 0; c < nchunks; c += 2) {
+      const uint32_t c0 = off(c), c1 = off(c + 1 < nchunks ? c + 1 : c);
+      uint32_t q = 0;
+      for (; q + 4 <= nq; q += 4) pv_block<4>(S + q * np, np, Vh, ldk, nkeys, c0, c1, O + q * ldo + h0, ldo);
+      for (; q < nq; ++q) pv_block<1>(S + q * np, np, Vh, ldk, nkeys, c0, c1, O + q * ldo + h0, ldo);
     }
   }
 }
