@@ -238,12 +238,37 @@ void linear_t(const float* W, size_t ldw, const float* b, const float* X, size_t
   }
 }
 
+// in < 8: scalar dot products in the reference order, no per-element switch.
+template <uint32_t E>
+void linear_short(const float* W, size_t ldw, const float* b, const float* X, size_t ldx, float* Y,
+                  size_t ldy, uint32_t rows, uint32_t out, uint32_t in) {
+  for (uint32_t r = 0; r < rows; ++r) {
+    const float* x = X + r * ldx;
+    float* y = Y + r * ldy;
+    for (uint32_t o = 0; o < out; ++o) {
+      const float* w = W + static_cast<size_t>(o) * ldw;
+      float acc = 0.0f;
+      for (uint32_t i = 0; i < in; ++i) acc += w[i] * x[i];
+      const float v = acc + (b != nullptr ? b[o] : 0.0f);
+      y[o] = E == kEpiAccum ? y[o] + v : v;
+    }
+  }
+}
+
 }  // namespace
 
 void linear_ex(const float* W, size_t ldw, const float* b, const float* X, size_t ldx, float* Y, size_t ldy,
                uint32_t rows, uint32_t out, uint32_t in, Epilogue epi) {
-  if (in < 8u || rows == 0u || out == 0u) {
-    ref::linear_ex(W, ldw, b, X, ldx, Y, ldy, rows, out, in, epi);
+  if (rows == 0u || out == 0u) return;
+  if (in < 8u) {  // the action and reward embeddings (in = 4, 1): too short for a vector
+    if (epi == kEpiAccum)
+      linear_short<kEpiAccum>(W, ldw, b, X, ldx, Y, ldy, rows, out, in);
+    else
+      linear_short<kEpiNone>(W, ldw, b, X, ldx, Y, ldy, rows, out, in);
+    if (epi == kEpiGelu)
+      for (uint32_t r = 0; r < rows; ++r) gelu_inplace(Y + r * ldy, out);
+    else if (epi == kEpiTanh)
+      for (uint32_t r = 0; r < rows; ++r) tanh_inplace(Y + r * ldy, out);
     return;
   }
   if (epi == kEpiAccum) {

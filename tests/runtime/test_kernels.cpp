@@ -49,8 +49,9 @@ TEST(Kernels, OptimizedLinearEqualsReference) {
 TEST(Kernels, OptimizedLinearExEqualsReference) {
   std::mt19937 rng(2);
   std::uniform_real_distribution<float> u(-1, 1);
-  const std::uint32_t shapes[][3] = {{1, 149, 149}, {1, 20, 25}, {16, 16, 25}, {20, 596, 149}, {5, 32, 97},
-                                     {3, 9, 8},     {2, 5, 33},  {1, 3, 7},    {7, 64, 32},    {20, 20, 16}};
+  const std::uint32_t shapes[][3] = {{1, 149, 149}, {1, 20, 25},  {16, 16, 25}, {20, 596, 149},
+                                     {5, 32, 97},   {3, 9, 8},    {2, 5, 33},   {1, 3, 7},
+                                     {7, 64, 32},   {20, 20, 16}, {5, 32, 4},   {5, 32, 1}};
   for (const auto& s : shapes) {
     const std::uint32_t rows = s[0], out = s[1], in = s[2];
     const std::size_t ldw = in + 2, ldx = in + 3, ldy = out + 5;
