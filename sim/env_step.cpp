@@ -192,6 +192,7 @@ void finish_metrics(const WorldModel& m, EnvData& d) {
     if (dr.stats.success) {
       ++arrived;
       ttg += dr.stats.time_to_goal;
+      if (dr.stats.collision_steps == 0) e.collision_free_success_rate += 1;
     }
   }
   const double n = e.drones;
@@ -201,6 +202,7 @@ void finish_metrics(const WorldModel& m, EnvData& d) {
   e.mean_reward /= n;
   e.mean_collision_steps /= n;
   e.success_rate = arrived / n;
+  e.collision_free_success_rate /= n;
   e.mean_time_to_goal = arrived > 0 ? ttg / arrived : -1;
   for (auto t : d.truncated) e.truncated = e.truncated || t;
 }

@@ -19,6 +19,9 @@ struct EpisodeMetrics {
   bool truncated = false;  // ended by the time limit
   double mean_r_trans = 0, mean_abs_r_col = 0, mean_r_free = 0, mean_reward = 0;
   double success_rate = 0;
+  // Reached the goal without a single contact in the episode. Under the default `bounce` response a drone
+  // can slide along obstacles to its goal; this is the stricter number.
+  double collision_free_success_rate = 0;
   double mean_time_to_goal = -1;  // over the drones that arrived; -1 when none did
   double mean_collision_steps = 0;
 };

@@ -101,3 +101,36 @@ TEST(TrainCli, BadInputIsOneLineAndExit2) {
   EXPECT_EQ(wait_exit(spawn({"train", "--resume", base + "/nothing-here"})), 2);
   EXPECT_EQ(wait_exit(spawn({"eval", base + "/missing.safetensors"})), 2);
 }
+
+// Fixed seeds: evaluating the same checkpoint twice gives the same table, byte for byte, and the table has
+// the paper's rows plus success, collision-free success and time to goal for every method.
+TEST(EvalCli, TableIsReproducibleAndHasEveryRow) {
+  const auto base = setup_dir("dtppo_eval_cli");
+  const std::string run = base + "/run";
+  ASSERT_EQ(wait_exit(spawn(
+                {"train", "--config", base + "/tiny.yaml", "--updates", "2", "--set", "run.dir=" + run})),
+            0);
+  const std::string ckpt = run + "/checkpoint.safetensors";
+  for (const char* out : {"/a.csv", "/b.csv"})
+    ASSERT_EQ(wait_exit(spawn({"eval", ckpt, "--names", "tiny", "--baseline", "straight", "--maps",
+                               "I-10,III-50-test", "--episodes", "2", "--csv", base + out})),
+              0);
+  auto slurp = [](const std::string& p) {
+    std::ifstream in(p);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  };
+  const std::string a = slurp(base + "/a.csv");
+  EXPECT_EQ(a, slurp(base + "/b.csv"));
+  EXPECT_NE(a.find("metric,method,I-10,III-50-test"), std::string::npos) << a;
+  for (const char* row : {"average transfer reward,tiny,", "average collision penalty,straight,",
+                          "average free-space reward,tiny,", "success rate,straight,",
+                          "collision-free success rate,tiny,", "time to goal (s),straight,"})
+    EXPECT_NE(a.find(row), std::string::npos) << row << "\n" << a;
+}
+
+TEST(BenchCli, TrainSuiteWithoutConfigIsExit2) {
+  EXPECT_EQ(wait_exit(spawn({"bench", "--suite", "train"})), 2);
+  EXPECT_EQ(wait_exit(spawn({"bench", "--suite", "train", "--train-config", "configs/quick.yaml",
+                             "--train-updates", "0"})),
+            2);
+}

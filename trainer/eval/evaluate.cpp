@@ -81,6 +81,7 @@ std::vector<MapResult> evaluate(const EvalDef& def, const std::function<EvalPoli
       r.r_free += m.mean_r_free / def.episodes;
       r.reward += m.mean_reward / def.episodes;
       r.success_rate += m.success_rate / def.episodes;
+      r.collision_free_success_rate += m.collision_free_success_rate / def.episodes;
       r.collision_steps += m.mean_collision_steps / def.episodes;
       if (m.mean_time_to_goal >= 0) {
         ttg += m.mean_time_to_goal;
@@ -104,6 +105,7 @@ const Metric kMetrics[] = {
     {"average collision penalty", [](const MapResult& r) { return r.abs_r_col; }},
     {"average free-space reward", [](const MapResult& r) { return r.r_free; }},
     {"success rate", [](const MapResult& r) { return r.success_rate; }},
+    {"collision-free success rate", [](const MapResult& r) { return r.collision_free_success_rate; }},
     {"time to goal (s)", [](const MapResult& r) { return r.time_to_goal; }},
 };
 

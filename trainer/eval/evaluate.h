@@ -32,7 +32,8 @@ struct MapResult {
   int episodes = 0;
   double r_trans = 0, abs_r_col = 0, r_free = 0, reward = 0;  // per drone per episode, averaged
   double success_rate = 0;
-  double time_to_goal = -1;  // s, over drones that arrived; -1 when none did
+  double collision_free_success_rate = 0;  // arrived without any contact
+  double time_to_goal = -1;                // s, over drones that arrived; -1 when none did
   double collision_steps = 0;
 };
 
