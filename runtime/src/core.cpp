@@ -167,7 +167,17 @@ void build_concat(Core& c) {
 
 void spatial(Core& c) {
   const ModelConfig& m = c.cfg;
-  const uint32_t d = m.d_model, ld = c.W, na = n_agents(m), T = n_tokens(m), fd = feat_dim(m);
+  const uint32_t d = m.d_model, ld = c.W, fd = feat_dim(m);
+  // Present agents come first (gather_inputs). The tokens of absent neighbours
+  // are masked keys in every layer and never the output query, so nothing
+  // depends on them: they are skipped, unless an observer wants every row.
+  uint32_t na = n_agents(m);
+  if (c.observe == nullptr) {
+    uint32_t present = 0;
+    while (present < na && c.ex[present] != 0) ++present;
+    na = present;
+  }
+  const uint32_t T = 1u + 3u * na;  // n_tokens(m) with every agent
   float* X = c.X;
   for (uint32_t i = 0; i < d; ++i) X[i] = c.sp_dec[i] + c.sp_pos[i];
   linear(c.sp_in_o_w, c.sp_in_o_b, c.x, fd, X + 1 * ld, 3 * ld, na, d, fd);

@@ -8,8 +8,10 @@
 // lane per output); the 4 weight rows of a tile stay in L1 while every row
 // triple of X passes them, so each weight is read from memory once per call.
 // Bias and the residual add are applied to the reduced vector before it is
-// stored; GELU and tanh are a vector pass over the stored rows. One row
-// (decoding, causal mode): 8 outputs per tile.
+// stored; GELU and tanh are a vector pass over the stored rows. The panel
+// after next is prefetched (the hardware prefetcher does not run ahead of a
+// panel that is revisited once per row triple). One row (decoding, causal
+// mode): 8 outputs per tile, a plain stream the hardware prefetcher follows.
 #include "kernels.h"
 
 // The 8-wide helpers are internal (anonymous namespace, inlined): the ABI note
@@ -207,6 +209,8 @@ inline void rows_tile(const float* const* w, const float* X, size_t ldx, float* 
     finish4<E>(reduce4(acc[0][r], acc[1][r], acc[2][r], acc[3][r]), b, o0, n, Y + (r0 + r) * ldy);
 }
 
+constexpr uint32_t kPrefetchRows = 8;  // weight rows ahead of the current panel
+
 // Y = X W^T + b (E: none or accumulate). Several rows: 4 weight rows at a
 // time against 3 input rows (12 accumulators: 7 loads for 12 FMAs, enough
 // independent chains to hide the FMA latency), leftovers by 2 or 1; one row: 8
@@ -220,6 +224,14 @@ void linear_t(const float* W, size_t ldw, const float* b, const float* X, size_t
       const float* w[4];
       for (uint32_t k = 0; k < 4; ++k) w[k] = W + static_cast<size_t>(min_u(o + k, out - 1u)) * ldw;
       const uint32_t n = min_u(4u, out - o);
+      // The panel is passed once per row triple, which the hardware prefetcher
+      // does not follow far enough ahead: fetch the panel after next now (it
+      // is contiguous: rows o + 8 .. o + 11).
+      if (o + kPrefetchRows < out) {
+        const float* p0 = W + static_cast<size_t>(o + kPrefetchRows) * ldw;
+        const float* p1 = W + static_cast<size_t>(min_u(o + kPrefetchRows + 4u, out)) * ldw;
+        for (const float* p = p0; p < p1; p += 16) __builtin_prefetch(p);
+      }
       uint32_t r = 0;
       for (; r + 3 <= rows; r += 3) rows_tile<E, 3>(w, X, ldx, Y, ldy, r, s, b, o, n);
       if (rows - r == 2u) rows_tile<E, 2>(w, X, ldx, Y, ldy, r, s, b, o, n);

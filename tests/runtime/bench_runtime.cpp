@@ -69,7 +69,9 @@ void BM_EigenSgemm149(benchmark::State& st) {
 }
 BENCHMARK(BM_EigenSgemm149)->Unit(benchmark::kMicrosecond);
 
-void BM_Runtime(benchmark::State& st, const char* preset, std::uint32_t mode) {
+// n_present neighbours in every decision (4 = all slots, the worst case; the
+// tokens of absent neighbours are skipped by the runtime).
+void BM_Runtime(benchmark::State& st, const char* preset, std::uint32_t mode, std::uint32_t n_present = 4) {
   ModelConfig cfg{};
   dtppo::formats::config_preset(preset, &cfg);
   cfg.temporal_mode = mode;
@@ -79,7 +81,7 @@ void BM_Runtime(benchmark::State& st, const char* preset, std::uint32_t mode) {
     st.SkipWithError(dtppo_rt_strerror(rt.init_rc));
     return;
   }
-  const auto ep = dtppo::reference::random_episode(cfg, 64, 4, 2);
+  const auto ep = dtppo::reference::random_episode(cfg, 64, n_present, 2);
   std::vector<dtppo::test::RtStep> steps;
   for (const auto& s : ep) steps.push_back(dtppo::test::to_rt(s));
   float a[4];
@@ -171,6 +173,9 @@ BENCHMARK_CAPTURE(BM_Runtime, quick_window, "quick", 0u)->Unit(benchmark::kMicro
 BENCHMARK_CAPTURE(BM_Runtime, quick_causal, "quick", 1u)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_Runtime, mcu_window, "mcu", 0u)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_Runtime, mcu_causal, "mcu", 1u)->Unit(benchmark::kMicrosecond);
+// fewer neighbours in range: less work (MFLOP stays the nominal 4-neighbour count)
+BENCHMARK_CAPTURE(BM_Runtime, paper_window_1_neighbour, "paper", 0u, 1u)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_Runtime, mcu_window_1_neighbour, "mcu", 0u, 1u)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 

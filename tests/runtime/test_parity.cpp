@@ -102,5 +102,37 @@ TEST(Parity, PresetsAtSelectedSteps) {
   }
 }
 
+// With an observer the runtime computes the tokens of absent neighbours too
+// (the observer reports every row of every site); without one it skips them.
+// The actions agree, and the observer sees all n_tokens rows of the spatial input.
+TEST(Parity, ObserverSeesEveryTokenAndChangesNoAction) {
+  for (std::uint32_t mode : {DTPPO_TEMPORAL_WINDOW, DTPPO_TEMPORAL_CAUSAL}) {
+    formats::ModelConfig cfg{};
+    formats::config_preset("mcu", &cfg);
+    cfg.window = 6;
+    cfg.temporal_mode = mode;
+    const auto w = reference::random_weights(cfg, 5);
+    Runtime plain(cfg, w), observed(cfg, w);
+    ASSERT_EQ(plain.init_rc, DTPPO_RT_OK);
+    ASSERT_EQ(observed.init_rc, DTPPO_RT_OK);
+    std::uint32_t rows = 0;
+    auto count = [](void* user, std::uint32_t site, std::uint32_t layer, const float*, const std::int16_t*,
+                    std::int32_t, std::uint32_t) {
+      if (site == formats::kFxSpX && layer == 0) ++*static_cast<std::uint32_t*>(user);
+    };
+    ASSERT_EQ(dtppo_rt_set_observer(&observed.ctx, count, &rows), DTPPO_RT_OK);
+    const auto ep = reference::random_episode(cfg, 3 * cfg.window, 2, 9);
+    for (const auto& s : ep) {
+      float a[4], b[4];
+      rows = 0;
+      ASSERT_EQ(plain.step(s, a), DTPPO_RT_OK);
+      ASSERT_EQ(observed.step(s, b), DTPPO_RT_OK);
+      // the input rows, then layer 0's stream after attention and after the MLP
+      EXPECT_EQ(rows, 3 * formats::n_tokens(cfg));
+      for (int i = 0; i < 4; ++i) EXPECT_NEAR(a[i], b[i], 1e-6);
+    }
+  }
+}
+
 }  // namespace
 }  // namespace dtppo::test
