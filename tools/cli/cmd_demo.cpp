@@ -66,21 +66,34 @@ int run_demo(const DemoOptions& o) {
   if (o.updates > 0) train.insert(train.end(), {"--updates", std::to_string(o.updates)});
   must(run_self(train), "training");
 
-  stage(2, "convert the checkpoint: runtime blob (f32) and the C array firmware links in");
-  must(run_self({"convert", ckpt, "-o", blob}), "convert");
-  must(run_self(
-           {"convert", ckpt, "--emit", "c", "-o", o.out + "/policy_blob.c", "--name", "dtppo_policy_blob"}),
+  stage(
+      2,
+      "convert to fixed point (int8 weights, int16 activations), calibrated on flights of the training maps, "
+      "and emit the C array firmware links in");
+  const std::string calib = o.out + "/calib.safetensors", fixed = o.out + "/policy_fixed.blob";
+  must(run_self({"eval", ckpt, "--names", "calibration", "--maps", "seen", "--episodes", "1",
+                 "--record-calib", calib}),
+       "recording calibration inputs");
+  must(run_self({"convert", ckpt, "-o", blob}), "convert (f32)");
+  must(run_self({"convert", ckpt, "--dtype", "fixed", "--calib", calib, "-o", fixed}),
+       "convert (fixed point)");
+  must(run_self({"convert", ckpt, "--dtype", "fixed", "--calib", calib, "--emit", "c", "-o",
+                 o.out + "/policy_blob.c", "--name", "dtppo_policy_blob"}),
        "convert --emit c");
-  must(run_self({"inspect", blob}), "inspect");
+  must(run_self({"inspect", fixed}), "inspect");
 
   stage(3,
-        "fly an unseen map through the HIL link: one host firmware process per drone, checked step by step");
-  const int hil = run_self({"hil", "--config", o.out + "/config.yaml", "--blob", blob, "--fw", "host",
+        "fly an unseen map through the HIL link: one host firmware process per drone running the fixed-point "
+        "blob, checked step by step against the runtime in process (bit for bit)");
+  const int hil = run_self({"hil", "--config", o.out + "/config.yaml", "--blob", fixed, "--fw", "host",
                             "--map", o.hil_map, "--episodes", "1", "--compare"});
   if (hil != 0) std::cerr << "demo: the HIL flight did not complete (exit " << hil << "); continuing\n";
 
-  stage(4, "zero-shot evaluation on the 6 unseen maps (the paper's Table 1), next to a random policy");
-  must(run_self({"eval", ckpt, "--names", "DTPPO-quick", "--maps", "unseen", "--episodes",
+  stage(4,
+        "zero-shot evaluation on the 6 unseen maps (the paper's Table 1): the fixed-point policy that flies, "
+        "its f32 checkpoint, and a random policy");
+  must(run_self({"eval", fixed, ckpt, "--config", o.out + "/config.yaml", "--names",
+                 "DTPPO-quick-fixed,DTPPO-quick-f32", "--maps", "unseen", "--episodes",
                  std::to_string(o.episodes), "--baseline", "random", "--csv", o.out + "/table1.csv",
                  "--trace", o.out + "/paths.csv"}),
        "eval");
@@ -89,9 +102,11 @@ int run_demo(const DemoOptions& o) {
   must(run_self({"sim", "render", "--config", o.out + "/config.yaml", "--map", "I-10-test", "--trace",
                  o.out + "/paths.csv", "-o", o.out + "/paths.png"}),
        "render");
-  std::cerr << "\ndemo: done. " << o.out
-            << "/ holds the checkpoint, policy.blob, policy_blob.c/.h, table1.csv, "
-            << "paths.png and the training metrics (metrics.csv, metrics.jsonl)\n";
+  std::cerr
+      << "\ndemo: done. " << o.out
+      << "/ holds the checkpoint, policy.blob (f32), policy_fixed.blob, policy_blob.c/.h (fixed point), "
+      << "calib.safetensors, table1.csv, "
+      << "paths.png and the training metrics (metrics.csv, metrics.jsonl)\n";
   return hil == 0 ? kExitOk : kExitFailure;
 }
 

@@ -1,14 +1,20 @@
-// `dtppo eval CKPT... --maps unseen|seen|NAMES --episodes K`: zero-shot
+// `dtppo eval CKPT|BLOB... --maps unseen|seen|NAMES --episodes K`: zero-shot
 // evaluation through the runtime (the blob that would fly), the paper's Table 1
-// as Markdown (stdout) and CSV. Baselines: --baseline random (uniform actions)
-// or straight (full speed at the goal, blind). The sim settings come from the
-// first checkpoint's stored config, so a policy is flown as it was trained.
+// as Markdown (stdout) and CSV. A method is a checkpoint (flown as its f32 blob)
+// or a blob from `dtppo convert` (f32 or fixed point, flown as it is).
+// Baselines: --baseline random (uniform actions) or straight (full speed at the
+// goal, blind). The sim settings come from the first checkpoint's stored config
+// (then --config/--set), so a policy is flown as it was trained.
+// --record-calib FILE records the first method's decision inputs (the first
+// drone of every episode) as a calibration file for `convert --dtype fixed`.
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <iterator>
 #include <memory>
 
 #include "command.h"
+#include "convert.h"
 #include "eval/evaluate.h"
 #include "model/checkpoint.h"
 #include "policy/blob_export.h"
@@ -28,6 +34,67 @@ struct EvalOptions {
   int episodes = 4;
   std::string csv;
   std::string trace;
+  std::string record_calib;
+};
+
+bool is_blob_path(const std::string& p) {
+  return std::filesystem::path(p).extension() == ".blob";
+}
+
+// Decision inputs of the drones being recorded, one sequence per drone (its episodes back to back).
+struct CalibRecorder {
+  int obs_dim = 0, agents = 0;
+  std::vector<formats::CalibData> per_drone;  // only the recorded drones' entries fill up
+
+  // One decision of one drone from its sim feature row (sim/observation_layout.h), present
+  // neighbours first, as RuntimePolicy feeds the runtime.
+  void add(int drone, const double* f, bool episode_start) {
+    formats::CalibData& d = per_drone[static_cast<std::size_t>(drone)];
+    const int slot = sim::slot_dim(obs_dim - sim::kObsRangeScan);
+    int present = 0;
+    const std::size_t o0 = d.obs.size(), r0 = d.rel.size(), a0 = d.prev_action.size(),
+                      p0 = d.prev_reward.size();
+    d.obs.resize(o0 + static_cast<std::size_t>(agents * obs_dim), 0.0f);
+    d.rel.resize(r0 + static_cast<std::size_t>(agents * 6), 0.0f);
+    d.prev_action.resize(a0 + static_cast<std::size_t>(agents * 4), 0.0f);
+    d.prev_reward.resize(p0 + static_cast<std::size_t>(agents), 0.0f);
+    d.exists.resize(p0 + static_cast<std::size_t>(agents), 0.0f);
+    for (int k = 0; k < agents; ++k) {
+      const double* s = f + static_cast<std::size_t>(k) * slot;
+      if (k > 0 && s[sim::kSlotExists] == 0.0) continue;
+      const auto q = static_cast<std::size_t>(present);
+      for (int j = 0; j < obs_dim; ++j)
+        d.obs[o0 + q * obs_dim + static_cast<std::size_t>(j)] = static_cast<float>(s[sim::kSlotObs + j]);
+      for (int j = 0; j < 3; ++j) {
+        d.rel[r0 + q * 6 + static_cast<std::size_t>(j)] = static_cast<float>(s[sim::kSlotRelPos + j]);
+        d.rel[r0 + q * 6 + 3 + static_cast<std::size_t>(j)] = static_cast<float>(s[sim::kSlotRelVel + j]);
+      }
+      for (int j = 0; j < 4; ++j)
+        d.prev_action[a0 + q * 4 + static_cast<std::size_t>(j)] =
+            static_cast<float>(s[sim::kSlotObs + obs_dim + j]);
+      d.prev_reward[p0 + q] = static_cast<float>(s[sim::kSlotObs + obs_dim + 4]);
+      d.exists[p0 + q] = 1.0f;
+      ++present;
+    }
+    d.episode_start.push_back(episode_start ? 1.0f : 0.0f);
+    ++d.n;
+  }
+
+  formats::CalibData merged() const {
+    formats::CalibData out;
+    out.agents = static_cast<std::uint32_t>(agents);
+    out.obs_dim = static_cast<std::uint32_t>(obs_dim);
+    for (const auto& d : per_drone) {
+      out.n += d.n;
+      out.obs.insert(out.obs.end(), d.obs.begin(), d.obs.end());
+      out.rel.insert(out.rel.end(), d.rel.begin(), d.rel.end());
+      out.prev_action.insert(out.prev_action.end(), d.prev_action.begin(), d.prev_action.end());
+      out.prev_reward.insert(out.prev_reward.end(), d.prev_reward.begin(), d.prev_reward.end());
+      out.exists.insert(out.exists.end(), d.exists.begin(), d.exists.end());
+      out.episode_start.insert(out.episode_start.end(), d.episode_start.begin(), d.episode_start.end());
+    }
+    return out;
+  }
 };
 
 std::vector<std::string> map_list(const config::Config& cfg, const std::string& spec) {
@@ -46,21 +113,30 @@ std::vector<std::string> map_list(const config::Config& cfg, const std::string& 
   return out;
 }
 
-// The checkpoint as it flies: its blob in one runtime context per drone, mean actions.
-eval::EvalPolicy checkpoint_policy(const trainer::Checkpoint& c, int drones) {
-  policy::BundleDef b;
-  b.decision_hz = c.meta.decision_hz;
-  b.speed_limit = c.meta.speed_limit;
-  auto pol = std::make_shared<policy::RuntimePolicy>(policy::export_blob(c.model, b), drones,
-                                                     static_cast<std::uint32_t>(c.model.config().obs_dim),
-                                                     b.decision_hz);
+// A blob as it flies: one runtime context per drone, the runtime's actions. With a recorder, the first
+// drone of every env (episode) is recorded.
+eval::EvalPolicy blob_policy(std::vector<std::uint8_t> blob, int drones, int obs_dim, double decision_hz,
+                             std::shared_ptr<CalibRecorder> rec) {
+  auto pol = std::make_shared<policy::RuntimePolicy>(std::move(blob), drones,
+                                                     static_cast<std::uint32_t>(obs_dim), decision_hz);
+  if (rec) {
+    rec->obs_dim = obs_dim;
+    rec->agents = 1 + static_cast<int>(pol->config().n_neighbors);
+    rec->per_drone.assign(static_cast<std::size_t>(drones), {});
+  }
+  auto starting = std::make_shared<std::vector<char>>(static_cast<std::size_t>(drones), 0);
   eval::EvalPolicy p;
-  p.reset = [pol](int first, int n) {
+  p.reset = [pol, starting](int first, int n) {
     for (int e = first; e < first + n; ++e) pol->reset(e);
+    (*starting)[static_cast<std::size_t>(first)] = 1;
   };
-  const int slot = sim::slot_dim(c.model.config().obs_dim - sim::kObsRangeScan);
+  const int slot = sim::slot_dim(obs_dim - sim::kObsRangeScan);
   const int F = (1 + sim::kNeighbours) * slot;
-  p.act = [pol, F](int first, int n, const double* f, double* a) {
+  p.act = [pol, F, rec, starting](int first, int n, const double* f, double* a) {
+    if (rec) {  // each env touches only its own entries: no locking needed
+      rec->add(first, f, (*starting)[static_cast<std::size_t>(first)] != 0);
+      (*starting)[static_cast<std::size_t>(first)] = 0;
+    }
     for (int i = 0; i < n; ++i) {
       float out[4];
       pol->step(first + i, f + static_cast<std::size_t>(i) * F, out);
@@ -68,6 +144,14 @@ eval::EvalPolicy checkpoint_policy(const trainer::Checkpoint& c, int drones) {
     }
   };
   return p;
+}
+
+// The checkpoint as it flies: its f32 blob, mean actions.
+std::vector<std::uint8_t> checkpoint_blob(const trainer::Checkpoint& c) {
+  policy::BundleDef b;
+  b.decision_hz = c.meta.decision_hz;
+  b.speed_limit = c.meta.speed_limit;
+  return policy::export_blob(c.model, b);
 }
 
 // Uniform random actions from a per-drone stream (deterministic, thread-count independent).
@@ -109,37 +193,66 @@ int run_eval(const EvalOptions& o) {
   if (!o.names.empty() && o.names.size() != o.checkpoints.size())
     throw UsageError("eval: --names needs one name per checkpoint");
   if (o.episodes <= 0) throw UsageError("eval: --episodes must be positive");
+  // Methods: checkpoints (their f32 blob) or blobs as they are.
+  std::vector<std::vector<std::uint8_t>> blobs;
+  const trainer::Checkpoint* first_ckpt = nullptr;
   std::vector<trainer::Checkpoint> ckpts;
+  ckpts.reserve(o.checkpoints.size());
   for (const auto& path : o.checkpoints) {
-    if (!std::filesystem::exists(path)) throw UsageError("eval: no such checkpoint: " + path);
-    ckpts.push_back(trainer::load_checkpoint(path));
+    if (!std::filesystem::exists(path)) throw UsageError("eval: no such file: " + path);
+    if (is_blob_path(path)) {
+      std::ifstream in(path, std::ios::binary);
+      blobs.emplace_back(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+    } else {
+      ckpts.push_back(trainer::load_checkpoint(path));
+      if (!first_ckpt) first_ckpt = &ckpts.back();
+      blobs.push_back(checkpoint_blob(ckpts.back()));
+    }
   }
+  if (!first_ckpt && !blobs.empty() && o.cfg.files.empty())
+    throw UsageError("eval: a blob carries no sim config; give --config (e.g. the run's config.yaml)");
   config::Config cfg(config::toolkit_schema());
-  if (!ckpts.empty() && !ckpts[0].meta.config_json.empty())
-    cfg.merge_yaml(ckpts[0].meta.config_json, o.checkpoints[0]);
+  if (first_ckpt && !first_ckpt->meta.config_json.empty())
+    cfg.merge_yaml(first_ckpt->meta.config_json, "checkpoint");
   for (const auto& f : o.cfg.files) cfg.merge_file(f);
   for (const auto& s : o.cfg.overrides) cfg.set(s);
   if (o.cfg.print) {
     std::cout << cfg.to_yaml();
     return kExitOk;
   }
+  if (!o.record_calib.empty() && o.checkpoints.empty())
+    throw UsageError("eval: --record-calib needs a method");
   eval::EvalDef def;
   def.sim = sim_def_from_config(cfg);
   def.map_base = map_base_from_config(cfg);
   def.maps = map_list(cfg, o.maps);
   def.episodes = o.episodes;
   def.threads = static_cast<int>(cfg.get_int("threads"));
+  const int obs_dim = sim::kObsRangeScan + def.sim.sensing.rays();
+  const double hz = def.sim.flight.rates.decision_hz;
 
   std::vector<eval::MethodResults> methods;
-  for (std::size_t i = 0; i < ckpts.size(); ++i) {
-    const std::string name = o.names.empty()
-                                 ? std::filesystem::path(o.checkpoints[i]).parent_path().filename().string()
-                                 : o.names[i];
+  std::shared_ptr<CalibRecorder> rec;
+  for (std::size_t i = 0; i < blobs.size(); ++i) {
+    const std::string name =
+        o.names.empty() ? (is_blob_path(o.checkpoints[i])
+                               ? std::filesystem::path(o.checkpoints[i]).stem().string()
+                               : std::filesystem::path(o.checkpoints[i]).parent_path().filename().string())
+                        : o.names[i];
     std::cerr << "eval: " << name << " on " << def.maps.size() << " maps x " << def.episodes << " episodes\n";
-    const auto& c = ckpts[i];
     def.trace_csv = i == 0 ? o.trace : std::string();
-    methods.push_back({name.empty() ? o.checkpoints[i] : name,
-                       eval::evaluate(def, [&](int drones, int) { return checkpoint_policy(c, drones); })});
+    if (i == 0 && !o.record_calib.empty()) rec = std::make_shared<CalibRecorder>();
+    const auto& blob = blobs[i];
+    auto r = i == 0 ? rec : nullptr;
+    methods.push_back({name.empty() ? o.checkpoints[i] : name, eval::evaluate(def, [&](int drones, int) {
+                         return blob_policy(blob, drones, obs_dim, hz, r);
+                       })});
+  }
+  if (rec) {
+    const formats::CalibData d = rec->merged();
+    formats::write_safetensors(o.record_calib, formats::calib_to_safetensors(d));
+    std::cerr << "eval: recorded " << d.n << " decisions (the first drone of every episode) to "
+              << o.record_calib << "\n";
   }
   def.trace_csv.clear();
   for (const auto& b : o.baselines) {
@@ -169,13 +282,17 @@ void add_eval_command(CLI::App& app, Runner& run) {
       app.add_subcommand("eval", "evaluate checkpoints on unseen or seen maps; prints the paper's Table 1");
   auto o = std::make_shared<EvalOptions>();
   add_config_options(cmd, o->cfg);
-  cmd->add_option("checkpoints", o->checkpoints, "checkpoint files (.safetensors), one method each");
+  cmd->add_option("checkpoints", o->checkpoints,
+                  "checkpoints (.safetensors) or blobs (.blob), one method each");
   cmd->add_option("--names", o->names, "method names, one per checkpoint (default: the run directory)")
       ->delimiter(',');
   cmd->add_option("--baseline", o->baselines, "also evaluate a baseline: random | straight")->delimiter(',');
   cmd->add_option("--maps", o->maps, "unseen | seen | comma-separated preset names")->capture_default_str();
   cmd->add_option("--episodes", o->episodes, "episodes (distinct layouts) per map")->capture_default_str();
   cmd->add_option("--csv", o->csv, "also write the table as CSV");
+  cmd->add_option(
+      "--record-calib", o->record_calib,
+      "record the first method's decision inputs as a calibration file (convert --dtype fixed --calib)");
   cmd->add_option("--trace", o->trace,
                   "write the first checkpoint's paths on the first map (for sim render)");
   cmd->callback([&run, o] { run = [o] { return run_eval(*o); }; });
