@@ -64,8 +64,8 @@ TEST(trainer_LayerGrad, Linear) {
   };
   loss();
   std::vector<double> grad(P.theta.size(), 0.0);
-  linear_backward(grad.data() + P.off[X], grad.data() + P.off[W], grad.data() + P.off[B], R.data(), P.p(X), P.p(W), n,
-                  in, out);
+  linear_backward(grad.data() + P.off[X], grad.data() + P.off[W], grad.data() + P.off[B], R.data(), P.p(X),
+                  P.p(W), n, in, out);
   report("linear", gradcheck(P.theta, grad, loss));
 }
 
@@ -99,8 +99,8 @@ TEST(trainer_LayerGrad, LayerNorm) {
   };
   loss();
   std::vector<double> grad(P.theta.size(), 0.0);
-  layernorm_backward(grad.data() + P.off[X], grad.data() + P.off[G], grad.data() + P.off[B], R.data(), P.p(X), m.data(),
-                     rs.data(), P.p(G), n, w, false);
+  layernorm_backward(grad.data() + P.off[X], grad.data() + P.off[G], grad.data() + P.off[B], R.data(), P.p(X),
+                     m.data(), rs.data(), P.p(G), n, w, false);
   report("layernorm", gradcheck(P.theta, grad, loss));
 }
 
@@ -132,51 +132,52 @@ TEST(trainer_LayerGrad, GeluAndTanh) {
 TEST(trainer_LayerGrad, AttentionMasks) {
   // head_dim 3 runs the dynamic-size kernel, 16 and 25 the fixed-size ones (quick/mcu, paper).
   for (const int hd : {3, 16, 25})
-  for (int mode = 0; mode < 3; ++mode) {
-    const int H = 2, I = H * hd;
-    std::mt19937_64 g(10 + mode);
-    const int n = 12;
-    std::vector<int> kb(n), ke(n);
-    std::vector<std::uint8_t> ok(n, 1);
-    int maxk = 0;
-    for (int i = 0; i < n; ++i) {
-      if (mode == 0) {  // groups of 6, keys 3 and 4 of each group masked
-        kb[i] = i / 6 * 6;
-        ke[i] = kb[i] + 6;
-        if (i % 6 == 3 || i % 6 == 4) ok[i] = 0;
-      } else if (mode == 1) {  // windows of 4; window 0 has 1 empty slot, window 1 has 3 (a one-step history)
-        const int w0 = i / 4 * 4, first = (i / 4 == 0) ? 1 : (i / 4 == 1 ? 3 : 0);
-        kb[i] = w0 + first;
-        ke[i] = w0 + 4;
-      } else {  // band 4, an episode start at row 7
-        const int ep = i >= 7 ? 7 : 0;
-        kb[i] = std::max(i - 3, ep);
-        ke[i] = i + 1;
-      }
-      maxk = std::max(maxk, ke[i] - kb[i]);
-    }
-    Pack P;
-    auto Q = P.add(n * 3 * I, g);
-    auto R = rnd(n * I, g);
-    std::vector<double> out(n * I), probs(n * H * maxk);
-    const std::uint8_t* okp = mode == 0 ? ok.data() : nullptr;
-    auto loss = [&] {
-      attention_forward(out.data(), probs.data(), P.p(Q), kb.data(), ke.data(), okp, n, H, hd, maxk);
-      return dot(R, out.data());
-    };
-    loss();
-    std::vector<double> grad(P.theta.size(), 0.0);
-    attention_backward(grad.data(), R.data(), probs.data(), P.p(Q), kb.data(), ke.data(), n, H, hd, maxk);
-    const char* names[3] = {"attention (key mask)", "attention (window)", "attention (banded causal)"};
-    report((std::string(names[mode]) + " hd" + std::to_string(hd)).c_str(), gradcheck(P.theta, grad, loss));
-    // Masked keys get exactly zero gradient in K and V.
-    if (mode == 0) {
+    for (int mode = 0; mode < 3; ++mode) {
+      const int H = 2, I = H * hd;
+      std::mt19937_64 g(10 + mode);
+      const int n = 12;
+      std::vector<int> kb(n), ke(n);
+      std::vector<std::uint8_t> ok(n, 1);
+      int maxk = 0;
       for (int i = 0; i < n; ++i) {
-        if (ok[i]) continue;
-        for (int j = I; j < 3 * I; ++j) EXPECT_EQ(grad[i * 3 * I + j], 0.0);
+        if (mode == 0) {  // groups of 6, keys 3 and 4 of each group masked
+          kb[i] = i / 6 * 6;
+          ke[i] = kb[i] + 6;
+          if (i % 6 == 3 || i % 6 == 4) ok[i] = 0;
+        } else if (mode ==
+                   1) {  // windows of 4; window 0 has 1 empty slot, window 1 has 3 (a one-step history)
+          const int w0 = i / 4 * 4, first = (i / 4 == 0) ? 1 : (i / 4 == 1 ? 3 : 0);
+          kb[i] = w0 + first;
+          ke[i] = w0 + 4;
+        } else {  // band 4, an episode start at row 7
+          const int ep = i >= 7 ? 7 : 0;
+          kb[i] = std::max(i - 3, ep);
+          ke[i] = i + 1;
+        }
+        maxk = std::max(maxk, ke[i] - kb[i]);
+      }
+      Pack P;
+      auto Q = P.add(n * 3 * I, g);
+      auto R = rnd(n * I, g);
+      std::vector<double> out(n * I), probs(n * H * maxk);
+      const std::uint8_t* okp = mode == 0 ? ok.data() : nullptr;
+      auto loss = [&] {
+        attention_forward(out.data(), probs.data(), P.p(Q), kb.data(), ke.data(), okp, n, H, hd, maxk);
+        return dot(R, out.data());
+      };
+      loss();
+      std::vector<double> grad(P.theta.size(), 0.0);
+      attention_backward(grad.data(), R.data(), probs.data(), P.p(Q), kb.data(), ke.data(), n, H, hd, maxk);
+      const char* names[3] = {"attention (key mask)", "attention (window)", "attention (banded causal)"};
+      report((std::string(names[mode]) + " hd" + std::to_string(hd)).c_str(), gradcheck(P.theta, grad, loss));
+      // Masked keys get exactly zero gradient in K and V.
+      if (mode == 0) {
+        for (int i = 0; i < n; ++i) {
+          if (ok[i]) continue;
+          for (int j = I; j < 3 * I; ++j) EXPECT_EQ(grad[i * 3 * I + j], 0.0);
+        }
       }
     }
-  }
 }
 
 TEST(trainer_LayerGrad, Mlp2TanhAndGelu) {
@@ -190,15 +191,17 @@ TEST(trainer_LayerGrad, Mlp2TanhAndGelu) {
     std::vector<double> out(n * nout), hp(n * hid), ha(n * hid), dh(n * hid);
     const Act act = a == 0 ? Act::Tanh : Act::Gelu;
     auto loss = [&] {
-      mlp2_forward(out.data(), hp.data(), ha.data(), P.p(X), P.p(W1), P.p(B1), P.p(W2), P.p(B2), n, in, hid, nout, act);
+      mlp2_forward(out.data(), hp.data(), ha.data(), P.p(X), P.p(W1), P.p(B1), P.p(W2), P.p(B2), n, in, hid,
+                   nout, act);
       return dot(R, out.data());
     };
     loss();
     std::vector<double> grad(P.theta.size(), 0.0);
     double* G = grad.data();
-    mlp2_backward(G + P.off[X], G + P.off[W1], G + P.off[B1], G + P.off[W2], G + P.off[B2], dh.data(), R.data(),
-                  P.p(X), hp.data(), ha.data(), P.p(W1), P.p(W2), n, in, hid, nout, act, false);
-    report(a == 0 ? "mlp2 tanh (actor/critic head)" : "mlp2 gelu (predictor)", gradcheck(P.theta, grad, loss));
+    mlp2_backward(G + P.off[X], G + P.off[W1], G + P.off[B1], G + P.off[W2], G + P.off[B2], dh.data(),
+                  R.data(), P.p(X), hp.data(), ha.data(), P.p(W1), P.p(W2), n, in, hid, nout, act, false);
+    report(a == 0 ? "mlp2 tanh (actor/critic head)" : "mlp2 gelu (predictor)",
+           gradcheck(P.theta, grad, loss));
   }
 }
 
@@ -209,9 +212,10 @@ TEST(trainer_LayerGrad, TransformerBlock) {
   Pack P;
   auto X = P.add(n * w, g);
   std::size_t k[12];
-  const std::size_t sizes[12] = {std::size_t(w), std::size_t(w), std::size_t(3 * I * w), std::size_t(3 * I),
-                                 std::size_t(w * I), std::size_t(w), std::size_t(w), std::size_t(w),
-                                 std::size_t(bd.hid * w), std::size_t(bd.hid), std::size_t(w * bd.hid), std::size_t(w)};
+  const std::size_t sizes[12] = {std::size_t(w),      std::size_t(w),          std::size_t(3 * I * w),
+                                 std::size_t(3 * I),  std::size_t(w * I),      std::size_t(w),
+                                 std::size_t(w),      std::size_t(w),          std::size_t(bd.hid * w),
+                                 std::size_t(bd.hid), std::size_t(w * bd.hid), std::size_t(w)};
   for (int i = 0; i < 12; ++i) k[i] = P.add(sizes[i], g, 0.5);
   std::vector<int> kb(n), ke(n);
   std::vector<std::uint8_t> ok(n, 1);
@@ -226,13 +230,15 @@ TEST(trainer_LayerGrad, TransformerBlock) {
   BlockScratch<double> s;
   std::vector<double> y(n * w);
   auto views = [&](double* base) {
-    return BlockWeights<double>{base + P.off[k[0]], base + P.off[k[1]], base + P.off[k[2]],  base + P.off[k[3]],
-                                base + P.off[k[4]], base + P.off[k[5]], base + P.off[k[6]],  base + P.off[k[7]],
-                                base + P.off[k[8]], base + P.off[k[9]], base + P.off[k[10]], base + P.off[k[11]]};
+    return BlockWeights<double>{base + P.off[k[0]], base + P.off[k[1]],  base + P.off[k[2]],
+                                base + P.off[k[3]], base + P.off[k[4]],  base + P.off[k[5]],
+                                base + P.off[k[6]], base + P.off[k[7]],  base + P.off[k[8]],
+                                base + P.off[k[9]], base + P.off[k[10]], base + P.off[k[11]]};
   };
   auto cviews = [&] {
     auto v = views(P.theta.data());
-    return BlockWeights<const double>{v.ln1g, v.ln1b, v.wqkv, v.bqkv, v.wo, v.bo, v.ln2g, v.ln2b, v.w1, v.b1, v.w2, v.b2};
+    return BlockWeights<const double>{v.ln1g, v.ln1b, v.wqkv, v.bqkv, v.wo, v.bo,
+                                      v.ln2g, v.ln2b, v.w1,   v.b1,   v.w2, v.b2};
   };
   auto loss = [&] {
     c.reserve(n, bd, 4);
@@ -242,7 +248,8 @@ TEST(trainer_LayerGrad, TransformerBlock) {
   };
   loss();
   std::vector<double> grad(P.theta.size(), 0.0);
-  block_backward<double>(nullptr, grad.data() + P.off[X], s, views(grad.data()), c, cviews(), bd, m, R.data(), n);
+  block_backward<double>(nullptr, grad.data() + P.off[X], s, views(grad.data()), c, cviews(), bd, m, R.data(),
+                         n);
   report("pre-LN transformer block", gradcheck(P.theta, grad, loss));
 }
 
@@ -254,13 +261,13 @@ TEST(trainer_LayerGrad, GruSequence) {
   // Row 1 has an empty first slot, row 2 two empty slots (hidden state stays zero until its first step).
   std::vector<std::uint8_t> valid{1, 0, 0, 1, 1, 0, 1, 1, 1};
   auto R = rnd(n * Hd, g);
-  std::vector<double> gs((steps + 1) * n * Hd, 0.0), gh(steps * n * 3 * Hd), r(steps * n * Hd), z(steps * n * Hd),
-      nn(steps * n * Hd);
+  std::vector<double> gs((steps + 1) * n * Hd, 0.0), gh(steps * n * 3 * Hd), r(steps * n * Hd),
+      z(steps * n * Hd), nn(steps * n * Hd);
   auto loss = [&] {
     for (int p = 0; p < steps; ++p)
       gru_cell_forward(gs.data() + (p + 1) * n * Hd, gh.data() + p * n * 3 * Hd, r.data() + p * n * Hd,
-                       z.data() + p * n * Hd, nn.data() + p * n * Hd, P.p(GI) + p * n * 3 * Hd, gs.data() + p * n * Hd,
-                       P.p(W), P.p(B), valid.data() + p * n, n, Hd);
+                       z.data() + p * n * Hd, nn.data() + p * n * Hd, P.p(GI) + p * n * 3 * Hd,
+                       gs.data() + p * n * Hd, P.p(W), P.p(B), valid.data() + p * n, n, Hd);
     return dot(R, gs.data() + steps * n * Hd);
   };
   loss();
@@ -288,8 +295,8 @@ TEST(trainer_LayerGrad, GaussianPolicy) {
   };
   loss();
   std::vector<double> grad(P.theta.size(), 0.0);
-  gaussian_log_prob_backward(grad.data() + P.off[MU], grad.data() + P.off[LS], R.data(), P.p(MU), P.p(LS), act.data(),
-                             n, A);
+  gaussian_log_prob_backward(grad.data() + P.off[MU], grad.data() + P.off[LS], R.data(), P.p(MU), P.p(LS),
+                             act.data(), n, A);
   gaussian_entropy_backward(grad.data() + P.off[LS], we, A);
   report("gaussian log-prob + entropy", gradcheck(P.theta, grad, loss));
 }
@@ -298,9 +305,10 @@ TEST(trainer_LayerFloat, BlockFloatMatchesDouble) {
   std::mt19937_64 g(60);
   const BlockDims bd{16, 2, 8, 32};
   const int n = 16, w = bd.w, I = bd.inner();
-  const std::size_t sizes[12] = {std::size_t(w), std::size_t(w), std::size_t(3 * I * w), std::size_t(3 * I),
-                                 std::size_t(w * I), std::size_t(w), std::size_t(w), std::size_t(w),
-                                 std::size_t(bd.hid * w), std::size_t(bd.hid), std::size_t(w * bd.hid), std::size_t(w)};
+  const std::size_t sizes[12] = {std::size_t(w),      std::size_t(w),          std::size_t(3 * I * w),
+                                 std::size_t(3 * I),  std::size_t(w * I),      std::size_t(w),
+                                 std::size_t(w),      std::size_t(w),          std::size_t(bd.hid * w),
+                                 std::size_t(bd.hid), std::size_t(w * bd.hid), std::size_t(w)};
   std::vector<std::vector<double>> pd;
   std::vector<std::vector<float>> pf;
   for (auto s : sizes) {
@@ -322,10 +330,171 @@ TEST(trainer_LayerFloat, BlockFloatMatchesDouble) {
   std::copy(x.begin(), x.end(), cf.x.begin());
   std::vector<double> yd(n * w);
   std::vector<float> yf(n * w);
-  block_forward<double>(nullptr, yd.data(), cd, BlockWeights<const double>{pd[0].data(), pd[1].data(), pd[2].data(), pd[3].data(), pd[4].data(), pd[5].data(), pd[6].data(), pd[7].data(), pd[8].data(), pd[9].data(), pd[10].data(), pd[11].data()}, bd, m, n);
-  block_forward<float>(nullptr, yf.data(), cf, BlockWeights<const float>{pf[0].data(), pf[1].data(), pf[2].data(), pf[3].data(), pf[4].data(), pf[5].data(), pf[6].data(), pf[7].data(), pf[8].data(), pf[9].data(), pf[10].data(), pf[11].data()}, bd, m, n);
+  block_forward<double>(nullptr, yd.data(), cd,
+                        BlockWeights<const double>{pd[0].data(), pd[1].data(), pd[2].data(), pd[3].data(),
+                                                   pd[4].data(), pd[5].data(), pd[6].data(), pd[7].data(),
+                                                   pd[8].data(), pd[9].data(), pd[10].data(), pd[11].data()},
+                        bd, m, n);
+  block_forward<float>(nullptr, yf.data(), cf,
+                       BlockWeights<const float>{pf[0].data(), pf[1].data(), pf[2].data(), pf[3].data(),
+                                                 pf[4].data(), pf[5].data(), pf[6].data(), pf[7].data(),
+                                                 pf[8].data(), pf[9].data(), pf[10].data(), pf[11].data()},
+                       bd, m, n);
   double err = 0;
   for (int i = 0; i < n * w; ++i) err = std::max(err, std::fabs(yd[i] - yf[i]));
   std::printf("[f32 vs f64] block max abs diff %.3e\n", err);
   EXPECT_LE(err, 1e-4);
+}
+
+// The chunked attention kernels (what the model runs) against the per-(query, key) reference kernels:
+// key masks, window prefixes, banded causal, a query subset (qrows), a band wider than a chunk's key span
+// (reference fallback per query), and head widths on the fixed-size, dynamic and fallback paths.
+TEST(trainer_LayerAttention, ChunkedKernelsMatchReference) {
+  for (const int hd : {3, 16, 25, 70})
+    for (int mode = 0; mode < 5; ++mode) {
+      const int H = 2, I = H * hd, n = 150;
+      std::mt19937_64 g(100 + mode * 7 + hd);
+      std::vector<int> kb(n), ke(n), qrows;
+      std::vector<std::uint8_t> ok(n, 1);
+      int maxk = 0;
+      for (int i = 0; i < n; ++i) {
+        if (mode == 0) {  // spatial-like groups of 13 with masked keys
+          kb[i] = i / 13 * 13;
+          ke[i] = std::min(n, kb[i] + 13);
+          if (i % 13 >= 10 || (i % 13 == 4 && i / 13 % 2 == 1)) ok[i] = 0;
+        } else if (mode == 1) {  // windows of 20 with variable empty prefixes
+          const int w0 = i / 20 * 20;
+          kb[i] = w0 + (i / 20) % 5 * 3;
+          ke[i] = std::min(n, w0 + 20);
+        } else if (mode == 2) {  // band 20, episode starts at rows 37 and 90
+          const int ep = i >= 90 ? 90 : (i >= 37 ? 37 : 0);
+          kb[i] = std::max(i - 19, ep);
+          ke[i] = i + 1;
+        } else if (mode == 3) {  // band 80: wider than a chunk's key span, reference fallback
+          kb[i] = std::max(i - 79, 0);
+          ke[i] = i + 1;
+        } else {  // windows of 20, only the last row of each queried (the "output rows only" block)
+          kb[i] = i / 20 * 20;
+          ke[i] = std::min(n, kb[i] + 20);
+          if (i % 20 == 19 || i == n - 1) qrows.push_back(i);
+        }
+        maxk = std::max(maxk, ke[i] - kb[i]);
+      }
+      if (mode == 0) ok[13 * 3] = ok[13 * 3 + 1] = 1;
+      if (mode == 0)  // one group with every key masked: output 0
+        for (int i = 26; i < 39; ++i) ok[i] = 0;
+      const std::uint8_t* okp = mode == 0 ? ok.data() : nullptr;
+      const int nq = mode == 4 ? static_cast<int>(qrows.size()) : n;
+      const int* qr = mode == 4 ? qrows.data() : nullptr;
+      auto qkv = rnd(static_cast<std::size_t>(n) * 3 * I, g);
+      auto dout = rnd(static_cast<std::size_t>(nq) * I, g);
+      std::vector<double> o1(nq * I), o2(nq * I), p1(nq * H * maxk, 0.0), p2(nq * H * maxk, 0.0);
+      std::vector<double> g1(n * 3 * I, 0.0), g2(n * 3 * I, 0.0);
+      attention_forward(o1.data(), p1.data(), qkv.data(), kb.data(), ke.data(), okp, n, H, hd, maxk, 0, nq,
+                        qr);
+      attention_forward_ref(o2.data(), p2.data(), qkv.data(), kb.data(), ke.data(), okp, n, H, hd, maxk, 0,
+                            nq, qr);
+      attention_backward(g1.data(), dout.data(), p1.data(), qkv.data(), kb.data(), ke.data(), n, H, hd, maxk,
+                         0, nq, qr);
+      attention_backward_ref(g2.data(), dout.data(), p2.data(), qkv.data(), kb.data(), ke.data(), n, H, hd,
+                             maxk, 0, nq, qr);
+      double eo = 0, ep = 0, eg = 0;
+      for (std::size_t i = 0; i < o1.size(); ++i) eo = std::max(eo, std::fabs(o1[i] - o2[i]));
+      for (std::size_t i = 0; i < p1.size(); ++i) ep = std::max(ep, std::fabs(p1[i] - p2[i]));
+      for (std::size_t i = 0; i < g1.size(); ++i) eg = std::max(eg, std::fabs(g1[i] - g2[i]));
+      EXPECT_LE(eo, 1e-12) << "hd " << hd << " mode " << mode;
+      EXPECT_LE(ep, 1e-12) << "hd " << hd << " mode " << mode;
+      EXPECT_LE(eg, 1e-12) << "hd " << hd << " mode " << mode;
+      if (mode == 0)
+        for (int i = 0; i < n; ++i) {
+          if (ok[i]) continue;  // masked keys: exactly zero gradient in K and V, probability exactly 0
+          for (int j = I; j < 3 * I; ++j) EXPECT_EQ(g1[i * 3 * I + j], 0.0);
+        }
+    }
+}
+
+TEST(trainer_LayerGrad, GeluWithKeptDerivative) {
+  std::mt19937_64 g(70);
+  const std::size_t n = 1300;  // more than one internal chunk
+  auto x = rnd(n, g, 2.0);
+  std::vector<double> y1(n), y2(n), gp(n), dy = rnd(n, g), dx1(n), dx2(n);
+  gelu_forward(y1.data(), x.data(), n);
+  gelu_backward(dx1.data(), dy.data(), x.data(), n);
+  std::vector<double> xx = x;
+  gelu_forward_grad(y2.data(), xx.data(), xx.data(),
+                    n);  // derivative over the pre-activation, as the block does
+  mul_backward(dx2.data(), dy.data(), xx.data(), n);
+  for (std::size_t i = 0; i < n; ++i) {
+    EXPECT_NEAR(y1[i], y2[i], 1e-14);
+    EXPECT_NEAR(dx1[i], dx2[i], 1e-14);
+  }
+}
+
+// The "output rows only" last block (K|V on all rows; Q, attention, Wo, LN2, MLP on the query rows) against
+// the full block read at those rows, forward and backward, and its own finite-difference check.
+TEST(trainer_LayerGrad, BlockOutputRowsMatchFullBlock) {
+  std::mt19937_64 g(80);
+  const BlockDims bd{5, 2, 3, 10};
+  const int n = 12, w = bd.w, I = bd.inner();
+  Pack P;
+  auto X = P.add(n * w, g);
+  std::size_t k[12];
+  const std::size_t sizes[12] = {std::size_t(w),      std::size_t(w),          std::size_t(3 * I * w),
+                                 std::size_t(3 * I),  std::size_t(w * I),      std::size_t(w),
+                                 std::size_t(w),      std::size_t(w),          std::size_t(bd.hid * w),
+                                 std::size_t(bd.hid), std::size_t(w * bd.hid), std::size_t(w)};
+  for (int i = 0; i < 12; ++i) k[i] = P.add(sizes[i], g, 0.5);
+  std::vector<int> kb(n), ke(n);
+  for (int i = 0; i < n; ++i) {  // windows of 4 (the first with an empty slot), a band in the last 4 rows
+    kb[i] = i < 8 ? i / 4 * 4 + (i < 4 ? 1 : 0) : std::max(8, i - 2);
+    ke[i] = i < 8 ? i / 4 * 4 + 4 : i + 1;
+  }
+  const std::vector<int> rows = {3, 7, 9, 11};
+  const int nr = static_cast<int>(rows.size());
+  const AttnMask m{kb.data(), ke.data(), nullptr, 4};
+  auto views = [&](double* base) {
+    return BlockWeights<double>{base + P.off[k[0]], base + P.off[k[1]],  base + P.off[k[2]],
+                                base + P.off[k[3]], base + P.off[k[4]],  base + P.off[k[5]],
+                                base + P.off[k[6]], base + P.off[k[7]],  base + P.off[k[8]],
+                                base + P.off[k[9]], base + P.off[k[10]], base + P.off[k[11]]};
+  };
+  auto cviews = [&] {
+    auto v = views(P.theta.data());
+    return BlockWeights<const double>{v.ln1g, v.ln1b, v.wqkv, v.bqkv, v.wo, v.bo,
+                                      v.ln2g, v.ln2b, v.w1,   v.b1,   v.w2, v.b2};
+  };
+  auto R = rnd(nr * w, g);
+  // Full block.
+  BlockCache<double> cf;
+  BlockScratch<double> sf;
+  std::vector<double> yf(n * w);
+  cf.reserve(n, bd, 4);
+  std::copy(P.p(X), P.p(X) + n * w, cf.x.data());
+  block_forward<double>(nullptr, yf.data(), cf, cviews(), bd, m, n);
+  std::vector<double> dyf(n * w, 0.0);
+  for (int q = 0; q < nr; ++q)
+    std::copy(R.begin() + q * w, R.begin() + (q + 1) * w, dyf.begin() + rows[q] * w);
+  std::vector<double> gfull(P.theta.size(), 0.0);
+  block_backward<double>(nullptr, gfull.data() + P.off[X], sf, views(gfull.data()), cf, cviews(), bd, m,
+                         dyf.data(), n);
+  // Output rows only.
+  BlockCache<double> c;
+  BlockScratch<double> s;
+  std::vector<double> y(nr * w);
+  auto loss = [&] {
+    c.reserve(n, bd, 4);
+    std::copy(P.p(X), P.p(X) + n * w, c.x.data());
+    block_forward_rows<double>(nullptr, y.data(), c, cviews(), bd, m, n, rows.data(), nr);
+    return dot(R, y.data());
+  };
+  loss();
+  for (int q = 0; q < nr; ++q)
+    for (int j = 0; j < w; ++j) EXPECT_NEAR(y[q * w + j], yf[rows[q] * w + j], 1e-12);
+  std::vector<double> grad(P.theta.size(), 0.0);
+  block_backward_rows<double>(nullptr, grad.data() + P.off[X], s, views(grad.data()), c, cviews(), bd, m,
+                              R.data(), n, rows.data(), nr);
+  double e = 0;
+  for (std::size_t i = 0; i < grad.size(); ++i) e = std::max(e, std::fabs(grad[i] - gfull[i]));
+  EXPECT_LE(e, 1e-12) << "rows-only backward vs full-block backward";
+  report("block, output rows only", gradcheck(P.theta, grad, loss));
 }

@@ -15,11 +15,11 @@ namespace {
 std::vector<ModelConfig> all_variants() {
   using E = Encoder;
   using M = TemporalMode;
-  return {tiny_config(E::DualT, M::Window, true),     tiny_config(E::DualT, M::Causal, true),
-          tiny_config(E::DualT, M::Window, false),    tiny_config(E::DualT, M::Causal, false),
-          tiny_config(E::NoSpatial, M::Window, true), tiny_config(E::NoSpatial, M::Causal, true),
+  return {tiny_config(E::DualT, M::Window, true),       tiny_config(E::DualT, M::Causal, true),
+          tiny_config(E::DualT, M::Window, false),      tiny_config(E::DualT, M::Causal, false),
+          tiny_config(E::NoSpatial, M::Window, true),   tiny_config(E::NoSpatial, M::Causal, true),
           tiny_config(E::GruTemporal, M::Window, true), tiny_config(E::GruTemporal, M::Window, false),
-          tiny_config(E::Mlp, M::Window, true),       tiny_config(E::Mlp, M::Window, false)};
+          tiny_config(E::Mlp, M::Window, true),         tiny_config(E::Mlp, M::Window, false)};
 }
 
 SyntheticBatchSpec tiny_spec() {
@@ -56,8 +56,8 @@ TEST(trainer_ModelGrad, AllVariantsMatchFiniteDifferences) {
       return tl.value(oo, m.log_std(), c.act_dim);
     };
     const GradCheckResult r = gradcheck(m.params, m.grads, loss, 1e-4, 1e-4, &skip);
-    std::printf("[gradcheck] model %-24s max_rel %.3e  max_abs %.3e  max|g| %.2e (%d/%d params)\n", variant_name(c).c_str(),
-                r.max_rel, r.max_abs, r.max_grad, r.n_checked, r.n_total);
+    std::printf("[gradcheck] model %-24s max_rel %.3e  max_abs %.3e  max|g| %.2e (%d/%d params)\n",
+                variant_name(c).c_str(), r.max_rel, r.max_abs, r.max_grad, r.n_checked, r.n_total);
     EXPECT_LE(r.max_rel, 1e-6) << variant_name(c);
     EXPECT_LE(r.max_abs, 1e-8 * std::max(1.0, r.max_grad)) << variant_name(c);
     // Every tensor of the variant gets a gradient somewhere (no dead path).
@@ -85,7 +85,8 @@ TEST(trainer_ModelFloat, Float32ForwardMatchesDouble) {
     mf.forward(bf, wf, of);
     double err = 0;
     for (std::size_t i = 0; i < od.mu.size(); ++i) err = std::max(err, std::fabs(od.mu[i] - of.mu[i]));
-    for (std::size_t i = 0; i < od.value.size(); ++i) err = std::max(err, std::fabs(od.value[i] - of.value[i]));
+    for (std::size_t i = 0; i < od.value.size(); ++i)
+      err = std::max(err, std::fabs(od.value[i] - of.value[i]));
     for (std::size_t i = 0; i < od.pred.size(); ++i) err = std::max(err, std::fabs(od.pred[i] - of.pred[i]));
     std::printf("[f32 vs f64] model %-24s max abs diff %.3e\n", variant_name(c).c_str(), err);
     EXPECT_LE(err, 1e-4) << variant_name(c);
@@ -99,7 +100,11 @@ TEST(trainer_ModelFloat, PaperPresetFloat32MatchesDouble) {
   md.init(5);
   Model<float> mf = md.cast<float>();
   SyntheticBatchSpec s;
-  s.n_segments = 1; s.seg_len = 24; s.n_context = 19; s.first_ep_step = 30; s.episode_restart = -1;
+  s.n_segments = 1;
+  s.seg_len = 24;
+  s.n_context = 19;
+  s.first_ep_step = 30;
+  s.episode_restart = -1;
   const Batch<double> bd = synthetic_batch<double>(c, s, 6);
   Workspace<double> wd;
   Workspace<float> wf;
@@ -124,7 +129,8 @@ Outputs<double> sub_batch_outputs(const Model<double>& m, const Batch<double>& b
   s.n_steps = t - lo + 1;
   s.seg_offsets = {0, s.n_steps};
   s.feat.assign(b.feat.begin() + std::size_t(lo) * na * F, b.feat.begin() + std::size_t(t + 1) * na * F);
-  s.act_prev.assign(b.act_prev.begin() + std::size_t(lo) * na * A, b.act_prev.begin() + std::size_t(t + 1) * na * A);
+  s.act_prev.assign(b.act_prev.begin() + std::size_t(lo) * na * A,
+                    b.act_prev.begin() + std::size_t(t + 1) * na * A);
   s.rew_prev.assign(b.rew_prev.begin() + std::size_t(lo) * na, b.rew_prev.begin() + std::size_t(t + 1) * na);
   s.exists.assign(b.exists.begin() + std::size_t(lo) * na, b.exists.begin() + std::size_t(t + 1) * na);
   s.ep_step.assign(b.ep_step.begin() + lo, b.ep_step.begin() + t + 1);
@@ -186,7 +192,11 @@ TEST(trainer_ModelSemantics, CausalBurnIn) {
   Model<double> m(c);
   randomize(m, 13);
   SyntheticBatchSpec s;
-  s.n_segments = 1; s.seg_len = 20; s.n_context = 0; s.first_ep_step = 0; s.episode_restart = -1;
+  s.n_segments = 1;
+  s.seg_len = 20;
+  s.n_context = 0;
+  s.first_ep_step = 0;
+  s.episode_restart = -1;
   const Batch<double> b = synthetic_batch<double>(c, s, 17);
   Workspace<double> ws;
   Outputs<double> full;
@@ -202,7 +212,9 @@ TEST(trainer_ModelSemantics, CausalBurnIn) {
 // computes the same function: 2 threads == 1 thread up to rounding, for every variant.
 TEST(trainer_ModelThreads, TwoThreadsMatchOneThread) {
   for (ModelConfig c : all_variants()) {
-    c.d_model = 24; c.d_temporal = 20; c.head_hidden = 16;  // enough rows and columns to split
+    c.d_model = 24;
+    c.d_temporal = 20;
+    c.head_hidden = 16;  // enough rows and columns to split
     Model<double> m1(c);
     randomize(m1, 31);
     Model<double> m2 = m1.cast<double>();
@@ -240,7 +252,11 @@ TEST(trainer_ModelEdgeCases, DegenerateBatchesAndConfigs) {
       Model<double> m(cc);
       randomize(m, 2);
       SyntheticBatchSpec s;
-      s.n_segments = 3; s.seg_len = 1; s.n_context = 0; s.first_ep_step = 0; s.episode_restart = -1;
+      s.n_segments = 3;
+      s.seg_len = 1;
+      s.n_context = 0;
+      s.first_ep_step = 0;
+      s.episode_restart = -1;
       s.p_absent = 1.0;  // every neighbour is padding
       Batch<double> b = synthetic_batch<double>(cc, s, 1);
       Workspace<double> ws(2);
@@ -279,4 +295,73 @@ TEST(trainer_ModelEdgeCases, BadBatchesAreRejected) {
   b = synthetic_batch<double>(c, tiny_spec(), 3);
   b.exists[0] = 0;  // self must exist
   EXPECT_THROW(m.forward(b, ws, o), std::invalid_argument);
+}
+
+// Dead work is skipped, not mis-indexed: an absent agent's tokens get no spatial rows, and the empty slots
+// of a window (before an episode start) get no temporal rows. Whatever an absent agent's inputs hold must
+// not change any output or gradient (bit for bit), in every variant; and a window cut by an episode start
+// must give what a batch holding only the episode's steps gives.
+TEST(trainer_ModelSemantics, AbsentAgentsAndEmptySlotsAreSkipped) {
+  for (const ModelConfig& c : all_variants()) {
+    if (c.n_neighbors == 0) continue;
+    Model<double> m(c);
+    randomize(m, 41);
+    const Batch<double> b = synthetic_batch<double>(c, tiny_spec(), 43);
+    Batch<double> junk = b;
+    std::mt19937_64 g(5);
+    std::normal_distribution<double> nd(0.0, 3.0);
+    const int na = c.n_agents(), F = c.feat_dim(), A = c.act_dim;
+    int n_absent = 0;
+    for (int t = 0; t < b.n_steps; ++t)
+      for (int k = 1; k < na; ++k) {
+        const std::size_t ak = static_cast<std::size_t>(t) * na + k;
+        if (b.exists[ak] != 0.0) continue;
+        ++n_absent;
+        for (int j = 0; j < F; ++j) junk.feat[ak * F + j] = nd(g);
+        // mlp / no_spatial concatenate a and r as given (the batch contract: 0 for padding); the spatial
+        // transformer never reads them.
+        if (c.has_spatial()) {
+          for (int j = 0; j < A; ++j) junk.act_prev[ak * A + j] = nd(g);
+          junk.rew_prev[ak] = nd(g);
+        }
+      }
+    ASSERT_GT(n_absent, 0);
+    Workspace<double> w1, w2;
+    Outputs<double> o1, o2;
+    m.forward(b, w1, o1);
+    Model<double> m2 = m.cast<double>();
+    m2.forward(junk, w2, o2);
+    EXPECT_EQ(max_diff(o1.mu.data(), o2.mu.data(), static_cast<int>(o1.mu.size())), 0.0) << variant_name(c);
+    EXPECT_EQ(max_diff(o1.y.data(), o2.y.data(), static_cast<int>(o1.y.size())), 0.0) << variant_name(c);
+    // The predictor reads every agent's a and r as given (A, R of MODEL.md), so its loss is left out here.
+    const TestLoss tl(o1, c.act_dim, 3);
+    OutputGrads<double> d1 = tl.grads(o1, m.log_std(), c.act_dim), d2 = tl.grads(o2, m2.log_std(), c.act_dim);
+    d1.dpred.clear();
+    d2.dpred.clear();
+    m.zero_grad();
+    m2.zero_grad();
+    m.backward(b, w1, d1);
+    m2.backward(junk, w2, d2);
+    EXPECT_EQ(max_diff(m.grads.data(), m2.grads.data(), static_cast<int>(m.grads.size())), 0.0)
+        << variant_name(c);
+  }
+  // A window whose episode starts 5 steps before the sample: same output as the episode's own steps alone.
+  ModelConfig c = tiny_config(Encoder::DualT, TemporalMode::Window, true);
+  Model<double> m(c);
+  randomize(m, 45);
+  SyntheticBatchSpec s;
+  s.n_segments = 2;
+  s.seg_len = 14;
+  s.n_context = 2;
+  s.first_ep_step = 0;
+  s.episode_restart = 7;
+  const Batch<double> b = synthetic_batch<double>(c, s, 47);
+  Workspace<double> ws;
+  Outputs<double> o;
+  m.forward(b, ws, o);
+  const int seg1 = b.seg_offsets[1], t = seg1 + 7 + 4;  // 5 steps into the restarted episode
+  int i = 0;
+  while (b.samples[i] != t) ++i;
+  const Outputs<double> so = sub_batch_outputs(m, b, seg1 + 7, t);
+  EXPECT_LE(max_diff(so.mu.data(), o.mu.data() + i * c.act_dim, c.act_dim), 1e-12);
 }

@@ -5,15 +5,26 @@
 
 #include <vector>
 
+#include "aligned.h"
 #include "layers.h"
 #include "parallel.h"
-#include "aligned.h"
 
 namespace dtppo::trainer {
 
 template <class T>
 struct BlockWeights {  // views into the flat parameter (or gradient) buffer
-  T* ln1g; T* ln1b; T* wqkv; T* bqkv; T* wo; T* bo; T* ln2g; T* ln2b; T* w1; T* b1; T* w2; T* b2;
+  T* ln1g;
+  T* ln1b;
+  T* wqkv;
+  T* bqkv;
+  T* wo;
+  T* bo;
+  T* ln2g;
+  T* ln2b;
+  T* w1;
+  T* b1;
+  T* w2;
+  T* b2;
 };
 
 struct AttnMask {  // per query row: key range [kbeg, kend); per key row: key_ok (may be null)
@@ -26,10 +37,10 @@ struct AttnMask {  // per query row: key range [kbeg, kend); per key row: key_ok
 };
 
 struct BlockDims {
-  int w = 0;         // token width
+  int w = 0;  // token width
   int n_heads = 0;
   int head_dim = 0;
-  int hid = 0;       // mlp_ratio * w
+  int hid = 0;  // mlp_ratio * w
   int inner() const { return n_heads * head_dim; }
 };
 
@@ -38,54 +49,72 @@ inline void grow(V& v, std::size_t n) {
   if (v.size() < n) v.resize(n);
 }
 
+// hgrad holds GELU'(pre-activation) of the MLP (kept instead of the pre-activation: backward is one
+// multiply, no second tanh). lnq, qq: the gathered LN1 rows and their queries of the "output rows only"
+// variant.
 template <class T>
 struct BlockCache {
-  AVec<T> x, ln1, m1, r1, qkv, probs, ao, xm, ln2, m2, r2, hpre, hact;
+  AVec<T> x, ln1, m1, r1, qkv, probs, ao, xm, ln2, m2, r2, hgrad, hact, lnq, qq;
   void reserve(int n, const BlockDims& d, int maxk) {
     const std::size_t N = static_cast<std::size_t>(n);
-    grow(x, N * d.w); grow(ln1, N * d.w); grow(m1, N); grow(r1, N);
-    grow(qkv, N * 3 * d.inner()); grow(probs, N * d.n_heads * maxk); grow(ao, N * d.inner());
-    grow(xm, N * d.w); grow(ln2, N * d.w); grow(m2, N); grow(r2, N);
-    grow(hpre, N * d.hid); grow(hact, N * d.hid);
+    grow(x, N * d.w);
+    grow(ln1, N * d.w);
+    grow(m1, N);
+    grow(r1, N);
+    grow(qkv, N * 3 * d.inner());
+    grow(probs, N * d.n_heads * maxk);
+    grow(ao, N * d.inner());
+    grow(xm, N * d.w);
+    grow(ln2, N * d.w);
+    grow(m2, N);
+    grow(r2, N);
+    grow(hgrad, N * d.hid);
+    grow(hact, N * d.hid);
   }
 };
 
 template <class T>
 struct BlockScratch {
-  AVec<T> dh, dln, dao, dqkv, dxm, lnred;
+  AVec<T> dh, dln, dao, dqkv, dxm, lnred, dqq, dlnq;
   void reserve(int n, const BlockDims& d) {
     const std::size_t N = static_cast<std::size_t>(n);
-    grow(dh, N * d.hid); grow(dln, N * d.w); grow(dao, N * d.inner()); grow(dqkv, N * 3 * d.inner());
+    grow(dh, N * d.hid);
+    grow(dln, N * d.w);
+    grow(dao, N * d.inner());
+    grow(dqkv, N * 3 * d.inner());
     grow(dxm, N * d.w);
   }
 };
 
 // Attention over the row chunks of m.splits, one task per chunk.
 template <class T>
-void par_attention_forward(ThreadPool* pool, T* out, T* probs, const T* qkv, const AttnMask& m, int n, const BlockDims& d) {
+void par_attention_forward(ThreadPool* pool, T* out, T* probs, const T* qkv, const AttnMask& m, int n,
+                           const BlockDims& d) {
   if (pool == nullptr || m.splits == nullptr || m.n_splits <= 1)
-    return layers::attention_forward(out, probs, qkv, m.kbeg, m.kend, m.key_ok, n, d.n_heads, d.head_dim, m.maxk);
+    return layers::attention_forward(out, probs, qkv, m.kbeg, m.kend, m.key_ok, n, d.n_heads, d.head_dim,
+                                     m.maxk);
   pool->run(m.n_splits, [&](int t) {
-    layers::attention_forward(out, probs, qkv, m.kbeg, m.kend, m.key_ok, n, d.n_heads, d.head_dim, m.maxk, m.splits[t],
-                              m.splits[t + 1]);
+    layers::attention_forward(out, probs, qkv, m.kbeg, m.kend, m.key_ok, n, d.n_heads, d.head_dim, m.maxk,
+                              m.splits[t], m.splits[t + 1]);
   });
 }
 template <class T>
-void par_attention_backward(ThreadPool* pool, T* dqkv, const T* dout, const T* probs, const T* qkv, const AttnMask& m, int n,
-                            const BlockDims& d) {
+void par_attention_backward(ThreadPool* pool, T* dqkv, const T* dout, const T* probs, const T* qkv,
+                            const AttnMask& m, int n, const BlockDims& d) {
   if (pool == nullptr || m.splits == nullptr || m.n_splits <= 1)
-    return layers::attention_backward(dqkv, dout, probs, qkv, m.kbeg, m.kend, n, d.n_heads, d.head_dim, m.maxk);
+    return layers::attention_backward(dqkv, dout, probs, qkv, m.kbeg, m.kend, n, d.n_heads, d.head_dim,
+                                      m.maxk);
   pool->run(m.n_splits, [&](int t) {
-    layers::attention_backward(dqkv, dout, probs, qkv, m.kbeg, m.kend, n, d.n_heads, d.head_dim, m.maxk, m.splits[t],
-                               m.splits[t + 1]);
+    layers::attention_backward(dqkv, dout, probs, qkv, m.kbeg, m.kend, n, d.n_heads, d.head_dim, m.maxk,
+                               m.splits[t], m.splits[t + 1]);
   });
 }
 
 // c.x must hold the block input [n, w] (the caller writes it there); y [n, w] receives the output
 // (y may be the next block's c.x). pool may be null (single-threaded).
 template <class T>
-void block_forward(ThreadPool* pool, T* y, BlockCache<T>& c, const BlockWeights<const T>& p, const BlockDims& d,
-                   const AttnMask& m, int n) {
+void block_forward(ThreadPool* pool, T* y, BlockCache<T>& c, const BlockWeights<const T>& p,
+                   const BlockDims& d, const AttnMask& m, int n) {
   using namespace layers;
   const int w = d.w, I = d.inner();
   c.reserve(n, d, m.maxk);
@@ -96,9 +125,10 @@ void block_forward(ThreadPool* pool, T* y, BlockCache<T>& c, const BlockWeights<
   std::copy(c.x.data(), c.x.data() + nw, c.xm.data());
   par_linear_forward(pool, c.xm.data(), c.ao.data(), p.wo, p.bo, n, I, w, /*accumulate=*/true);
   par_layernorm_forward(pool, c.ln2.data(), c.m2.data(), c.r2.data(), c.xm.data(), p.ln2g, p.ln2b, n, w);
-  par_linear_forward(pool, c.hpre.data(), c.ln2.data(), p.w1, p.b1, n, w, d.hid);
-  par_elementwise<T>(pool, static_cast<std::size_t>(n) * d.hid,
-                     [&](std::size_t a, std::size_t k) { gelu_forward(c.hact.data() + a, c.hpre.data() + a, k); });
+  par_linear_forward(pool, c.hgrad.data(), c.ln2.data(), p.w1, p.b1, n, w, d.hid);
+  par_elementwise<T>(pool, static_cast<std::size_t>(n) * d.hid, [&](std::size_t a, std::size_t k) {
+    gelu_forward_grad(c.hact.data() + a, c.hgrad.data() + a, c.hgrad.data() + a, k);
+  });
   std::copy(c.xm.data(), c.xm.data() + nw, y);
   par_linear_forward(pool, y, c.hact.data(), p.w2, p.b2, n, d.hid, w, /*accumulate=*/true);
 }
@@ -106,8 +136,9 @@ void block_forward(ThreadPool* pool, T* y, BlockCache<T>& c, const BlockWeights<
 // dy [n, w]: gradient into the block output. dx [n, w] receives the gradient into the block input
 // (dx may equal dy). Parameter gradients accumulate into g.
 template <class T>
-void block_backward(ThreadPool* pool, T* dx, BlockScratch<T>& s, const BlockWeights<T>& g, const BlockCache<T>& c,
-                    const BlockWeights<const T>& p, const BlockDims& d, const AttnMask& m, const T* dy, int n) {
+void block_backward(ThreadPool* pool, T* dx, BlockScratch<T>& s, const BlockWeights<T>& g,
+                    const BlockCache<T>& c, const BlockWeights<const T>& p, const BlockDims& d,
+                    const AttnMask& m, const T* dy, int n) {
   using namespace layers;
   const int w = d.w, I = d.inner();
   s.reserve(n, d);
@@ -117,79 +148,119 @@ void block_backward(ThreadPool* pool, T* dx, BlockScratch<T>& s, const BlockWeig
   // MLP branch.
   par_linear_backward(pool, s.dh.data(), g.w2, g.b2, dy, c.hact.data(), p.w2, n, d.hid, w);
   par_elementwise<T>(pool, static_cast<std::size_t>(n) * d.hid, [&](std::size_t a, std::size_t k) {
-    gelu_backward(s.dh.data() + a, s.dh.data() + a, c.hpre.data() + a, k);
+    mul_backward(s.dh.data() + a, s.dh.data() + a, c.hgrad.data() + a, k);
   });
   par_linear_backward(pool, s.dln.data(), g.w1, g.b1, s.dh.data(), c.ln2.data(), p.w1, n, w, d.hid);
-  par_layernorm_backward(pool, s.lnred, dxm, g.ln2g, g.ln2b, s.dln.data(), c.xm.data(), c.m2.data(), c.r2.data(), p.ln2g,
-                         n, w, true);
+  par_layernorm_backward(pool, s.lnred, dxm, g.ln2g, g.ln2b, s.dln.data(), c.xm.data(), c.m2.data(),
+                         c.r2.data(), p.ln2g, n, w, true);
   // Attention branch.
   par_linear_backward(pool, s.dao.data(), g.wo, g.bo, dxm, c.ao.data(), p.wo, n, I, w);
   const std::size_t nq = static_cast<std::size_t>(n) * 3 * I;
-  par_elementwise<T>(pool, nq, [&](std::size_t a, std::size_t k) { std::fill(s.dqkv.data() + a, s.dqkv.data() + a + k, T(0)); });
+  par_elementwise<T>(pool, nq, [&](std::size_t a, std::size_t k) {
+    std::fill(s.dqkv.data() + a, s.dqkv.data() + a + k, T(0));
+  });
   par_attention_backward(pool, s.dqkv.data(), s.dao.data(), c.probs.data(), c.qkv.data(), m, n, d);
   par_linear_backward(pool, s.dln.data(), g.wqkv, g.bqkv, s.dqkv.data(), c.ln1.data(), p.wqkv, n, w, 3 * I);
   if (dx != dxm) std::copy(dxm, dxm + nw, dx);
-  par_layernorm_backward(pool, s.lnred, dx, g.ln1g, g.ln1b, s.dln.data(), c.x.data(), c.m1.data(), c.r1.data(), p.ln1g, n,
-                         w, true);
+  par_layernorm_backward(pool, s.lnred, dx, g.ln1g, g.ln1b, s.dln.data(), c.x.data(), c.m1.data(),
+                         c.r1.data(), p.ln1g, n, w, true);
 }
 
 // The last block of a stack when only the rows `rows[0..nr)` of its output are needed (the spatial decision
-// tokens, the temporal output tokens): LN1 and QKV run on every row (keys and values), attention, the
-// output projection, LN2 and the MLP only on the nr query rows. c.x holds the full input [n, w]; y [nr, w].
-// The caches ao, probs, xm, ln2, m2, r2, hpre, hact hold nr rows.
+// tokens, the temporal output tokens): LN1 and the K|V projection run on every row (keys and values), the
+// Q projection, attention, the output projection, LN2 and the MLP only on the nr query rows. c.x holds the
+// full input [n, w]; y [nr, w]. The caches ao, probs, xm, ln2, m2, r2, hgrad, hact, lnq, qq hold nr rows;
+// the Q columns of c.qkv are written only at the query rows.
 template <class T>
-void block_forward_rows(ThreadPool* pool, T* y, BlockCache<T>& c, const BlockWeights<const T>& p, const BlockDims& d,
-                        const AttnMask& m, int n, const int* rows, int nr) {
+void block_forward_rows(ThreadPool* pool, T* y, BlockCache<T>& c, const BlockWeights<const T>& p,
+                        const BlockDims& d, const AttnMask& m, int n, const int* rows, int nr) {
   using namespace layers;
   const int w = d.w, I = d.inner();
   c.reserve(n, d, m.maxk);
+  grow(c.lnq, static_cast<std::size_t>(nr) * w);
+  grow(c.qq, static_cast<std::size_t>(nr) * I);
   par_layernorm_forward(pool, c.ln1.data(), c.m1.data(), c.r1.data(), c.x.data(), p.ln1g, p.ln1b, n, w);
-  par_linear_forward(pool, c.qkv.data(), c.ln1.data(), p.wqkv, p.bqkv, n, w, 3 * I);
+  // K|V: rows [I, 3I) of wqkv into columns [I, 3I) of qkv.
+  par_linear_forward(pool, c.qkv.data() + I, c.ln1.data(), p.wqkv + static_cast<std::size_t>(I) * w,
+                     p.bqkv + I, n, w, 2 * I, false, 3 * I);
+  for (int q = 0; q < nr; ++q)
+    std::copy(c.ln1.data() + static_cast<std::size_t>(rows[q]) * w,
+              c.ln1.data() + static_cast<std::size_t>(rows[q] + 1) * w,
+              c.lnq.data() + static_cast<std::size_t>(q) * w);
+  par_linear_forward(pool, c.qq.data(), c.lnq.data(), p.wqkv, p.bqkv, nr, w, I);
+  for (int q = 0; q < nr; ++q)
+    std::copy(c.qq.data() + static_cast<std::size_t>(q) * I,
+              c.qq.data() + static_cast<std::size_t>(q + 1) * I,
+              c.qkv.data() + static_cast<std::size_t>(rows[q]) * 3 * I);
   const int nt = n_par(pool, nr, 8);
   auto attn = [&](int t) {
-    attention_forward(c.ao.data(), c.probs.data(), c.qkv.data(), m.kbeg, m.kend, m.key_ok, n, d.n_heads, d.head_dim,
-                      m.maxk, nr * t / nt, nr * (t + 1) / nt, rows);
+    attention_forward(c.ao.data(), c.probs.data(), c.qkv.data(), m.kbeg, m.kend, m.key_ok, n, d.n_heads,
+                      d.head_dim, m.maxk, nr * t / nt, nr * (t + 1) / nt, rows);
   };
-  if (nt == 1) attn(0); else pool->run(nt, attn);
+  if (nt == 1)
+    attn(0);
+  else
+    pool->run(nt, attn);
   for (int q = 0; q < nr; ++q)
-    std::copy(c.x.data() + static_cast<std::size_t>(rows[q]) * w, c.x.data() + static_cast<std::size_t>(rows[q] + 1) * w,
+    std::copy(c.x.data() + static_cast<std::size_t>(rows[q]) * w,
+              c.x.data() + static_cast<std::size_t>(rows[q] + 1) * w,
               c.xm.data() + static_cast<std::size_t>(q) * w);
   par_linear_forward(pool, c.xm.data(), c.ao.data(), p.wo, p.bo, nr, I, w, true);
   par_layernorm_forward(pool, c.ln2.data(), c.m2.data(), c.r2.data(), c.xm.data(), p.ln2g, p.ln2b, nr, w);
-  par_linear_forward(pool, c.hpre.data(), c.ln2.data(), p.w1, p.b1, nr, w, d.hid);
-  gelu_forward(c.hact.data(), c.hpre.data(), static_cast<std::size_t>(nr) * d.hid);
+  par_linear_forward(pool, c.hgrad.data(), c.ln2.data(), p.w1, p.b1, nr, w, d.hid);
+  gelu_forward_grad(c.hact.data(), c.hgrad.data(), c.hgrad.data(), static_cast<std::size_t>(nr) * d.hid);
   std::copy(c.xm.data(), c.xm.data() + static_cast<std::size_t>(nr) * w, y);
   par_linear_forward(pool, y, c.hact.data(), p.w2, p.b2, nr, d.hid, w, true);
 }
 
 // Backward of block_forward_rows: dy [nr, w] (not modified), dx [n, w] receives the full input gradient.
 template <class T>
-void block_backward_rows(ThreadPool* pool, T* dx, BlockScratch<T>& s, const BlockWeights<T>& g, const BlockCache<T>& c,
-                         const BlockWeights<const T>& p, const BlockDims& d, const AttnMask& m, const T* dy, int n,
-                         const int* rows, int nr) {
+void block_backward_rows(ThreadPool* pool, T* dx, BlockScratch<T>& s, const BlockWeights<T>& g,
+                         const BlockCache<T>& c, const BlockWeights<const T>& p, const BlockDims& d,
+                         const AttnMask& m, const T* dy, int n, const int* rows, int nr) {
   using namespace layers;
   const int w = d.w, I = d.inner();
   s.reserve(n, d);
+  grow(s.dqq, static_cast<std::size_t>(nr) * I);
+  grow(s.dlnq, static_cast<std::size_t>(nr) * w);
   const std::size_t nrw = static_cast<std::size_t>(nr) * w;
   T* dxm = s.dxm.data();
   std::copy(dy, dy + nrw, dxm);
   par_linear_backward(pool, s.dh.data(), g.w2, g.b2, dy, c.hact.data(), p.w2, nr, d.hid, w);
-  gelu_backward(s.dh.data(), s.dh.data(), c.hpre.data(), static_cast<std::size_t>(nr) * d.hid);
+  mul_backward(s.dh.data(), s.dh.data(), c.hgrad.data(), static_cast<std::size_t>(nr) * d.hid);
   par_linear_backward(pool, s.dln.data(), g.w1, g.b1, s.dh.data(), c.ln2.data(), p.w1, nr, w, d.hid);
-  par_layernorm_backward(pool, s.lnred, dxm, g.ln2g, g.ln2b, s.dln.data(), c.xm.data(), c.m2.data(), c.r2.data(), p.ln2g,
-                         nr, w, true);
+  par_layernorm_backward(pool, s.lnred, dxm, g.ln2g, g.ln2b, s.dln.data(), c.xm.data(), c.m2.data(),
+                         c.r2.data(), p.ln2g, nr, w, true);
   par_linear_backward(pool, s.dao.data(), g.wo, g.bo, dxm, c.ao.data(), p.wo, nr, I, w);
-  const std::size_t nq = static_cast<std::size_t>(n) * 3 * I;
-  std::fill(s.dqkv.data(), s.dqkv.data() + nq, T(0));
-  // Query rows of different groups may share keys only inside a group; one thread keeps it simple (nr is small).
-  attention_backward(s.dqkv.data(), s.dao.data(), c.probs.data(), c.qkv.data(), m.kbeg, m.kend, n, d.n_heads, d.head_dim,
-                     m.maxk, 0, nr, rows);
-  par_linear_backward(pool, s.dln.data(), g.wqkv, g.bqkv, s.dqkv.data(), c.ln1.data(), p.wqkv, n, w, 3 * I);
-  std::fill(dx, dx + static_cast<std::size_t>(n) * w, T(0));
+  // dK, dV land on every key row, dQ on the query rows: zero the K|V columns, and the Q columns of the query
+  // rows.
+  T* dqkv = s.dqkv.data();
+  for (int r = 0; r < n; ++r)
+    std::fill(dqkv + static_cast<std::size_t>(r) * 3 * I + I, dqkv + static_cast<std::size_t>(r + 1) * 3 * I,
+              T(0));
   for (int q = 0; q < nr; ++q)
-    MapR<T>(dx + static_cast<std::size_t>(rows[q]) * w, w) += CMapR<T>(dxm + static_cast<std::size_t>(q) * w, w);
-  par_layernorm_backward(pool, s.lnred, dx, g.ln1g, g.ln1b, s.dln.data(), c.x.data(), c.m1.data(), c.r1.data(), p.ln1g, n,
-                         w, true);
+    std::fill(dqkv + static_cast<std::size_t>(rows[q]) * 3 * I,
+              dqkv + static_cast<std::size_t>(rows[q]) * 3 * I + I, T(0));
+  // Query rows of different groups may share keys only inside a group; one thread keeps it simple (nr is
+  // small).
+  attention_backward(dqkv, s.dao.data(), c.probs.data(), c.qkv.data(), m.kbeg, m.kend, n, d.n_heads,
+                     d.head_dim, m.maxk, 0, nr, rows);
+  // K|V projection over all rows, Q projection over the query rows.
+  par_linear_backward(pool, s.dln.data(), g.wqkv + static_cast<std::size_t>(I) * w, g.bqkv + I, dqkv + I,
+                      c.ln1.data(), p.wqkv + static_cast<std::size_t>(I) * w, n, w, 2 * I, false, 3 * I);
+  for (int q = 0; q < nr; ++q)
+    std::copy(dqkv + static_cast<std::size_t>(rows[q]) * 3 * I,
+              dqkv + static_cast<std::size_t>(rows[q]) * 3 * I + I,
+              s.dqq.data() + static_cast<std::size_t>(q) * I);
+  par_linear_backward(pool, s.dlnq.data(), g.wqkv, g.bqkv, s.dqq.data(), c.lnq.data(), p.wqkv, nr, w, I);
+  for (int q = 0; q < nr; ++q)
+    MapR<T>(s.dln.data() + static_cast<std::size_t>(rows[q]) * w, w) +=
+        CMapR<T>(s.dlnq.data() + static_cast<std::size_t>(q) * w, w);
+  par_layernorm_backward(pool, s.lnred, dx, g.ln1g, g.ln1b, s.dln.data(), c.x.data(), c.m1.data(),
+                         c.r1.data(), p.ln1g, n, w, false);
+  for (int q = 0; q < nr; ++q)  // the residual path of the query rows
+    MapR<T>(dx + static_cast<std::size_t>(rows[q]) * w, w) +=
+        CMapR<T>(dxm + static_cast<std::size_t>(q) * w, w);
 }
 
 }  // namespace dtppo::trainer

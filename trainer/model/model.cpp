@@ -6,9 +6,9 @@
 #include <string>
 
 #include "block.h"
+#include "layers.h"
 #include "parallel.h"
 #include "thread_pool.h"
-#include "layers.h"
 
 namespace dtppo::trainer {
 
@@ -20,7 +20,8 @@ void Batch<T>::validate(const ModelConfig& c) const {
   auto fail = [](const std::string& m) { throw std::invalid_argument("Batch: " + m); };
   const std::size_t N = static_cast<std::size_t>(n_steps), na = static_cast<std::size_t>(c.n_agents());
   if (n_steps < 0) fail("n_steps < 0");
-  if (seg_offsets.size() < 2 || seg_offsets.front() != 0 || seg_offsets.back() != n_steps) fail("seg_offsets must run 0 .. n_steps");
+  if (seg_offsets.size() < 2 || seg_offsets.front() != 0 || seg_offsets.back() != n_steps)
+    fail("seg_offsets must run 0 .. n_steps");
   for (std::size_t s = 1; s < seg_offsets.size(); ++s)
     if (seg_offsets[s] <= seg_offsets[s - 1]) fail("empty or decreasing segment");
   if (feat.size() != N * na * c.feat_dim()) fail("feat size != n_steps*n_agents*feat_dim");
@@ -51,8 +52,9 @@ struct WorkspaceImpl {
   // indices
   std::vector<int> seg_start, ep_lo;
   std::vector<int> dec_rows, sp_kbeg, sp_kend, tp_kbeg, tp_kend, tp_step, tp_pos, out_row, exists_idx;
-  AVec<std::uint8_t> sp_keyok, gru_valid;
-  int n_tp_rows = 0;
+  std::vector<int> sp_tok;  // [n_sp_rows] token index (0 = dec, 1 + 3k + j) of each spatial row
+  AVec<std::uint8_t> gru_valid;
+  int n_sp_rows = 0, n_tp_rows = 0;
   // forward
   AVec<T> xn, to, ta, xdec, sp_m, sp_r, H, C;
   std::vector<BlockCache<T>> sp_blk, tp_blk;
@@ -174,14 +176,34 @@ void Model<T>::forward(const Batch<T>& b, Workspace<T>& ws, Outputs<T>& out) con
   // ---------------------------------------------------------------- encoder, per step: h [N, d]
   grow(w.H, static_cast<std::size_t>(N) * d);
   if (c.has_spatial()) {
-    const int Nsp = N * NT;
+    // Only the tokens of present agents are rows: an absent agent's three tokens are masked keys in every
+    // layer and only the decision token is read out, so their rows would be dead work (exactly: their
+    // attention weight is 0). Step t owns rows [dec_rows[t], dec_rows[t+1]): dec, then 3 per present agent.
+    grow(w.dec_rows, N + 1);
+    grow(w.exists_idx, N * na);
+    int Nsp = 0;
+    for (int t = 0; t < N; ++t) {
+      w.dec_rows[t] = Nsp;
+      Nsp += 1;
+      for (int k = 0; k < na; ++k) {
+        const std::size_t ak = static_cast<std::size_t>(t) * na + k;
+        const int e = (k == 0 || b.exists[ak] > T(0.5)) ? 1 : 0;
+        w.exists_idx[ak] = e;
+        Nsp += 3 * e;
+      }
+    }
+    w.dec_rows[N] = Nsp;
+    w.n_sp_rows = Nsp;
     const BlockDims bd{d, c.n_heads, c.head_dim, c.mlp_ratio * d};
     w.sp_blk.resize(c.n_spatial_layers);
     for (auto& bc : w.sp_blk) bc.reserve(Nsp, bd, NT);
-    grow(w.sp_kbeg, Nsp); grow(w.sp_kend, Nsp); grow(w.sp_keyok, Nsp); grow(w.exists_idx, N * na);
+    grow(w.sp_kbeg, Nsp);
+    grow(w.sp_kend, Nsp);
+    grow(w.sp_tok, Nsp);
     grow(w.to, static_cast<std::size_t>(N) * na * d);
     grow(w.ta, static_cast<std::size_t>(N) * na * d);
-    par_linear_forward(w.pool.get(), w.to.data(), w.xn.data(), at("sp.in_o.w"), at("sp.in_o.b"), N * na, F, d);
+    par_linear_forward(w.pool.get(), w.to.data(), w.xn.data(), at("sp.in_o.w"), at("sp.in_o.b"), N * na, F,
+                       d);
     linear_forward(w.ta.data(), b.act_prev.data(), at("sp.in_a.w"), at("sp.in_a.b"), N * na, A, d);
     const T* dec = at("sp.dec");
     const T* E = at("sp.exists");
@@ -190,33 +212,39 @@ void Model<T>::forward(const Batch<T>& b, Workspace<T>& ws, Outputs<T>& out) con
     const T* br = at("sp.in_r.b");
     T* X0 = w.sp_blk[0].x.data();
     for (int t = 0; t < N; ++t) {
-      const int r0 = t * NT;
-      for (int tok = 0; tok < NT; ++tok) {
-        w.sp_kbeg[r0 + tok] = r0;
-        w.sp_kend[r0 + tok] = r0 + NT;
-        w.sp_keyok[r0 + tok] = 1;
+      const int r0 = w.dec_rows[t], r1 = w.dec_rows[t + 1];
+      for (int r = r0; r < r1; ++r) {
+        w.sp_kbeg[r] = r0;
+        w.sp_kend[r] = r1;
       }
+      w.sp_tok[r0] = 0;
       MapR<T>(X0 + static_cast<std::size_t>(r0) * d, d) = CMapR<T>(dec, d) + CMapR<T>(pos, d);
+      int ro = r0 + 1;
       for (int k = 0; k < na; ++k) {
         const std::size_t ak = static_cast<std::size_t>(t) * na + k;
-        const int e = b.exists[ak] > T(0.5) ? 1 : 0;
-        w.exists_idx[ak] = e;
-        const int ro = r0 + 1 + 3 * k;
-        CMapR<T> Ee(E + static_cast<std::size_t>(e) * d, d);
+        if (w.exists_idx[ak] == 0) continue;
+        const int tk = 1 + 3 * k;
+        w.sp_tok[ro] = tk;
+        w.sp_tok[ro + 1] = tk + 1;
+        w.sp_tok[ro + 2] = tk + 2;
+        CMapR<T> Ee(E + static_cast<std::size_t>(d), d);  // exists row 1 (present)
         MapR<T>(X0 + static_cast<std::size_t>(ro) * d, d) =
-            CMapR<T>(w.to.data() + ak * d, d) + Ee + CMapR<T>(pos + static_cast<std::size_t>(1 + 3 * k) * d, d);
+            CMapR<T>(w.to.data() + ak * d, d) + Ee + CMapR<T>(pos + static_cast<std::size_t>(tk) * d, d);
         MapR<T>(X0 + static_cast<std::size_t>(ro + 1) * d, d) =
-            CMapR<T>(w.ta.data() + ak * d, d) + Ee + CMapR<T>(pos + static_cast<std::size_t>(2 + 3 * k) * d, d);
+            CMapR<T>(w.ta.data() + ak * d, d) + Ee + CMapR<T>(pos + static_cast<std::size_t>(tk + 1) * d, d);
         MapR<T>(X0 + static_cast<std::size_t>(ro + 2) * d, d) =
-            b.rew_prev[ak] * CMapR<T>(wr, d) + CMapR<T>(br, d) + CMapR<T>(pos + static_cast<std::size_t>(3 + 3 * k) * d, d);
-        if (k > 0 && e == 0) w.sp_keyok[ro] = w.sp_keyok[ro + 1] = w.sp_keyok[ro + 2] = 0;
+            b.rew_prev[ak] * CMapR<T>(wr, d) + CMapR<T>(br, d) +
+            CMapR<T>(pos + static_cast<std::size_t>(tk + 2) * d, d);
+        ro += 3;
       }
     }
     attention_splits(w.sp_splits, w.split_scratch, w.sp_kbeg.data(), Nsp, w.n_threads);
-    const AttnMask m{w.sp_kbeg.data(), w.sp_kend.data(), w.sp_keyok.data(), NT, w.sp_splits.data(),
+    const AttnMask m{w.sp_kbeg.data(),
+                     w.sp_kend.data(),
+                     nullptr,
+                     NT,
+                     w.sp_splits.data(),
                      static_cast<int>(w.sp_splits.size()) - 1};
-    grow(w.dec_rows, N);
-    for (int t = 0; t < N; ++t) w.dec_rows[t] = t * NT;
     grow(w.xdec, static_cast<std::size_t>(N) * d);
     const int nl = c.n_spatial_layers;
     for (int j = 0; j + 1 < nl; ++j)
@@ -224,10 +252,12 @@ void Model<T>::forward(const Batch<T>& b, Workspace<T>& ws, Outputs<T>& out) con
                     block_views<const T, T>(P, table_, "sp.blk" + std::to_string(j) + "."), bd, m, Nsp);
     // Last block: only the decision tokens are needed.
     block_forward_rows(w.pool.get(), w.xdec.data(), w.sp_blk[nl - 1],
-                       block_views<const T, T>(P, table_, "sp.blk" + std::to_string(nl - 1) + "."), bd, m, Nsp,
-                       w.dec_rows.data(), N);
-    grow(w.sp_m, N); grow(w.sp_r, N);
-    layernorm_forward(w.H.data(), w.sp_m.data(), w.sp_r.data(), w.xdec.data(), at("sp.lnf.g"), at("sp.lnf.b"), N, d);
+                       block_views<const T, T>(P, table_, "sp.blk" + std::to_string(nl - 1) + "."), bd, m,
+                       Nsp, w.dec_rows.data(), N);
+    grow(w.sp_m, N);
+    grow(w.sp_r, N);
+    layernorm_forward(w.H.data(), w.sp_m.data(), w.sp_r.data(), w.xdec.data(), at("sp.lnf.g"), at("sp.lnf.b"),
+                      N, d);
   } else if (c.encoder == Encoder::NoSpatial) {
     grow(w.C, static_cast<std::size_t>(N) * c.concat_dim());
     build_concat(w.C.data(), c, w.xn.data(), b, nullptr, N);
@@ -241,23 +271,38 @@ void Model<T>::forward(const Batch<T>& b, Workspace<T>& ws, Outputs<T>& out) con
     grow(w.G, static_cast<std::size_t>(N) * dt);
     par_linear_forward(w.pool.get(), w.G.data(), w.H.data(), at("tp.in.w"), at("tp.in.b"), N, d, dt);
     const bool window = c.temporal_mode == TemporalMode::Window;
-    const int NTr = window ? NS * L : N;
+    // Window mode: sample i's window holds only its present steps (the empty slots before an episode or
+    // segment start are masked keys whose outputs nobody reads, so they get no rows): rows
+    // [row0, row0 + L - first) at positions first .. L-1, the output token last.
+    int NTr = N;
+    if (window) {
+      NTr = 0;
+      for (int i = 0; i < NS; ++i) {
+        const int t = b.samples[i];
+        NTr += L - std::max(0, w.ep_lo[t] - (t - L + 1));
+      }
+    }
     w.n_tp_rows = NTr;
     const BlockDims bd{dt, c.n_heads, c.head_dim, c.mlp_ratio * dt};
     w.tp_blk.resize(c.n_temporal_layers);
     for (auto& bc : w.tp_blk) bc.reserve(NTr, bd, L);
-    grow(w.tp_kbeg, NTr); grow(w.tp_kend, NTr); grow(w.tp_step, NTr); grow(w.tp_pos, NTr);
+    grow(w.tp_kbeg, NTr);
+    grow(w.tp_kend, NTr);
+    grow(w.tp_step, NTr);
+    grow(w.tp_pos, NTr);
     if (window) {
+      int row0 = 0;
       for (int i = 0; i < NS; ++i) {
-        const int t = b.samples[i], lo = w.ep_lo[t], first = std::max(0, lo - (t - L + 1));
-        for (int p = 0; p < L; ++p) {
-          const int r = i * L + p;
-          w.tp_kbeg[r] = i * L + first;
-          w.tp_kend[r] = i * L + L;
-          w.tp_step[r] = p >= first ? t - (L - 1 - p) : -1;
+        const int t = b.samples[i], first = std::max(0, w.ep_lo[t] - (t - L + 1)), len = L - first;
+        for (int p = first; p < L; ++p) {
+          const int r = row0 + p - first;
+          w.tp_kbeg[r] = row0;
+          w.tp_kend[r] = row0 + len;
+          w.tp_step[r] = t - (L - 1 - p);
           w.tp_pos[r] = p;
         }
-        w.out_row[i] = i * L + L - 1;
+        row0 += len;
+        w.out_row[i] = row0 - 1;
       }
     } else {
       for (int s = 0; s < N; ++s) {
@@ -270,16 +315,16 @@ void Model<T>::forward(const Batch<T>& b, Workspace<T>& ws, Outputs<T>& out) con
     }
     T* U = w.tp_blk[0].x.data();
     const T* tpos = at("tp.pos");
-    for (int r = 0; r < NTr; ++r) {
-      MapR<T> u(U + static_cast<std::size_t>(r) * dt, dt);
-      if (w.tp_step[r] < 0)
-        u.setZero();
-      else
-        u = CMapR<T>(w.G.data() + static_cast<std::size_t>(w.tp_step[r]) * dt, dt) +
-            CMapR<T>(tpos + static_cast<std::size_t>(w.tp_pos[r]) * dt, dt);
-    }
+    for (int r = 0; r < NTr; ++r)
+      MapR<T>(U + static_cast<std::size_t>(r) * dt, dt) =
+          CMapR<T>(w.G.data() + static_cast<std::size_t>(w.tp_step[r]) * dt, dt) +
+          CMapR<T>(tpos + static_cast<std::size_t>(w.tp_pos[r]) * dt, dt);
     attention_splits(w.tp_splits, w.split_scratch, w.tp_kbeg.data(), NTr, w.n_threads);
-    const AttnMask m{w.tp_kbeg.data(), w.tp_kend.data(), nullptr, L, w.tp_splits.data(),
+    const AttnMask m{w.tp_kbeg.data(),
+                     w.tp_kend.data(),
+                     nullptr,
+                     L,
+                     w.tp_splits.data(),
                      static_cast<int>(w.tp_splits.size()) - 1};
     grow(w.yraw, static_cast<std::size_t>(NS) * dt);
     const int nl = c.n_temporal_layers;
@@ -288,17 +333,22 @@ void Model<T>::forward(const Batch<T>& b, Workspace<T>& ws, Outputs<T>& out) con
                     block_views<const T, T>(P, table_, "tp.blk" + std::to_string(j) + "."), bd, m, NTr);
     // Last block: only the output token of each sample is needed.
     block_forward_rows(w.pool.get(), w.yraw.data(), w.tp_blk[nl - 1],
-                       block_views<const T, T>(P, table_, "tp.blk" + std::to_string(nl - 1) + "."), bd, m, NTr,
-                       w.out_row.data(), NS);
-    grow(w.tp_m, NS); grow(w.tp_r, NS);
-    layernorm_forward(w.Y.data(), w.tp_m.data(), w.tp_r.data(), w.yraw.data(), at("tp.lnf.g"), at("tp.lnf.b"), NS, dt);
+                       block_views<const T, T>(P, table_, "tp.blk" + std::to_string(nl - 1) + "."), bd, m,
+                       NTr, w.out_row.data(), NS);
+    grow(w.tp_m, NS);
+    grow(w.tp_r, NS);
+    layernorm_forward(w.Y.data(), w.tp_m.data(), w.tp_r.data(), w.yraw.data(), at("tp.lnf.g"), at("tp.lnf.b"),
+                      NS, dt);
   } else if (c.encoder == Encoder::GruTemporal) {
     const int H3 = 3 * dt;
     grow(w.GI, static_cast<std::size_t>(N) * H3);
     linear_forward(w.GI.data(), w.H.data(), at("gru.w_ih"), at("gru.b_ih"), N, d, H3);
     const std::size_t sl = static_cast<std::size_t>(NS);
     grow(w.g_all, (L + 1) * sl * dt);  // slot p's output at p+1; slot 0 input = zeros
-    grow(w.gh_all, L * sl * H3); grow(w.r_all, L * sl * dt); grow(w.z_all, L * sl * dt); grow(w.n_all, L * sl * dt);
+    grow(w.gh_all, L * sl * H3);
+    grow(w.r_all, L * sl * dt);
+    grow(w.z_all, L * sl * dt);
+    grow(w.n_all, L * sl * dt);
     grow(w.gru_valid, L * sl);
     grow(w.dgi, sl * H3);  // gathered gi of one slot (forward reuse)
     std::fill(w.g_all.data(), w.g_all.data() + sl * dt, T(0));
@@ -309,22 +359,25 @@ void Model<T>::forward(const Batch<T>& b, Workspace<T>& ws, Outputs<T>& out) con
         const int t = b.samples[i], st = t - (L - 1 - p);
         valid[i] = st >= w.ep_lo[t] ? 1 : 0;
         if (valid[i])
-          std::copy(w.GI.data() + static_cast<std::size_t>(st) * H3, w.GI.data() + static_cast<std::size_t>(st) * H3 + H3,
+          std::copy(w.GI.data() + static_cast<std::size_t>(st) * H3,
+                    w.GI.data() + static_cast<std::size_t>(st) * H3 + H3,
                     gi + static_cast<std::size_t>(i) * H3);
         else
           std::fill(gi + static_cast<std::size_t>(i) * H3, gi + static_cast<std::size_t>(i + 1) * H3, T(0));
       }
-      gru_cell_forward(w.g_all.data() + (p + 1) * sl * dt, w.gh_all.data() + p * sl * H3, w.r_all.data() + p * sl * dt,
-                       w.z_all.data() + p * sl * dt, w.n_all.data() + p * sl * dt, gi, w.g_all.data() + p * sl * dt,
-                       at("gru.w_hh"), at("gru.b_hh"), valid, NS, dt);
+      gru_cell_forward(w.g_all.data() + (p + 1) * sl * dt, w.gh_all.data() + p * sl * H3,
+                       w.r_all.data() + p * sl * dt, w.z_all.data() + p * sl * dt,
+                       w.n_all.data() + p * sl * dt, gi, w.g_all.data() + p * sl * dt, at("gru.w_hh"),
+                       at("gru.b_hh"), valid, NS, dt);
     }
     std::copy(w.g_all.data() + L * sl * dt, w.g_all.data() + (L + 1) * sl * dt, w.Y.data());
   } else {  // mlp encoder on the sample steps
     grow(w.C, static_cast<std::size_t>(NS) * c.concat_dim());
     build_concat(w.C.data(), c, w.xn.data(), b, b.samples.data(), NS);
-    grow(w.mlp_hpre, static_cast<std::size_t>(NS) * d); grow(w.mlp_hact, static_cast<std::size_t>(NS) * d);
-    mlp2_forward(w.Y.data(), w.mlp_hpre.data(), w.mlp_hact.data(), w.C.data(), at("mlp_enc.w1"), at("mlp_enc.b1"),
-                 at("mlp_enc.w2"), at("mlp_enc.b2"), NS, c.concat_dim(), d, dt, Act::Gelu);
+    grow(w.mlp_hpre, static_cast<std::size_t>(NS) * d);
+    grow(w.mlp_hact, static_cast<std::size_t>(NS) * d);
+    mlp2_forward(w.Y.data(), w.mlp_hpre.data(), w.mlp_hact.data(), w.C.data(), at("mlp_enc.w1"),
+                 at("mlp_enc.b1"), at("mlp_enc.w2"), at("mlp_enc.b2"), NS, c.concat_dim(), d, dt, Act::Gelu);
   }
 
   // ---------------------------------------------------------------- residual link, heads
@@ -339,13 +392,16 @@ void Model<T>::forward(const Batch<T>& b, Workspace<T>& ws, Outputs<T>& out) con
     linear_forward(w.Z.data(), w.S.data(), at("res.w"), at("res.b"), NS, c.obs_dim, dt, true);
   }
   const std::size_t nh = static_cast<std::size_t>(NS) * hh;
-  grow(w.a_hpre, nh); grow(w.a_hact, nh); grow(w.c_hpre, nh); grow(w.c_hact, nh);
+  grow(w.a_hpre, nh);
+  grow(w.a_hact, nh);
+  grow(w.c_hpre, nh);
+  grow(w.c_hact, nh);
   out.mu.resize(static_cast<std::size_t>(NS) * A);
   out.value.resize(NS);
   mlp2_forward(out.mu.data(), w.a_hpre.data(), w.a_hact.data(), w.Z.data(), at("actor.w1"), at("actor.b1"),
                at("actor.w2"), at("actor.b2"), NS, dt, hh, A, Act::Tanh);
-  mlp2_forward(out.value.data(), w.c_hpre.data(), w.c_hact.data(), w.Z.data(), at("critic.w1"), at("critic.b1"),
-               at("critic.w2"), at("critic.b2"), NS, dt, hh, 1, Act::Tanh);
+  mlp2_forward(out.value.data(), w.c_hpre.data(), w.c_hact.data(), w.Z.data(), at("critic.w1"),
+               at("critic.b1"), at("critic.w2"), at("critic.b2"), NS, dt, hh, 1, Act::Tanh);
   out.y.assign(w.Y.data(), w.Y.data() + static_cast<std::size_t>(NS) * dt);
 
   // ---------------------------------------------------------------- dynamic predictor
@@ -367,17 +423,19 @@ void Model<T>::forward(const Batch<T>& b, Workspace<T>& ws, Outputs<T>& out) con
               w.Y.data() + static_cast<std::size_t>(out.pair_prev[q] + 1) * dt, row);
     std::copy(b.act_prev.data() + static_cast<std::size_t>(t) * na * A,
               b.act_prev.data() + static_cast<std::size_t>(t + 1) * na * A, row + dt);
-    std::copy(b.rew_prev.data() + static_cast<std::size_t>(t) * na, b.rew_prev.data() + static_cast<std::size_t>(t + 1) * na,
-              row + dt + na * A);
+    std::copy(b.rew_prev.data() + static_cast<std::size_t>(t) * na,
+              b.rew_prev.data() + static_cast<std::size_t>(t + 1) * na, row + dt + na * A);
   }
-  grow(w.p_hpre, static_cast<std::size_t>(NP) * hh); grow(w.p_hact, static_cast<std::size_t>(NP) * hh);
+  grow(w.p_hpre, static_cast<std::size_t>(NP) * hh);
+  grow(w.p_hact, static_cast<std::size_t>(NP) * hh);
   out.pred.resize(static_cast<std::size_t>(NP) * dt);
   out.pred_target.resize(static_cast<std::size_t>(NP) * dt);
   mlp2_forward(out.pred.data(), w.p_hpre.data(), w.p_hact.data(), w.pin.data(), at("pred.w1"), at("pred.b1"),
                at("pred.w2"), at("pred.b2"), NP, pd, hh, dt, Act::Gelu);
   for (int q = 0; q < NP; ++q)
     std::copy(w.Y.data() + static_cast<std::size_t>(out.pair_cur[q]) * dt,
-              w.Y.data() + static_cast<std::size_t>(out.pair_cur[q] + 1) * dt, out.pred_target.data() + static_cast<std::size_t>(q) * dt);
+              w.Y.data() + static_cast<std::size_t>(out.pair_cur[q] + 1) * dt,
+              out.pred_target.data() + static_cast<std::size_t>(q) * dt);
 }
 
 template <class T>
@@ -398,17 +456,19 @@ void Model<T>::backward(const Batch<T>& b, Workspace<T>& ws, const OutputGrads<T
   grow(w.dh, static_cast<std::size_t>(std::max(NS, 1)) * hh);
   if (!dl.dmu.empty())
     mlp2_backward(w.dZ.data(), gr("actor.w1"), gr("actor.b1"), gr("actor.w2"), gr("actor.b2"), w.dh.data(),
-                  dl.dmu.data(), w.Z.data(), w.a_hpre.data(), w.a_hact.data(), at("actor.w1"), at("actor.w2"), NS, dt,
-                  hh, A, Act::Tanh, true);
+                  dl.dmu.data(), w.Z.data(), w.a_hpre.data(), w.a_hact.data(), at("actor.w1"), at("actor.w2"),
+                  NS, dt, hh, A, Act::Tanh, true);
   if (!dl.dvalue.empty())
-    mlp2_backward(w.dZ.data(), gr("critic.w1"), gr("critic.b1"), gr("critic.w2"), gr("critic.b2"), w.dh.data(),
-                  dl.dvalue.data(), w.Z.data(), w.c_hpre.data(), w.c_hact.data(), at("critic.w1"), at("critic.w2"), NS,
-                  dt, hh, 1, Act::Tanh, true);
+    mlp2_backward(w.dZ.data(), gr("critic.w1"), gr("critic.b1"), gr("critic.w2"), gr("critic.b2"),
+                  w.dh.data(), dl.dvalue.data(), w.Z.data(), w.c_hpre.data(), w.c_hact.data(),
+                  at("critic.w1"), at("critic.w2"), NS, dt, hh, 1, Act::Tanh, true);
   if (!dl.dlog_std.empty()) {
     T* g = gr("actor.log_std");
     for (int j = 0; j < A; ++j) g[j] += dl.dlog_std[j];
   }
-  if (c.residual) linear_backward<T>(nullptr, gr("res.w"), gr("res.b"), w.dZ.data(), w.S.data(), at("res.w"), NS, c.obs_dim, dt);
+  if (c.residual)
+    linear_backward<T>(nullptr, gr("res.w"), gr("res.b"), w.dZ.data(), w.S.data(), at("res.w"), NS, c.obs_dim,
+                       dt);
   grow(w.dY, nsd);
   std::copy(w.dZ.data(), w.dZ.data() + nsd, w.dY.data());
 
@@ -423,13 +483,14 @@ void Model<T>::backward(const Batch<T>& b, Workspace<T>& ws, const OutputGrads<T
     grow(w.dpin, static_cast<std::size_t>(NP) * pd);
     grow(w.dh, static_cast<std::size_t>(NP) * hh);
     mlp2_backward(w.dpin.data(), gr("pred.w1"), gr("pred.b1"), gr("pred.w2"), gr("pred.b2"), w.dh.data(),
-                  dl.dpred.data(), w.pin.data(), w.p_hpre.data(), w.p_hact.data(), at("pred.w1"), at("pred.w2"), NP,
-                  pd, hh, dt, Act::Gelu, false);
+                  dl.dpred.data(), w.pin.data(), w.p_hpre.data(), w.p_hact.data(), at("pred.w1"),
+                  at("pred.w2"), NP, pd, hh, dt, Act::Gelu, false);
     int q = 0;
     for (int i = 1; i < NS; ++i) {
       const int t = b.samples[i];
       if (b.samples[i - 1] == t - 1 && w.seg_start[t] <= t - 1 && b.ep_step[t] != 0) {
-        MapR<T>(w.dY.data() + static_cast<std::size_t>(i - 1) * dt, dt) += CMapR<T>(w.dpin.data() + static_cast<std::size_t>(q) * pd, dt);
+        MapR<T>(w.dY.data() + static_cast<std::size_t>(i - 1) * dt, dt) +=
+            CMapR<T>(w.dpin.data() + static_cast<std::size_t>(q) * pd, dt);
         ++q;
       }
     }
@@ -442,17 +503,22 @@ void Model<T>::backward(const Batch<T>& b, Workspace<T>& ws, const OutputGrads<T
     const BlockDims bd{dt, c.n_heads, c.head_dim, c.mlp_ratio * dt};
     grow(w.dyraw, nsd);
     std::fill(w.dyraw.data(), w.dyraw.data() + nsd, T(0));
-    layernorm_backward(w.dyraw.data(), gr("tp.lnf.g"), gr("tp.lnf.b"), w.dY.data(), w.yraw.data(), w.tp_m.data(),
-                       w.tp_r.data(), at("tp.lnf.g"), NS, dt, false);
+    layernorm_backward(w.dyraw.data(), gr("tp.lnf.g"), gr("tp.lnf.b"), w.dY.data(), w.yraw.data(),
+                       w.tp_m.data(), w.tp_r.data(), at("tp.lnf.g"), NS, dt, false);
     const std::size_t nt = static_cast<std::size_t>(NTr) * dt;
     grow(w.dxtp, nt);
-    const AttnMask m{w.tp_kbeg.data(), w.tp_kend.data(), nullptr, L, w.tp_splits.data(),
+    const AttnMask m{w.tp_kbeg.data(),
+                     w.tp_kend.data(),
+                     nullptr,
+                     L,
+                     w.tp_splits.data(),
                      static_cast<int>(w.tp_splits.size()) - 1};
     {
       const int jl = c.n_temporal_layers - 1;
       const std::string pre = "tp.blk" + std::to_string(jl) + ".";
-      block_backward_rows(w.pool.get(), w.dxtp.data(), w.tp_scr, block_views<T, T>(Gd, table_, pre), w.tp_blk[jl],
-                          block_views<const T, T>(P, table_, pre), bd, m, w.dyraw.data(), NTr, w.out_row.data(), NS);
+      block_backward_rows(w.pool.get(), w.dxtp.data(), w.tp_scr, block_views<T, T>(Gd, table_, pre),
+                          w.tp_blk[jl], block_views<const T, T>(P, table_, pre), bd, m, w.dyraw.data(), NTr,
+                          w.out_row.data(), NS);
     }
     for (int j = c.n_temporal_layers - 2; j >= 0; --j) {
       const std::string pre = "tp.blk" + std::to_string(j) + ".";
@@ -469,31 +535,37 @@ void Model<T>::backward(const Batch<T>& b, Workspace<T>& ws, const OutputGrads<T
       MapR<T>(w.dG.data() + static_cast<std::size_t>(w.tp_step[r]) * dt, dt) += du;
       MapR<T>(dpos + static_cast<std::size_t>(w.tp_pos[r]) * dt, dt) += du;
     }
-    par_linear_backward(w.pool.get(), w.dH.data(), gr("tp.in.w"), gr("tp.in.b"), w.dG.data(), w.H.data(), at("tp.in.w"), N, d, dt);
+    par_linear_backward(w.pool.get(), w.dH.data(), gr("tp.in.w"), gr("tp.in.b"), w.dG.data(), w.H.data(),
+                        at("tp.in.w"), N, d, dt);
   } else if (c.encoder == Encoder::GruTemporal) {
     const int H3 = 3 * dt;
     const std::size_t sl = static_cast<std::size_t>(NS);
     grow(w.dGI, static_cast<std::size_t>(N) * H3);
     std::fill(w.dGI.data(), w.dGI.data() + static_cast<std::size_t>(N) * H3, T(0));
-    grow(w.dg, sl * dt); grow(w.dgi, sl * H3); grow(w.dgh, sl * H3);
+    grow(w.dg, sl * dt);
+    grow(w.dgi, sl * H3);
+    grow(w.dgh, sl * H3);
     std::copy(w.dY.data(), w.dY.data() + nsd, w.dg.data());
     for (int p = L - 1; p >= 0; --p) {
       const std::uint8_t* valid = w.gru_valid.data() + p * sl;
       gru_cell_backward(w.dg.data(), w.dgi.data(), w.dgh.data(), gr("gru.w_hh"), gr("gru.b_hh"), w.dg.data(),
-                        w.gh_all.data() + p * sl * H3, w.r_all.data() + p * sl * dt, w.z_all.data() + p * sl * dt,
-                        w.n_all.data() + p * sl * dt, w.g_all.data() + p * sl * dt, at("gru.w_hh"), valid, NS, dt);
+                        w.gh_all.data() + p * sl * H3, w.r_all.data() + p * sl * dt,
+                        w.z_all.data() + p * sl * dt, w.n_all.data() + p * sl * dt,
+                        w.g_all.data() + p * sl * dt, at("gru.w_hh"), valid, NS, dt);
       for (int i = 0; i < NS; ++i) {
         if (!valid[i]) continue;
         const int st = b.samples[i] - (L - 1 - p);
-        MapR<T>(w.dGI.data() + static_cast<std::size_t>(st) * H3, H3) += CMapR<T>(w.dgi.data() + static_cast<std::size_t>(i) * H3, H3);
+        MapR<T>(w.dGI.data() + static_cast<std::size_t>(st) * H3, H3) +=
+            CMapR<T>(w.dgi.data() + static_cast<std::size_t>(i) * H3, H3);
       }
     }
-    linear_backward(w.dH.data(), gr("gru.w_ih"), gr("gru.b_ih"), w.dGI.data(), w.H.data(), at("gru.w_ih"), N, d, H3);
+    linear_backward(w.dH.data(), gr("gru.w_ih"), gr("gru.b_ih"), w.dGI.data(), w.H.data(), at("gru.w_ih"), N,
+                    d, H3);
   } else {  // mlp
     grow(w.dh, static_cast<std::size_t>(std::max(NS, 1)) * d);
-    mlp2_backward<T>(nullptr, gr("mlp_enc.w1"), gr("mlp_enc.b1"), gr("mlp_enc.w2"), gr("mlp_enc.b2"), w.dh.data(),
-                     w.dY.data(), w.C.data(), w.mlp_hpre.data(), w.mlp_hact.data(), at("mlp_enc.w1"), at("mlp_enc.w2"),
-                     NS, c.concat_dim(), d, dt, Act::Gelu, false);
+    mlp2_backward<T>(nullptr, gr("mlp_enc.w1"), gr("mlp_enc.b1"), gr("mlp_enc.w2"), gr("mlp_enc.b2"),
+                     w.dh.data(), w.dY.data(), w.C.data(), w.mlp_hpre.data(), w.mlp_hact.data(),
+                     at("mlp_enc.w1"), at("mlp_enc.w2"), NS, c.concat_dim(), d, dt, Act::Gelu, false);
     return;
   }
 
@@ -503,53 +575,72 @@ void Model<T>::backward(const Batch<T>& b, Workspace<T>& ws, const OutputGrads<T
                        c.concat_dim(), d);
     return;
   }
-  const int Nsp = N * NT;
+  const int Nsp = w.n_sp_rows;
   const BlockDims bd{d, c.n_heads, c.head_dim, c.mlp_ratio * d};
   grow(w.dxdec, static_cast<std::size_t>(N) * d);
-  layernorm_backward(w.dxdec.data(), gr("sp.lnf.g"), gr("sp.lnf.b"), w.dH.data(), w.xdec.data(), w.sp_m.data(),
-                     w.sp_r.data(), at("sp.lnf.g"), N, d, false);
+  layernorm_backward(w.dxdec.data(), gr("sp.lnf.g"), gr("sp.lnf.b"), w.dH.data(), w.xdec.data(),
+                     w.sp_m.data(), w.sp_r.data(), at("sp.lnf.g"), N, d, false);
   const std::size_t nx = static_cast<std::size_t>(Nsp) * d;
   grow(w.dxsp, nx);
-  const AttnMask m{w.sp_kbeg.data(), w.sp_kend.data(), w.sp_keyok.data(), NT, w.sp_splits.data(),
+  const AttnMask m{w.sp_kbeg.data(),
+                   w.sp_kend.data(),
+                   nullptr,
+                   NT,
+                   w.sp_splits.data(),
                    static_cast<int>(w.sp_splits.size()) - 1};
   {
     const int jl = c.n_spatial_layers - 1;
     const std::string pre = "sp.blk" + std::to_string(jl) + ".";
-    block_backward_rows(w.pool.get(), w.dxsp.data(), w.sp_scr, block_views<T, T>(Gd, table_, pre), w.sp_blk[jl],
-                        block_views<const T, T>(P, table_, pre), bd, m, w.dxdec.data(), Nsp, w.dec_rows.data(), N);
+    block_backward_rows(w.pool.get(), w.dxsp.data(), w.sp_scr, block_views<T, T>(Gd, table_, pre),
+                        w.sp_blk[jl], block_views<const T, T>(P, table_, pre), bd, m, w.dxdec.data(), Nsp,
+                        w.dec_rows.data(), N);
   }
   for (int j = c.n_spatial_layers - 2; j >= 0; --j) {
     const std::string pre = "sp.blk" + std::to_string(j) + ".";
     block_backward(w.pool.get(), w.dxsp.data(), w.sp_scr, block_views<T, T>(Gd, table_, pre), w.sp_blk[j],
                    block_views<const T, T>(P, table_, pre), bd, m, w.dxsp.data(), Nsp);
   }
-  // Token embeddings.
+  // Token embeddings (present agents only; an absent agent's rows of dto / dta stay 0).
   const std::size_t nad = static_cast<std::size_t>(N) * na * d;
-  grow(w.dto, nad); grow(w.dta, nad);
+  grow(w.dto, nad);
+  grow(w.dta, nad);
   T* ddec = gr("sp.dec");
-  T* dE = gr("sp.exists");
+  T* dE1 = gr("sp.exists") + d;  // row 1: present
   T* dpos = gr("sp.pos");
   T* dwr = gr("sp.in_r.w");
   T* dbr = gr("sp.in_r.b");
   for (int t = 0; t < N; ++t) {
-    const T* dX = w.dxsp.data() + static_cast<std::size_t>(t) * NT * d;
-    MapM<T>(dpos, NT, d) += CMapM<T>(dX, NT, d);
+    const int r0 = w.dec_rows[t];
+    const T* dX = w.dxsp.data() + static_cast<std::size_t>(r0) * d;
+    MapR<T>(dpos, d) += CMapR<T>(dX, d);
     MapR<T>(ddec, d) += CMapR<T>(dX, d);
+    int ro = 1;
     for (int k = 0; k < na; ++k) {
       const std::size_t ak = static_cast<std::size_t>(t) * na + k;
-      const int e = w.exists_idx[ak];
-      CMapR<T> d_o(dX + static_cast<std::size_t>(1 + 3 * k) * d, d), d_a(dX + static_cast<std::size_t>(2 + 3 * k) * d, d),
-          d_r(dX + static_cast<std::size_t>(3 + 3 * k) * d, d);
+      if (w.exists_idx[ak] == 0) {
+        std::fill(w.dto.data() + ak * d, w.dto.data() + (ak + 1) * d, T(0));
+        std::fill(w.dta.data() + ak * d, w.dta.data() + (ak + 1) * d, T(0));
+        continue;
+      }
+      const int tk = 1 + 3 * k;
+      CMapR<T> d_o(dX + static_cast<std::size_t>(ro) * d, d),
+          d_a(dX + static_cast<std::size_t>(ro + 1) * d, d),
+          d_r(dX + static_cast<std::size_t>(ro + 2) * d, d);
+      MapR<T>(dpos + static_cast<std::size_t>(tk) * d, d) += d_o;
+      MapR<T>(dpos + static_cast<std::size_t>(tk + 1) * d, d) += d_a;
+      MapR<T>(dpos + static_cast<std::size_t>(tk + 2) * d, d) += d_r;
       MapR<T>(w.dto.data() + ak * d, d) = d_o;
       MapR<T>(w.dta.data() + ak * d, d) = d_a;
-      MapR<T>(dE + static_cast<std::size_t>(e) * d, d) += d_o + d_a;
+      MapR<T>(dE1, d) += d_o + d_a;
       MapR<T>(dwr, d) += b.rew_prev[ak] * d_r;
       MapR<T>(dbr, d) += d_r;
+      ro += 3;
     }
   }
-  par_linear_backward<T>(w.pool.get(), nullptr, gr("sp.in_o.w"), gr("sp.in_o.b"), w.dto.data(), w.xn.data(), at("sp.in_o.w"), N * na, F, d);
-  linear_backward<T>(nullptr, gr("sp.in_a.w"), gr("sp.in_a.b"), w.dta.data(), b.act_prev.data(), at("sp.in_a.w"), N * na,
-                     A, d);
+  par_linear_backward<T>(w.pool.get(), nullptr, gr("sp.in_o.w"), gr("sp.in_o.b"), w.dto.data(), w.xn.data(),
+                         at("sp.in_o.w"), N * na, F, d);
+  linear_backward<T>(nullptr, gr("sp.in_a.w"), gr("sp.in_a.b"), w.dta.data(), b.act_prev.data(),
+                     at("sp.in_a.w"), N * na, A, d);
 }
 
 template <class T>
@@ -557,26 +648,41 @@ double Model<T>::train_flops(const Batch<T>& b) const {
   const ModelConfig& c = cfg_;
   const double N = b.n_steps, NS = b.n_samples(), na = c.n_agents(), L = c.window;
   const double d = c.d_model, dt = c.d_temporal, I = c.inner(), hh = c.head_hidden;
-  // Matrix products as computed: the last block of each stack runs attention, Wo and the MLP only on its
-  // output rows (decision tokens / output tokens).
+  // Rows as computed: spatial tokens of present agents only; window mode: the present steps of each window.
+  double sp_rows = 0, tp_rows = b.n_steps;
+  for (int t = 0; t < b.n_steps; ++t) {
+    sp_rows += 4;  // dec + self
+    for (int k = 1; k < c.n_agents(); ++k)
+      sp_rows += b.exists[static_cast<std::size_t>(t) * c.n_agents() + k] > T(0.5) ? 3 : 0;
+  }
+  if (c.temporal_mode == TemporalMode::Window) {
+    tp_rows = 0;
+    for (std::size_t s = 0; s + 1 < b.seg_offsets.size(); ++s)
+      for (int i : b.samples)
+        if (i >= b.seg_offsets[s] && i < b.seg_offsets[s + 1]) {
+          const int lo = std::max(b.seg_offsets[s], i - b.ep_step[i]);
+          tp_rows += std::min(c.window, i - lo + 1);
+        }
+  }
+  // The last block of each stack computes Q, attention, Wo and the MLP only on its output rows (decision
+  // tokens / output tokens), K and V on all rows. Attention: QK^T and AV over the group's keys.
   auto block = [&](double rows, double wd, double keys) {
-    const double mm = rows * (3 * I * wd + I * wd + 2 * c.mlp_ratio * wd * wd);
-    return mm + rows * keys * I * 2;  // QK^T and AV
+    return rows * (3 * I * wd + I * wd + 2 * c.mlp_ratio * wd * wd) + rows * keys * I * 2;
   };
   auto last_block = [&](double rows, double out_rows, double wd, double keys) {
-    return rows * 3 * I * wd + out_rows * (I * wd + 2 * c.mlp_ratio * wd * wd + keys * I * 2);
+    return rows * 2 * I * wd + out_rows * (2 * I * wd + 2 * c.mlp_ratio * wd * wd + keys * I * 2);
   };
   double macs = 0;
   if (c.has_spatial()) {
+    const double keys = N > 0 ? sp_rows / N : 0;  // mean group size
     macs += N * na * (c.feat_dim() + c.act_dim) * d;
-    macs += (c.n_spatial_layers - 1) * block(N * c.n_tokens(), d, c.n_tokens()) +
-            last_block(N * c.n_tokens(), N, d, c.n_tokens());
+    macs += (c.n_spatial_layers - 1) * block(sp_rows, d, keys) + last_block(sp_rows, N, d, keys);
   }
   if (c.encoder == Encoder::NoSpatial) macs += N * c.concat_dim() * d;
   if (c.has_temporal_transformer()) {
     macs += N * d * dt;
-    const double rows = c.temporal_mode == TemporalMode::Window ? NS * L : N;
-    macs += (c.n_temporal_layers - 1) * block(rows, dt, L) + last_block(rows, NS, dt, L);
+    const double keys = c.temporal_mode == TemporalMode::Window ? (NS > 0 ? tp_rows / NS : 0) : L;
+    macs += (c.n_temporal_layers - 1) * block(tp_rows, dt, keys) + last_block(tp_rows, NS, dt, keys);
   }
   if (c.encoder == Encoder::GruTemporal) macs += N * d * 3 * dt + NS * L * dt * 3 * dt;
   if (c.encoder == Encoder::Mlp) macs += NS * (c.concat_dim() * d + d * dt);

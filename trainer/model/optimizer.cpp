@@ -5,10 +5,16 @@
 
 namespace dtppo::trainer {
 
+// Summed in double over 8 interleaved partial sums (a fixed order, so the result depends on nothing but
+// the data; the vector units do 8 lanes at once instead of one dependent add per element).
 template <class T>
 double global_grad_norm(const T* g, std::size_t n) {
-  double s = 0.0;
-  for (std::size_t i = 0; i < n; ++i) s += static_cast<double>(g[i]) * static_cast<double>(g[i]);
+  double acc[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+  std::size_t i = 0;
+  for (; i + 8 <= n; i += 8)
+    for (int l = 0; l < 8; ++l) acc[l] += static_cast<double>(g[i + l]) * static_cast<double>(g[i + l]);
+  for (int l = 0; i < n; ++i, ++l) acc[l] += static_cast<double>(g[i]) * static_cast<double>(g[i]);
+  const double s = ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7]));
   return std::sqrt(s);
 }
 
@@ -24,7 +30,8 @@ double clip_grad_norm(T* g, std::size_t n, double max_norm) {
 
 template <class T>
 void adam_step(T* p, const T* g, AdamState<T>& s, const AdamConfig& c, double lr) {
-  if (s.m.empty() || s.m.size() != s.v.size()) throw std::invalid_argument("adam_step: state not initialised (reset(n))");
+  if (s.m.empty() || s.m.size() != s.v.size())
+    throw std::invalid_argument("adam_step: state not initialised (reset(n))");
   const std::size_t n = s.m.size();
   ++s.step;
   const double bc1 = 1.0 - std::pow(c.beta1, static_cast<double>(s.step));
@@ -33,12 +40,14 @@ void adam_step(T* p, const T* g, AdamState<T>& s, const AdamConfig& c, double lr
   const T step_size = static_cast<T>(lr / bc1);
   const T inv_sqrt_bc2 = static_cast<T>(1.0 / std::sqrt(bc2));
   const T eps = static_cast<T>(c.eps);
-  T* m = s.m.data();
-  T* v = s.v.data();
+  T* __restrict m = s.m.data();
+  T* __restrict v = s.v.data();
+  T* __restrict pp = p;
+  const T* __restrict gg = g;
   for (std::size_t i = 0; i < n; ++i) {
-    m[i] = b1 * m[i] + (T(1) - b1) * g[i];
-    v[i] = b2 * v[i] + (T(1) - b2) * g[i] * g[i];
-    p[i] -= step_size * m[i] / (std::sqrt(v[i]) * inv_sqrt_bc2 + eps);
+    m[i] = b1 * m[i] + (T(1) - b1) * gg[i];
+    v[i] = b2 * v[i] + (T(1) - b2) * gg[i] * gg[i];
+    pp[i] -= step_size * m[i] / (std::sqrt(v[i]) * inv_sqrt_bc2 + eps);
   }
 }
 

@@ -17,34 +17,40 @@ inline int n_par(const ThreadPool* p, long rows, long min_rows = 32) {
   return static_cast<int>(std::min<long>(p->size(), rows / min_rows));
 }
 
+// ldy: row stride of y (forward) / dy (backward), 0 = contiguous.
 template <class T>
 void par_linear_forward(ThreadPool* p, T* y, const T* x, const T* w, const T* b, int n, int in, int out,
-                        bool accumulate = false) {
+                        bool accumulate = false, int ldy = 0) {
   const int nt = n_par(p, n);
-  if (nt == 1) return layers::linear_forward(y, x, w, b, n, in, out, accumulate);
+  if (nt == 1) return layers::linear_forward(y, x, w, b, n, in, out, accumulate, ldy);
+  const int ly = ldy > 0 ? ldy : out;
   p->run(nt, [&](int t) {
-    const int r0 = static_cast<int>(static_cast<long>(n) * t / nt), r1 = static_cast<int>(static_cast<long>(n) * (t + 1) / nt);
-    layers::linear_forward(y + static_cast<std::size_t>(r0) * out, x + static_cast<std::size_t>(r0) * in, w, b, r1 - r0,
-                           in, out, accumulate);
+    const int r0 = static_cast<int>(static_cast<long>(n) * t / nt),
+              r1 = static_cast<int>(static_cast<long>(n) * (t + 1) / nt);
+    layers::linear_forward(y + static_cast<std::size_t>(r0) * ly, x + static_cast<std::size_t>(r0) * in, w, b,
+                           r1 - r0, in, out, accumulate, ly);
   });
 }
 
 template <class T>
-void par_linear_backward(ThreadPool* p, T* dx, T* dw, T* db, const T* dy, const T* x, const T* w, int n, int in, int out,
-                         bool accumulate_dx = false) {
+void par_linear_backward(ThreadPool* p, T* dx, T* dw, T* db, const T* dy, const T* x, const T* w, int n,
+                         int in, int out, bool accumulate_dx = false, int ldy = 0) {
   const int nt = std::min(n_par(p, n), std::max(1, out / 8));
-  if (nt == 1) return layers::linear_backward(dx, dw, db, dy, x, w, n, in, out, accumulate_dx);
+  if (nt == 1) return layers::linear_backward(dx, dw, db, dy, x, w, n, in, out, accumulate_dx, ldy);
   using namespace layers;
+  const int ly = ldy > 0 ? ldy : out;
   p->run(nt, [&](int t) {
     const int o0 = out * t / nt, o1 = out * (t + 1) / nt;
-    Eigen::Map<const MatR<T>, 0, Eigen::OuterStride<>> dYc(dy + o0, n, o1 - o0, Eigen::OuterStride<>(out));
+    CMapMS<T> dYc(dy + o0, n, o1 - o0, Eigen::OuterStride<>(ly));
     if (dw != nullptr)
-      MapM<T>(dw + static_cast<std::size_t>(o0) * in, o1 - o0, in).noalias() += dYc.transpose() * CMapM<T>(x, n, in);
+      MapM<T>(dw + static_cast<std::size_t>(o0) * in, o1 - o0, in).noalias() +=
+          dYc.transpose() * CMapM<T>(x, n, in);
     if (db != nullptr) MapR<T>(db + o0, o1 - o0) += dYc.colwise().sum();
     if (dx != nullptr) {
-      const int r0 = static_cast<int>(static_cast<long>(n) * t / nt), r1 = static_cast<int>(static_cast<long>(n) * (t + 1) / nt);
+      const int r0 = static_cast<int>(static_cast<long>(n) * t / nt),
+                r1 = static_cast<int>(static_cast<long>(n) * (t + 1) / nt);
       MapM<T> dX(dx + static_cast<std::size_t>(r0) * in, r1 - r0, in);
-      CMapM<T> dY(dy + static_cast<std::size_t>(r0) * out, r1 - r0, out);
+      CMapMS<T> dY(dy + static_cast<std::size_t>(r0) * ly, r1 - r0, out, Eigen::OuterStride<>(ly));
       if (accumulate_dx)
         dX.noalias() += dY * CMapM<T>(w, out, in);
       else
@@ -54,7 +60,8 @@ void par_linear_backward(ThreadPool* p, T* dx, T* dw, T* db, const T* dy, const 
 }
 
 template <class T>
-void par_layernorm_forward(ThreadPool* p, T* y, T* mean, T* rstd, const T* x, const T* g, const T* b, int n, int w) {
+void par_layernorm_forward(ThreadPool* p, T* y, T* mean, T* rstd, const T* x, const T* g, const T* b, int n,
+                           int w) {
   const int nt = n_par(p, n, 64);
   if (nt == 1) return layers::layernorm_forward(y, mean, rstd, x, g, b, n, w);
   p->run(nt, [&](int t) {
@@ -70,13 +77,15 @@ void par_layernorm_backward(ThreadPool* p, AVec<T>& scratch, T* dx, T* dg, T* db
                             const T* mean, const T* rstd, const T* g, int n, int w, bool accumulate_dx) {
   const int nt = n_par(p, n, 64);
   if (nt == 1) return layers::layernorm_backward(dx, dg, db, dy, x, mean, rstd, g, n, w, accumulate_dx);
-  if (scratch.size() < static_cast<std::size_t>(nt) * 2 * w) scratch.resize(static_cast<std::size_t>(nt) * 2 * w);
+  if (scratch.size() < static_cast<std::size_t>(nt) * 2 * w)
+    scratch.resize(static_cast<std::size_t>(nt) * 2 * w);
   std::fill(scratch.begin(), scratch.begin() + static_cast<std::ptrdiff_t>(nt) * 2 * w, T(0));
   p->run(nt, [&](int t) {
     const int r0 = n * t / nt, r1 = n * (t + 1) / nt;
     const std::size_t o = static_cast<std::size_t>(r0) * w;
     T* pg = scratch.data() + static_cast<std::size_t>(t) * 2 * w;
-    layers::layernorm_backward(dx + o, pg, pg + w, dy + o, x + o, mean + r0, rstd + r0, g, r1 - r0, w, accumulate_dx);
+    layers::layernorm_backward(dx + o, pg, pg + w, dy + o, x + o, mean + r0, rstd + r0, g, r1 - r0, w,
+                               accumulate_dx);
   });
   for (int t = 0; t < nt; ++t)
     for (int j = 0; j < w; ++j) {
@@ -97,7 +106,8 @@ void par_elementwise(ThreadPool* p, std::size_t n, F&& f) {  // f(begin, count)
 
 // Row boundaries [0 = s_0 < s_1 < ... < s_k = n] for the attention backward: no query at or after s_j
 // has a key before s_j (dK/dV of a chunk stay inside it). Picks the valid boundary nearest each even split.
-inline void attention_splits(std::vector<int>& splits, std::vector<int>& scratch, const int* kbeg, int n, int nt) {
+inline void attention_splits(std::vector<int>& splits, std::vector<int>& scratch, const int* kbeg, int n,
+                             int nt) {
   splits.assign(1, 0);
   if (nt <= 1 || n == 0) {
     splits.push_back(n);
