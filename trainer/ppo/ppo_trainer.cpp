@@ -86,6 +86,8 @@ void validate(const TrainDef& d) {
     throw std::invalid_argument("ppo.gae_lambda must be in [0, 1]");
   if (!(p.clip > 0)) throw std::invalid_argument("ppo.clip must be positive");
   if (!(p.max_grad_norm > 0)) throw std::invalid_argument("ppo.max_grad_norm must be positive");
+  if (!(p.policy_head_gain > 0 && p.policy_head_gain < 100))
+    throw std::invalid_argument("ppo.policy_head_gain must be in (0, 100)");
   if (d.total_updates <= 0) throw std::invalid_argument("train.updates must be positive");
   if (d.threads <= 0) throw std::invalid_argument("threads must be positive");
   if (d.checkpoint_every <= 0) throw std::invalid_argument("train.checkpoint_every must be positive");
@@ -134,6 +136,14 @@ PpoTrainer::PpoTrainer(TrainDef def)
   model_->init(def_.seed);
   float* log_std = model_->param("actor.log_std");
   for (int j = 0; j < def_.model.act_dim; ++j) log_std[j] = static_cast<float>(def_.ppo.init_log_std);
+  // The model initialises the actor's output layer orthogonally with gain 0.01: rescale to the asked gain.
+  if (def_.ppo.policy_head_gain != 0.01) {
+    float* w2 = model_->param("actor.w2");
+    const std::size_t n =
+        static_cast<std::size_t>(def_.model.act_dim) * static_cast<std::size_t>(def_.model.head_hidden);
+    for (std::size_t k = 0; k < n; ++k)
+      w2[k] = static_cast<float>(w2[k] * (def_.ppo.policy_head_gain / 0.01));
+  }
   opt_.reset(model_->params.size());
   impl_ = std::make_unique<Impl>(def_, make_maps(def_));
 }

@@ -30,6 +30,10 @@ struct PpoDef {
   bool obs_norm = true;  // running observation normaliser, stored in the model
   double adam_beta1 = 0.9, adam_beta2 = 0.999, adam_eps = 1e-5;
   double init_log_std = -0.5;  // initial exploration noise (log sigma)
+  // Gain of the orthogonal init of the actor's output layer (CleanRL: 0.01, so the first mean actions are
+  // ~0). For the velocity action, whose direction is a[0:3] / |a[0:3]|, a mean near 0 leaves the direction
+  // to the noise alone; a larger gain starts from state-dependent directions the policy can refine.
+  double policy_head_gain = 0.01;
 };
 
 inline PpoDef DefaultPpoDef() {
