@@ -1,5 +1,6 @@
-# mcu: the quick setting with the `mcu` model (width 32, 2 x 16 heads, 2 + 2 layers, MLP ratio 2), the
-# policy that fits an STM32F405 (1 MB flash, 192 KB RAM).
+# mcu: the quick setting (configs/quick.yaml: 6 Hz decisions at up to 1 m/s, random start/goal pairs,
+# gamma 0.96) with the `mcu` model (width 32, 2 x 16 heads, 2 + 2 layers, MLP ratio 2), the policy that
+# fits an STM32F405 (1 MB flash, 192 KB RAM).
 seed: 1
 threads: 2
 run:
@@ -7,13 +8,18 @@ run:
 model:
   preset: mcu
 sim:
-  decision_hz: 12
+  decision_hz: 6
   speed_limit: 1.0
   drones: 4
   arena:
     size: [10.0, 10.0, 3.0]
   episode:
-    max_seconds: 25.0
+    max_seconds: 20.0
+    random_starts: true
 train:
-  updates: 30
+  updates: 120
   checkpoint_every: 5
+ppo:
+  gamma: 0.96
+  epochs: 4
+  minibatches: 12

@@ -1,6 +1,14 @@
 # quick: small arena, 4 drones per map, the `quick` model (width 64, 2 + 2 layers), co-trained on the 9
 # training maps; meant to train in about 10 minutes on 2 cores. The drone flies at up to 1 m/s and
-# decides at 12 Hz (the controller still runs at 240 Hz), so a 10 m crossing is ~120 decisions.
+# decides at 6 Hz (the controller still runs at 240 Hz), so a 6 m crossing is ~36 decisions.
+# Choices that differ from the paper's table, each measured on this setting (docs/TRAINING.md):
+# - 6 Hz decisions (paper: 48 Hz at 0.25 m/s): at 12 Hz the same budget learned next to nothing; each
+#   decision moves the drone further, so progress and collisions are credited to fewer actions.
+# - gamma 0.96 per 6 Hz step = 0.78 per second, the paper's 0.99 per 48 Hz step is 0.62 per second; 0.99 at
+#   6 Hz would look 2.5x further ahead in time than the paper does.
+# - random start/goal pairs from each map's slots every episode: with fixed pairs the policy learns the 36
+#   routes of the training maps, not to fly to a goal.
+# - 12 minibatches (3 drones' episodes each) instead of 4: 48 Adam steps per update instead of 16.
 seed: 1
 threads: 2
 run:
@@ -10,16 +18,18 @@ model:
 sim:
   physics_hz: 240
   ctrl_hz: 240
-  decision_hz: 12
+  decision_hz: 6
   speed_limit: 1.0
   drones: 4
   arena:
     size: [10.0, 10.0, 3.0]
   episode:
-    max_seconds: 25.0
+    max_seconds: 20.0
+    random_starts: true
 train:
-  updates: 30
+  updates: 120
   checkpoint_every: 5
 ppo:
+  gamma: 0.96
   epochs: 4
-  minibatches: 4
+  minibatches: 12
