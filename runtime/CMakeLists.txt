@@ -1,6 +1,6 @@
 # runtime/: freestanding inference. Links only the formats reader (the dependency rule of DESIGN.md).
 add_library(dtppo_runtime STATIC src/c_api.cpp src/core.cpp src/kernels.cpp src/kernels_opt.cpp
-                          src/fixed.cpp src/fixed_kernels.cpp)
+                          src/fixed.cpp src/fixed_kernels.cpp src/fixed_kernels_opt.cpp)
 target_include_directories(dtppo_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                          PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(dtppo_runtime PUBLIC dtppo_formats)
@@ -18,4 +18,11 @@ endif()
 
 if(DTPPO_FUZZ)  # formats/fuzz_blob_reader also runs init/step: coverage and sanitizers here too
   target_compile_options(dtppo_runtime PRIVATE -fsanitize=fuzzer-no-link,address,undefined)
+endif()
+
+# The fixed-point step is the flight hot path: its optimized kernels and the
+# step are built with -O2 even in the size-optimised (MinSizeRel) firmware
+# builds (about 3 KB more flash, a third fewer instructions per decision).
+if(CMAKE_SYSTEM_NAME STREQUAL "Generic")
+  set_source_files_properties(src/fixed_kernels_opt.cpp src/fixed.cpp PROPERTIES COMPILE_OPTIONS -O2)
 endif()

@@ -39,7 +39,7 @@ void obs_rows(const QCore& c, uint32_t site, uint32_t layer, const int16_t* q, u
 
 inline void lin(const QLin& L, const int16_t* X, uint32_t ldx, int fx, int16_t* Y, uint32_t ldy, int fy,
                 uint32_t rows, uint32_t out, uint32_t in) {
-  qlinear(L.w, L.rec, L.b, L.fb, X, ldx, fx, Y, ldy, fy, rows, out, in);
+  opt::qlinear(L.w, L.rec, L.b, L.fb, X, ldx, fx, Y, ldy, fy, rows, out, in);
 }
 
 void add_into(int16_t* x, const int16_t* y, uint32_t n) {
@@ -56,16 +56,12 @@ void block_mlp(const QCore& c, const QBlock& B, const Sites& s, uint32_t layer, 
                uint32_t q0, uint32_t q1) {
   const uint32_t ld = c.W, hidden = c.cfg.mlp_ratio * w, rows = q1 - q0;
   const int fX = c.fr[s.X], fL = c.fr[s.Ln], fH = c.fr[s.Hid];
-  for (uint32_t r = q0; r < q1; ++r)
-    qlayernorm(X + r * ld, w, fX, B.ln2g.v, B.ln2g.f, B.ln2b.v, B.ln2b.f, c.Y + r * ld, fL);
+  opt::qlayernorm(X + q0 * ld, ld, rows, w, fX, B.ln2g.v, B.ln2g.f, B.ln2b.v, B.ln2b.f, c.Y + q0 * ld, ld,
+                  fL);
   obs_rows(c, s.Ln, layer, c.Y, ld, q0, q1, w);
   lin(B.w1, c.Y + q0 * ld, ld, fL, c.H + q0 * c.hid, c.hid, fH, rows, hidden, w);
   obs_rows(c, s.Hid, layer, c.H, c.hid, q0, q1, hidden);
-  for (uint32_t r = q0; r < q1; ++r)
-    for (uint32_t i = 0; i < hidden; ++i) {
-      int16_t& v = c.H[r * c.hid + i];
-      v = sat16(rescale(gelu_q16(v, fH), 16, fH));
-    }
+  for (uint32_t r = q0; r < q1; ++r) opt::gelu_inplace(c.H + r * c.hid, hidden, fH);
   lin(B.w2, c.H + q0 * c.hid, c.hid, fH, c.Y + q0 * ld, ld, fX, rows, w, hidden);
   for (uint32_t r = q0; r < q1; ++r) add_into(X + r * ld, c.Y + r * ld, w);
   obs_rows(c, s.X, layer, X, ld, q0, q1, w);
@@ -75,8 +71,7 @@ void block(const QCore& c, const QBlock& B, const Sites& s, uint32_t layer, int1
            uint32_t w, const uint8_t* mask, uint32_t q0, uint32_t q1) {
   const uint32_t ld = c.W, in = c.inner;
   const int fX = c.fr[s.X], fL = c.fr[s.Ln], fQ = c.fr[s.Q], fK = c.fr[s.K], fV = c.fr[s.V];
-  for (uint32_t r = 0; r < T; ++r)
-    qlayernorm(X + r * ld, w, fX, B.ln1g.v, B.ln1g.f, B.ln1b.v, B.ln1b.f, c.Y + r * ld, fL);
+  opt::qlayernorm(X, ld, T, w, fX, B.ln1g.v, B.ln1g.f, B.ln1b.v, B.ln1b.f, c.Y, ld, fL);
   obs_rows(c, s.Ln, layer, c.Y, ld, 0, T, w);
   lin(B.q, c.Y + q0 * ld, ld, fL, c.Q + q0 * in, in, fQ, q1 - q0, in, w);
   lin(B.k, c.Y, ld, fL, c.K, in, fK, T, in, w);
@@ -85,8 +80,8 @@ void block(const QCore& c, const QBlock& B, const Sites& s, uint32_t layer, int1
   obs_rows(c, s.K, layer, c.K, in, 0, T, in);
   obs_rows(c, s.V, layer, c.V, in, 0, T, in);
   for (uint32_t r = q0; r < q1; ++r)
-    qattend(c.Q + r * in, fQ, c.K, fK, c.V, in, T, mask, c.cfg.n_heads, c.cfg.head_dim, c.score_m, c.P,
-            c.O + r * in);
+    opt::qattend(c.Q + r * in, fQ, c.K, fK, c.V, in, T, mask, c.cfg.n_heads, c.cfg.head_dim, c.score_m, c.P,
+                 c.O + r * in);
   lin(B.o, c.O + q0 * in, in, fV, c.Y + q0 * ld, ld, fX, q1 - q0, w, in);
   for (uint32_t r = q0; r < q1; ++r) add_into(X + r * ld, c.Y + r * ld, w);
   obs_rows(c, s.X, layer, X, ld, q0, q1, w);
@@ -99,7 +94,7 @@ void block_causal(const QCore& c, const QBlock& B, uint32_t layer, int16_t* X) {
   const int fX = c.fr[s.X], fL = c.fr[s.Ln], fQ = c.fr[s.Q], fK = c.fr[s.K], fV = c.fr[s.V];
   int16_t* Kc = c.kv + static_cast<size_t>(layer) * 2u * L * in;
   int16_t* Vc = Kc + static_cast<size_t>(L) * in;
-  qlayernorm(X, w, fX, B.ln1g.v, B.ln1g.f, B.ln1b.v, B.ln1b.f, c.Y, fL);
+  opt::qlayernorm(X, 0, 1, w, fX, B.ln1g.v, B.ln1g.f, B.ln1b.v, B.ln1b.f, c.Y, 0, fL);
   obs(c, s.Ln, layer, c.Y, w);
   lin(B.q, c.Y, 0, fL, c.Q, 0, fQ, 1, in, w);
   lin(B.k, c.Y, 0, fL, Kc + c.slot * in, 0, fK, 1, in, w);
@@ -108,7 +103,7 @@ void block_causal(const QCore& c, const QBlock& B, uint32_t layer, int16_t* X) {
   obs(c, s.K, layer, Kc + c.slot * in, in);
   obs(c, s.V, layer, Vc + c.slot * in, in);
   const uint32_t nkeys = c.filled < L ? c.filled + 1u : L;
-  qattend(c.Q, fQ, Kc, fK, Vc, in, nkeys, nullptr, c.cfg.n_heads, c.cfg.head_dim, c.score_m, c.P, c.O);
+  opt::qattend(c.Q, fQ, Kc, fK, Vc, in, nkeys, nullptr, c.cfg.n_heads, c.cfg.head_dim, c.score_m, c.P, c.O);
   lin(B.o, c.O, 0, fV, c.Y, 0, fX, 1, w, in);
   add_into(X, c.Y, w);
   obs(c, s.X, layer, X, w);
@@ -196,7 +191,7 @@ void spatial(QCore& c) {
     const bool last = j + 1 == m.n_spatial_layers;
     block(c, c.sp_blk[j], kSp, j, X, T, d, c.mask, 0, last ? 1u : T);
   }
-  qlayernorm(X, d, fX, c.sp_lnf_g.v, c.sp_lnf_g.f, c.sp_lnf_b.v, c.sp_lnf_b.f, c.h, c.fr[kFxH]);
+  opt::qlayernorm(X, 0, 1, d, fX, c.sp_lnf_g.v, c.sp_lnf_g.f, c.sp_lnf_b.v, c.sp_lnf_b.f, c.h, 0, c.fr[kFxH]);
   obs(c, kFxH, 0, c.h, d);
 }
 
@@ -351,7 +346,7 @@ void step(QCore* cp, const dtppo_rt_agent_q16* self, const dtppo_rt_agent_q16* n
     const int fM = c.fr[kFxMlpHid];
     lin(c.mlp1, c.concat, 0, fi, c.ah, 0, fM, 1, m.d_model, concat_dim(m));
     obs(c, kFxMlpHid, 0, c.ah, m.d_model);
-    for (uint32_t i = 0; i < m.d_model; ++i) c.ah[i] = sat16(rescale(gelu_q16(c.ah[i], fM), 16, fM));
+    opt::gelu_inplace(c.ah, m.d_model, fM);
     lin(c.mlp2, c.ah, 0, fM, c.y, 0, fY, 1, dt, m.d_model);
   } else {
     if (m.encoder == DTPPO_ENCODER_NO_SPATIAL) {
@@ -377,10 +372,10 @@ void step(QCore* cp, const dtppo_rt_agent_q16* self, const dtppo_rt_agent_q16* n
         lin(c.gru_hh, c.g14, 0, 14, c.tmp3, 0, fG, 1, 3 * dt, dt);
         obs(c, kFxGru, 1, c.tmp3, 3 * dt);
         for (uint32_t k = 0; k < dt; ++k) {
-          const int64_t r = sigmoid_q16(static_cast<int64_t>(gi[k]) + c.tmp3[k], fG);
-          const int64_t zg = sigmoid_q16(static_cast<int64_t>(gi[dt + k]) + c.tmp3[dt + k], fG);
+          const int64_t r = opt::sigmoid_q16(static_cast<int64_t>(gi[k]) + c.tmp3[k], fG);
+          const int64_t zg = opt::sigmoid_q16(static_cast<int64_t>(gi[dt + k]) + c.tmp3[dt + k], fG);
           const int64_t pre = static_cast<int64_t>(gi[2 * dt + k]) + shift_round(r * c.tmp3[2 * dt + k], 16);
-          const int64_t nn = tanh_q16(pre, fG);
+          const int64_t nn = opt::tanh_q16(pre, fG);
           c.g16[k] = static_cast<int32_t>(shift_round((65536 - zg) * nn + zg * c.g16[k], 16));
           c.g14[k] = sat16(rescale(c.g16[k], 16, 14));
         }
@@ -394,7 +389,7 @@ void step(QCore* cp, const dtppo_rt_agent_q16* self, const dtppo_rt_agent_q16* n
         X[i] = sat16(static_cast<int32_t>(X[i]) + vec_at(c.tp_pos, c.slot * dt + i, fX));
       obs(c, kFxTpX, 0, X, dt);
       for (uint32_t j = 0; j < m.n_temporal_layers; ++j) block_causal(c, c.tp_blk[j], j, X);
-      qlayernorm(X, dt, fX, c.tp_lnf_g.v, c.tp_lnf_g.f, c.tp_lnf_b.v, c.tp_lnf_b.f, c.y, fY);
+      opt::qlayernorm(X, 0, 1, dt, fX, c.tp_lnf_g.v, c.tp_lnf_g.f, c.tp_lnf_b.v, c.tp_lnf_b.f, c.y, 0, fY);
     } else {
       const int fX = c.fr[kFxTpX];
       lin(c.tp_in, c.h, 0, fH, c.ring + c.slot * c.ring_w, 0, fX, 1, dt, m.d_model);
@@ -411,7 +406,8 @@ void step(QCore* cp, const dtppo_rt_agent_q16* self, const dtppo_rt_agent_q16* n
         const bool last = j + 1 == m.n_temporal_layers;
         block(c, c.tp_blk[j], kTp, j, X, n, dt, nullptr, last ? n - 1u : 0u, n);
       }
-      qlayernorm(X + (n - 1u) * ld, dt, fX, c.tp_lnf_g.v, c.tp_lnf_g.f, c.tp_lnf_b.v, c.tp_lnf_b.f, c.y, fY);
+      opt::qlayernorm(X + (n - 1u) * ld, 0, 1, dt, fX, c.tp_lnf_g.v, c.tp_lnf_g.f, c.tp_lnf_b.v, c.tp_lnf_b.f,
+                      c.y, 0, fY);
     }
   }
   obs(c, kFxY, 0, c.y, dt);
@@ -427,7 +423,7 @@ void step(QCore* cp, const dtppo_rt_agent_q16* self, const dtppo_rt_agent_q16* n
   const int fA = c.fr[kFxA1], fMu = c.fr[kFxMu];
   lin(c.act1, c.z, 0, fZ, c.ah, 0, fA, 1, m.head_hidden, dt);
   obs(c, kFxA1, 0, c.ah, m.head_hidden);
-  for (uint32_t i = 0; i < m.head_hidden; ++i) c.ah[i] = sat16(rescale(tanh_q16(c.ah[i], fA), 16, 14));
+  for (uint32_t i = 0; i < m.head_hidden; ++i) c.ah[i] = sat16(rescale(opt::tanh_q16(c.ah[i], fA), 16, 14));
   int16_t mu[DTPPO_RT_ACT_DIM];
   lin(c.act2, c.ah, 0, 14, mu, 0, fMu, 1, DTPPO_RT_ACT_DIM, m.head_hidden);
   obs(c, kFxMu, 0, mu, DTPPO_RT_ACT_DIM);

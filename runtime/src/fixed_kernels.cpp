@@ -2,7 +2,7 @@
 
 #include "fixed_luts.h"
 
-namespace dtppo::rt::fx {
+namespace dtppo::rt::fx::ref {
 
 void qlinear(const int8_t* W, const int32_t* rec, const int32_t* bias, int fb, const int16_t* X, uint32_t ldx,
              int fx, int16_t* Y, uint32_t ldy, int fy, uint32_t rows, uint32_t out, uint32_t in) {
@@ -86,6 +86,9 @@ int32_t sigmoid_q16(int64_t x, int fx) {
 
 int64_t exp_neg_q30(int64_t d) {
   if (d > 0) d = 0;
+  // exp(-16384) is 0 in Q30 (below, n >= 31 anyway), and -d log2(e) 2^30
+  // must not overflow: scores reach -2^33 when they saturate
+  if (d <= -(int64_t{1} << 30)) return 0;
   // u = -d log2(e), Q16; log2(e) in Q30 = 1549082005
   const int64_t u = shift_round(-d * 1549082005ll, 30);
   const int64_t n = u >> 16;
@@ -135,4 +138,4 @@ void qattend(const int16_t* q, int fq, const int16_t* K, int fk, const int16_t* 
   }
 }
 
-}  // namespace dtppo::rt::fx
+}  // namespace dtppo::rt::fx::ref

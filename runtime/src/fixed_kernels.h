@@ -66,6 +66,16 @@ inline uint64_t isqrt(uint64_t n) {
   return r;
 }
 
+// The kernels come twice, with bit-identical results (tests/runtime/
+// test_fixed_kernels.cpp checks every optimized kernel against its reference,
+// tests/firmware_port the Arm DSP build against the host build):
+//  - ref::  the reference kernels (fixed_kernels.cpp): the definition, written
+//           for clarity;
+//  - opt::  the optimized kernels (fixed_kernels_opt.cpp) the fixed-point step
+//           runs: int32 accumulation, 2 x 2 register blocking, Arm DSP dual
+//           16-bit MACs (SMLAD) on Cortex-M4/M7, 32-bit LayerNorm arithmetic.
+namespace ref {
+
 // Y[r] = sat16(shift_round(sum_i W[o,i] X[r,i] * m_o, e_o + fx - fy) + bias_o) with
 // W int8 [out, in], per-row records rec[2o] = m_o, rec[2o+1] = e_o (real scale
 // m_o 2^-e_o), bias int32 with `fb` fractional bits (may be null), X int16 with
@@ -91,5 +101,43 @@ int64_t exp_neg_q30(int64_t d_q16);
 void qattend(const int16_t* q, int fq, const int16_t* K, int fk, const int16_t* V, uint32_t ldk,
              uint32_t nkeys, const uint8_t* mask, uint32_t heads, uint32_t hd, int64_t score_m, int64_t* p,
              int16_t* o);
+
+}  // namespace ref
+
+namespace opt {
+
+// ref::qlinear. On Arm cores with the DSP extension (__ARM_FEATURE_DSP:
+// Cortex-M4/M7/M33) this is qlinear_dsp, elsewhere qlinear_c.
+void qlinear(const int8_t* W, const int32_t* rec, const int32_t* bias, int fb, const int16_t* X, uint32_t ldx,
+             int fx, int16_t* Y, uint32_t ldy, int fy, uint32_t rows, uint32_t out, uint32_t in);
+// Portable C: 2 rows x 2 outputs per pass, int32 sums over blocks of 256.
+void qlinear_c(const int8_t* W, const int32_t* rec, const int32_t* bias, int fb, const int16_t* X,
+               uint32_t ldx, int fx, int16_t* Y, uint32_t ldy, int fy, uint32_t rows, uint32_t out,
+               uint32_t in);
+// SMLAD / SXTB16 (ACLE intrinsics on Arm DSP cores; exact C models of them
+// elsewhere, so the host tests run this very code): 2 rows x 2 outputs per
+// pass, the two rows' activations reordered once into a stack buffer (1 KiB)
+// to match SXTB16's byte order; weights read in place (flash). in > 256 falls
+// back to qlinear_c.
+void qlinear_dsp(const int8_t* W, const int32_t* rec, const int32_t* bias, int fb, const int16_t* X,
+                 uint32_t ldx, int fx, int16_t* Y, uint32_t ldy, int fy, uint32_t rows, uint32_t out,
+                 uint32_t in);
+
+// ref::qlayernorm on `rows` rows ldx / ldy apart.
+void qlayernorm(const int16_t* x, uint32_t ldx, uint32_t rows, uint32_t n, int fx, const int32_t* g, int fg,
+                const int32_t* b, int fb, int16_t* y, uint32_t ldy, int fy);
+
+// v[i] = sat16(rescale(ref::gelu_q16(v[i], f), 16, f)) for n values.
+void gelu_inplace(int16_t* v, uint32_t n, int f);
+
+int32_t tanh_q16(int64_t x, int fx);     // = ref::tanh_q16
+int32_t sigmoid_q16(int64_t x, int fx);  // = ref::sigmoid_q16
+
+// ref::qattend (p: scratch of nkeys int64).
+void qattend(const int16_t* q, int fq, const int16_t* K, int fk, const int16_t* V, uint32_t ldk,
+             uint32_t nkeys, const uint8_t* mask, uint32_t heads, uint32_t hd, int64_t score_m, int64_t* p,
+             int16_t* o);
+
+}  // namespace opt
 
 }  // namespace dtppo::rt::fx

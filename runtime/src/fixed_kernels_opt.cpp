@@ -1,0 +1,480 @@
+// The optimized fixed-point kernels (fixed_kernels.h, namespace opt). Every
+// function returns exactly what its reference in fixed_kernels.cpp returns:
+// the sums are exact integer sums (int32 where the bounds in the comments
+// allow it, int64 otherwise), the rounding is the same shift_round, and any
+// argument outside the ranges the fast paths are written for goes to the
+// reference. No float anywhere (runtime.fixed_point_uses_no_float).
+#include <stddef.h>
+
+#include "fixed_kernels.h"
+#include "fixed_luts.h"
+
+#if defined(__ARM_FEATURE_DSP) && __ARM_FEATURE_DSP && defined(__ARM_FEATURE_SIMD32)
+#include <arm_acle.h>
+#define DTPPO_FX_ARM_DSP 1
+#endif
+
+namespace dtppo::rt::fx::opt {
+
+namespace {
+
+inline uint32_t load32(const void* p) {  // unaligned-safe; one LDR on Cortex-M4/M7
+  uint32_t v;
+  __builtin_memcpy(&v, p, 4);
+  return v;
+}
+
+// The Arm DSP instructions used here, and exact C models of them for other
+// targets (so the host tests run qlinear_dsp's own code).
+#if DTPPO_FX_ARM_DSP
+inline uint32_t sxtb16(uint32_t w) {  // [w.b0, w.b2] sign-extended to two int16
+  return static_cast<uint32_t>(__sxtb16(static_cast<int8x4_t>(w)));
+}
+inline uint32_t sxtb16_ror8(uint32_t w) {  // [w.b1, w.b3]
+  uint32_t r;
+  __asm__("sxtb16 %0, %1, ror #8" : "=r"(r) : "r"(w));
+  return r;
+}
+inline int32_t smlad(uint32_t a, uint32_t b, int32_t acc) {  // acc + a.lo b.lo + a.hi b.hi
+  return __smlad(static_cast<int16x2_t>(a), static_cast<int16x2_t>(b), acc);
+}
+inline int64_t smlald(uint32_t a, uint32_t b, int64_t acc) {  // the same into 64 bits
+  return __smlald(static_cast<int16x2_t>(a), static_cast<int16x2_t>(b), acc);
+}
+#else
+inline int32_t lo16(uint32_t v) {
+  return static_cast<int16_t>(static_cast<uint16_t>(v & 0xFFFFu));
+}
+inline int32_t hi16(uint32_t v) {
+  return static_cast<int16_t>(static_cast<uint16_t>(v >> 16));
+}
+inline uint32_t sx8(uint32_t b) {  // byte -> sign-extended 16 bits
+  return static_cast<uint16_t>(static_cast<int16_t>(static_cast<int8_t>(static_cast<uint8_t>(b & 0xFFu))));
+}
+inline uint32_t sxtb16(uint32_t w) {
+  return sx8(w) | (sx8(w >> 16) << 16);
+}
+inline uint32_t sxtb16_ror8(uint32_t w) {
+  return sx8(w >> 8) | (sx8(w >> 24) << 16);
+}
+inline int32_t smlad(uint32_t a, uint32_t b, int32_t acc) {  // wraps like the instruction
+  const int64_t s = static_cast<int64_t>(acc) + lo16(a) * lo16(b) + static_cast<int64_t>(hi16(a)) * hi16(b);
+  return static_cast<int32_t>(static_cast<uint32_t>(static_cast<uint64_t>(s)));
+}
+inline int64_t smlald(uint32_t a, uint32_t b, int64_t acc) {
+  return acc + static_cast<int64_t>(lo16(a)) * lo16(b) + static_cast<int64_t>(hi16(a)) * hi16(b);
+}
+#endif
+
+// shift_round for 0 < s < 62 (the callers check the range once per call).
+inline int64_t sr_pos(int64_t v, int s) {
+  return (v + (int64_t{1} << (s - 1))) >> s;
+}
+
+// The per-output part of ref::qlinear: y = sat16(shift_round(acc m, s) + bias term).
+struct OutQ {
+  int32_t m;
+  int s;
+  int64_t bt;  // rescale(bias_o, fb, fy), 0 without a bias (adding 0 is not adding)
+};
+inline OutQ out_q(const int32_t* rec, const int32_t* bias, int fb, int fx, int fy, uint32_t o) {
+  return OutQ{rec[2 * o], rec[2 * o + 1] + fx - fy, bias != nullptr ? rescale(bias[o], fb, fy) : 0};
+}
+inline int16_t finish(int64_t acc, const OutQ& q) {
+  return sat16(shift_round(acc * q.m, q.s) + q.bt);
+}
+
+constexpr uint32_t kBlock = 256;  // 256 products int8 x int16 (|p| <= 2^22) sum exactly in int32
+
+// Portable tile: R rows x O outputs, sums over [0, in) in int32 blocks.
+template <int R, int O>
+inline void tile_c(const int8_t* w, uint32_t in, const int16_t* x, uint32_t ldx, int64_t (&acc)[R][O]) {
+  for (int r = 0; r < R; ++r)
+    for (int o = 0; o < O; ++o) acc[r][o] = 0;
+  for (uint32_t i0 = 0; i0 < in; i0 += kBlock) {
+    const uint32_t n = in - i0 < kBlock ? in - i0 : kBlock;
+    int32_t part[R][O] = {};
+    for (uint32_t i = i0; i < i0 + n; ++i) {
+      int32_t wv[O];
+      for (int o = 0; o < O; ++o) wv[o] = w[static_cast<size_t>(o) * in + i];
+      for (int r = 0; r < R; ++r) {
+        const int32_t xv = x[static_cast<size_t>(r) * ldx + i];
+        for (int o = 0; o < O; ++o) part[r][o] += wv[o] * xv;
+      }
+    }
+    for (int r = 0; r < R; ++r)
+      for (int o = 0; o < O; ++o) acc[r][o] += part[r][o];
+  }
+}
+
+template <int R>
+void rows_c(const int8_t* W, const int32_t* rec, const int32_t* bias, int fb, const int16_t* x, uint32_t ldx,
+            int fx, int16_t* y, uint32_t ldy, int fy, uint32_t out, uint32_t in) {
+  uint32_t o = 0;
+  for (; o + 2 <= out; o += 2) {
+    int64_t acc[R][2];
+    tile_c<R, 2>(W + static_cast<size_t>(o) * in, in, x, ldx, acc);
+    const OutQ q0 = out_q(rec, bias, fb, fx, fy, o), q1 = out_q(rec, bias, fb, fx, fy, o + 1);
+    for (int r = 0; r < R; ++r) {
+      y[static_cast<size_t>(r) * ldy + o] = finish(acc[r][0], q0);
+      y[static_cast<size_t>(r) * ldy + o + 1] = finish(acc[r][1], q1);
+    }
+  }
+  if (o < out) {
+    int64_t acc[R][1];
+    tile_c<R, 1>(W + static_cast<size_t>(o) * in, in, x, ldx, acc);
+    const OutQ q0 = out_q(rec, bias, fb, fx, fy, o);
+    for (int r = 0; r < R; ++r) y[static_cast<size_t>(r) * ldy + o] = finish(acc[r][0], q0);
+  }
+}
+
+// The DSP epilogue: finish() in 32-bit steps when the bounds allow it: the
+// sum |acc| < 2^30 (one block of <= 256 products), 0 < m < 2^15, 16 <= s <= 31
+// (so |acc m| < 2^45 and |shift_round(acc m, s)| < 2^29) and |bias term| <= 2^30
+// (so adding it cannot overflow int32 before the saturation).
+struct OutQ32 {
+  OutQ q;
+  bool fast;
+  int32_t m, bt;
+  uint32_t half;  // 2^(s-1)
+  int s;
+};
+inline OutQ32 out_q32(const int32_t* rec, const int32_t* bias, int fb, int fx, int fy, uint32_t o) {
+  OutQ32 r;
+  r.q = out_q(rec, bias, fb, fx, fy, o);
+  r.fast = r.q.m > 0 && r.q.m < 32768 && r.q.s >= 16 && r.q.s <= 31 && r.q.bt >= -(int64_t{1} << 30) &&
+           r.q.bt <= (int64_t{1} << 30);
+  r.m = r.q.m;
+  r.s = r.fast ? r.q.s : 16;
+  r.half = uint32_t{1} << (r.s - 1);
+  r.bt = static_cast<int32_t>(r.fast ? r.q.bt : 0);
+  return r;
+}
+inline int16_t finish32(int32_t acc, const OutQ32& q) {
+  if (!q.fast) return finish(acc, q.q);
+  const uint64_t p = static_cast<uint64_t>(static_cast<int64_t>(acc) * q.m) + q.half;
+  const uint32_t lo = static_cast<uint32_t>(p), hi = static_cast<uint32_t>(p >> 32);
+  const int32_t v = static_cast<int32_t>((lo >> q.s) | (hi << (32 - q.s))) + q.bt;
+#if DTPPO_FX_ARM_DSP
+  return static_cast<int16_t>(__ssat(v, 16));
+#else
+  return static_cast<int16_t>(v > 32767 ? 32767 : (v < -32768 ? -32768 : v));
+#endif
+}
+
+// SMLAD sums over n4 (a multiple of 4, <= 256) reordered columns. xs rows
+// (kBlock apart): for every group of 4 columns [x0 x2 x1 x3], so that SXTB16
+// (bytes 0, 2) and SXTB16 ROR 8 (bytes 1, 3) of a weight word meet their
+// activations in one SMLAD each. The tail columns [n4, in) are added by the caller.
+inline void dot_2x2(const int8_t* w0, const int8_t* w1, const int16_t* xs, uint32_t n4, int32_t* s) {
+  int32_t s00 = 0, s01 = 0, s10 = 0, s11 = 0;  // s[row][out]
+  for (uint32_t i = 0; i < n4; i += 4) {
+    const uint32_t x0e = load32(xs + i), x0o = load32(xs + i + 2);
+    const uint32_t x1e = load32(xs + kBlock + i), x1o = load32(xs + kBlock + i + 2);
+    const uint32_t wa = load32(w0 + i);
+    const uint32_t ae = sxtb16(wa), ao = sxtb16_ror8(wa);
+    s00 = smlad(ao, x0o, smlad(ae, x0e, s00));
+    s10 = smlad(ao, x1o, smlad(ae, x1e, s10));
+    const uint32_t wb = load32(w1 + i);
+    const uint32_t be = sxtb16(wb), bo = sxtb16_ror8(wb);
+    s01 = smlad(bo, x0o, smlad(be, x0e, s01));
+    s11 = smlad(bo, x1o, smlad(be, x1e, s11));
+  }
+  s[0] = s00;
+  s[1] = s01;
+  s[2] = s10;
+  s[3] = s11;
+}
+inline void dot_1x2(const int8_t* w0, const int8_t* w1, const int16_t* xs, uint32_t n4, int32_t* s) {
+  int32_t s0 = 0, s1 = 0;
+  for (uint32_t i = 0; i < n4; i += 4) {
+    const uint32_t xe = load32(xs + i), xo = load32(xs + i + 2);
+    const uint32_t wa = load32(w0 + i), wb = load32(w1 + i);
+    s0 = smlad(sxtb16_ror8(wa), xo, smlad(sxtb16(wa), xe, s0));
+    s1 = smlad(sxtb16_ror8(wb), xo, smlad(sxtb16(wb), xe, s1));
+  }
+  s[0] = s0;
+  s[1] = s1;
+}
+inline int32_t dot_1x1(const int8_t* w, const int16_t* xs, uint32_t n4) {
+  int32_t s0 = 0;
+  for (uint32_t i = 0; i < n4; i += 4) {
+    const uint32_t wa = load32(w + i);
+    s0 = smlad(sxtb16_ror8(wa), load32(xs + i + 2), smlad(sxtb16(wa), load32(xs + i), s0));
+  }
+  return s0;
+}
+
+// R (1 or 2) rows through all outputs.
+template <int R>
+void rows_dsp(const int8_t* W, const int32_t* rec, const int32_t* bias, int fb, const int16_t* x,
+              uint32_t ldx, int fx, int16_t* y, uint32_t ldy, int fy, uint32_t out, uint32_t in,
+              int16_t* xs) {
+  const uint32_t n4 = in & ~3u;
+  for (int r = 0; r < R; ++r) {
+    const int16_t* src = x + static_cast<size_t>(r) * ldx;
+    int16_t* d = xs + r * kBlock;
+    for (uint32_t i = 0; i < n4; i += 4) {
+      d[i] = src[i];
+      d[i + 1] = src[i + 2];
+      d[i + 2] = src[i + 1];
+      d[i + 3] = src[i + 3];
+    }
+  }
+  const int16_t* x1 = x + (R > 1 ? ldx : 0u);
+  int16_t* y1 = y + (R > 1 ? ldy : 0u);
+  uint32_t o = 0;
+  for (; o + 2 <= out; o += 2) {
+    const int8_t* w0 = W + static_cast<size_t>(o) * in;
+    const int8_t* w1 = w0 + in;
+    int32_t s[4];
+    if (R == 2) {
+      dot_2x2(w0, w1, xs, n4, s);
+    } else {
+      dot_1x2(w0, w1, xs, n4, s);
+    }
+    for (uint32_t i = n4; i < in; ++i) {
+      s[0] += w0[i] * x[i];
+      s[1] += w1[i] * x[i];
+      if (R == 2) {
+        s[2] += w0[i] * x1[i];
+        s[3] += w1[i] * x1[i];
+      }
+    }
+    const OutQ32 q0 = out_q32(rec, bias, fb, fx, fy, o), q1 = out_q32(rec, bias, fb, fx, fy, o + 1);
+    y[o] = finish32(s[0], q0);
+    y[o + 1] = finish32(s[1], q1);
+    if (R == 2) {
+      y1[o] = finish32(s[2], q0);
+      y1[o + 1] = finish32(s[3], q1);
+    }
+  }
+  if (o < out) {
+    const int8_t* w0 = W + static_cast<size_t>(o) * in;
+    for (int r = 0; r < R; ++r) {
+      int32_t s0 = dot_1x1(w0, xs + r * kBlock, n4);
+      const int16_t* xr = x + static_cast<size_t>(r) * ldx;
+      for (uint32_t i = n4; i < in; ++i) s0 += w0[i] * xr[i];
+      y[static_cast<size_t>(r) * ldy + o] = finish32(s0, out_q32(rec, bias, fb, fx, fy, o));
+    }
+  }
+}
+
+// floor(sqrt(n)) for 32-bit n: the bit-by-bit method of isqrt.
+inline uint32_t isqrt32(uint32_t n) {
+  uint32_t r = 0, b = uint32_t{1} << 30;
+  while (b > n) b >>= 2;
+  while (b != 0) {
+    if (n >= r + b) {
+      n -= r + b;
+      r = (r >> 1) + b;
+    } else {
+      r >>= 1;
+    }
+    b >>= 2;
+  }
+  return r;
+}
+
+// floor(2^40 / d), d >= 1: three 16-bit digits of long division with 32-bit
+// divides while d < 2^16, else one 64-bit divide.
+inline int64_t recip40(uint32_t d) {
+  if (d >= 0x10000u) return static_cast<int64_t>((uint64_t{1} << 40) / d);
+  uint32_t rem = 256u;  // 2^40 = 256 * 2^32
+  const uint32_t q0 = rem / d;
+  rem -= q0 * d;
+  rem <<= 16;  // rem < d < 2^16
+  const uint32_t q1 = rem / d;
+  rem -= q1 * d;
+  rem <<= 16;
+  const uint32_t q2 = rem / d;
+  return (static_cast<int64_t>(q0) << 32) + (static_cast<int64_t>(q1) << 16) + q2;
+}
+
+inline int32_t floor_div32(int32_t a, int32_t b) {  // b > 0
+  const int32_t q = a / b;
+  return (a % b != 0 && a < 0) ? q - 1 : q;
+}
+
+// ref::exp_neg_q30 (d in Q16) in 32-bit steps where it can.
+inline int32_t exp_neg_q30_fast(int64_t d) {
+  if (d > 0) d = 0;
+  if (d <= -(int64_t{1} << 30)) return 0;  // as ref::exp_neg_q30
+  // u = shift_round(-d log2(e) 2^30, 30) with -d < 2^30: < 2^31
+  const uint32_t u =
+      static_cast<uint32_t>((static_cast<uint64_t>(-d) * 1549082005u + (uint64_t{1} << 29)) >> 30);
+  const uint32_t n = u >> 16;
+  if (n >= 31u) return 0;
+  const uint32_t idx = (u >> 8) & 0xFFu, fr = (u & 0xFFu) << 8;
+  const int32_t t0 = kExp2NegQ30[idx], t1 = kExp2NegQ30[idx + 1];
+  const int64_t v = t0 + sr_pos(static_cast<int64_t>(t1 - t0) * fr, 16);  // 0 <= v <= 2^30
+  return static_cast<int32_t>(n == 0 ? v : sr_pos(v, static_cast<int>(n)));
+}
+
+}  // namespace
+
+void qlinear_c(const int8_t* W, const int32_t* rec, const int32_t* bias, int fb, const int16_t* X,
+               uint32_t ldx, int fx, int16_t* Y, uint32_t ldy, int fy, uint32_t rows, uint32_t out,
+               uint32_t in) {
+  uint32_t r = 0;
+  for (; r + 2 <= rows; r += 2)
+    rows_c<2>(W, rec, bias, fb, X + static_cast<size_t>(r) * ldx, ldx, fx, Y + static_cast<size_t>(r) * ldy,
+              ldy, fy, out, in);
+  if (r < rows)
+    rows_c<1>(W, rec, bias, fb, X + static_cast<size_t>(r) * ldx, ldx, fx, Y + static_cast<size_t>(r) * ldy,
+              ldy, fy, out, in);
+}
+
+void qlinear_dsp(const int8_t* W, const int32_t* rec, const int32_t* bias, int fb, const int16_t* X,
+                 uint32_t ldx, int fx, int16_t* Y, uint32_t ldy, int fy, uint32_t rows, uint32_t out,
+                 uint32_t in) {
+  if (in > kBlock) {
+    qlinear_c(W, rec, bias, fb, X, ldx, fx, Y, ldy, fy, rows, out, in);
+    return;
+  }
+  alignas(8) int16_t xs[2 * kBlock];
+  uint32_t r = 0;
+  for (; r + 2 <= rows; r += 2)
+    rows_dsp<2>(W, rec, bias, fb, X + static_cast<size_t>(r) * ldx, ldx, fx, Y + static_cast<size_t>(r) * ldy,
+                ldy, fy, out, in, xs);
+  if (r < rows)
+    rows_dsp<1>(W, rec, bias, fb, X + static_cast<size_t>(r) * ldx, ldx, fx, Y + static_cast<size_t>(r) * ldy,
+                ldy, fy, out, in, xs);
+}
+
+void qlinear(const int8_t* W, const int32_t* rec, const int32_t* bias, int fb, const int16_t* X, uint32_t ldx,
+             int fx, int16_t* Y, uint32_t ldy, int fy, uint32_t rows, uint32_t out, uint32_t in) {
+#if DTPPO_FX_ARM_DSP
+  qlinear_dsp(W, rec, bias, fb, X, ldx, fx, Y, ldy, fy, rows, out, in);
+#else
+  qlinear_c(W, rec, bias, fb, X, ldx, fx, Y, ldy, fy, rows, out, in);
+#endif
+}
+
+void qlayernorm(const int16_t* X, uint32_t ldx, uint32_t rows, uint32_t n, int fx, const int32_t* g, int fg,
+                const int32_t* b, int fb, int16_t* Y, uint32_t ldy, int fy) {
+  const int s_out = fg + 12 - fy, s_b = fb - fy;
+  if (n == 0 || n > 32767u || fx < 0 || fx > 15 || s_out <= 0 || s_out >= 62 || s_b <= -62 || s_b >= 62) {
+    for (uint32_t r = 0; r < rows; ++r)
+      ref::qlayernorm(X + static_cast<size_t>(r) * ldx, n, fx, g, fg, b, fb, Y + static_cast<size_t>(r) * ldy,
+                      fy);
+    return;
+  }
+  // eps = floor((2^(2 fx) + 50000) / 100000) < 2^31 for fx <= 15
+  const uint32_t eps = ((uint32_t{1} << (2 * fx)) + 50000u) / 100000u;
+  const int32_t n32 = static_cast<int32_t>(n);
+  for (uint32_t r = 0; r < rows; ++r) {
+    const int16_t* x = X + static_cast<size_t>(r) * ldx;
+    int16_t* y = Y + static_cast<size_t>(r) * ldy;
+    int32_t sum = 0;  // |sum| <= 2^15 n < 2^30
+    for (uint32_t i = 0; i < n; ++i) sum += x[i];
+    const int32_t mean = floor_div32(2 * sum + n32, 2 * n32);  // |2 sum + n| < 2^31
+    uint64_t ss = 0;
+    for (uint32_t i = 0; i < n; ++i) {
+      const int32_t d = x[i] - mean;  // |d| < 2^16
+      ss += static_cast<uint64_t>(static_cast<int64_t>(d) * d);
+    }
+    const uint64_t var = (ss >> 32) == 0 ? static_cast<uint32_t>(ss) / n : ss / n;  // ss >= 0: floor = trunc
+    const uint64_t ve = var + eps;
+    uint32_t sd = static_cast<uint32_t>((ve >> 32) == 0 ? isqrt32(static_cast<uint32_t>(ve)) : isqrt(ve));
+    if (sd < 1) sd = 1;
+    const int64_t inv = recip40(sd);  // <= 2^40
+    for (uint32_t i = 0; i < n; ++i) {
+      const int64_t nrm = sr_pos((x[i] - mean) * inv, 28);  // |.| < 2^56 before the shift
+      y[i] = sat16(sr_pos(static_cast<int64_t>(g[i]) * nrm, s_out) + rescale(b[i], fb, fy));
+    }
+  }
+}
+
+void gelu_inplace(int16_t* v, uint32_t n, int f) {
+  if (f < 0 || f > 15) {
+    for (uint32_t i = 0; i < n; ++i) v[i] = sat16(rescale(ref::gelu_q16(v[i], f), 16, f));
+    return;
+  }
+  // ref::gelu_q16 (table on [-8, 8), step 1/32) then rescale to f bits, for
+  // int16 x with 0 <= f <= 15: rel = x + 8 2^f in [0, 2^19); the position in
+  // steps is rel 2^(5 - f) exactly. Beyond the table: 0 below, x above (the
+  // identity's round trip x 2^(16-f) 2^(f-16) is exact).
+  const int32_t lo = int32_t{8} << f;
+  const int up = f <= 5 ? 5 - f : 0, dn = f > 5 ? f - 5 : 0;
+  const int32_t frac_mask = (int32_t{1} << dn) - 1;
+  const int fr_sh = 16 - dn;  // fr = (rel & mask) << (16 - dn) has 16 bits
+  const int out_sh = 16 - f;  // >= 1
+  const int32_t out_half = int32_t{1} << (out_sh - 1);
+  for (uint32_t i = 0; i < n; ++i) {
+    const int32_t x = v[i];
+    const int32_t rel = x + lo;
+    if (rel < 0) {
+      v[i] = 0;
+      continue;
+    }
+    const int32_t idx = (rel << up) >> dn;
+    if (idx >= 512) continue;  // identity
+    const int32_t fr = (rel & frac_mask) << fr_sh;
+    const int32_t t0 = kGeluQ16[idx], t1 = kGeluQ16[idx + 1];
+    const int32_t g = t0 + static_cast<int32_t>(sr_pos(static_cast<int64_t>(t1 - t0) * fr, 16));
+    v[i] = sat16((static_cast<int64_t>(g) + out_half) >> out_sh);
+  }
+}
+
+int32_t tanh_q16(int64_t x, int fx) {
+  return ref::tanh_q16(x, fx);
+}
+int32_t sigmoid_q16(int64_t x, int fx) {
+  return ref::sigmoid_q16(x, fx);
+}
+
+void qattend(const int16_t* q, int fq, const int16_t* K, int fk, const int16_t* V, uint32_t ldk,
+             uint32_t nkeys, const uint8_t* mask, uint32_t heads, uint32_t hd, int64_t score_m, int64_t* p,
+             int16_t* o) {
+  constexpr uint32_t kMax = 64;
+  const int s_qk = fq + fk - 16;
+  if (nkeys == 0 || nkeys > kMax || hd > kMax || s_qk <= -62 || s_qk >= 62) {
+    ref::qattend(q, fq, K, fk, V, ldk, nkeys, mask, heads, hd, score_m, p, o);
+    return;
+  }
+  const int64_t kSat = int64_t{1} << 32;
+  const uint32_t hd2 = hd & ~1u;
+  for (uint32_t h = 0; h < heads; ++h) {
+    const int16_t* qh = q + h * hd;
+    int64_t mx = -kSat - 1;
+    for (uint32_t j = 0; j < nkeys; ++j) {
+      if (mask != nullptr && mask[j] == 0) continue;
+      const int16_t* kh = K + static_cast<size_t>(j) * ldk + h * hd;
+      int64_t s = 0;  // 16 x 16-bit products need 64 bits
+      for (uint32_t i = 0; i < hd2; i += 2) s = smlald(load32(qh + i), load32(kh + i), s);
+      if (hd2 < hd) s += static_cast<int32_t>(qh[hd2]) * static_cast<int32_t>(kh[hd2]);
+      s = shift_round(s, s_qk);  // raw score, Q16
+      s = s > kSat ? kSat : (s < -kSat ? -kSat : s);
+      s = sr_pos(s * score_m, 30);  // / sqrt(head_dim); |s m| <= 2^62
+      p[j] = s;
+      if (s > mx) mx = s;
+    }
+    int64_t sum = 0;
+    for (uint32_t j = 0; j < nkeys; ++j) {
+      if (mask != nullptr && mask[j] == 0) {
+        p[j] = 0;
+        continue;
+      }
+      p[j] = exp_neg_q30_fast(p[j] - mx);  // Q30, the maximum is exactly 2^30
+      sum += p[j];
+    }
+    const int64_t inv = floor_div(int64_t{1} << 61, sum);
+    int32_t pj[kMax];
+    for (uint32_t j = 0; j < nkeys; ++j)
+      pj[j] = static_cast<int32_t>((p[j] * inv) >> 46);  // Q15, sum <= 2^15
+    // sum_j p_j v_j with sum p_j <= 2^15 and |v| <= 2^15: |acc| <= 2^30, exact in int32
+    int32_t acc[kMax];
+    for (uint32_t i = 0; i < hd; ++i) acc[i] = 0;
+    for (uint32_t j = 0; j < nkeys; ++j) {
+      const int32_t pv = pj[j];
+      if (pv == 0) continue;
+      const int16_t* vr = V + static_cast<size_t>(j) * ldk + h * hd;
+      for (uint32_t i = 0; i < hd; ++i) acc[i] += pv * vr[i];
+    }
+    int16_t* oh = o + h * hd;
+    for (uint32_t i = 0; i < hd; ++i) oh[i] = sat16((acc[i] + (int32_t{1} << 14)) >> 15);
+  }
+}
+
+}  // namespace dtppo::rt::fx::opt
