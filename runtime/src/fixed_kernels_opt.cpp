@@ -41,6 +41,12 @@ inline int32_t smlad(uint32_t a, uint32_t b, int32_t acc) {  // acc + a.lo b.lo 
 inline int64_t smlald(uint32_t a, uint32_t b, int64_t acc) {  // the same into 64 bits
   return __smlald(static_cast<int16x2_t>(a), static_cast<int16x2_t>(b), acc);
 }
+inline int32_t smlabb(int32_t a, uint32_t b, int32_t acc) {  // acc + a.lo b.lo
+  return __smlabb(a, static_cast<int32_t>(b), acc);
+}
+inline int32_t smlabt(int32_t a, uint32_t b, int32_t acc) {  // acc + a.lo b.hi
+  return __smlabt(a, static_cast<int32_t>(b), acc);
+}
 #else
 inline int32_t lo16(uint32_t v) {
   return static_cast<int16_t>(static_cast<uint16_t>(v & 0xFFFFu));
@@ -64,7 +70,23 @@ inline int32_t smlad(uint32_t a, uint32_t b, int32_t acc) {  // wraps like the i
 inline int64_t smlald(uint32_t a, uint32_t b, int64_t acc) {
   return acc + static_cast<int64_t>(lo16(a)) * lo16(b) + static_cast<int64_t>(hi16(a)) * hi16(b);
 }
+inline int32_t smlabb(int32_t a, uint32_t b, int32_t acc) {
+  return static_cast<int32_t>(static_cast<uint32_t>(acc) +
+                              static_cast<uint32_t>(lo16(static_cast<uint32_t>(a)) * lo16(b)));
+}
+inline int32_t smlabt(int32_t a, uint32_t b, int32_t acc) {
+  return static_cast<int32_t>(static_cast<uint32_t>(acc) +
+                              static_cast<uint32_t>(lo16(static_cast<uint32_t>(a)) * hi16(b)));
+}
 #endif
+
+inline int16_t ssat16(int32_t v) {
+#if DTPPO_FX_ARM_DSP
+  return static_cast<int16_t>(__ssat(v, 16));
+#else
+  return static_cast<int16_t>(v > 32767 ? 32767 : (v < -32768 ? -32768 : v));
+#endif
+}
 
 // shift_round for 0 < s < 62 (the callers check the range once per call).
 inline int64_t sr_pos(int64_t v, int s) {
@@ -132,45 +154,83 @@ void rows_c(const int8_t* W, const int32_t* rec, const int32_t* bias, int fb, co
 // sum |acc| < 2^30 (one block of <= 256 products), 0 < m < 2^15, 16 <= s <= 31
 // (so |acc m| < 2^45 and |shift_round(acc m, s)| < 2^29) and |bias term| <= 2^30
 // (so adding it cannot overflow int32 before the saturation).
+struct Slow {  // what the reference epilogue needs
+  const int32_t* rec;
+  const int32_t* bias;
+  int fb, fx, fy;
+};
 struct OutQ32 {
-  OutQ q;
-  bool fast;
   int32_t m, bt;
   uint32_t half;  // 2^(s-1)
-  int s;
+  int32_t s;      // 0: outside the bounds, finish32 takes the reference formula
 };
-inline OutQ32 out_q32(const int32_t* rec, const int32_t* bias, int fb, int fx, int fy, uint32_t o) {
-  OutQ32 r;
-  r.q = out_q(rec, bias, fb, fx, fy, o);
-  r.fast = r.q.m > 0 && r.q.m < 32768 && r.q.s >= 16 && r.q.s <= 31 && r.q.bt >= -(int64_t{1} << 30) &&
-           r.q.bt <= (int64_t{1} << 30);
-  r.m = r.q.m;
-  r.s = r.fast ? r.q.s : 16;
-  r.half = uint32_t{1} << (r.s - 1);
-  r.bt = static_cast<int32_t>(r.fast ? r.q.bt : 0);
-  return r;
+inline OutQ32 out_q32(const Slow& c, uint32_t o) {
+  const OutQ q = out_q(c.rec, c.bias, c.fb, c.fx, c.fy, o);
+  const bool fast = q.m > 0 && q.m < 32768 && q.s >= 16 && q.s <= 31 && q.bt >= -(int64_t{1} << 30) &&
+                    q.bt <= (int64_t{1} << 30);
+  if (!fast) return OutQ32{0, 0, 0, 0};
+  return OutQ32{q.m, static_cast<int32_t>(q.bt), uint32_t{1} << (q.s - 1), q.s};
 }
-inline int16_t finish32(int32_t acc, const OutQ32& q) {
-  if (!q.fast) return finish(acc, q.q);
+inline int16_t finish32(int32_t acc, const OutQ32& q, const Slow& c, uint32_t o) {
+  if (q.s == 0) return finish(acc, out_q(c.rec, c.bias, c.fb, c.fx, c.fy, o));
   const uint64_t p = static_cast<uint64_t>(static_cast<int64_t>(acc) * q.m) + q.half;
   const uint32_t lo = static_cast<uint32_t>(p), hi = static_cast<uint32_t>(p >> 32);
-  const int32_t v = static_cast<int32_t>((lo >> q.s) | (hi << (32 - q.s))) + q.bt;
-#if DTPPO_FX_ARM_DSP
-  return static_cast<int16_t>(__ssat(v, 16));
-#else
-  return static_cast<int16_t>(v > 32767 ? 32767 : (v < -32768 ? -32768 : v));
-#endif
+  return ssat16(static_cast<int32_t>((lo >> q.s) | (hi << (32 - q.s))) + q.bt);
 }
 
 // SMLAD sums over n4 (a multiple of 4, <= 256) reordered columns. xs rows
 // (kBlock apart): for every group of 4 columns [x0 x2 x1 x3], so that SXTB16
 // (bytes 0, 2) and SXTB16 ROR 8 (bytes 1, 3) of a weight word meet their
 // activations in one SMLAD each. The tail columns [n4, in) are added by the caller.
+inline void load_x4(const int16_t* p, uint32_t* e, uint32_t* o) {  // p 8-byte aligned: one LDRD
+  uint64_t v;
+  __builtin_memcpy(&v, __builtin_assume_aligned(p, 8), 8);
+  *e = static_cast<uint32_t>(v);
+  *o = static_cast<uint32_t>(v >> 32);
+}
 inline void dot_2x2(const int8_t* w0, const int8_t* w1, const int16_t* xs, uint32_t n4, int32_t* s) {
   int32_t s00 = 0, s01 = 0, s10 = 0, s11 = 0;  // s[row][out]
+#if DTPPO_FX_ARM_DSP
+  // The same loop in hand-scheduled Thumb-2 (GCC spills in it): 19
+  // instructions per 16 MACs. LDRD needs word alignment (xs is 8-aligned),
+  // the weight LDRs may be unaligned (Cortex-M4/M7 allow it).
+  if (n4 != 0) {
+    const int16_t* px = xs;
+    const int16_t* end = xs + n4;
+    uint32_t x0e, x0o, x1e, x1o, wa, t;
+    __asm__(
+        "1:\n\t"
+        "ldrd %[x0e], %[x0o], [%[px]]\n\t"
+        "ldrd %[x1e], %[x1o], [%[px], #512]\n\t"
+        "ldr %[wa], [%[w0]], #4\n\t"
+        "adds %[px], %[px], #8\n\t"
+        "sxtb16 %[t], %[wa]\n\t"
+        "sxtb16 %[wa], %[wa], ror #8\n\t"
+        "smlad %[s00], %[t], %[x0e], %[s00]\n\t"
+        "smlad %[s00], %[wa], %[x0o], %[s00]\n\t"
+        "smlad %[s10], %[t], %[x1e], %[s10]\n\t"
+        "smlad %[s10], %[wa], %[x1o], %[s10]\n\t"
+        "ldr %[wa], [%[w1]], #4\n\t"
+        "sxtb16 %[t], %[wa]\n\t"
+        "sxtb16 %[wa], %[wa], ror #8\n\t"
+        "smlad %[s01], %[t], %[x0e], %[s01]\n\t"
+        "smlad %[s01], %[wa], %[x0o], %[s01]\n\t"
+        "smlad %[s11], %[t], %[x1e], %[s11]\n\t"
+        "smlad %[s11], %[wa], %[x1o], %[s11]\n\t"
+        "cmp %[px], %[end]\n\t"
+        "bne 1b\n\t"
+        : [s00] "+r"(s00), [s01] "+r"(s01), [s10] "+r"(s10), [s11] "+r"(s11), [px] "+r"(px), [w0] "+r"(w0),
+          [w1] "+r"(w1), [x0e] "=&r"(x0e), [x0o] "=&r"(x0o), [x1e] "=&r"(x1e), [x1o] "=&r"(x1o),
+          [wa] "=&r"(wa), [t] "=&r"(t)
+        : [end] "r"(end)
+        : "cc", "memory");
+  }
+#else
+#pragma GCC unroll 2
   for (uint32_t i = 0; i < n4; i += 4) {
-    const uint32_t x0e = load32(xs + i), x0o = load32(xs + i + 2);
-    const uint32_t x1e = load32(xs + kBlock + i), x1o = load32(xs + kBlock + i + 2);
+    uint32_t x0e, x0o, x1e, x1o;
+    load_x4(xs + i, &x0e, &x0o);
+    load_x4(xs + kBlock + i, &x1e, &x1o);
     const uint32_t wa = load32(w0 + i);
     const uint32_t ae = sxtb16(wa), ao = sxtb16_ror8(wa);
     s00 = smlad(ao, x0o, smlad(ae, x0e, s00));
@@ -180,6 +240,7 @@ inline void dot_2x2(const int8_t* w0, const int8_t* w1, const int16_t* xs, uint3
     s01 = smlad(bo, x0o, smlad(be, x0e, s01));
     s11 = smlad(bo, x1o, smlad(be, x1e, s11));
   }
+#endif
   s[0] = s00;
   s[1] = s01;
   s[2] = s10;
@@ -187,8 +248,10 @@ inline void dot_2x2(const int8_t* w0, const int8_t* w1, const int16_t* xs, uint3
 }
 inline void dot_1x2(const int8_t* w0, const int8_t* w1, const int16_t* xs, uint32_t n4, int32_t* s) {
   int32_t s0 = 0, s1 = 0;
+#pragma GCC unroll 2
   for (uint32_t i = 0; i < n4; i += 4) {
-    const uint32_t xe = load32(xs + i), xo = load32(xs + i + 2);
+    uint32_t xe, xo;
+    load_x4(xs + i, &xe, &xo);
     const uint32_t wa = load32(w0 + i), wb = load32(w1 + i);
     s0 = smlad(sxtb16_ror8(wa), xo, smlad(sxtb16(wa), xe, s0));
     s1 = smlad(sxtb16_ror8(wb), xo, smlad(sxtb16(wb), xe, s1));
@@ -205,11 +268,10 @@ inline int32_t dot_1x1(const int8_t* w, const int16_t* xs, uint32_t n4) {
   return s0;
 }
 
-// R (1 or 2) rows through all outputs.
+// R (1 or 2) rows through the outputs [o0, o0 + oc) (their epilogues in tab).
 template <int R>
-void rows_dsp(const int8_t* W, const int32_t* rec, const int32_t* bias, int fb, const int16_t* x,
-              uint32_t ldx, int fx, int16_t* y, uint32_t ldy, int fy, uint32_t out, uint32_t in,
-              int16_t* xs) {
+void rows_dsp(const int8_t* W, const OutQ32* tab, const Slow& c, uint32_t o0, const int16_t* x, uint32_t ldx,
+              int16_t* y, uint32_t ldy, uint32_t oc, uint32_t in, int16_t* xs) {
   const uint32_t n4 = in & ~3u;
   for (int r = 0; r < R; ++r) {
     const int16_t* src = x + static_cast<size_t>(r) * ldx;
@@ -224,8 +286,8 @@ void rows_dsp(const int8_t* W, const int32_t* rec, const int32_t* bias, int fb, 
   const int16_t* x1 = x + (R > 1 ? ldx : 0u);
   int16_t* y1 = y + (R > 1 ? ldy : 0u);
   uint32_t o = 0;
-  for (; o + 2 <= out; o += 2) {
-    const int8_t* w0 = W + static_cast<size_t>(o) * in;
+  for (; o + 2 <= oc; o += 2) {
+    const int8_t* w0 = W + static_cast<size_t>(o0 + o) * in;
     const int8_t* w1 = w0 + in;
     int32_t s[4];
     if (R == 2) {
@@ -241,21 +303,20 @@ void rows_dsp(const int8_t* W, const int32_t* rec, const int32_t* bias, int fb, 
         s[3] += w1[i] * x1[i];
       }
     }
-    const OutQ32 q0 = out_q32(rec, bias, fb, fx, fy, o), q1 = out_q32(rec, bias, fb, fx, fy, o + 1);
-    y[o] = finish32(s[0], q0);
-    y[o + 1] = finish32(s[1], q1);
+    y[o0 + o] = finish32(s[0], tab[o], c, o0 + o);
+    y[o0 + o + 1] = finish32(s[1], tab[o + 1], c, o0 + o + 1);
     if (R == 2) {
-      y1[o] = finish32(s[2], q0);
-      y1[o + 1] = finish32(s[3], q1);
+      y1[o0 + o] = finish32(s[2], tab[o], c, o0 + o);
+      y1[o0 + o + 1] = finish32(s[3], tab[o + 1], c, o0 + o + 1);
     }
   }
-  if (o < out) {
-    const int8_t* w0 = W + static_cast<size_t>(o) * in;
+  if (o < oc) {
+    const int8_t* w0 = W + static_cast<size_t>(o0 + o) * in;
     for (int r = 0; r < R; ++r) {
       int32_t s0 = dot_1x1(w0, xs + r * kBlock, n4);
       const int16_t* xr = x + static_cast<size_t>(r) * ldx;
       for (uint32_t i = n4; i < in; ++i) s0 += w0[i] * xr[i];
-      y[static_cast<size_t>(r) * ldy + o] = finish32(s0, out_q32(rec, bias, fb, fx, fy, o));
+      y[static_cast<size_t>(r) * ldy + o0 + o] = finish32(s0, tab[o], c, o0 + o);
     }
   }
 }
@@ -333,13 +394,20 @@ void qlinear_dsp(const int8_t* W, const int32_t* rec, const int32_t* bias, int f
     return;
   }
   alignas(8) int16_t xs[2 * kBlock];
-  uint32_t r = 0;
-  for (; r + 2 <= rows; r += 2)
-    rows_dsp<2>(W, rec, bias, fb, X + static_cast<size_t>(r) * ldx, ldx, fx, Y + static_cast<size_t>(r) * ldy,
-                ldy, fy, out, in, xs);
-  if (r < rows)
-    rows_dsp<1>(W, rec, bias, fb, X + static_cast<size_t>(r) * ldx, ldx, fx, Y + static_cast<size_t>(r) * ldy,
-                ldy, fy, out, in, xs);
+  constexpr uint32_t kChunk = 64;  // outputs whose epilogue constants are computed once per call
+  OutQ32 tab[kChunk];
+  const Slow c{rec, bias, fb, fx, fy};
+  for (uint32_t o0 = 0; o0 < out; o0 += kChunk) {
+    const uint32_t oc = out - o0 < kChunk ? out - o0 : kChunk;
+    for (uint32_t o = 0; o < oc; ++o) tab[o] = out_q32(c, o0 + o);
+    uint32_t r = 0;
+    for (; r + 2 <= rows; r += 2)
+      rows_dsp<2>(W, tab, c, o0, X + static_cast<size_t>(r) * ldx, ldx, Y + static_cast<size_t>(r) * ldy, ldy,
+                  oc, in, xs);
+    if (r < rows)
+      rows_dsp<1>(W, tab, c, o0, X + static_cast<size_t>(r) * ldx, ldx, Y + static_cast<size_t>(r) * ldy, ldy,
+                  oc, in, xs);
+  }
 }
 
 void qlinear(const int8_t* W, const int32_t* rec, const int32_t* bias, int fb, const int16_t* X, uint32_t ldx,
@@ -353,8 +421,8 @@ void qlinear(const int8_t* W, const int32_t* rec, const int32_t* bias, int fb, c
 
 void qlayernorm(const int16_t* X, uint32_t ldx, uint32_t rows, uint32_t n, int fx, const int32_t* g, int fg,
                 const int32_t* b, int fb, int16_t* Y, uint32_t ldy, int fy) {
-  const int s_out = fg + 12 - fy, s_b = fb - fy;
-  if (n == 0 || n > 32767u || fx < 0 || fx > 15 || s_out <= 0 || s_out >= 62 || s_b <= -62 || s_b >= 62) {
+  const int s_out = fg + 12 - fy;
+  if (n == 0 || n > 32767u || fx < 0 || fx > 15 || s_out <= 0 || s_out >= 62) {
     for (uint32_t r = 0; r < rows; ++r)
       ref::qlayernorm(X + static_cast<size_t>(r) * ldx, n, fx, g, fg, b, fb, Y + static_cast<size_t>(r) * ldy,
                       fy);
@@ -363,6 +431,25 @@ void qlayernorm(const int16_t* X, uint32_t ldx, uint32_t rows, uint32_t n, int f
   // eps = floor((2^(2 fx) + 50000) / 100000) < 2^31 for fx <= 15
   const uint32_t eps = ((uint32_t{1} << (2 * fx)) + 50000u) / 100000u;
   const int32_t n32 = static_cast<int32_t>(n);
+  // 32-bit output step when the bounds allow it (checked once per call): the
+  // bias terms t_i = rescale(b_i, fb, fy) (the same for every row) with
+  // |t_i| < 2^30, s_out <= 31, max |g_i| < 2^(s_out + 2) (then, as |nrm| < 2^28,
+  // |shift_round(g nrm, s_out)| <= 2^30 and adding t_i stays in int32).
+  constexpr uint32_t kBt = 64;
+  int32_t bt[kBt];
+  bool fast = n <= kBt && s_out <= 31;
+  if (fast) {
+    int64_t gmax = 0;
+    for (uint32_t i = 0; i < n; ++i) {
+      const int64_t t = rescale(b[i], fb, fy);
+      if (t <= -(int64_t{1} << 30) || t >= (int64_t{1} << 30)) fast = false;
+      bt[i] = static_cast<int32_t>(fast ? t : 0);
+      const int64_t ga = g[i] < 0 ? -static_cast<int64_t>(g[i]) : g[i];
+      if (ga > gmax) gmax = ga;
+    }
+    if (gmax >= (int64_t{1} << (s_out + 2))) fast = false;
+  }
+  const uint32_t half = uint32_t{1} << (s_out <= 31 ? s_out - 1 : 0);
   for (uint32_t r = 0; r < rows; ++r) {
     const int16_t* x = X + static_cast<size_t>(r) * ldx;
     int16_t* y = Y + static_cast<size_t>(r) * ldy;
@@ -379,12 +466,33 @@ void qlayernorm(const int16_t* X, uint32_t ldx, uint32_t rows, uint32_t n, int f
     uint32_t sd = static_cast<uint32_t>((ve >> 32) == 0 ? isqrt32(static_cast<uint32_t>(ve)) : isqrt(ve));
     if (sd < 1) sd = 1;
     const int64_t inv = recip40(sd);  // <= 2^40
-    for (uint32_t i = 0; i < n; ++i) {
-      const int64_t nrm = sr_pos((x[i] - mean) * inv, 28);  // |.| < 2^56 before the shift
-      y[i] = sat16(sr_pos(static_cast<int64_t>(g[i]) * nrm, s_out) + rescale(b[i], fb, fy));
+    // |x - mean| < 2^16 and inv <= 2^40: |nrm| < 2^28 fits int32; SMULL when inv < 2^31
+    if (fast && inv < (int64_t{1} << 31)) {
+      const int32_t inv32 = static_cast<int32_t>(inv);
+      for (uint32_t i = 0; i < n; ++i) {
+        const int32_t nrm = static_cast<int32_t>(sr_pos(static_cast<int64_t>(x[i] - mean) * inv32, 28));
+        const uint64_t p = static_cast<uint64_t>(static_cast<int64_t>(g[i]) * nrm) + half;
+        const uint32_t lo = static_cast<uint32_t>(p), hi = static_cast<uint32_t>(p >> 32);
+        y[i] = ssat16(static_cast<int32_t>((lo >> s_out) | (hi << (32 - s_out))) + bt[i]);
+      }
+    } else {
+      for (uint32_t i = 0; i < n; ++i) {
+        const int32_t nrm = static_cast<int32_t>(sr_pos((x[i] - mean) * inv, 28));
+        y[i] = sat16(sr_pos(static_cast<int64_t>(g[i]) * nrm, s_out) + rescale(b[i], fb, fy));
+      }
     }
   }
 }
+
+namespace {
+constexpr bool steps_below(const int32_t* t, int n, int32_t lim) {
+  for (int i = 0; i < n; ++i)
+    if (t[i + 1] - t[i] >= lim || t[i] - t[i + 1] >= lim) return false;
+  return true;
+}
+static_assert(steps_below(kGeluQ16, 512, 1 << 15), "gelu_inplace interpolates in int32");
+static_assert(kGeluQ16[0] > -(1 << 20) && kGeluQ16[512] < (1 << 20), "gelu table range");
+}  // namespace
 
 void gelu_inplace(int16_t* v, uint32_t n, int f) {
   if (f < 0 || f > 15) {
@@ -412,8 +520,10 @@ void gelu_inplace(int16_t* v, uint32_t n, int f) {
     if (idx >= 512) continue;  // identity
     const int32_t fr = (rel & frac_mask) << fr_sh;
     const int32_t t0 = kGeluQ16[idx], t1 = kGeluQ16[idx + 1];
-    const int32_t g = t0 + static_cast<int32_t>(sr_pos(static_cast<int64_t>(t1 - t0) * fr, 16));
-    v[i] = sat16((static_cast<int64_t>(g) + out_half) >> out_sh);
+    // |t1 - t0| < 2^15 (checked at compile time below) and fr < 2^16: the
+    // interpolation and the rescale stay in int32 (|g| <= 8 2^16)
+    const int32_t g = t0 + (((t1 - t0) * fr + (int32_t{1} << 15)) >> 16);
+    v[i] = ssat16((g + out_half) >> out_sh);
   }
 }
 
@@ -465,12 +575,41 @@ void qattend(const int16_t* q, int fq, const int16_t* K, int fk, const int16_t* 
       pj[j] = static_cast<int32_t>((p[j] * inv) >> 46);  // Q15, sum <= 2^15
     // sum_j p_j v_j with sum p_j <= 2^15 and |v| <= 2^15: |acc| <= 2^30, exact in int32
     int32_t acc[kMax];
-    for (uint32_t i = 0; i < hd; ++i) acc[i] = 0;
+    bool one = false;  // p_j = 2^15 (one key takes it all) does not fit SMLABB's int16
+    for (uint32_t j = 0; j < nkeys; ++j) one = one || pj[j] > 32767;
+    uint32_t c0 = 0;
+    if (!one)
+      for (; c0 + 8 <= hd; c0 += 8) {  // 8 columns in registers, two per 32-bit load
+        int32_t a0 = 0, a1 = 0, a2 = 0, a3 = 0, a4 = 0, a5 = 0, a6 = 0, a7 = 0;
+        for (uint32_t j = 0; j < nkeys; ++j) {
+          const int32_t pv = pj[j];
+          if (pv == 0) continue;
+          const int16_t* vr = V + static_cast<size_t>(j) * ldk + h * hd + c0;
+          const uint32_t v01 = load32(vr), v23 = load32(vr + 2), v45 = load32(vr + 4), v67 = load32(vr + 6);
+          a0 = smlabb(pv, v01, a0);
+          a1 = smlabt(pv, v01, a1);
+          a2 = smlabb(pv, v23, a2);
+          a3 = smlabt(pv, v23, a3);
+          a4 = smlabb(pv, v45, a4);
+          a5 = smlabt(pv, v45, a5);
+          a6 = smlabb(pv, v67, a6);
+          a7 = smlabt(pv, v67, a7);
+        }
+        acc[c0] = a0;
+        acc[c0 + 1] = a1;
+        acc[c0 + 2] = a2;
+        acc[c0 + 3] = a3;
+        acc[c0 + 4] = a4;
+        acc[c0 + 5] = a5;
+        acc[c0 + 6] = a6;
+        acc[c0 + 7] = a7;
+      }
+    for (uint32_t i = c0; i < hd; ++i) acc[i] = 0;
     for (uint32_t j = 0; j < nkeys; ++j) {
       const int32_t pv = pj[j];
       if (pv == 0) continue;
       const int16_t* vr = V + static_cast<size_t>(j) * ldk + h * hd;
-      for (uint32_t i = 0; i < hd; ++i) acc[i] += pv * vr[i];
+      for (uint32_t i = c0; i < hd; ++i) acc[i] += pv * vr[i];
     }
     int16_t* oh = o + h * hd;
     for (uint32_t i = 0; i < hd; ++i) oh[i] = sat16((acc[i] + (int32_t{1} << 14)) >> 15);
