@@ -1,7 +1,8 @@
 // Float32 kernels of the runtime. Each kernel has a portable reference
-// version (ref::, plain loops in the order of the equations) and, where it
-// pays, an optimized one (opt::); tests/runtime checks opt == ref within a
-// stated tolerance. The model code calls the k:: aliases at the bottom.
+// version (ref::, plain loops in the order of the equations) and an optimized
+// one (opt::, kernels_opt.cpp; the reference one on targets without a vector
+// unit); tests/runtime/test_kernels.cpp checks opt == ref within stated
+// tolerances. The model code (core.cpp) calls opt:: only.
 #pragma once
 
 #include <stddef.h>
