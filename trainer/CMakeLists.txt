@@ -25,3 +25,13 @@ dtppo_eigen_target(dtppo_model)
 # Google Benchmark of the model (not run by ctest): model_train_step next to an Eigen GEMM.
 dtppo_add_benchmark(NAME bench_trainer SOURCES bench/bench_trainer.cpp LIBS dtppo_model)
 dtppo_eigen_target(bench_trainer)
+
+# Opt-in: compile the model library (and its benchmark) for a newer instruction set than the preset's
+# x86-64-v3 (which keeps every binary runnable under valgrind), e.g. -DDTPPO_MODEL_MARCH=native on an
+# AVX-512 machine: Eigen's GEMMs then use 512-bit vectors (docs/TRAINER_MODEL.md, Speed). Every binary
+# that links dtppo_model then needs that instruction set.
+set(DTPPO_MODEL_MARCH "" CACHE STRING "-march= for dtppo_model and bench_trainer (empty: the preset's flags)")
+if(DTPPO_MODEL_MARCH)
+  target_compile_options(dtppo_model PRIVATE -march=${DTPPO_MODEL_MARCH})
+  target_compile_options(bench_trainer PRIVATE -march=${DTPPO_MODEL_MARCH})
+endif()
