@@ -134,3 +134,21 @@ TEST(BenchCli, TrainSuiteWithoutConfigIsExit2) {
                              "--train-updates", "0"})),
             2);
 }
+
+// The main job end to end on a tiny setting: train, calibrate, convert to fixed point, emit the C array,
+// fly through HIL (bit for bit), tabulate, render. Every artefact it promises exists.
+TEST(DemoCli, EveryStageRunsAndLeavesItsFiles) {
+  const auto base = setup_dir("dtppo_demo_cli");
+  const std::string out = base + "/demo";
+  ASSERT_EQ(wait_exit(spawn({"demo", "--config", base + "/tiny.yaml", "--updates", "1", "--episodes", "1",
+                             "--out", out})),
+            0);
+  for (const char* f :
+       {"checkpoint.safetensors", "calib.safetensors", "policy.blob", "policy_fixed.blob", "policy_blob.c",
+        "policy_blob.h", "table1.csv", "paths.csv", "paths.png", "metrics.csv"})
+    EXPECT_TRUE(fs::exists(out + "/" + f)) << f;
+  std::ifstream in(out + "/table1.csv");
+  const std::string t((std::istreambuf_iterator<char>(in)), {});
+  EXPECT_NE(t.find("success rate,DTPPO-quick-fixed,"), std::string::npos) << t;
+  EXPECT_NE(t.find("success rate,random,"), std::string::npos) << t;
+}
