@@ -5,6 +5,13 @@ target_include_directories(dtppo_config PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(dtppo_config PUBLIC yaml-cpp nlohmann_json::nlohmann_json)
 dtppo_warnings(dtppo_config)
 
+# PNG drawing: a canvas with a bitmap font.
+find_package(PNG REQUIRED)
+add_library(dtppo_plot cli/png_canvas.cpp)
+target_include_directories(dtppo_plot PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})  # "cli/png_canvas.h"
+target_link_libraries(dtppo_plot PUBLIC PNG::PNG)
+dtppo_warnings(dtppo_plot)
+
 add_executable(dtppo
   cli/main.cpp cli/config_options.cpp
   cli/cmd_train.cpp cli/cmd_eval.cpp cli/cmd_convert.cpp cli/cmd_inspect.cpp cli/cmd_sim.cpp
@@ -12,8 +19,7 @@ add_executable(dtppo
   cli/sim_config.cpp cli/sim_render.cpp cli/train_config.cpp)
 target_include_directories(dtppo PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli)
 target_link_libraries(dtppo PRIVATE dtppo_config CLI11::CLI11 dtppo_tune dtppo_ppo dtppo_eval)
-find_package(PNG REQUIRED)
-target_link_libraries(dtppo PRIVATE dtppo_sim PNG::PNG)  # dtppo sim (render writes PNG)
+target_link_libraries(dtppo PRIVATE dtppo_sim dtppo_plot)  # dtppo sim render (PNG)
 dtppo_warnings(dtppo)
 target_link_libraries(dtppo PRIVATE dtppo_convert)
 # `dtppo hil` drives firmware instances over the link (firmware_port/peer) and

@@ -1,72 +1,18 @@
 #include "sim_render.h"
 
-#include <png.h>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
-#include <cstring>
-#include <stdexcept>
+
+#include "png_canvas.h"
 
 namespace dtppo::cli {
 namespace {
-
-struct Rgb {
-  std::uint8_t r, g, b;
-};
-
-// A tiny RGB canvas with a world-to-pixel mapping per view.
-class Canvas {
- public:
-  Canvas(int w, int h) : w_(w), h_(h), px_(static_cast<size_t>(w) * h * 3, 255) {}
-  void set(int x, int y, Rgb c) {
-    if (x < 0 || y < 0 || x >= w_ || y >= h_) return;
-    auto* p = &px_[(static_cast<size_t>(y) * w_ + x) * 3];
-    p[0] = c.r, p[1] = c.g, p[2] = c.b;
-  }
-  void rect(int x0, int y0, int x1, int y1, Rgb c) {
-    for (int y = std::min(y0, y1); y <= std::max(y0, y1); ++y)
-      for (int x = std::min(x0, x1); x <= std::max(x0, x1); ++x) set(x, y, c);
-  }
-  void disc(double cx, double cy, double r, Rgb c) {
-    for (int y = static_cast<int>(cy - r) - 1; y <= static_cast<int>(cy + r) + 1; ++y)
-      for (int x = static_cast<int>(cx - r) - 1; x <= static_cast<int>(cx + r) + 1; ++x)
-        if ((x + 0.5 - cx) * (x + 0.5 - cx) + (y + 0.5 - cy) * (y + 0.5 - cy) <= r * r) set(x, y, c);
-  }
-  void line(double x0, double y0, double x1, double y1, Rgb c, int dash = 0) {
-    const int n = std::max(1, static_cast<int>(std::max(std::fabs(x1 - x0), std::fabs(y1 - y0))));
-    for (int i = 0; i <= n; ++i) {
-      if (dash > 0 && (i / dash) % 2 == 1) continue;
-      const double t = static_cast<double>(i) / n;
-      set(static_cast<int>(x0 + t * (x1 - x0)), static_cast<int>(y0 + t * (y1 - y0)), c);
-    }
-  }
-  void frame(int x0, int y0, int x1, int y1, Rgb c) {
-    line(x0, y0, x1, y0, c), line(x1, y0, x1, y1, c), line(x1, y1, x0, y1, c), line(x0, y1, x0, y0, c);
-  }
-  void write(const std::string& path) const {
-    png_image img;
-    std::memset(&img, 0, sizeof img);
-    img.version = PNG_IMAGE_VERSION;
-    img.width = static_cast<png_uint_32>(w_);
-    img.height = static_cast<png_uint_32>(h_);
-    img.format = PNG_FORMAT_RGB;
-    if (!png_image_write_to_file(&img, path.c_str(), 0, px_.data(), 0, nullptr))
-      throw std::runtime_error("cannot write PNG '" + path + "': " + img.message);
-  }
-
- private:
-  int w_, h_;
-  std::vector<std::uint8_t> px_;
-};
 
 Rgb shade(double t, bool floating) {  // t: top height / arena height
   const auto v = static_cast<std::uint8_t>(210 - 130 * std::clamp(t, 0.0, 1.0));
   return floating ? Rgb{v, v, static_cast<std::uint8_t>(std::min(255, v + 40))} : Rgb{v, v, v};
 }
-
-const Rgb kPalette[] = {{31, 119, 180}, {255, 127, 14},  {44, 160, 44},  {148, 103, 189},
-                        {140, 86, 75},  {227, 119, 194}, {23, 190, 207}, {188, 189, 34}};
 
 }  // namespace
 
@@ -123,7 +69,7 @@ void render_map_png(const sim::Map& map, const std::vector<std::vector<Eigen::Ve
     c.line(x0, y0, x1, y1, {170, 170, 170}, 4);
   }
   for (size_t k = 0; k < paths.size(); ++k) {
-    const Rgb col = kPalette[k % (sizeof kPalette / sizeof kPalette[0])];
+    const Rgb col = palette(k);
     for (size_t i = 1; i < paths[k].size(); ++i) {
       double x0, y0, x1, y1;
       top(paths[k][i - 1], x0, y0);
