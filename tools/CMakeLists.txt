@@ -5,21 +5,21 @@ target_include_directories(dtppo_config PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(dtppo_config PUBLIC yaml-cpp nlohmann_json::nlohmann_json)
 dtppo_warnings(dtppo_config)
 
-# PNG drawing: a canvas with a bitmap font.
+# PNG drawing (a canvas with a bitmap font) and learning curves from metrics.csv.
 find_package(PNG REQUIRED)
-add_library(dtppo_plot cli/png_canvas.cpp)
-target_include_directories(dtppo_plot PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})  # "cli/png_canvas.h"
+add_library(dtppo_plot cli/png_canvas.cpp cli/learning_curves.cpp)
+target_include_directories(dtppo_plot PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})  # "cli/learning_curves.h"
 target_link_libraries(dtppo_plot PUBLIC PNG::PNG)
 dtppo_warnings(dtppo_plot)
 
 add_executable(dtppo
   cli/main.cpp cli/config_options.cpp
   cli/cmd_train.cpp cli/cmd_eval.cpp cli/cmd_convert.cpp cli/cmd_inspect.cpp cli/cmd_sim.cpp
-  cli/cmd_hil.cpp cli/cmd_tune.cpp cli/cmd_bench.cpp cli/cmd_demo.cpp
+  cli/cmd_hil.cpp cli/cmd_tune.cpp cli/cmd_bench.cpp cli/cmd_demo.cpp cli/cmd_plot.cpp
   cli/sim_config.cpp cli/sim_render.cpp cli/train_config.cpp)
 target_include_directories(dtppo PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli)
 target_link_libraries(dtppo PRIVATE dtppo_config CLI11::CLI11 dtppo_tune dtppo_ppo dtppo_eval)
-target_link_libraries(dtppo PRIVATE dtppo_sim dtppo_plot)  # dtppo sim render (PNG)
+target_link_libraries(dtppo PRIVATE dtppo_sim dtppo_plot)  # dtppo sim render, dtppo plot (PNG)
 dtppo_warnings(dtppo)
 target_link_libraries(dtppo PRIVATE dtppo_convert)
 # `dtppo hil` drives firmware instances over the link (firmware_port/peer) and

@@ -1,2 +1,7 @@
 dtppo_add_test(NAME test_cli SOURCES test_cli.cpp LIBS)
 add_dependencies(test_cli dtppo)
+# dtppo plot and train --plot (runs the binary; decodes the PNG with libpng).
+find_package(PNG REQUIRED)
+dtppo_add_test(NAME test_learning_curves SOURCES test_learning_curves.cpp LIBS dtppo_plot)
+dtppo_add_test(NAME test_plot_cli SOURCES test_plot_cli.cpp LIBS dtppo_plot PNG::PNG)
+add_dependencies(test_plot_cli dtppo)

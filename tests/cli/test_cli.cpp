@@ -30,7 +30,8 @@ int lines(const std::string& s) {
   return n;
 }
 
-const char* kCommands[] = {"train", "eval", "convert", "inspect", "sim", "hil", "tune", "bench", "demo"};
+const char* kCommands[] = {"train", "eval", "convert", "inspect", "sim",
+                           "hil",   "tune", "bench",   "demo",    "plot"};
 
 }  // namespace
 

@@ -14,6 +14,7 @@
 #include <sstream>
 
 #include "command.h"
+#include "learning_curves.h"
 #include "model/checkpoint.h"
 #include "ppo/ppo_trainer.h"
 #include "train_config.h"
@@ -26,6 +27,7 @@ struct TrainOptions {
   std::string resume;  // run directory
   long updates = 0;    // 0: train.updates
   bool quiet = false;
+  bool plot = false;  // <run>/curves.png after the run
 };
 
 const char* kCsvHeader =
@@ -161,6 +163,13 @@ int run_train(const TrainOptions& o) {
     if (s.update % def.checkpoint_every == 0 || s.update == stop_at) trainer.save(ckpt);
   }
   std::cerr << "train: done, checkpoint " << ckpt << "\n";
+  if (o.plot) {
+    const auto png = (dir / "curves.png").string();
+    plot_learning_curves(
+        {read_metrics_csv(csv_path.string(), learning_curve_columns(), default_run_label(csv_path.string()))},
+        png);
+    std::cerr << "train: learning curves " << png << "\n";
+  }
   return kExitOk;
 }
 
@@ -175,6 +184,7 @@ void add_train_command(CLI::App& app, Runner& run) {
   cmd->add_option("--updates", o->updates,
                   "stop after this many updates in total (the schedule still spans train.updates)");
   cmd->add_flag("--quiet", o->quiet, "no per-update progress line");
+  cmd->add_flag("--plot", o->plot, "after the run, draw its learning curves to <run>/curves.png");
   cmd->callback([&run, o] { run = [o] { return run_train(*o); }; });
 }
 

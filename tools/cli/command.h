@@ -49,5 +49,6 @@ void add_hil_command(CLI::App& app, Runner& run);
 void add_tune_command(CLI::App& app, Runner& run);
 void add_bench_command(CLI::App& app, Runner& run);
 void add_demo_command(CLI::App& app, Runner& run);
+void add_plot_command(CLI::App& app, Runner& run);
 
 }  // namespace dtppo::cli
