@@ -10,7 +10,7 @@ def q(v, bits):
 
 def table(name, f, lo, step_log2, n, bits, doc):
     vals = [q(f(lo + i / (1 << step_log2)), bits) for i in range(n + 1)]
-    out = [f"// {doc}", f"constexpr int32_t {name}[{n + 1}] = {{"]
+    out = [f"// {doc}", f"inline constexpr int32_t {name}[{n + 1}] = {{"]
     for i in range(0, len(vals), 8):
         out.append("    " + ", ".join(str(v) for v in vals[i:i + 8]) + ",")
     out.append("};")
