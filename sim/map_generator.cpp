@@ -25,8 +25,10 @@ struct Recipe {
   ShapeKind kind = ShapeKind::Box;
   bool pillar = true;     // floor to ceiling (scenes I, II)
   bool floating = false;  // scene III floating block / sphere
+  int shape = 0;          // scene III draw: 0 box, 1 cylinder, 2 sphere, 3 floating block
   double ux = 1, uy = 1, uz = 1;
   double jx = .5, jy = .5, jz = .5;
+  double ux01 = 1, uy01 = 1, uz01 = 1;  // the raw uniform draws behind ux, uy, uz
   int ci = 0, cj = 0;
 };
 
@@ -63,37 +65,57 @@ Obstacle realise(const Recipe& r, const Grid& g, double k, double s) {
   return o;
 }
 
+// The random draws of one cell; the same stream whatever the distribution, so
+// changing ObstacleGenDef changes sizes, never which cell gets which shape.
 Recipe draw_recipe(Scene scene, int ci, int cj, Rng& rng) {
   Recipe r;
   r.ci = ci;
   r.cj = cj;
   r.jx = rng.uniform();
   r.jy = rng.uniform();
-  r.ux = rng.uniform(0.45, 1.0);
-  r.uy = rng.uniform(0.45, 1.0);
+  r.ux01 = rng.uniform();
+  r.uy01 = rng.uniform();
   switch (scene) {
     case Scene::I: r.kind = ShapeKind::Box; break;
     case Scene::II: r.kind = ShapeKind::Cylinder; break;
     case Scene::III: {
       r.pillar = false;
-      const auto kind = rng.below(4);  // box, cylinder, sphere, floating block
-      r.uz = rng.uniform(0.3, 1.0);
+      r.shape = static_cast<int>(rng.below(4));  // box, cylinder, sphere, floating block
+      r.uz01 = rng.uniform();
       r.jz = rng.uniform(0.3, 1.0);
-      if (kind == 0) r.kind = ShapeKind::Box;
-      if (kind == 1) r.kind = ShapeKind::Cylinder;
-      if (kind == 2) {
+      if (r.shape == 0) r.kind = ShapeKind::Box;
+      if (r.shape == 1) r.kind = ShapeKind::Cylinder;
+      if (r.shape == 2) {
         r.kind = ShapeKind::Sphere;
         r.floating = true;
       }
-      if (kind == 3) {
+      if (r.shape == 3) {
         r.kind = ShapeKind::Box;
         r.floating = true;
-        r.uz = rng.uniform(0.2, 0.6);
+        r.uz01 = rng.uniform();
       }
       break;
     }
   }
   return r;
+}
+
+// Sizes from the raw draws. The default ObstacleGenDef gives exactly the
+// numbers of rng.uniform(0.45, 1.0) and rng.uniform(0.3, 1.0).
+void apply_distribution(Recipe& r, const ObstacleGenDef& g) {
+  r.ux = g.size_lo + (g.size_hi - g.size_lo) * r.ux01;
+  r.uy = g.size_lo + (g.size_hi - g.size_lo) * r.uy01;
+  if (!r.pillar) {
+    r.uz = r.shape == 3 ? 0.2 + (0.6 - 0.2) * r.uz01 : g.height_lo + (g.height_hi - g.height_lo) * r.uz01;
+  }
+}
+
+void make_pillar(Recipe& r) {  // a scene III cell turned into a floor-to-ceiling box of its own size
+  r.kind = ShapeKind::Box;
+  r.pillar = true;
+  r.floating = false;
+  r.uy = r.ux;
+  r.uz = 1.0;
 }
 
 double total_volume(const std::vector<Recipe>& rs, size_t n, const Grid& g, double k) {
@@ -102,11 +124,14 @@ double total_volume(const std::vector<Recipe>& rs, size_t n, const Grid& g, doub
   return v;
 }
 
-// Largest k any recipe needs before all its fractions saturate.
-double saturating_k(const std::vector<Recipe>& rs) {
+// Largest k any of the first n recipes needs before all its fractions saturate.
+double saturating_k(const std::vector<Recipe>& rs, size_t n) {
   double lo = 1.0;
-  for (const auto& r : rs) lo = std::min({lo, r.ux, r.uy, r.uz});
+  for (size_t i = 0; i < n; ++i) lo = std::min({lo, rs[i].ux, rs[i].uy, rs[i].uz});
   return 1.0 / lo;
+}
+double saturating_k(const std::vector<Recipe>& rs) {
+  return saturating_k(rs, rs.size());
 }
 
 template <typename F>
@@ -118,16 +143,24 @@ double bisect(F volume_at, double lo, double hi, double target) {
   return hi;
 }
 
-std::vector<Obstacle> place_obstacles(const MapDef& d, const Grid& g, Rng& rng) {
-  const double arena_volume = d.arena.size_x * d.arena.size_y * d.arena.size_z;
-  const double target = d.density_pct / 100.0 * arena_volume;
-  std::vector<Obstacle> out;
-  if (target <= 0) return out;
-
+// Every cell's recipe, in the random cell order (the same draws for every
+// ObstacleGenDef), sized by the default distribution.
+std::vector<Recipe> draw_recipes(const MapDef& d, const Grid& g, Rng& rng) {
   std::vector<Recipe> rs;
   for (int i = 0; i < g.nx; ++i)
     for (int j = 0; j < g.ny; ++j) rs.push_back(draw_recipe(d.scene, i, j, rng));
   for (size_t i = rs.size(); i > 1; --i) std::swap(rs[i - 1], rs[rng.below(i)]);  // Fisher-Yates
+  const ObstacleGenDef defaults;
+  for (auto& r : rs) apply_distribution(r, defaults);
+  return rs;
+}
+
+// Automatic mode (gen.count == 0).
+std::vector<Obstacle> place_auto(const MapDef& d, const Grid& g, std::vector<Recipe> rs) {
+  const double arena_volume = d.arena.size_x * d.arena.size_y * d.arena.size_z;
+  const double target = d.density_pct / 100.0 * arena_volume;
+  std::vector<Obstacle> out;
+  if (target <= 0) return out;
 
   // 1) Greedy: whole obstacles in random cell order, the last one shrunk to fit.
   double acc = 0;
@@ -163,6 +196,47 @@ std::vector<Obstacle> place_obstacles(const MapDef& d, const Grid& g, Rng& rng) 
       bisect([&](double x) { return total_volume(rs, rs.size(), g, x); }, 1.0, saturating_k(rs), target);
   for (const auto& r : rs) out.push_back(realise(r, g, k, 1.0));
   return out;
+}
+
+// Tuned mode (gen.count > 0): the first `count` cells of the random order,
+// sized by gen; `pillars` of them floor-to-ceiling boxes in scene III.
+std::vector<Recipe> tuned_recipes(const MapDef& d, std::vector<Recipe> rs) {
+  const ObstacleGenDef& gen = d.gen;
+  if (static_cast<size_t>(gen.count) > rs.size())
+    throw std::invalid_argument("sim.map.gen.count " + std::to_string(gen.count) + " is more than the " +
+                                std::to_string(rs.size()) + " cells of this arena");
+  for (size_t i = 0; i < rs.size(); ++i) {
+    apply_distribution(rs[i], gen);
+    if (d.scene == Scene::III && i < static_cast<size_t>(gen.pillars)) make_pillar(rs[i]);
+  }
+  return rs;
+}
+
+std::vector<Obstacle> place_tuned(const MapDef& d, const Grid& g, const std::vector<Recipe>& drawn,
+                                  double* growth, bool* fallback) {
+  const double arena_volume = d.arena.size_x * d.arena.size_y * d.arena.size_z;
+  const double target = d.density_pct / 100.0 * arena_volume;
+  const std::vector<Recipe> rs = tuned_recipes(d, drawn);
+  std::vector<Obstacle> out;
+  size_t n = static_cast<size_t>(d.gen.count);
+  *growth = 1;
+  *fallback = false;
+  if (target <= 0) return out;
+  if (std::fabs(total_volume(rs, n, g, 1.0) - target) <= d.density_tolerance_pp / 100.0 * arena_volume) {
+    for (size_t i = 0; i < n; ++i) out.push_back(realise(rs[i], g, 1.0, 1.0));
+    return out;
+  }
+  // Exact fix-up: one growth factor on every size fraction (capped at 1, the
+  // corridor), adding the next cell of the order if even that is not enough.
+  for (; n <= rs.size(); ++n) {
+    if (total_volume(rs, n, g, saturating_k(rs, n)) < target) continue;
+    *growth = bisect([&](double x) { return total_volume(rs, n, g, x); }, 0.0, saturating_k(rs, n), target);
+    for (size_t i = 0; i < n; ++i) out.push_back(realise(rs[i], g, *growth, 1.0));
+    return out;
+  }
+  *fallback = true;
+  *growth = 1;
+  return place_auto(d, g, drawn);
 }
 
 // Starts and goals on the corridor crossings (grid nodes), each goal the point
@@ -244,12 +318,23 @@ void validate(const MapDef& d) {
   if (d.corridor < 2 * (d.drone_radius + d.path_margin))
     throw std::invalid_argument("sim.map.corridor must be >= 2 (drone radius + sim.map.path_margin)");
   if (d.corridor >= d.cell_size) throw std::invalid_argument("sim.map.corridor must be < sim.map.cell_size");
+  const ObstacleGenDef& gen = d.gen;
+  if (gen.count < 0) throw std::invalid_argument("sim.map.gen.count must be >= 0 (0: automatic)");
+  if (gen.pillars < 0 || gen.pillars > gen.count)
+    throw std::invalid_argument("sim.map.gen.pillars must be in [0, sim.map.gen.count]");
+  if (!(gen.size_lo > 0 && gen.size_lo <= gen.size_hi && gen.size_hi <= 1))
+    throw std::invalid_argument("sim.map.gen.size must satisfy 0 < size_lo <= size_hi <= 1");
+  if (!(gen.height_lo > 0 && gen.height_lo <= gen.height_hi && gen.height_hi <= 1))
+    throw std::invalid_argument("sim.map.gen.height must satisfy 0 < height_lo <= height_hi <= 1");
+  if (!(d.density_tolerance_pp > 0 && d.density_tolerance_pp < 100))
+    throw std::invalid_argument("sim.map.density_tolerance must be in (0, 100) percentage points");
   if (d.start_z_spacing < 2 * d.drone_radius + d.path_margin)
     throw std::invalid_argument("sim.map.start_z_spacing must be >= 2 drone radius + sim.map.path_margin");
 }
 
-Map generate_map(const MapDef& def) {
-  validate(def);
+namespace {
+
+Grid make_grid(const MapDef& def) {
   Grid g;
   g.nx = std::max(1, static_cast<int>(std::lround(def.arena.size_x / def.cell_size)));
   g.ny = std::max(1, static_cast<int>(std::lround(def.arena.size_y / def.cell_size)));
@@ -260,11 +345,36 @@ Map generate_map(const MapDef& def) {
   g.hy_max = g.cy / 2 - def.corridor / 2;
   if (g.hx_max <= 0 || g.hy_max <= 0)
     throw std::invalid_argument("sim.map.corridor must be < sim.map.cell_size");
+  return g;
+}
 
+}  // namespace
+
+ObstacleDraft draft_obstacles(const MapDef& def) {
+  validate(def);
+  if (def.gen.count <= 0) throw std::invalid_argument("draft_obstacles needs sim.map.gen.count > 0");
+  const Grid g = make_grid(def);
+  Rng rng(def.seed * 0x2545F4914F6CDD1Dull + static_cast<std::uint64_t>(def.scene));
+  const std::vector<Recipe> rs = tuned_recipes(def, draw_recipes(def, g, rng));
+  ObstacleDraft out;
+  double v = 0;
+  for (size_t i = 0; i < static_cast<size_t>(def.gen.count); ++i) {
+    out.obstacles.push_back(realise(rs[i], g, 1.0, 1.0));
+    v += volume(out.obstacles.back());
+  }
+  out.density = v / (def.arena.size_x * def.arena.size_y * def.arena.size_z);
+  return out;
+}
+
+Map generate_map(const MapDef& def) {
+  validate(def);
+  const Grid g = make_grid(def);
   Map m;
   m.def = def;
   Rng rng(def.seed * 0x2545F4914F6CDD1Dull + static_cast<std::uint64_t>(def.scene));
-  m.obstacles = place_obstacles(def, g, rng);
+  const std::vector<Recipe> drawn = draw_recipes(def, g, rng);
+  m.obstacles =
+      def.gen.count > 0 ? place_tuned(def, g, drawn, &m.growth, &m.fallback) : place_auto(def, g, drawn);
   double v = 0;
   for (const auto& o : m.obstacles) v += volume(o);
   m.density = v / (def.arena.size_x * def.arena.size_y * def.arena.size_z);

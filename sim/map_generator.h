@@ -12,4 +12,13 @@ namespace dtppo::sim {
 // path check fails.
 Map generate_map(const MapDef& def);
 
+// The obstacles of a tuned definition (def.gen.count > 0) exactly as drawn,
+// before any density fix-up, and their density (fraction of the arena volume).
+// No drones, no path check: what `dtppo tune map` evaluates thousands of times.
+struct ObstacleDraft {
+  std::vector<Obstacle> obstacles;
+  double density = 0;
+};
+ObstacleDraft draft_obstacles(const MapDef& def);
+
 }  // namespace dtppo::sim
