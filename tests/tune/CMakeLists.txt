@@ -1,1 +1,5 @@
 dtppo_add_test(NAME test_sysid SOURCES test_sysid.cpp LIBS dtppo_tune)
+dtppo_add_test(NAME test_map_tune SOURCES test_map_tune.cpp LIBS dtppo_tune LABELS tune)
+dtppo_add_test(NAME test_reward_search SOURCES test_reward_search.cpp LIBS dtppo_tune LABELS tune)
+dtppo_add_test(NAME test_tune_cli SOURCES test_tune_cli.cpp LIBS nlohmann_json::nlohmann_json LABELS tune)
+add_dependencies(test_tune_cli dtppo)
