@@ -81,6 +81,7 @@ ppo::TrainDef train_def_from_config(const config::Config& cfg) {
   p.obs_norm = cfg.get_bool("ppo.obs_norm");
   p.init_log_std = cfg.get_double("ppo.init_log_std");
   p.policy_head_gain = cfg.get_double("ppo.policy_head_gain");
+  p.init_speed_action = cfg.get_double("ppo.init_speed_action");
   d.total_updates = positive_int(cfg, "train.updates");
   d.checkpoint_every = positive_int(cfg, "train.checkpoint_every");
   d.threads = positive_int(cfg, "threads");

@@ -26,6 +26,8 @@ void add_train_keys(Schema& s) {
   s.add("ppo.norm_adv", Type::Bool, true, "normalise advantages per minibatch");
   s.add("ppo.obs_norm", Type::Bool, true, "running observation normaliser (saved in the model)");
   s.add("ppo.init_log_std", Type::Double, -0.5, "initial log standard deviation of the policy");
+  s.add("ppo.init_speed_action", Type::Double, 0.0,
+        "initial mean of the speed action a[3] (actor output bias; |a[3]| scales the speed)");
   s.add("ppo.policy_head_gain", Type::Double, 0.01,
         "orthogonal-init gain of the actor's output layer (CleanRL 0.01)");
 }

@@ -86,6 +86,8 @@ void validate(const TrainDef& d) {
     throw std::invalid_argument("ppo.gae_lambda must be in [0, 1]");
   if (!(p.clip > 0)) throw std::invalid_argument("ppo.clip must be positive");
   if (!(p.max_grad_norm > 0)) throw std::invalid_argument("ppo.max_grad_norm must be positive");
+  if (!(std::fabs(p.init_speed_action) <= 1))
+    throw std::invalid_argument("ppo.init_speed_action must be in [-1, 1]");
   if (!(p.policy_head_gain > 0 && p.policy_head_gain < 100))
     throw std::invalid_argument("ppo.policy_head_gain must be in (0, 100)");
   if (d.total_updates <= 0) throw std::invalid_argument("train.updates must be positive");
@@ -136,6 +138,7 @@ PpoTrainer::PpoTrainer(TrainDef def)
   model_->init(def_.seed);
   float* log_std = model_->param("actor.log_std");
   for (int j = 0; j < def_.model.act_dim; ++j) log_std[j] = static_cast<float>(def_.ppo.init_log_std);
+  model_->param("actor.b2")[3] = static_cast<float>(def_.ppo.init_speed_action);
   // The model initialises the actor's output layer orthogonally with gain 0.01: rescale to the asked gain.
   if (def_.ppo.policy_head_gain != 0.01) {
     float* w2 = model_->param("actor.w2");

@@ -34,6 +34,11 @@ struct PpoDef {
   // ~0). For the velocity action, whose direction is a[0:3] / |a[0:3]|, a mean near 0 leaves the direction
   // to the noise alone; a larger gain starts from state-dependent directions the policy can refine.
   double policy_head_gain = 0.01;
+  // Initial mean of the speed action a[3] (the actor's output bias). The velocity mapping uses |a[3]|, so
+  // expected progress is an even function of its mean: at the usual 0 the gradient on it vanishes and the
+  // policy sits at a saddle (flying slowly, whatever it learns about direction). A positive start breaks
+  // the symmetry: the policy starts at that fraction of the speed limit and learns where to slow down.
+  double init_speed_action = 0.0;
 };
 
 inline PpoDef DefaultPpoDef() {
