@@ -27,7 +27,7 @@ sim:
     max_seconds: 20.0
     random_starts: true
 train:
-  updates: 120
+  updates: 100
   checkpoint_every: 5
 ppo:
   gamma: 0.96
