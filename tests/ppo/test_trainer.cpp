@@ -102,3 +102,26 @@ TEST(PpoTrainer, BadDefinitionsAreClearErrors) {
   d.model.obs_dim = 50;
   EXPECT_THROW(ppo::PpoTrainer{d}, std::invalid_argument);
 }
+
+// Chunked minibatches: one chunk per drone (chunk = the rollout) is the whole-rollout path bit for bit;
+// smaller chunks (with their temporal context rows) train to different, finite parameters and take more
+// optimizer steps (visible as a different state).
+TEST(PpoTrainer, ChunkedMinibatches) {
+  auto whole = tiny_def();
+  auto one_chunk = tiny_def();
+  one_chunk.ppo.chunk_steps = 18;  // = the rollout (18 decision steps)
+  ppo::PpoTrainer a(whole), b(one_chunk);
+  a.run_update();
+  b.run_update();
+  EXPECT_EQ(a.state_hash(), b.state_hash());
+  auto chunked = tiny_def();
+  chunked.ppo.chunk_steps = 5;
+  chunked.ppo.minibatches = 8;
+  ppo::PpoTrainer c(chunked);
+  const auto s = c.run_update();
+  EXPECT_TRUE(std::isfinite(s.actor_loss) && std::isfinite(s.critic_loss));
+  EXPECT_NE(c.state_hash(), a.state_hash());
+  auto bad = tiny_def();
+  bad.ppo.chunk_steps = -1;
+  EXPECT_THROW(ppo::PpoTrainer{bad}, std::invalid_argument);
+}

@@ -66,6 +66,7 @@ ppo::TrainDef train_def_from_config(const config::Config& cfg) {
   p.rollout_steps = static_cast<int>(cfg.get_int("ppo.rollout_steps"));
   p.epochs = positive_int(cfg, "ppo.epochs");
   p.minibatches = positive_int(cfg, "ppo.minibatches");
+  p.chunk_steps = static_cast<int>(cfg.get_int("ppo.chunk_steps"));
   p.lr = cfg.get_double("ppo.lr");
   p.anneal_lr = cfg.get_bool("ppo.anneal_lr");
   p.gamma = cfg.get_double("ppo.gamma");

@@ -11,7 +11,9 @@ void add_train_keys(Schema& s) {
         "decision steps per drone per rollout (0: the episode time limit)");
   s.add("ppo.epochs", Type::Int, std::int64_t{4}, "epochs over each rollout");
   s.add("ppo.minibatches", Type::Int, std::int64_t{4},
-        "minibatches per epoch (groups of drone trajectories)");
+        "minibatches per epoch (groups of drone trajectories, or of chunks with ppo.chunk_steps)");
+  s.add("ppo.chunk_steps", Type::Int, std::int64_t{0},
+        "epoch minibatches from chunks of this many steps of one drone (0: whole rollouts)");
   s.add("ppo.lr", Type::Double, 5e-4, "Adam learning rate (paper: 5e-4)");
   s.add("ppo.anneal_lr", Type::Bool, true, "anneal the learning rate linearly to 0");
   s.add("ppo.gamma", Type::Double, 0.99, "discount (paper: 0.99)");

@@ -80,6 +80,7 @@ void validate(const TrainDef& d) {
   if (p.rollout_steps < 0) throw std::invalid_argument("ppo.rollout_steps must be >= 0 (0: one episode)");
   if (p.epochs <= 0) throw std::invalid_argument("ppo.epochs must be positive");
   if (p.minibatches <= 0) throw std::invalid_argument("ppo.minibatches must be positive");
+  if (p.chunk_steps < 0) throw std::invalid_argument("ppo.chunk_steps must be >= 0 (0: whole rollouts)");
   if (!(p.lr > 0)) throw std::invalid_argument("ppo.lr must be positive");
   if (!(p.gamma > 0 && p.gamma <= 1)) throw std::invalid_argument("ppo.gamma must be in (0, 1]");
   if (!(p.gae_lambda >= 0 && p.gae_lambda <= 1))
@@ -351,20 +352,44 @@ UpdateStats PpoTrainer::run_update() {
   // ---- PPO epochs ------------------------------------------------------------------------------------
   const double lr = P.anneal_lr ? annealed_lr(P.lr, update_, def_.total_updates) : P.lr;
   st.lr = lr;
-  std::vector<int> order(static_cast<std::size_t>(E));
+  // Epoch units: (drone, chunk) pairs; one chunk per drone (the whole rollout) unless ppo.chunk_steps.
+  const int chunk = P.chunk_steps > 0 ? std::min(P.chunk_steps, T) : T;
+  const int n_chunks = (T + chunk - 1) / chunk, U = E * n_chunks;
+  const int unit_groups = std::min(P.minibatches, U);
+  const int context = def_.model.temporal_mode == trainer::TemporalMode::Causal
+                          ? def_.model.n_temporal_layers * (def_.model.window - 1)
+                          : def_.model.window - 1;
+  auto build_unit_batch = [&](const std::vector<int>& units, std::vector<std::size_t>& idx) {
+    clear_batch(I.batch);
+    idx.clear();
+    std::vector<int> rows;
+    for (int u : units) {
+      const int e = u / n_chunks, c0 = (u % n_chunks) * chunk, c1 = std::min(T, c0 + chunk);
+      rows.clear();
+      for (int t = c0; t < c1; ++t)
+        if (S.active[S.at(t, e)]) {
+          rows.push_back(t);
+          idx.push_back(S.at(t, e));
+        }
+      if (rows.empty()) continue;
+      // Context rows before the chunk (rows of an earlier episode are masked by the model).
+      append_segment(S.tracks[static_cast<std::size_t>(e)], std::max(0, c0 - context), c1, rows, I.batch);
+    }
+  };
+  std::vector<int> order(static_cast<std::size_t>(U));
+  std::vector<std::size_t> idx;
   int n_mb = 0;
   trainer::OutputGrads<float> d;
   for (int epoch = 0; epoch < P.epochs; ++epoch) {
-    for (int e = 0; e < E; ++e) order[static_cast<std::size_t>(e)] = e;
-    for (int e = E - 1; e > 0; --e)  // Fisher-Yates with the trainer's stream
+    for (int e = 0; e < U; ++e) order[static_cast<std::size_t>(e)] = e;
+    for (int e = U - 1; e > 0; --e)  // Fisher-Yates with the trainer's stream
       std::swap(order[static_cast<std::size_t>(e)],
                 order[next_u64(rng_state_) % static_cast<std::uint64_t>(e + 1)]);
-    for (int g = 0; g < groups; ++g) {
+    for (int g = 0; g < unit_groups; ++g) {
       std::vector<int> ds;
-      for (int k = g; k < E; k += groups) ds.push_back(order[static_cast<std::size_t>(k)]);
+      for (int k = g; k < U; k += unit_groups) ds.push_back(order[static_cast<std::size_t>(k)]);
       std::sort(ds.begin(), ds.end());
-      build_group_batch(ds);
-      const auto idx = sample_index(ds);
+      build_unit_batch(ds, idx);
       const int n = static_cast<int>(idx.size());
       if (n == 0) continue;
       t0 = Clock::now();

@@ -17,8 +17,12 @@ struct PpoDef {
   int rollout_steps = 0;  // T decision steps per drone per update (0: the episode time limit); envs reset at
                           // each rollout start
   int epochs = 4;
-  int minibatches = 4;  // drones are split into this many groups per epoch
-  double lr = 5e-4;     // paper
+  int minibatches = 4;  // drones (or drone chunks) are split into this many groups per epoch
+  // Epoch minibatches are made of chunks of this many steps of one drone (each with the temporal context
+  // it needs before it), not of whole rollouts; 0 = whole rollouts. More, smaller minibatches = more Adam
+  // steps per update at the price of recomputing the context rows.
+  int chunk_steps = 0;
+  double lr = 5e-4;  // paper
   bool anneal_lr = true;
   double gamma = 0.99;  // paper
   double gae_lambda = 0.95;
