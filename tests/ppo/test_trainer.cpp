@@ -103,23 +103,28 @@ TEST(PpoTrainer, BadDefinitionsAreClearErrors) {
   EXPECT_THROW(ppo::PpoTrainer{d}, std::invalid_argument);
 }
 
-// Chunked minibatches: one chunk per drone (chunk = the rollout) is the whole-rollout path bit for bit;
-// smaller chunks (with their temporal context rows) train to different, finite parameters and take more
-// optimizer steps (visible as a different state).
+// Chunked minibatches: with one chunk per drone (chunk = the rollout) the trainer is the whole-rollout
+// path bit for bit. With short chunks the learner sees each chunk with only its context rows before it;
+// its mean actions must still be the runtime's over the full history (rollout_mu_gap), so a wrong context
+// would fail here. 36 steps in chunks of 10 with a 20-step window: the last chunk's context starts at 11.
 TEST(PpoTrainer, ChunkedMinibatches) {
   auto whole = tiny_def();
-  auto one_chunk = tiny_def();
-  one_chunk.ppo.chunk_steps = 18;  // = the rollout (18 decision steps)
+  whole.sim.episode.max_seconds = 3.0;  // 36 decision steps
+  auto one_chunk = whole;
+  one_chunk.ppo.chunk_steps = 36;
   ppo::PpoTrainer a(whole), b(one_chunk);
   a.run_update();
   b.run_update();
   EXPECT_EQ(a.state_hash(), b.state_hash());
-  auto chunked = tiny_def();
-  chunked.ppo.chunk_steps = 5;
+  auto chunked = whole;
+  chunked.ppo.chunk_steps = 10;
   chunked.ppo.minibatches = 8;
   ppo::PpoTrainer c(chunked);
-  const auto s = c.run_update();
-  EXPECT_TRUE(std::isfinite(s.actor_loss) && std::isfinite(s.critic_loss));
+  for (int u = 0; u < 2; ++u) {  // the second rollout runs a trained policy, not the initial one
+    const auto s = c.run_update();
+    EXPECT_TRUE(std::isfinite(s.actor_loss) && std::isfinite(s.critic_loss));
+    EXPECT_LT(s.rollout_mu_gap, 1e-5) << "update " << s.update;
+  }
   EXPECT_NE(c.state_hash(), a.state_hash());
   auto bad = tiny_def();
   bad.ppo.chunk_steps = -1;

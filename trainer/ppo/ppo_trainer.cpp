@@ -273,47 +273,56 @@ UpdateStats PpoTrainer::run_update() {
   }
   env_steps_ += static_cast<long>(T) * E;
 
-  // ---- Values and old log-probabilities: one forward over the rollout ------------------------------
-  const int groups = std::min(P.minibatches, E);
-  std::vector<std::vector<int>> group_of(static_cast<std::size_t>(groups));
-  auto build_group_batch = [&](const std::vector<int>& drones_in) {
+  // Units of a batch: (drone, chunk) pairs; one chunk per drone (the whole rollout) unless
+  // ppo.chunk_steps. The values pass and the epochs use the same units, so rollout_mu_gap also checks
+  // that a chunk's context rows reproduce the runtime's full history.
+  const int chunk = P.chunk_steps > 0 ? std::min(P.chunk_steps, T) : T;
+  const int n_chunks = (T + chunk - 1) / chunk, U = E * n_chunks;
+  const int groups = std::min(P.minibatches, U);
+  const int context = def_.model.temporal_mode == trainer::TemporalMode::Causal
+                          ? def_.model.n_temporal_layers * (def_.model.window - 1)
+                          : def_.model.window - 1;
+  // Batch of `units` into I.batch; idx = their samples' rollout indices in batch order (unit by unit,
+  // active steps in time order).
+  auto build_unit_batch = [&](const std::vector<int>& units, std::vector<std::size_t>& idx) {
     clear_batch(I.batch);
+    idx.clear();
     std::vector<int> rows;
-    for (int e : drones_in) {
+    for (int u : units) {
+      const int e = u / n_chunks, c0 = (u % n_chunks) * chunk, c1 = std::min(T, c0 + chunk);
       rows.clear();
-      for (int t = 0; t < T; ++t)
-        if (S.active[S.at(t, e)]) rows.push_back(t);
-      append_segment(S.tracks[static_cast<std::size_t>(e)], 0, T, rows, I.batch);
+      for (int t = c0; t < c1; ++t)
+        if (S.active[S.at(t, e)]) {
+          rows.push_back(t);
+          idx.push_back(S.at(t, e));
+        }
+      if (rows.empty()) continue;
+      // Context rows before the chunk (rows of an earlier episode are masked by the model).
+      append_segment(S.tracks[static_cast<std::size_t>(e)], std::max(0, c0 - context), c1, rows, I.batch);
     }
   };
-  // Sample order of a group batch: drone by drone, active steps in time order.
-  auto sample_index = [&](const std::vector<int>& drones_in) {
-    std::vector<std::size_t> idx;
-    for (int e : drones_in)
-      for (int t = 0; t < T; ++t)
-        if (S.active[S.at(t, e)]) idx.push_back(S.at(t, e));
-    return idx;
-  };
-  // The stored actions of the samples `idx` and their log-probability under the last forward's mu.
+  std::vector<std::size_t> idx;
+
+  // ---- Values and old log-probabilities: one forward over the rollout ------------------------------
+  // The stored actions of `samples` and their log-probability under the last forward's mu.
   std::vector<float> a, lp;
-  auto sample_logp = [&](const std::vector<std::size_t>& idx, const float* log_std_now) {
-    a.resize(idx.size() * 4);
-    lp.resize(idx.size());
-    for (std::size_t i = 0; i < idx.size(); ++i)
-      std::copy_n(S.actions.data() + idx[i] * 4, 4, a.data() + 4 * i);
+  auto sample_logp = [&](const std::vector<std::size_t>& samples, const float* log_std_now) {
+    a.resize(samples.size() * 4);
+    lp.resize(samples.size());
+    for (std::size_t i = 0; i < samples.size(); ++i)
+      std::copy_n(S.actions.data() + samples[i] * 4, 4, a.data() + 4 * i);
     trainer::layers::gaussian_log_prob(lp.data(), I.out.mu.data(), log_std_now, a.data(),
-                                       static_cast<int>(idx.size()), A);
+                                       static_cast<int>(samples.size()), A);
   };
   t0 = Clock::now();
 
   for (int g = 0; g < groups; ++g) {
     std::vector<int> ds;
-    for (int e = g; e < E; e += groups) ds.push_back(e);
-    build_group_batch(ds);
-    if (I.batch.n_samples() == 0) continue;
+    for (int u = g; u < U; u += groups) ds.push_back(u);
+    build_unit_batch(ds, idx);
+    if (idx.empty()) continue;
     I.batch.validate(def_.model);
     model_->forward(I.batch, I.ws, I.out);
-    const auto idx = sample_index(ds);
     sample_logp(idx, log_std);
     for (std::size_t i = 0; i < idx.size(); ++i) {
       S.values[idx[i]] = I.out.value[i];
@@ -352,32 +361,7 @@ UpdateStats PpoTrainer::run_update() {
   // ---- PPO epochs ------------------------------------------------------------------------------------
   const double lr = P.anneal_lr ? annealed_lr(P.lr, update_, def_.total_updates) : P.lr;
   st.lr = lr;
-  // Epoch units: (drone, chunk) pairs; one chunk per drone (the whole rollout) unless ppo.chunk_steps.
-  const int chunk = P.chunk_steps > 0 ? std::min(P.chunk_steps, T) : T;
-  const int n_chunks = (T + chunk - 1) / chunk, U = E * n_chunks;
-  const int unit_groups = std::min(P.minibatches, U);
-  const int context = def_.model.temporal_mode == trainer::TemporalMode::Causal
-                          ? def_.model.n_temporal_layers * (def_.model.window - 1)
-                          : def_.model.window - 1;
-  auto build_unit_batch = [&](const std::vector<int>& units, std::vector<std::size_t>& idx) {
-    clear_batch(I.batch);
-    idx.clear();
-    std::vector<int> rows;
-    for (int u : units) {
-      const int e = u / n_chunks, c0 = (u % n_chunks) * chunk, c1 = std::min(T, c0 + chunk);
-      rows.clear();
-      for (int t = c0; t < c1; ++t)
-        if (S.active[S.at(t, e)]) {
-          rows.push_back(t);
-          idx.push_back(S.at(t, e));
-        }
-      if (rows.empty()) continue;
-      // Context rows before the chunk (rows of an earlier episode are masked by the model).
-      append_segment(S.tracks[static_cast<std::size_t>(e)], std::max(0, c0 - context), c1, rows, I.batch);
-    }
-  };
   std::vector<int> order(static_cast<std::size_t>(U));
-  std::vector<std::size_t> idx;
   int n_mb = 0;
   trainer::OutputGrads<float> d;
   for (int epoch = 0; epoch < P.epochs; ++epoch) {
@@ -385,9 +369,9 @@ UpdateStats PpoTrainer::run_update() {
     for (int e = U - 1; e > 0; --e)  // Fisher-Yates with the trainer's stream
       std::swap(order[static_cast<std::size_t>(e)],
                 order[next_u64(rng_state_) % static_cast<std::uint64_t>(e + 1)]);
-    for (int g = 0; g < unit_groups; ++g) {
+    for (int g = 0; g < groups; ++g) {
       std::vector<int> ds;
-      for (int k = g; k < U; k += unit_groups) ds.push_back(order[static_cast<std::size_t>(k)]);
+      for (int k = g; k < U; k += groups) ds.push_back(order[static_cast<std::size_t>(k)]);
       std::sort(ds.begin(), ds.end());
       build_unit_batch(ds, idx);
       const int n = static_cast<int>(idx.size());
