@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "../support/run_dtppo.h"
 #include "cli/learning_curves.h"
 #include "cli/png_canvas.h"
 
@@ -22,27 +23,8 @@ using dtppo::cli::Rgb;
 
 namespace {
 
-struct Result {
-  int code;
-  std::string out;  // stdout and stderr together
-};
-
-Result run(const std::string& args) {
-  const std::string cmd = std::string(DTPPO_BIN_DIR "/dtppo ") + args + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  std::string out;
-  std::array<char, 4096> buf{};
-  size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) out.append(buf.data(), n);
-  const int status = pclose(p);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
-}
-
-int lines(const std::string& s) {
-  int n = 0;
-  for (char c : s) n += c == '\n';
-  return n;
-}
+using dtppo_test::lines;
+using dtppo_test::run;
 
 struct Image {
   int w = 0, h = 0;

@@ -9,31 +9,13 @@
 #include <fstream>
 #include <string>
 
+#include "../support/run_dtppo.h"
 #include "golden_data.h"
 
 namespace {
 
-struct Result {
-  int code;
-  std::string out;
-};
-
-Result run(const std::string& args) {
-  const std::string cmd = std::string(DTPPO_BIN_DIR "/dtppo ") + args + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  std::string out;
-  std::array<char, 4096> buf{};
-  size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) out.append(buf.data(), n);
-  const int status = pclose(p);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
-}
-
-int lines(const std::string& s) {
-  int n = 0;
-  for (char c : s) n += c == '\n';
-  return n;
-}
+using dtppo_test::lines;
+using dtppo_test::run;
 
 std::string tmp(const std::string& name) {
   return ::testing::TempDir() + "dtppo_sim_cli_" + name;
