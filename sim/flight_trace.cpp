@@ -22,7 +22,7 @@ std::vector<TraceRow> fly_trace(const FlightDef& f, const std::vector<Action>& a
     row.t = static_cast<double>(k) / f.rates.ctrl_hz;
     row.action = actions[k];
     row.state = s;
-    row.target_vel = target_velocity(actions[k].data(), f.speed_limit);
+    row.target_vel = target_velocity(actions[k].data(), f.speed_limit, f.action_mapping);
     control_step(f, actions[k].data(), s, c, row.rpm.data());
     rows.push_back(row);
   }

@@ -47,7 +47,7 @@ void validate(const FlightDef& f) {
 
 void control_rpm(const FlightDef& f, const double action[4], const QuadState& s, DslPidState& c,
                  double rpm[4]) {
-  const Eigen::Vector3d tv = target_velocity(action, f.speed_limit);
+  const Eigen::Vector3d tv = target_velocity(action, f.speed_limit, f.action_mapping);
   dsl_pid_compute(f.drone, f.gains, f.rates.ctrl_dt(), s, s.pos, tv, s.rpy[2], c, rpm);
 }
 

@@ -6,6 +6,7 @@
 #include "sim/dsl_pid_control.h"
 #include "sim/quad_state.h"
 #include "sim/rates.h"
+#include "sim/velocity_action.h"
 
 namespace dtppo::sim {
 
@@ -15,6 +16,7 @@ struct FlightDef {
   DslPidGains gains = DefaultDslPidGains();
   RatesDef rates = DefaultRates();
   double speed_limit = 0.25;  // m/s
+  ActionMapping action_mapping = ActionMapping::VelocityAviary;
 };
 
 inline FlightDef DefaultFlightDef() {

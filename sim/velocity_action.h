@@ -1,17 +1,45 @@
-// VelocityAviary._preprocessAction: a = [vx, vy, vz, vM] -> target velocity.
-// Only the direction of a[0:3] counts; the speed is speed_limit * |a[3]|.
+// Policy action a = [a0, a1, a2, a3] in [-1, 1] -> target velocity (ENU, m/s).
+// Two mappings; the runtime blob records which one a policy was trained with (formats/SPEC.md).
 #pragma once
 
 #include <Eigen/Core>
 #include <cmath>
+#include <cstdint>
+#include <string>
 
 namespace dtppo::sim {
 
-inline Eigen::Vector3d target_velocity(const double a[4], double speed_limit) {
+enum class ActionMapping : std::uint8_t {
+  // gym-pybullet-drones VelocityAviary._preprocessAction (the paper's): only the direction of a[0:3]
+  // counts, the speed is speed_limit |a3|; zero velocity when a[0:3] = 0.
+  VelocityAviary = 0,
+  // target_vel = speed_limit a[0:3], scaled back to speed_limit when |a[0:3]| > 1; a3 is not used.
+  // The velocity is then linear in the action, so Gaussian exploration around the mean is zero-mean
+  // velocity noise and a mean of 0 hovers (docs/TRAINING.md: learns far faster than VelocityAviary).
+  PerAxis = 1,
+};
+
+inline Eigen::Vector3d target_velocity(const double a[4], double speed_limit,
+                                       ActionMapping m = ActionMapping::VelocityAviary) {
   const double n = std::sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]);
   if (n == 0) return Eigen::Vector3d::Zero();
-  const double k = speed_limit * std::fabs(a[3]);
-  return {k * (a[0] / n), k * (a[1] / n), k * (a[2] / n)};
+  const double k =
+      m == ActionMapping::PerAxis ? speed_limit / std::fmax(1.0, n) : speed_limit * std::fabs(a[3]) / n;
+  return {k * a[0], k * a[1], k * a[2]};
+}
+
+// Config / checkpoint names: "velocity_aviary", "per_axis".
+inline const char* action_mapping_name(ActionMapping m) {
+  return m == ActionMapping::PerAxis ? "per_axis" : "velocity_aviary";
+}
+inline bool parse_action_mapping(const std::string& s, ActionMapping* m) {
+  if (s == "velocity_aviary")
+    *m = ActionMapping::VelocityAviary;
+  else if (s == "per_axis")
+    *m = ActionMapping::PerAxis;
+  else
+    return false;
+  return true;
 }
 
 // gym-pybullet-drones: 3 % of the CF2X's 30 km/h = 0.25 m/s.

@@ -1,6 +1,11 @@
 #include "dtppo/fw/runtime_policy.h"
 
 #include "dtppo/formats/blob.h"
+#include "dtppo/fw/ned.h"
+
+static_assert(dtppo::fw::kActionMappingVelocityAviary == DTPPO_ACTION_MAPPING_VELOCITY_AVIARY &&
+                  dtppo::fw::kActionMappingPerAxis == DTPPO_ACTION_MAPPING_PER_AXIS,
+              "ned.h action mapping codes must equal the blob bundle codes");
 
 extern "C" {
 // Defined by the generated .c of `dtppo convert --emit c` (default --name).

@@ -76,9 +76,17 @@ ConvertResult convert_checkpoint(const Safetensors& ck, const ConvertOptions& op
   const double speed = meta_number(ck, kMetaSpeedLimit);
   if (!(speed > 0) || speed > 1e3)
     throw std::runtime_error("checkpoint: speed_limit must be in (0, 1000] m/s");
+  std::uint32_t mapping = DTPPO_ACTION_MAPPING_VELOCITY_AVIARY;
+  if (const auto it = ck.metadata.find(kMetaActionMapping); it != ck.metadata.end()) {
+    if (it->second == "per_axis")
+      mapping = DTPPO_ACTION_MAPPING_PER_AXIS;
+    else if (it->second != "velocity_aviary")
+      throw std::runtime_error("checkpoint: action_mapping must be velocity_aviary or per_axis, not '" +
+                               it->second + "'");
+  }
   r.bundle =
       BlobBundle{static_cast<std::uint32_t>(layout), static_cast<std::uint32_t>(std::lround(hz * 1000.0)),
-                 static_cast<float>(speed), 1.0f};
+                 static_cast<float>(speed), 1.0f, mapping};
   if (r.config.act_dim != DTPPO_RT_ACT_DIM)
     throw std::runtime_error("checkpoint: act_dim " + std::to_string(r.config.act_dim) +
                              " (the runtime serves 4-D actions)");
@@ -516,7 +524,8 @@ std::string describe_blob(const std::uint8_t* bytes, std::size_t size) {
   describe_config(o, v.config());
   const auto& b = v.bundle();
   o << "bundle: obs_layout_version " << b.obs_layout_version << ", decision rate " << b.decision_mhz / 1000.0
-    << " Hz, speed_limit " << b.speed_limit << " m/s, action clip +-" << b.action_clip << "\n";
+    << " Hz, speed_limit " << b.speed_limit << " m/s, action clip +-" << b.action_clip << ", action mapping "
+    << (b.action_mapping == DTPPO_ACTION_MAPPING_PER_AXIS ? "per_axis" : "velocity_aviary") << "\n";
   std::size_t need = 0;
   dtppo_rt_arena_size(a.data(), a.size, &need);
   o << "arena: " << v.arena_bytes() << " bytes stated by the blob, " << need

@@ -60,6 +60,8 @@ constexpr const char* kMetaModel = "model";                   // JSON of MODEL.m
 constexpr const char* kMetaObsLayout = "obs_layout_version";  // integer, e.g. "1"
 constexpr const char* kMetaDecisionHz = "decision_hz";        // number, e.g. "48"
 constexpr const char* kMetaSpeedLimit = "speed_limit";        // m/s, e.g. "0.25"
+// "velocity_aviary" | "per_axis"; absent (checkpoints before it existed) = velocity_aviary.
+constexpr const char* kMetaActionMapping = "action_mapping";
 
 ConvertResult convert_checkpoint(const Safetensors& checkpoint, const ConvertOptions& options);
 

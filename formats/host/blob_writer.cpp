@@ -137,6 +137,7 @@ std::vector<std::uint8_t> write_blob(const BlobContents& in) {
   put_u32(b, 104, in.bundle.decision_mhz);
   put_f32(b, 108, in.bundle.speed_limit);
   put_f32(b, 112, in.bundle.action_clip);
+  put_u32(b, 116, in.bundle.action_mapping);
   for (std::size_t i = 0; i < specs.size(); ++i) {
     const auto& s = specs[i];
     const Item& it = items[i];

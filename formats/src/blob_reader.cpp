@@ -15,7 +15,7 @@ namespace {
 
 constexpr std::uint32_t kHdrVersion = 4, kHdrSize = 8, kHdrTotal = 12, kHdrCrc = 16, kHdrFlags = 20,
                         kHdrCount = 24, kHdrTable = 28, kHdrArena = 32, kHdrConfig = 40, kHdrBundle = 100,
-                        kHdrReserved = 116;
+                        kHdrMapping = 116, kHdrReserved = 120;
 
 std::uint32_t elem_bytes(std::uint32_t dtype) {
   switch (dtype) {
@@ -91,6 +91,8 @@ int BlobView::open(const void* blob, std::size_t len) {
   bundle.action_clip = f32_from_bits(clip_bits);
   if (!(bundle.speed_limit > 0.0f) || !(bundle.action_clip > 0.0f)) return DTPPO_FMT_E_BUNDLE;
   if (fixed && clip_bits != 0x3F800000u) return DTPPO_FMT_E_BUNDLE;  // fixed point clips to exactly 1
+  bundle.action_mapping = load_u32(b + kHdrMapping);
+  if (bundle.action_mapping > DTPPO_ACTION_MAPPING_PER_AXIS) return DTPPO_FMT_E_BUNDLE;
 
   const std::uint32_t n = load_u32(b + kHdrCount);
   const std::uint32_t n_canonical = ::dtppo::formats::tensor_count(cfg);

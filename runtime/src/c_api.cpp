@@ -212,9 +212,15 @@ int dtppo_rt_velocity(const dtppo_rt_ctx* ctx, const float action[DTPPO_RT_ACT_D
   if (c->live != kLive) return DTPPO_RT_E_NOT_INIT;
   const float n2 = action[0] * action[0] + action[1] * action[1] + action[2] * action[2];
   if (!(n2 > 0.0f) || !finite(n2)) return finite(n2) ? DTPPO_RT_OK : DTPPO_RT_E_NONFINITE;
-  const float mag = action[3] < 0.0f ? -action[3] : action[3];
-  const float limit = c->fixed ? c->qcore->bundle.speed_limit : c->core->bundle.speed_limit;
-  const float k = limit * mag / __builtin_sqrtf(n2);
+  const auto& bundle = c->fixed ? c->qcore->bundle : c->core->bundle;
+  const float n = __builtin_sqrtf(n2);
+  float k = 0.0f;
+  if (bundle.action_mapping == DTPPO_ACTION_MAPPING_PER_AXIS) {
+    k = bundle.speed_limit / (n > 1.0f ? n : 1.0f);
+  } else {
+    const float mag = action[3] < 0.0f ? -action[3] : action[3];
+    k = bundle.speed_limit * mag / n;
+  }
   for (int i = 0; i < 3; ++i) velocity[i] = k * action[i];
   return DTPPO_RT_OK;
 }

@@ -86,7 +86,7 @@ int main(int argc, char** argv) {
     const auto w = reference::random_weights(cfg, static_cast<std::uint32_t>(std::atoi(argv[2])));
     formats::BlobContents bc;
     bc.config = cfg;
-    bc.bundle = formats::BlobBundle{1u, 48000u, 0.25f, 1.0f};
+    bc.bundle = formats::BlobBundle{1u, 48000u, 0.25f, 1.0f, DTPPO_ACTION_MAPPING_VELOCITY_AVIARY};
     bc.arena_bytes = static_cast<std::uint32_t>(dtppo_rt_arena_bytes_for_config(&cfg));
     formats::for_each_tensor(cfg, [&](std::uint32_t, const formats::TensorSpec& s) {
       const auto& v = w.at(s.name);

@@ -446,26 +446,45 @@ TEST(Ned, AxesAndRoundTrip) {
   EXPECT_EQ(back.z, enu.z);
 }
 
+constexpr std::uint32_t kAviary = kActionMappingVelocityAviary;
+
 TEST(Ned, Px4VelocitySetpointFromAction) {
   // Climb at full speed: ENU +z is NED -z.
   const float up[4] = {0.0f, 0.0f, 0.5f, 1.0f};
-  Vec3f v = px4_velocity_setpoint_ned(up, 0.25f);
+  Vec3f v = px4_velocity_setpoint_ned(up, 0.25f, kAviary);
   EXPECT_FLOAT_EQ(v.z, -0.25f);
   EXPECT_FLOAT_EQ(v.x, 0.0f);
   // East at half speed: NED y.
   const float east[4] = {1.0f, 0.0f, 0.0f, -0.5f};
-  v = px4_velocity_setpoint_ned(east, 0.25f);
+  v = px4_velocity_setpoint_ned(east, 0.25f, kAviary);
   EXPECT_FLOAT_EQ(v.y, 0.125f);
   EXPECT_FLOAT_EQ(v.x, 0.0f);
   // North-east diagonal keeps its speed.
   const float ne[4] = {1.0f, 1.0f, 0.0f, 1.0f};
-  v = px4_velocity_setpoint_ned(ne, 1.0f);
+  v = px4_velocity_setpoint_ned(ne, 1.0f, kAviary);
   EXPECT_NEAR(std::sqrt(v.x * v.x + v.y * v.y), 1.0f, 1e-6f);
   EXPECT_NEAR(v.x, v.y, 1e-7f);
   // The safe action (zeros) is zero velocity.
   const float zero[4] = {};
-  v = px4_velocity_setpoint_ned(zero, 1.0f);
+  v = px4_velocity_setpoint_ned(zero, 1.0f, kAviary);
   EXPECT_EQ(v.x, 0.0f);
   EXPECT_EQ(v.y, 0.0f);
   EXPECT_EQ(v.z, 0.0f);
+}
+
+TEST(Ned, Px4VelocitySetpointPerAxis) {
+  constexpr std::uint32_t kPerAxis = kActionMappingPerAxis;
+  // Linear inside the unit ball, a3 ignored: half speed east, a quarter up.
+  const float a[4] = {0.5f, 0.0f, 0.25f, -1.0f};
+  Vec3f v = px4_velocity_setpoint_ned(a, 2.0f, kPerAxis);
+  EXPECT_FLOAT_EQ(v.y, 1.0f);   // east
+  EXPECT_FLOAT_EQ(v.z, -0.5f);  // up is NED -z
+  EXPECT_FLOAT_EQ(v.x, 0.0f);
+  // Outside it, the speed is capped at the limit and the direction kept.
+  const float far[4] = {1.0f, 1.0f, 1.0f, 0.0f};
+  v = px4_velocity_setpoint_ned(far, 1.0f, kPerAxis);
+  EXPECT_NEAR(std::sqrt(v.x * v.x + v.y * v.y + v.z * v.z), 1.0f, 1e-6f);
+  EXPECT_NEAR(v.x, -v.z, 1e-7f);
+  // The VelocityAviary reading of the same action differs: its speed comes from a3.
+  EXPECT_NEAR(px4_velocity_setpoint_ned(a, 2.0f, kAviary).y, 2.0f * 0.5f / std::sqrt(0.3125f), 1e-6f);
 }

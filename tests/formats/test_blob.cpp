@@ -22,7 +22,7 @@ ModelConfig mcu() {
 BlobContents contents(const ModelConfig& c) {
   BlobContents bc;
   bc.config = c;
-  bc.bundle = BlobBundle{1u, 48000u, 0.25f, 1.0f};
+  bc.bundle = BlobBundle{1u, 48000u, 0.25f, 1.0f, DTPPO_ACTION_MAPPING_VELOCITY_AVIARY};
   bc.arena_bytes = 12345;
   float k = 0.0f;
   for_each_tensor(c, [&](std::uint32_t, const TensorSpec& s) {
@@ -68,7 +68,9 @@ TEST(Blob, RoundTripEveryVariant) {
         c.encoder = enc;
         c.temporal_mode = mode;
         c.residual = res;
-        const BlobContents bc = contents(c);
+        BlobContents bc = contents(c);
+        bc.bundle.action_mapping = res;  // both mappings round-trip
+
         const auto bytes = write_blob(bc);
         AlignedBlob a = aligned_copy(bytes.data(), bytes.size());
         BlobView v;
@@ -76,6 +78,7 @@ TEST(Blob, RoundTripEveryVariant) {
         EXPECT_EQ(std::memcmp(&v.config(), &c, sizeof c), 0);
         EXPECT_EQ(v.bundle().decision_mhz, 48000u);
         EXPECT_EQ(v.bundle().speed_limit, 0.25f);
+        EXPECT_EQ(v.bundle().action_mapping, res);
         EXPECT_EQ(v.arena_bytes(), 12345u);
         EXPECT_EQ(v.tensor_count(), tensor_count(c));
         EXPECT_EQ(bytes.size() % 16, 0u);
@@ -163,6 +166,7 @@ TEST(Blob, EveryBadInputHasItsOwnError) {
       {"layout version 0", DTPPO_FMT_E_BUNDLE, true, [](auto& b) { put_u32(b, 100, 0); }},
       {"speed limit NaN", DTPPO_FMT_E_BUNDLE, true, [](auto& b) { put_u32(b, 108, 0x7FC00000u); }},
       {"speed limit negative", DTPPO_FMT_E_BUNDLE, true, [](auto& b) { put_u32(b, 108, 0xBF800000u); }},
+      {"action mapping unknown", DTPPO_FMT_E_BUNDLE, true, [](auto& b) { put_u32(b, 116, 2); }},
       {"tensor count", DTPPO_FMT_E_TENSOR_COUNT, true, [](auto& b) { put_u32(b, 24, get_u32(b, 24) - 1); }},
       {"config disagrees with tensors (d_model)", DTPPO_FMT_E_SHAPE, true,
        [](auto& b) { put_u32(b, 40 + 4 * 3, 33); }},

@@ -12,10 +12,11 @@
 
 namespace dtppo::test {
 
-inline formats::AlignedBlob make_blob(const formats::ModelConfig& cfg, const reference::Weights& w) {
+inline formats::AlignedBlob make_blob(const formats::ModelConfig& cfg, const reference::Weights& w,
+                                      std::uint32_t action_mapping = DTPPO_ACTION_MAPPING_VELOCITY_AVIARY) {
   formats::BlobContents bc;
   bc.config = cfg;
-  bc.bundle = formats::BlobBundle{1u, 48000u, 0.25f, 1.0f};
+  bc.bundle = formats::BlobBundle{1u, 48000u, 0.25f, 1.0f, action_mapping};
   bc.arena_bytes = static_cast<std::uint32_t>(dtppo_rt_arena_bytes_for_config(&cfg));
   std::vector<std::string> keep;
   formats::for_each_tensor(cfg, [&](std::uint32_t, const formats::TensorSpec& s) { keep.push_back(s.name); });
@@ -70,7 +71,9 @@ struct Runtime {
   dtppo_rt_ctx ctx{};
   int init_rc = -1;
 
-  Runtime(const formats::ModelConfig& cfg, const reference::Weights& w) : blob(make_blob(cfg, w)) {
+  Runtime(const formats::ModelConfig& cfg, const reference::Weights& w,
+          std::uint32_t action_mapping = DTPPO_ACTION_MAPPING_VELOCITY_AVIARY)
+      : blob(make_blob(cfg, w, action_mapping)) {
     const std::size_t need = dtppo_rt_arena_bytes_for_config(&cfg);
     arena_storage.resize(need + 16);
     arena =

@@ -172,6 +172,22 @@ TEST(Api, VelocityMappingUsesTheBundleSpeedLimit) {
   EXPECT_EQ(v[2], 0.0f);
 }
 
+TEST(Api, VelocityMappingPerAxisIsLinearAndCapped) {
+  Fixture f;
+  Runtime rt(f.cfg, f.w, DTPPO_ACTION_MAPPING_PER_AXIS);
+  ASSERT_EQ(rt.init_rc, DTPPO_RT_OK);
+  float v[3];
+  const float inside[4] = {0.3f, -0.4f, 0.0f, -1.0f};  // |a[0:3]| = 0.5; a3 is not used
+  ASSERT_EQ(dtppo_rt_velocity(&rt.ctx, inside, v), DTPPO_RT_OK);
+  EXPECT_NEAR(v[0], 0.25f * 0.3f, 1e-7);
+  EXPECT_NEAR(v[1], -0.25f * 0.4f, 1e-7);
+  EXPECT_EQ(v[2], 0.0f);
+  const float outside[4] = {3, 0, 4, 0};  // |a[0:3]| = 5: capped at the speed limit
+  ASSERT_EQ(dtppo_rt_velocity(&rt.ctx, outside, v), DTPPO_RT_OK);
+  EXPECT_NEAR(v[0], 0.25f * 0.6f, 1e-7);
+  EXPECT_NEAR(v[2], 0.25f * 0.8f, 1e-7);
+}
+
 TEST(Api, ErrorStrings) {
   for (int e = 0; e < DTPPO_RT_ERROR_COUNT; ++e) {
     EXPECT_STRNE(dtppo_rt_strerror(e), "runtime: unknown error");

@@ -29,7 +29,9 @@ void train_steps(Model<float>& m, AdamState<float>& opt, int n, int threads, int
   Outputs<float> o;
   for (int it = start; it < start + n; ++it) {
     SyntheticBatchSpec s;
-    s.n_segments = 2; s.seg_len = 12; s.n_context = 3;
+    s.n_segments = 2;
+    s.seg_len = 12;
+    s.n_context = 3;
     const Batch<float> b = synthetic_batch<float>(c, s, 1000 + it);
     m.forward(b, ws, o);
     OutputGrads<float> d;
@@ -120,6 +122,7 @@ TEST(trainer_Checkpoint, RoundTripAndBitExactResume) {
     CheckpointMeta meta;
     meta.decision_hz = 48;
     meta.speed_limit = 0.25;
+    meta.action_mapping = "per_axis";
     meta.config_json = "{\"seed\":1}";
     meta.extra["rng_state"] = "12345";
     AdamConfig ac;
@@ -143,6 +146,7 @@ TEST(trainer_Checkpoint, RoundTripAndBitExactResume) {
     EXPECT_EQ(ck.meta.config_json, "{\"seed\":1}");
     EXPECT_EQ(ck.meta.extra.at("rng_state"), "12345");
     EXPECT_DOUBLE_EQ(ck.meta.decision_hz, 48);
+    EXPECT_EQ(ck.meta.action_mapping, "per_axis");
 
     // Resume: 5 more steps from the checkpoint == 5 more steps in memory, bit for bit.
     train_steps(m, opt, 5, 1, 5);

@@ -151,6 +151,7 @@ std::vector<std::uint8_t> checkpoint_blob(const trainer::Checkpoint& c) {
   policy::BundleDef b;
   b.decision_hz = c.meta.decision_hz;
   b.speed_limit = c.meta.speed_limit;
+  b.action_mapping = policy::action_mapping_code(c.meta.action_mapping);
   return policy::export_blob(c.model, b);
 }
 
@@ -181,7 +182,12 @@ eval::EvalPolicy straight_policy(int feature_dim) {
   p.act = [feature_dim](int, int n, const double* f, double* a) {
     for (int i = 0; i < n; ++i) {
       const double* o = f + static_cast<std::size_t>(i) * feature_dim + sim::kSlotObs;
-      for (int j = 0; j < 3; ++j) a[4 * i + j] = o[sim::kObsGoalRel + j];
+      // The unit vector at the goal: full speed under either action mapping (and not distorted by the
+      // per-component clip to [-1, 1]).
+      const double len = std::sqrt(o[sim::kObsGoalRel] * o[sim::kObsGoalRel] +
+                                   o[sim::kObsGoalRel + 1] * o[sim::kObsGoalRel + 1] +
+                                   o[sim::kObsGoalRel + 2] * o[sim::kObsGoalRel + 2]);
+      for (int j = 0; j < 3; ++j) a[4 * i + j] = len > 0 ? o[sim::kObsGoalRel + j] / len : 0.0;
       a[4 * i + 3] = 1.0;
     }
   };
@@ -244,7 +250,15 @@ int run_eval(const EvalOptions& o) {
     if (i == 0 && !o.record_calib.empty()) rec = std::make_shared<CalibRecorder>();
     const auto& blob = blobs[i];
     auto r = i == 0 ? rec : nullptr;
-    methods.push_back({name.empty() ? o.checkpoints[i] : name, eval::evaluate(def, [&](int drones, int) {
+    // The drone flies the action as the policy's bundle maps it (as the flight app does), whatever the
+    // config says; baselines use the config's mapping.
+    eval::EvalDef mdef = def;
+    mdef.sim.flight.action_mapping =
+        static_cast<sim::ActionMapping>(policy::read_blob_bundle(blob).action_mapping);
+    if (mdef.sim.flight.action_mapping != def.sim.flight.action_mapping)
+      std::cerr << "eval: " << name << " was trained with action_mapping "
+                << sim::action_mapping_name(mdef.sim.flight.action_mapping) << "; flying it that way\n";
+    methods.push_back({name.empty() ? o.checkpoints[i] : name, eval::evaluate(mdef, [&](int drones, int) {
                          return blob_policy(blob, drones, obs_dim, hz, r);
                        })});
   }

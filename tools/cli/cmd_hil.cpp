@@ -12,8 +12,10 @@
 #include <cstdio>
 #include <cstring>
 #include <deque>
+#include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <iterator>
 #include <memory>
 #include <random>
 #include <set>
@@ -25,6 +27,7 @@
 #include "dtppo/fw/protocol.h"
 #include "dtppo/fw/runtime_policy.h"
 #include "firmware_process.h"
+#include "policy/blob_export.h"
 #include "sim/env_step.h"
 #include "sim/map_generator.h"
 #include "sim/map_presets.h"
@@ -198,6 +201,19 @@ int run_hil(const HilOptions& o, const config::Config& cfg) {
   const std::string map_name = o.map.empty() ? sim::test_map_names().front() : o.map;
   sim::MapDef md = map_from_config(cfg, map_name);
   if (o.drones > 0) md.drones = o.drones;
+  if (!o.blob.empty()) {
+    // The firmware sends the raw action; the sim turns it into a velocity, so it must do so the way the
+    // policy was trained (formats/SPEC.md, bundle).
+    std::ifstream in(o.blob, std::ios::binary);
+    if (!in) throw UsageError("hil: cannot read --blob '" + o.blob + "'");
+    const std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(in)),
+                                          std::istreambuf_iterator<char>());
+    const auto mapping = static_cast<sim::ActionMapping>(policy::read_blob_bundle(bytes).action_mapping);
+    if (mapping != def.flight.action_mapping)
+      throw UsageError(std::string("hil: the blob's action mapping is ") + sim::action_mapping_name(mapping) +
+                       ", the sim config's is " + sim::action_mapping_name(def.flight.action_mapping) +
+                       " (set sim.action_mapping)");
+  }
   const sim::WorldModel model(def, sim::generate_map(md));
   if (model.obs_dim() != fw::kObsDim)
     throw UsageError("hil: the link carries layout-1 observations of " + std::to_string(fw::kObsDim) +

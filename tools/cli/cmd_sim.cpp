@@ -57,6 +57,7 @@ int run_trace(const SimOptions& o, const config::Config& cfg) {
   f.rates.ctrl_hz = o.ctrl_hz > 0 ? o.ctrl_hz : static_cast<int>(cfg.get_int("sim.ctrl_hz"));
   f.rates.decision_hz = f.rates.ctrl_hz;
   f.speed_limit = cfg.get_double("sim.speed_limit");
+  f.action_mapping = action_mapping_from_config(cfg);
   std::ifstream in(o.actions);
   if (!in) throw UsageError("sim trace: cannot open actions '" + o.actions + "'");
   const auto actions = sim::read_actions_csv(in, o.actions);

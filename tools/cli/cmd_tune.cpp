@@ -217,6 +217,7 @@ eval::EvalPolicy runtime_policy(const trainer::Model<float>& model, const sim::S
   policy::BundleDef b;
   b.decision_hz = sim.flight.rates.decision_hz;
   b.speed_limit = sim.flight.speed_limit;
+  b.action_mapping = static_cast<std::uint32_t>(sim.flight.action_mapping);
   auto pol = std::make_shared<policy::RuntimePolicy>(policy::export_blob(model, b), drones,
                                                      static_cast<std::uint32_t>(model.config().obs_dim),
                                                      b.decision_hz);

@@ -6,12 +6,22 @@
 
 namespace dtppo::cli {
 
+sim::ActionMapping action_mapping_from_config(const config::Config& cfg) {
+  const std::string& name = cfg.get_string("sim.action_mapping");
+  sim::ActionMapping m{};
+  if (!sim::parse_action_mapping(name, &m))
+    throw std::invalid_argument("sim.action_mapping must be 'velocity_aviary' or 'per_axis', got '" + name +
+                                "'");
+  return m;
+}
+
 sim::SimDef sim_def_from_config(const config::Config& cfg) {
   sim::SimDef d = sim::DefaultSimDef();
   d.flight.rates.physics_hz = static_cast<int>(cfg.get_int("sim.physics_hz"));
   d.flight.rates.ctrl_hz = static_cast<int>(cfg.get_int("sim.ctrl_hz"));
   d.flight.rates.decision_hz = static_cast<int>(cfg.get_int("sim.decision_hz"));
   d.flight.speed_limit = cfg.get_double("sim.speed_limit");
+  d.flight.action_mapping = action_mapping_from_config(cfg);
   d.sensing.horizontal_rays = static_cast<int>(cfg.get_int("sim.sensing.horizontal_rays"));
   d.sensing.vertical_rays = cfg.get_bool("sim.sensing.vertical_rays");
   d.sensing.ray_range = cfg.get_double("sim.sensing.ray_range");

@@ -11,6 +11,8 @@
 namespace dtppo::cli {
 
 sim::SimDef sim_def_from_config(const config::Config& cfg);
+// sim.action_mapping, checked.
+sim::ActionMapping action_mapping_from_config(const config::Config& cfg);
 // Arena, drones, corridor and the other map fields shared by every map.
 sim::MapDef map_base_from_config(const config::Config& cfg);
 // A named map preset (sim::preset_map) on top of map_base_from_config.

@@ -12,6 +12,9 @@ void add_sim_keys(Schema& s) {
         "DSLPIDControl rate (Hz); gym-pybullet-drones examples: 48");
   s.add("sim.decision_hz", Type::Int, std::int64_t{48}, "policy decision rate (Hz)");
   s.add("sim.speed_limit", Type::Double, 0.25, "max commanded speed (m/s); gym-pybullet-drones: 0.25");
+  s.add("sim.action_mapping", Type::String, std::string("velocity_aviary"),
+        "action -> velocity: velocity_aviary (gym-pybullet-drones: direction a[0:3], speed |a3|) | per_axis "
+        "(speed_limit a[0:3], norm capped)");
   s.add("sim.drones", Type::Int, std::int64_t{8}, "drones per map");
   s.add("sim.arena.size", Type::DoubleList, L{10.0, 10.0, 3.0}, "arena x, y, z extent (m); z <= 30");
   s.add("sim.map.cell_size", Type::Double, 2.0, "obstacle grid cell (m); one obstacle column per cell");

@@ -36,7 +36,7 @@ std::vector<MapResult> evaluate(const EvalDef& def, const std::function<EvalPoli
   if (!def.trace_csv.empty()) {
     trace.open(def.trace_csv);
     if (!trace) throw std::runtime_error("eval: cannot write " + def.trace_csv);
-    trace << "drone,t,x,y,z\n" << std::setprecision(9);
+    trace << "drone,t,x,y,z,goal_x,goal_y,goal_z\n" << std::setprecision(9);
   }
   int step = 0;
   auto record = [&] {
@@ -44,8 +44,9 @@ std::vector<MapResult> evaluate(const EvalDef& def, const std::function<EvalPoli
     const auto& d = env.data(0);
     for (std::size_t i = 0; i < d.drones.size(); ++i) {
       const auto& p = d.drones[i].state.pos;
+      const auto& g = d.goals[i];
       trace << i << ',' << step / static_cast<double>(def.sim.flight.rates.decision_hz) << ',' << p[0] << ','
-            << p[1] << ',' << p[2] << '\n';
+            << p[1] << ',' << p[2] << ',' << g[0] << ',' << g[1] << ',' << g[2] << '\n';
     }
   };
   record();

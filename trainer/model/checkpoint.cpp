@@ -11,7 +11,8 @@ namespace dtppo::trainer {
 namespace st = dtppo::formats;
 
 namespace {
-const char* const kReserved[] = {"model", "obs_layout_version", "decision_hz", "speed_limit", "config", "optimizer"};
+const char* const kReserved[] = {
+    "model", "obs_layout_version", "decision_hz", "speed_limit", "action_mapping", "config", "optimizer"};
 
 [[noreturn]] void fail_at(const std::string& path, const std::string& msg) {
   throw std::runtime_error(path + ": " + msg);
@@ -31,13 +32,16 @@ void save_checkpoint(const std::string& path, const Model<float>& m, const AdamS
   f.metadata["obs_layout_version"] = "1";
   f.metadata["decision_hz"] = num(meta.decision_hz);
   f.metadata["speed_limit"] = num(meta.speed_limit);
+  f.metadata["action_mapping"] = meta.action_mapping;
   if (!meta.config_json.empty()) f.metadata["config"] = meta.config_json;
   for (const auto& kv : meta.extra) {
     for (const char* r : kReserved)
-      if (kv.first == r) throw std::runtime_error(path + ": checkpoint metadata key '" + kv.first + "' is reserved");
+      if (kv.first == r)
+        throw std::runtime_error(path + ": checkpoint metadata key '" + kv.first + "' is reserved");
     f.metadata[kv.first] = kv.second;
   }
-  for (const auto& e : m.table().entries()) f.tensors.push_back(st::tensor_f32(e.name, e.shape, m.params.data() + e.offset));
+  for (const auto& e : m.table().entries())
+    f.tensors.push_back(st::tensor_f32(e.name, e.shape, m.params.data() + e.offset));
   const std::int64_t F = c.feat_dim();
   f.tensors.push_back(st::tensor_f32("norm.mean", {F}, m.norm_mean.data()));
   f.tensors.push_back(st::tensor_f32("norm.var", {F}, m.norm_var.data()));
@@ -52,8 +56,10 @@ void save_checkpoint(const std::string& path, const Model<float>& m, const AdamS
     oj["beta2"] = ac.beta2;
     oj["eps"] = ac.eps;
     f.metadata["optimizer"] = oj.dump();
-    for (const auto& e : m.table().entries()) f.tensors.push_back(st::tensor_f32("opt.m." + e.name, e.shape, opt->m.data() + e.offset));
-    for (const auto& e : m.table().entries()) f.tensors.push_back(st::tensor_f32("opt.v." + e.name, e.shape, opt->v.data() + e.offset));
+    for (const auto& e : m.table().entries())
+      f.tensors.push_back(st::tensor_f32("opt.m." + e.name, e.shape, opt->m.data() + e.offset));
+    for (const auto& e : m.table().entries())
+      f.tensors.push_back(st::tensor_f32("opt.v." + e.name, e.shape, opt->v.data() + e.offset));
     const std::int64_t step = opt->step;
     f.tensors.push_back(st::tensor_i64("opt.step", {1}, &step));
   }
@@ -74,7 +80,8 @@ Checkpoint load_checkpoint(const std::string& path) {
   } catch (const std::invalid_argument& e) {
     fail(e.what());
   }
-  if (md("obs_layout_version") != "1") fail("obs_layout_version " + md("obs_layout_version") + " (this build reads 1)");
+  if (md("obs_layout_version") != "1")
+    fail("obs_layout_version " + md("obs_layout_version") + " (this build reads 1)");
   Checkpoint ck{Model<float>(cfg), false, {}, {}, {}};
   try {
     ck.meta.decision_hz = std::stod(md("decision_hz"));
@@ -82,11 +89,18 @@ Checkpoint load_checkpoint(const std::string& path) {
   } catch (const std::logic_error&) {
     fail("bad decision_hz / speed_limit metadata");
   }
+  if (const auto it = f.metadata.find("action_mapping"); it != f.metadata.end()) {
+    if (it->second != "velocity_aviary" && it->second != "per_axis")
+      fail("action_mapping metadata must be velocity_aviary or per_axis, not '" + it->second + "'");
+    ck.meta.action_mapping = it->second;
+  }
   for (const auto& kv : f.metadata) {
     bool reserved = false;
     for (const char* r : kReserved) reserved = reserved || kv.first == r;
-    if (kv.first == "config") ck.meta.config_json = kv.second;
-    else if (!reserved) ck.meta.extra[kv.first] = kv.second;
+    if (kv.first == "config")
+      ck.meta.config_json = kv.second;
+    else if (!reserved)
+      ck.meta.extra[kv.first] = kv.second;
   }
   Model<float>& m = ck.model;
   std::set<std::string> used;

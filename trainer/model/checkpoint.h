@@ -1,8 +1,8 @@
 // Trainer checkpoints as safetensors (formats/safetensors), written atomically.
 // Metadata: "model" = ModelConfig JSON (exactly the MODEL.md table fields), "obs_layout_version" = "1",
-// "decision_hz", "speed_limit", "config" = the full training config JSON (when given), "optimizer" = the
-// Adam hyper-parameters JSON, plus any extra entries of the caller (RNG state, counters, ...).
-// Tensors (f32): every model tensor under its MODEL.md name (only those of the variant), norm.mean and
+// "decision_hz", "speed_limit", "action_mapping", "config" = the full training config JSON (when given),
+// "optimizer" = the Adam hyper-parameters JSON, plus any extra entries of the caller (RNG state, counters,
+// ...). Tensors (f32): every model tensor under its MODEL.md name (only those of the variant), norm.mean and
 // norm.var [feat_dim], pred.*; with optimizer state also opt.m.<name> / opt.v.<name> (same shapes) and
 // opt.step (i64 [1]). Loading rebuilds the flat buffers bit-for-bit.
 #pragma once
@@ -18,8 +18,9 @@ namespace dtppo::trainer {
 struct CheckpointMeta {
   double decision_hz = 48.0;
   double speed_limit = 0.25;
-  std::string config_json;                   // full training config ("config"); empty = not stored
-  std::map<std::string, std::string> extra;  // further metadata entries (must not clash with the above)
+  std::string action_mapping = "velocity_aviary";  // sim::action_mapping_name; absent in old checkpoints
+  std::string config_json;                         // full training config ("config"); empty = not stored
+  std::map<std::string, std::string> extra;        // further metadata entries (must not clash with the above)
 };
 
 // Throws std::runtime_error.

@@ -172,6 +172,7 @@ UpdateStats PpoTrainer::run_update() {
   policy::BundleDef bundle;
   bundle.decision_hz = def_.sim.flight.rates.decision_hz;
   bundle.speed_limit = def_.sim.flight.speed_limit;
+  bundle.action_mapping = static_cast<std::uint32_t>(def_.sim.flight.action_mapping);
   bundle.action_clip = 1e30;  // rollouts need the unclipped mean: the env clips the sampled action
   policy::RuntimePolicy pol(policy::export_blob(*model_, bundle), E,
                             static_cast<std::uint32_t>(env.obs_dim()), bundle.decision_hz);
@@ -547,6 +548,7 @@ void PpoTrainer::save(const std::string& path) const {
   trainer::CheckpointMeta meta;
   meta.decision_hz = def_.sim.flight.rates.decision_hz;
   meta.speed_limit = def_.sim.flight.speed_limit;
+  meta.action_mapping = sim::action_mapping_name(def_.sim.flight.action_mapping);
   meta.config_json = def_.config_text;
   // The rest of the training state: counters, the random stream, the normaliser's running moments.
   nlohmann::json state = {{"update", update_},

@@ -107,8 +107,9 @@ int dtppo_rt_is_fixed(const dtppo_rt_ctx* ctx);
 /* Installs an observer (null to remove); costs one branch per site when unset. */
 int dtppo_rt_set_observer(dtppo_rt_ctx* ctx, dtppo_rt_observer fn, void* user);
 
-/* Maps an action to a velocity setpoint with the blob's speed limit:
- * v = speed_limit |a3| a[0:3]/|a[0:3]| (0 when a[0:3] = 0). */
+/* Maps an action to a velocity setpoint with the blob's speed limit and action mapping:
+ * VelocityAviary v = speed_limit |a3| a[0:3]/|a[0:3]| (0 when a[0:3] = 0);
+ * per-axis v = speed_limit a[0:3] / max(1, |a[0:3]|). */
 int dtppo_rt_velocity(const dtppo_rt_ctx* ctx, const float action[DTPPO_RT_ACT_DIM], float velocity[3]);
 
 /* Arena bytes a blob needs (validates the blob). */

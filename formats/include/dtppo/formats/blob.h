@@ -19,6 +19,9 @@ extern "C" {
 #define DTPPO_BLOB_ENTRY_BYTES 64u
 #define DTPPO_BLOB_ALIGN 16u
 #define DTPPO_BLOB_FLAG_FIXED 1u /* fixed-point numerics (version 2) */
+/* Bundle action mappings (header offset 116; SPEC.md). */
+#define DTPPO_ACTION_MAPPING_VELOCITY_AVIARY 0u /* v = speed_limit |a3| a[0:3]/|a[0:3]| */
+#define DTPPO_ACTION_MAPPING_PER_AXIS 1u        /* v = speed_limit a[0:3] / max(1, |a[0:3]|) */
 #define DTPPO_SCALE_NONE 0u
 #define DTPPO_SCALE_TENSOR 1u  /* one {i32 m, i32 e} record: real = q m 2^-e */
 #define DTPPO_SCALE_CHANNEL 2u /* shape[0] records, one per output channel */
@@ -71,8 +74,9 @@ namespace dtppo::formats {
 struct BlobBundle {
   std::uint32_t obs_layout_version;  // sim observation layout version (1)
   std::uint32_t decision_mhz;        // decision rate in millihertz (48 Hz = 48000)
-  float speed_limit;                 // m/s: target_vel = speed_limit |a3| a[0:3]/|a[0:3]|
+  float speed_limit;                 // m/s; how an action becomes a velocity: action_mapping
   float action_clip;                 // actions are clipped to [-action_clip, action_clip] (1.0)
+  std::uint32_t action_mapping;      // DTPPO_ACTION_MAPPING_*: 0 VelocityAviary, 1 per-axis
 };
 
 struct BlobTensor {

@@ -15,7 +15,7 @@ namespace dtppo::formats {
 
 struct BlobContents {
   ModelConfig config{};
-  BlobBundle bundle{1u, 48000u, 0.25f, 1.0f};
+  BlobBundle bundle{1u, 48000u, 0.25f, 1.0f, DTPPO_ACTION_MAPPING_VELOCITY_AVIARY};
   std::uint32_t arena_bytes = 0;  // what the runtime needs (runtime: dtppo_rt_arena_bytes_for_config)
   // Every tensor of for_each_tensor(config), by name, row-major values.
   // Extra names are an error (the converter drops what the blob does not hold).
