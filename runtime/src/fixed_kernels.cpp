@@ -27,6 +27,52 @@ void qlinear(const int8_t* W, const int32_t* rec, const int32_t* bias, int fb, c
   }
 }
 
+void qlinear_g(const int8_t* W8, const int16_t* W16, const int32_t* rec, const int32_t* bias, int fb,
+               const int16_t* X, uint32_t ldx, int fx, int16_t* Y16, int32_t* Y32, bool acc32, uint32_t ldy,
+               int fy, uint32_t rows, uint32_t out, uint32_t in) {
+  for (uint32_t r = 0; r < rows; ++r) {
+    const int16_t* x = X + static_cast<uint64_t>(r) * ldx;
+    for (uint32_t o = 0; o < out; ++o) {
+      int64_t acc = 0;  // int16 x int16: |p| < 2^30, at most 4096 of them: |acc| < 2^42
+      for (uint32_t i = 0; i < in; ++i) {
+        const int32_t w = W16 != nullptr ? W16[static_cast<uint64_t>(o) * in + i]
+                                         : static_cast<int32_t>(W8[static_cast<uint64_t>(o) * in + i]);
+        acc += static_cast<int64_t>(w) * x[i];
+      }
+      // |acc m| < 2^57
+      int64_t v = shift_round(acc * rec[2 * o], rec[2 * o + 1] + fx - fy);
+      if (bias != nullptr) v += rescale(bias[o], fb, fy);
+      const uint64_t k = static_cast<uint64_t>(r) * ldy + o;
+      if (Y32 != nullptr)
+        Y32[k] = sat32((acc32 ? static_cast<int64_t>(Y32[k]) : 0) + v);
+      else
+        Y16[k] = sat16(v);
+    }
+  }
+}
+
+void qlayernorm32(const int32_t* x, uint32_t n, int fx, const int32_t* g, int fg, const int32_t* b, int fb,
+                  int16_t* y, int fy) {
+  int64_t sum = 0;  // |sum| < 2^43
+  for (uint32_t i = 0; i < n; ++i) sum += x[i];
+  const int64_t mean = floor_div(2 * sum + n, 2 * static_cast<int64_t>(n));  // round half up, |mean| < 2^31
+  int64_t ss = 0;  // |e| <= 2^24 + 1, e^2 < 2^49, n <= 2^12 of them
+  for (uint32_t i = 0; i < n; ++i) {
+    const int64_t e = shift_round(x[i] - mean, 8);
+    ss += e * e;
+  }
+  const int64_t var = floor_div(ss, n);                                           // 2 (fx - 8) bits, < 2^50
+  const int64_t eps = floor_div((int64_t{1} << (2 * (fx - 8))) + 50000, 100000);  // 1e-5, < 2^44
+  int64_t sd = static_cast<int64_t>(isqrt(static_cast<uint64_t>(var + eps) << 10));  // fx - 3 bits
+  if (sd < 1) sd = 1;
+  const int64_t inv = floor_div(int64_t{1} << 45, sd);
+  for (uint32_t i = 0; i < n; ++i) {
+    // |e| <= sqrt(n var) + 1 <= 2^6 sd 2^-5 + 1, so |e inv| < 2^47: Q12, |nrm| <= sqrt(n) 2^12
+    const int64_t nrm = shift_round(shift_round(x[i] - mean, 8) * inv, 28);
+    y[i] = sat16(shift_round(static_cast<int64_t>(g[i]) * nrm, fg + 12 - fy) + rescale(b[i], fb, fy));
+  }
+}
+
 void qlayernorm(const int16_t* x, uint32_t n, int fx, const int32_t* g, int fg, const int32_t* b, int fb,
                 int16_t* y, int fy) {
   int64_t sum = 0;

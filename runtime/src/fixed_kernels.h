@@ -83,10 +83,26 @@ namespace ref {
 void qlinear(const int8_t* W, const int32_t* rec, const int32_t* bias, int fb, const int16_t* X, uint32_t ldx,
              int fx, int16_t* Y, uint32_t ldy, int fy, uint32_t rows, uint32_t out, uint32_t in);
 
+// The general linear layer: weights int8 (W8) or int16 (W16; exactly one is
+// non-null, same records: real weight = q m_o 2^-e_o), output int16 (Y16:
+// sat16 as qlinear) or int32 (Y32: sat32 of the same sum, added to what Y32
+// holds when acc32). int16 weights: |products| < 2^30, summed in int64.
+void qlinear_g(const int8_t* W8, const int16_t* W16, const int32_t* rec, const int32_t* bias, int fb,
+               const int16_t* X, uint32_t ldx, int fx, int16_t* Y16, int32_t* Y32, bool acc32, uint32_t ldy,
+               int fy, uint32_t rows, uint32_t out, uint32_t in);
+
 // LayerNorm (MODEL.md) of n int16 values with fx fractional bits; g with fg
 // and b with fb fractional bits (int32); output int16 with fy.
 void qlayernorm(const int16_t* x, uint32_t n, int fx, const int32_t* g, int fg, const int32_t* b, int fb,
                 int16_t* y, int fy);
+
+// LayerNorm of n int32 values (the residual streams) with 8 <= fx <= 30
+// fractional bits: deviations from the rounded mean taken to fx - 8 bits
+// (e = shift_round(x - mean, 8), |e| < 2^25), var = floor(sum e^2 / n),
+// sd = isqrt((var + eps) 2^10) with fx - 3 bits, eps = 1e-5 at 2 (fx - 8)
+// bits, normalised values in Q12 as qlayernorm. n <= 4096.
+void qlayernorm32(const int32_t* x, uint32_t n, int fx, const int32_t* g, int fg, const int32_t* b, int fb,
+                  int16_t* y, int fy);
 
 // Table functions: x with fx fractional bits -> Q16 (int32).
 int32_t gelu_q16(int64_t x, int fx);
@@ -122,6 +138,23 @@ void qlinear_c(const int8_t* W, const int32_t* rec, const int32_t* bias, int fb,
 void qlinear_dsp(const int8_t* W, const int32_t* rec, const int32_t* bias, int fb, const int16_t* X,
                  uint32_t ldx, int fx, int16_t* Y, uint32_t ldy, int fy, uint32_t rows, uint32_t out,
                  uint32_t in);
+
+// ref::qlinear_g: int8 weights to int16 go to qlinear; the rest 2 x 2
+// blocked (int32 block sums for int8 weights, SMLALD pairs into int64 for
+// int16 weights).
+void qlinear_g(const int8_t* W8, const int16_t* W16, const int32_t* rec, const int32_t* bias, int fb,
+               const int16_t* X, uint32_t ldx, int fx, int16_t* Y16, int32_t* Y32, bool acc32, uint32_t ldy,
+               int fy, uint32_t rows, uint32_t out, uint32_t in);
+
+// qlinear_g's int8 path through qlinear_dsp's loops (what Arm DSP cores run;
+// exact C models elsewhere, so the host tests check it). W8 only.
+void qlinear_g_dsp(const int8_t* W8, const int32_t* rec, const int32_t* bias, int fb, const int16_t* X,
+                   uint32_t ldx, int fx, int16_t* Y16, int32_t* Y32, bool acc32, uint32_t ldy, int fy,
+                   uint32_t rows, uint32_t out, uint32_t in);
+
+// ref::qlayernorm32 on `rows` rows ldx / ldy apart.
+void qlayernorm32(const int32_t* X, uint32_t ldx, uint32_t rows, uint32_t n, int fx, const int32_t* g, int fg,
+                  const int32_t* b, int fb, int16_t* Y, uint32_t ldy, int fy);
 
 // ref::qlayernorm on `rows` rows ldx / ldy apart.
 void qlayernorm(const int16_t* x, uint32_t ldx, uint32_t rows, uint32_t n, int fx, const int32_t* g, int fg,

@@ -129,24 +129,98 @@ inline void tile_c(const int8_t* w, uint32_t in, const int16_t* x, uint32_t ldx,
   }
 }
 
+// Where the outputs go: int16 (y16, sat16) or int32 (y32, sat32, added to
+// what it holds when acc).
+struct Sink {
+  int16_t* y16;
+  int32_t* y32;
+  bool acc;
+  uint32_t ldy;
+};
+inline Sink row_of(const Sink& k, uint32_t r) {
+  const size_t off = static_cast<size_t>(r) * k.ldy;
+  return Sink{k.y16 != nullptr ? k.y16 + off : nullptr, k.y32 != nullptr ? k.y32 + off : nullptr, k.acc,
+              k.ldy};
+}
+inline void put(const Sink& k, uint32_t r, uint32_t o, int64_t acc, const OutQ& q) {
+  const size_t i = static_cast<size_t>(r) * k.ldy + o;
+  if (k.y32 == nullptr) {
+    k.y16[i] = finish(acc, q);
+  } else {
+    const int64_t v = shift_round(acc * q.m, q.s) + q.bt;  // |acc m| < 2^57
+    k.y32[i] = sat32((k.acc ? static_cast<int64_t>(k.y32[i]) : 0) + v);
+  }
+}
+
 template <int R>
 void rows_c(const int8_t* W, const int32_t* rec, const int32_t* bias, int fb, const int16_t* x, uint32_t ldx,
-            int fx, int16_t* y, uint32_t ldy, int fy, uint32_t out, uint32_t in) {
+            int fx, const Sink& y, int fy, uint32_t out, uint32_t in) {
   uint32_t o = 0;
   for (; o + 2 <= out; o += 2) {
     int64_t acc[R][2];
     tile_c<R, 2>(W + static_cast<size_t>(o) * in, in, x, ldx, acc);
     const OutQ q0 = out_q(rec, bias, fb, fx, fy, o), q1 = out_q(rec, bias, fb, fx, fy, o + 1);
     for (int r = 0; r < R; ++r) {
-      y[static_cast<size_t>(r) * ldy + o] = finish(acc[r][0], q0);
-      y[static_cast<size_t>(r) * ldy + o + 1] = finish(acc[r][1], q1);
+      put(y, r, o, acc[r][0], q0);
+      put(y, r, o + 1, acc[r][1], q1);
     }
   }
   if (o < out) {
     int64_t acc[R][1];
     tile_c<R, 1>(W + static_cast<size_t>(o) * in, in, x, ldx, acc);
     const OutQ q0 = out_q(rec, bias, fb, fx, fy, o);
-    for (int r = 0; r < R; ++r) y[static_cast<size_t>(r) * ldy + o] = finish(acc[r][0], q0);
+    for (int r = 0; r < R; ++r) put(y, r, o, acc[r][0], q0);
+  }
+}
+
+// int16 weights: pairs of int16 products (SMLALD) into int64, 2 rows x 2
+// outputs per pass; |products| < 2^30, exact.
+template <int R>
+void rows16(const int16_t* W, const int32_t* rec, const int32_t* bias, int fb, const int16_t* x, uint32_t ldx,
+            int fx, const Sink& y, int fy, uint32_t out, uint32_t in) {
+  const uint32_t n2 = in & ~1u;
+  const int16_t* x1 = x + (R > 1 ? ldx : 0u);
+  uint32_t o = 0;
+  for (; o + 2 <= out; o += 2) {
+    const int16_t* w0 = W + static_cast<size_t>(o) * in;
+    const int16_t* w1 = w0 + in;
+    int64_t s00 = 0, s01 = 0, s10 = 0, s11 = 0;
+    for (uint32_t i = 0; i < n2; i += 2) {
+      const uint32_t a = load32(w0 + i), b = load32(w1 + i), xa = load32(x + i);
+      s00 = smlald(a, xa, s00);
+      s01 = smlald(b, xa, s01);
+      if (R > 1) {
+        const uint32_t xb = load32(x1 + i);
+        s10 = smlald(a, xb, s10);
+        s11 = smlald(b, xb, s11);
+      }
+    }
+    if (n2 < in) {
+      s00 += static_cast<int32_t>(w0[n2]) * x[n2];
+      s01 += static_cast<int32_t>(w1[n2]) * x[n2];
+      if (R > 1) {
+        s10 += static_cast<int32_t>(w0[n2]) * x1[n2];
+        s11 += static_cast<int32_t>(w1[n2]) * x1[n2];
+      }
+    }
+    const OutQ q0 = out_q(rec, bias, fb, fx, fy, o), q1 = out_q(rec, bias, fb, fx, fy, o + 1);
+    put(y, 0, o, s00, q0);
+    put(y, 0, o + 1, s01, q1);
+    if (R > 1) {
+      put(y, 1, o, s10, q0);
+      put(y, 1, o + 1, s11, q1);
+    }
+  }
+  if (o < out) {
+    const int16_t* w0 = W + static_cast<size_t>(o) * in;
+    const OutQ q0 = out_q(rec, bias, fb, fx, fy, o);
+    for (int r = 0; r < R; ++r) {
+      const int16_t* xr = x + static_cast<size_t>(r) * ldx;
+      int64_t s0 = 0;
+      for (uint32_t i = 0; i < n2; i += 2) s0 = smlald(load32(w0 + i), load32(xr + i), s0);
+      if (n2 < in) s0 += static_cast<int32_t>(w0[n2]) * xr[n2];
+      put(y, r, o, s0, q0);
+    }
   }
 }
 
@@ -269,9 +343,16 @@ inline int32_t dot_1x1(const int8_t* w, const int16_t* xs, uint32_t n4) {
 }
 
 // R (1 or 2) rows through the outputs [o0, o0 + oc) (their epilogues in tab).
+inline void put32(const Sink& k, uint32_t r, int32_t acc, const OutQ32& q, const Slow& c, uint32_t o) {
+  if (k.y32 == nullptr)
+    k.y16[static_cast<size_t>(r) * k.ldy + o] = finish32(acc, q, c, o);
+  else
+    put(k, r, o, acc, out_q(c.rec, c.bias, c.fb, c.fx, c.fy, o));
+}
+
 template <int R>
 void rows_dsp(const int8_t* W, const OutQ32* tab, const Slow& c, uint32_t o0, const int16_t* x, uint32_t ldx,
-              int16_t* y, uint32_t ldy, uint32_t oc, uint32_t in, int16_t* xs) {
+              const Sink& y, uint32_t oc, uint32_t in, int16_t* xs) {
   const uint32_t n4 = in & ~3u;
   for (int r = 0; r < R; ++r) {
     const int16_t* src = x + static_cast<size_t>(r) * ldx;
@@ -284,7 +365,6 @@ void rows_dsp(const int8_t* W, const OutQ32* tab, const Slow& c, uint32_t o0, co
     }
   }
   const int16_t* x1 = x + (R > 1 ? ldx : 0u);
-  int16_t* y1 = y + (R > 1 ? ldy : 0u);
   uint32_t o = 0;
   for (; o + 2 <= oc; o += 2) {
     const int8_t* w0 = W + static_cast<size_t>(o0 + o) * in;
@@ -303,11 +383,11 @@ void rows_dsp(const int8_t* W, const OutQ32* tab, const Slow& c, uint32_t o0, co
         s[3] += w1[i] * x1[i];
       }
     }
-    y[o0 + o] = finish32(s[0], tab[o], c, o0 + o);
-    y[o0 + o + 1] = finish32(s[1], tab[o + 1], c, o0 + o + 1);
+    put32(y, 0, s[0], tab[o], c, o0 + o);
+    put32(y, 0, s[1], tab[o + 1], c, o0 + o + 1);
     if (R == 2) {
-      y1[o0 + o] = finish32(s[2], tab[o], c, o0 + o);
-      y1[o0 + o + 1] = finish32(s[3], tab[o + 1], c, o0 + o + 1);
+      put32(y, 1, s[2], tab[o], c, o0 + o);
+      put32(y, 1, s[3], tab[o + 1], c, o0 + o + 1);
     }
   }
   if (o < oc) {
@@ -316,7 +396,7 @@ void rows_dsp(const int8_t* W, const OutQ32* tab, const Slow& c, uint32_t o0, co
       int32_t s0 = dot_1x1(w0, xs + r * kBlock, n4);
       const int16_t* xr = x + static_cast<size_t>(r) * ldx;
       for (uint32_t i = n4; i < in; ++i) s0 += w0[i] * xr[i];
-      y[static_cast<size_t>(r) * ldy + o0 + o] = finish32(s0, tab[o], c, o0 + o);
+      put32(y, static_cast<uint32_t>(r), s0, tab[o], c, o0 + o);
     }
   }
 }
@@ -374,23 +454,21 @@ inline int32_t exp_neg_q30_fast(int64_t d) {
 
 }  // namespace
 
-void qlinear_c(const int8_t* W, const int32_t* rec, const int32_t* bias, int fb, const int16_t* X,
-               uint32_t ldx, int fx, int16_t* Y, uint32_t ldy, int fy, uint32_t rows, uint32_t out,
-               uint32_t in) {
+namespace {
+
+void lin_c(const int8_t* W, const int32_t* rec, const int32_t* bias, int fb, const int16_t* X, uint32_t ldx,
+           int fx, const Sink& Y, int fy, uint32_t rows, uint32_t out, uint32_t in) {
   uint32_t r = 0;
   for (; r + 2 <= rows; r += 2)
-    rows_c<2>(W, rec, bias, fb, X + static_cast<size_t>(r) * ldx, ldx, fx, Y + static_cast<size_t>(r) * ldy,
-              ldy, fy, out, in);
+    rows_c<2>(W, rec, bias, fb, X + static_cast<size_t>(r) * ldx, ldx, fx, row_of(Y, r), fy, out, in);
   if (r < rows)
-    rows_c<1>(W, rec, bias, fb, X + static_cast<size_t>(r) * ldx, ldx, fx, Y + static_cast<size_t>(r) * ldy,
-              ldy, fy, out, in);
+    rows_c<1>(W, rec, bias, fb, X + static_cast<size_t>(r) * ldx, ldx, fx, row_of(Y, r), fy, out, in);
 }
 
-void qlinear_dsp(const int8_t* W, const int32_t* rec, const int32_t* bias, int fb, const int16_t* X,
-                 uint32_t ldx, int fx, int16_t* Y, uint32_t ldy, int fy, uint32_t rows, uint32_t out,
-                 uint32_t in) {
+void lin_dsp(const int8_t* W, const int32_t* rec, const int32_t* bias, int fb, const int16_t* X, uint32_t ldx,
+             int fx, const Sink& Y, int fy, uint32_t rows, uint32_t out, uint32_t in) {
   if (in > kBlock) {
-    qlinear_c(W, rec, bias, fb, X, ldx, fx, Y, ldy, fy, rows, out, in);
+    lin_c(W, rec, bias, fb, X, ldx, fx, Y, fy, rows, out, in);
     return;
   }
   alignas(8) int16_t xs[2 * kBlock];
@@ -402,12 +480,54 @@ void qlinear_dsp(const int8_t* W, const int32_t* rec, const int32_t* bias, int f
     for (uint32_t o = 0; o < oc; ++o) tab[o] = out_q32(c, o0 + o);
     uint32_t r = 0;
     for (; r + 2 <= rows; r += 2)
-      rows_dsp<2>(W, tab, c, o0, X + static_cast<size_t>(r) * ldx, ldx, Y + static_cast<size_t>(r) * ldy, ldy,
-                  oc, in, xs);
-    if (r < rows)
-      rows_dsp<1>(W, tab, c, o0, X + static_cast<size_t>(r) * ldx, ldx, Y + static_cast<size_t>(r) * ldy, ldy,
-                  oc, in, xs);
+      rows_dsp<2>(W, tab, c, o0, X + static_cast<size_t>(r) * ldx, ldx, row_of(Y, r), oc, in, xs);
+    if (r < rows) rows_dsp<1>(W, tab, c, o0, X + static_cast<size_t>(r) * ldx, ldx, row_of(Y, r), oc, in, xs);
   }
+}
+
+void lin16(const int16_t* W, const int32_t* rec, const int32_t* bias, int fb, const int16_t* X, uint32_t ldx,
+           int fx, const Sink& Y, int fy, uint32_t rows, uint32_t out, uint32_t in) {
+  uint32_t r = 0;
+  for (; r + 2 <= rows; r += 2)
+    rows16<2>(W, rec, bias, fb, X + static_cast<size_t>(r) * ldx, ldx, fx, row_of(Y, r), fy, out, in);
+  if (r < rows)
+    rows16<1>(W, rec, bias, fb, X + static_cast<size_t>(r) * ldx, ldx, fx, row_of(Y, r), fy, out, in);
+}
+
+}  // namespace
+
+void qlinear_c(const int8_t* W, const int32_t* rec, const int32_t* bias, int fb, const int16_t* X,
+               uint32_t ldx, int fx, int16_t* Y, uint32_t ldy, int fy, uint32_t rows, uint32_t out,
+               uint32_t in) {
+  lin_c(W, rec, bias, fb, X, ldx, fx, Sink{Y, nullptr, false, ldy}, fy, rows, out, in);
+}
+
+void qlinear_dsp(const int8_t* W, const int32_t* rec, const int32_t* bias, int fb, const int16_t* X,
+                 uint32_t ldx, int fx, int16_t* Y, uint32_t ldy, int fy, uint32_t rows, uint32_t out,
+                 uint32_t in) {
+  lin_dsp(W, rec, bias, fb, X, ldx, fx, Sink{Y, nullptr, false, ldy}, fy, rows, out, in);
+}
+
+void qlinear_g_dsp(const int8_t* W8, const int32_t* rec, const int32_t* bias, int fb, const int16_t* X,
+                   uint32_t ldx, int fx, int16_t* Y16, int32_t* Y32, bool acc32, uint32_t ldy, int fy,
+                   uint32_t rows, uint32_t out, uint32_t in) {
+  lin_dsp(W8, rec, bias, fb, X, ldx, fx, Sink{Y32 != nullptr ? nullptr : Y16, Y32, acc32, ldy}, fy, rows, out,
+          in);
+}
+
+void qlinear_g(const int8_t* W8, const int16_t* W16, const int32_t* rec, const int32_t* bias, int fb,
+               const int16_t* X, uint32_t ldx, int fx, int16_t* Y16, int32_t* Y32, bool acc32, uint32_t ldy,
+               int fy, uint32_t rows, uint32_t out, uint32_t in) {
+  const Sink k{Y32 != nullptr ? nullptr : Y16, Y32, acc32, ldy};
+  if (W16 != nullptr) {
+    lin16(W16, rec, bias, fb, X, ldx, fx, k, fy, rows, out, in);
+    return;
+  }
+#if DTPPO_FX_ARM_DSP
+  lin_dsp(W8, rec, bias, fb, X, ldx, fx, k, fy, rows, out, in);
+#else
+  lin_c(W8, rec, bias, fb, X, ldx, fx, k, fy, rows, out, in);
+#endif
 }
 
 void qlinear(const int8_t* W, const int32_t* rec, const int32_t* bias, int fb, const int16_t* X, uint32_t ldx,
@@ -417,6 +537,42 @@ void qlinear(const int8_t* W, const int32_t* rec, const int32_t* bias, int fb, c
 #else
   qlinear_c(W, rec, bias, fb, X, ldx, fx, Y, ldy, fy, rows, out, in);
 #endif
+}
+
+void qlayernorm32(const int32_t* X, uint32_t ldx, uint32_t rows, uint32_t n, int fx, const int32_t* g, int fg,
+                  const int32_t* b, int fb, int16_t* Y, uint32_t ldy, int fy) {
+  const int s_out = fg + 12 - fy;
+  if (n == 0 || n > 4096u || fx < 8 || fx > 30 || s_out <= 0 || s_out >= 62) {
+    for (uint32_t r = 0; r < rows; ++r)
+      ref::qlayernorm32(X + static_cast<size_t>(r) * ldx, n, fx, g, fg, b, fb,
+                        Y + static_cast<size_t>(r) * ldy, fy);
+    return;
+  }
+  const int64_t eps = floor_div((int64_t{1} << (2 * (fx - 8))) + 50000, 100000);
+  constexpr uint32_t kE = 64;
+  int32_t e[kE];  // the deviations of one row, |e| <= 2^24 + 1
+  for (uint32_t r = 0; r < rows; ++r) {
+    const int32_t* x = X + static_cast<size_t>(r) * ldx;
+    int16_t* y = Y + static_cast<size_t>(r) * ldy;
+    int64_t sum = 0;
+    for (uint32_t i = 0; i < n; ++i) sum += x[i];
+    const int64_t mean = floor_div(2 * sum + n, 2 * static_cast<int64_t>(n));
+    int64_t ss = 0;
+    for (uint32_t i = 0; i < n; ++i) {
+      const int32_t ei = static_cast<int32_t>(sr_pos(x[i] - mean, 8));
+      if (i < kE) e[i] = ei;
+      ss += static_cast<int64_t>(ei) * ei;
+    }
+    const int64_t var = static_cast<int64_t>(static_cast<uint64_t>(ss) / n);  // ss >= 0: floor = trunc
+    int64_t sd = static_cast<int64_t>(isqrt(static_cast<uint64_t>(var + eps) << 10));
+    if (sd < 1) sd = 1;
+    const int64_t inv = static_cast<int64_t>((uint64_t{1} << 45) / static_cast<uint64_t>(sd));
+    for (uint32_t i = 0; i < n; ++i) {
+      const int64_t ei = i < kE ? e[i] : sr_pos(x[i] - mean, 8);
+      const int64_t nrm = sr_pos(ei * inv, 28);
+      y[i] = sat16(sr_pos(static_cast<int64_t>(g[i]) * nrm, s_out) + rescale(b[i], fb, fy));
+    }
+  }
 }
 
 void qlayernorm(const int16_t* X, uint32_t ldx, uint32_t rows, uint32_t n, int fx, const int32_t* g, int fg,

@@ -6,8 +6,10 @@
 // compares their actions with the host build's.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdint>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "../../runtime/src/fixed_kernels.h"
@@ -68,6 +70,142 @@ TEST(FixedKernels, LinearOptimizedEqualsReference) {
         for (int fb : {20, 0})  // bias terms small, and beyond 2^30 (the DSP epilogue's 64-bit branch)
           check_linear(LinCase{s[0], s[1], s[2], fx, fy, fb, false}, rng);
   for (const auto& s : shapes) check_linear(LinCase{s[0], s[1], s[2], 15, 0, 31, true}, rng);
+}
+
+// qlinear_g: int8 or int16 weights, int16 or int32 outputs (stored or added).
+void check_linear_g(uint32_t rows, uint32_t out, uint32_t in, int fx, int fy, int fb, bool w16, bool y32,
+                    bool acc, bool extreme, std::mt19937& rng) {
+  const uint32_t ldx = in + 3, ldy = out + 5;
+  std::uniform_int_distribution<int> w8d(-127, 127), x16(-32768, 32767), m15(1, 32767), e(4, 40);
+  std::uniform_int_distribution<int32_t> y32d(-2147483647 - 1, 2147483647);
+  std::vector<int8_t> W8(static_cast<size_t>(out) * in);
+  std::vector<int16_t> W16(W8.size());
+  std::vector<int32_t> rec(2 * out), b(out);
+  std::vector<int16_t> X(static_cast<size_t>(rows) * ldx);
+  for (size_t i = 0; i < W8.size(); ++i) {
+    W8[i] = static_cast<int8_t>(extreme ? (w8d(rng) < 0 ? -128 : 127) : w8d(rng));
+    W16[i] = static_cast<int16_t>(extreme ? (x16(rng) < 0 ? -32768 : 32767) : x16(rng));
+  }
+  for (auto& v : X) v = static_cast<int16_t>(extreme ? (x16(rng) < 0 ? -32768 : 32767) : x16(rng));
+  for (uint32_t o = 0; o < out; ++o) {
+    rec[2 * o] = m15(rng);
+    rec[2 * o + 1] = e(rng);
+    b[o] = x16(rng) * 1000;
+  }
+  if (out > 2) {
+    rec[1] = fy - fx - 3;  // shift <= 0
+    rec[3] = 70;           // shift >= 62
+  }
+  std::vector<int32_t> init(static_cast<size_t>(rows) * ldy);
+  for (auto& v : init) v = extreme ? (y32d(rng) < 0 ? -2147483647 : 2147483647) : y32d(rng) / 256;
+  for (const int32_t* bias : {static_cast<const int32_t*>(b.data()), static_cast<const int32_t*>(nullptr)}) {
+    std::vector<int16_t> r16(static_cast<size_t>(rows) * ldy, 77), o16(r16);
+    std::vector<int32_t> r32(init), o32(init);
+    const int8_t* w8 = w16 ? nullptr : W8.data();
+    const int16_t* wq = w16 ? W16.data() : nullptr;
+    ref::qlinear_g(w8, wq, rec.data(), bias, fb, X.data(), ldx, fx, y32 ? nullptr : r16.data(),
+                   y32 ? r32.data() : nullptr, acc, ldy, fy, rows, out, in);
+    opt::qlinear_g(w8, wq, rec.data(), bias, fb, X.data(), ldx, fx, y32 ? nullptr : o16.data(),
+                   y32 ? o32.data() : nullptr, acc, ldy, fy, rows, out, in);
+    const auto what = [&] {
+      return std::to_string(rows) + "x" + std::to_string(out) + "x" + std::to_string(in) + " fx " +
+             std::to_string(fx) + " fy " + std::to_string(fy) + (w16 ? " w16" : " w8") +
+             (y32 ? (acc ? " y32 acc" : " y32") : " y16") + (bias ? " bias" : "") +
+             (extreme ? " extreme" : "");
+    };
+    ASSERT_EQ(o16, r16) << what();
+    ASSERT_EQ(o32, r32) << what();
+    if (!w16) {  // the Arm DSP loops (C models of the instructions here)
+      std::vector<int16_t> d16(static_cast<size_t>(rows) * ldy, 77);
+      std::vector<int32_t> d32(init);
+      opt::qlinear_g_dsp(w8, rec.data(), bias, fb, X.data(), ldx, fx, y32 ? nullptr : d16.data(),
+                         y32 ? d32.data() : nullptr, acc, ldy, fy, rows, out, in);
+      ASSERT_EQ(d16, r16) << what() << " dsp";
+      ASSERT_EQ(d32, r32) << what() << " dsp";
+    }
+  }
+}
+
+TEST(FixedKernels, GeneralLinearOptimizedEqualsReference) {
+  std::mt19937 rng(11);
+  const uint32_t shapes[][3] = {{1, 1, 1},   {1, 4, 32},   {2, 2, 4},   {3, 5, 7},   {16, 32, 32},
+                                {5, 32, 97}, {5, 33, 102}, {4, 3, 255}, {2, 3, 257}, {3, 5, 515},
+                                {21, 9, 13}, {7, 2, 1},    {2, 1, 6}};
+  for (const auto& s : shapes)
+    for (bool w16 : {false, true})
+      for (int mode = 0; mode < 3; ++mode)  // y16, y32 stored, y32 added
+        for (int fx : {0, 11, 15})
+          for (int fy : {0, 12, 25}) {
+            if (mode == 0 && fy > 15) continue;
+            check_linear_g(s[0], s[1], s[2], fx, fy, 20, w16, mode != 0, mode == 2, false, rng);
+          }
+  for (const auto& s : shapes)
+    for (bool w16 : {false, true})
+      for (int mode = 0; mode < 3; ++mode)
+        check_linear_g(s[0], s[1], s[2], 15, mode == 0 ? 0 : 24, 31, w16, mode != 0, mode == 2, true, rng);
+}
+
+void check_layernorm32(uint32_t rows, uint32_t n, int fx, int fy, int fg, int fb, int kind,
+                       std::mt19937& rng) {
+  const uint32_t ldx = n + 2, ldy = n + 1;
+  std::uniform_int_distribution<int32_t> x32(-2147483647 - 1, 2147483647), small(-300, 300);
+  std::uniform_int_distribution<int> x16(-32768, 32767);
+  std::vector<int32_t> X(static_cast<size_t>(rows) * ldx);
+  for (uint32_t r = 0; r < rows; ++r)
+    for (uint32_t i = 0; i < n; ++i) {
+      int32_t v = x32(rng);
+      if (kind == 1) v = 123456789;                                         // constant: variance 0
+      if (kind == 2) v = (i % 2 != 0) ? 2147483647 : -2147483647 - 1;       // largest deviations
+      if (kind == 3) v = small(rng);                                        // tiny variance
+      if (kind == 4) v = static_cast<int32_t>((r * 97 + i) % 300) * 40000;  // ramps
+      if (kind == 5) v = 1000000000 + small(rng);                           // tiny variance on a large mean
+      X[static_cast<size_t>(r) * ldx + i] = v;
+    }
+  std::vector<int32_t> g(n), b(n);
+  for (uint32_t i = 0; i < n; ++i) {
+    g[i] = x16(rng) * 4;
+    b[i] = x16(rng) * 64;
+  }
+  std::vector<int16_t> yr(static_cast<size_t>(rows) * ldy, 55), yo(yr);
+  for (uint32_t r = 0; r < rows; ++r)
+    ref::qlayernorm32(X.data() + r * ldx, n, fx, g.data(), fg, b.data(), fb, yr.data() + r * ldy, fy);
+  opt::qlayernorm32(X.data(), ldx, rows, n, fx, g.data(), fg, b.data(), fb, yo.data(), ldy, fy);
+  ASSERT_EQ(yo, yr) << "rows " << rows << " n " << n << " fx " << fx << " fy " << fy << " fg " << fg << " fb "
+                    << fb << " kind " << kind;
+}
+
+TEST(FixedKernels, LayerNorm32OptimizedEqualsReference) {
+  std::mt19937 rng(13);
+  for (uint32_t n : {1u, 2u, 5u, 32u, 64u, 65u, 97u, 149u, 300u})
+    for (int fx : {8, 12, 20, 25, 30})
+      for (int kind = 0; kind < 6; ++kind) {
+        check_layernorm32(3, n, fx, 11, 14, 16, kind, rng);
+        check_layernorm32(1, n, fx, 15, 20, 9, kind, rng);
+      }
+  check_layernorm32(2, 32, 24, 30, 10, 16, 0, rng);
+  check_layernorm32(2, 32, 24, 0, 55, 16, 0, rng);
+  check_layernorm32(2, 32, 24, 5, 14, 80, 0, rng);
+}
+
+// The int32 LayerNorm against the real formula: a row with a small spread on
+// an offset (the trained model's decision and reward tokens: sd ~0.03 among
+// stream values of 10) normalises to within 2^-10 of the exact value.
+TEST(FixedKernels, LayerNorm32IsPreciseOnLowVarianceRows) {
+  const uint32_t n = 32;
+  const int fx = 25, fy = 12;
+  std::vector<int32_t> x(n), g(n, 65536), b(n, 0);
+  std::vector<double> xd(n);
+  for (uint32_t i = 0; i < n; ++i) {
+    xd[i] = 0.5 + 0.03 * std::sin(1.7 * i + 0.3);
+    x[i] = static_cast<int32_t>(std::lround(std::ldexp(xd[i], fx)));
+  }
+  double mean = 0, var = 0;
+  for (double v : xd) mean += v / n;
+  for (double v : xd) var += (v - mean) * (v - mean) / n;
+  std::vector<int16_t> y(n);
+  ref::qlayernorm32(x.data(), n, fx, g.data(), 16, b.data(), 16, y.data(), fy);
+  for (uint32_t i = 0; i < n; ++i)
+    EXPECT_NEAR(std::ldexp(y[i], -fy), (xd[i] - mean) / std::sqrt(var + 1e-5), 1.0 / 1024) << i;
 }
 
 TEST(FixedKernels, DspInstructionModels) {
