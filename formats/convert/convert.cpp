@@ -1,5 +1,6 @@
 #include "convert.h"
 
+#include <algorithm>
 #include <array>
 #include <cctype>
 #include <cmath>
@@ -58,12 +59,15 @@ bool is_model_prefix(const std::string& n) {
 }  // namespace
 
 namespace {
-ConvertResult convert_fixed(const ConvertResult& f32, const BlobContents& bc, const CalibData& calib);
+ConvertResult convert_fixed(const ConvertResult& f32, const BlobContents& bc, const CalibData& calib,
+                            const ConvertOptions& opt);
 }
 
 ConvertResult convert_checkpoint(const Safetensors& ck, const ConvertOptions& opt) {
   if (opt.dtype != "f32" && opt.dtype != "fixed")
     throw std::runtime_error("--dtype must be f32 or fixed, not '" + opt.dtype + "'");
+  if (opt.weights != "auto" && opt.weights != "i8" && opt.weights != "i16")
+    throw std::runtime_error("--weights must be auto, i8 or i16, not '" + opt.weights + "'");
   if (opt.dtype == "fixed" && opt.calib == nullptr && opt.calib_path.empty())
     throw std::runtime_error("--dtype fixed needs --calib OBS_FILE (recorded decision inputs)");
   ConvertResult r;
@@ -130,7 +134,7 @@ ConvertResult convert_checkpoint(const Safetensors& ck, const ConvertOptions& op
   if (opt.dtype == "fixed") {
     const CalibData loaded = opt.calib == nullptr ? read_calib(opt.calib_path, r.config) : CalibData{};
     const CalibData& cd = opt.calib != nullptr ? *opt.calib : loaded;
-    ConvertResult q = convert_fixed(r, bc, cd);
+    ConvertResult q = convert_fixed(r, bc, cd, opt);
     q.ignored = r.ignored;
     return q;
   }
@@ -138,10 +142,10 @@ ConvertResult convert_checkpoint(const Safetensors& ck, const ConvertOptions& op
 }
 
 const char* fx_site_name(std::uint32_t s) {
-  static const char* const names[kFxSites] = {"input",      "sp.stream", "sp.ln", "sp.q",      "sp.k",
-                                              "sp.v",       "sp.hidden", "h",     "tp.stream", "tp.ln",
-                                              "tp.q",       "tp.k",      "tp.v",  "tp.hidden", "y",
-                                              "mlp.hidden", "gru.gates", "z",     "actor.pre", "mu"};
+  static const char* const names[kFxSites] = {
+      "input",     "sp.stream", "sp.ln",     "sp.q", "sp.k",      "sp.v",      "sp.hidden", "h",
+      "tp.stream", "tp.ln",     "tp.q",      "tp.k", "tp.v",      "tp.hidden", "y",         "mlp.hidden",
+      "gru.gates", "z",         "actor.pre", "mu",   "input.act", "input.rew"};
   return s < kFxSites ? names[s] : "?";
 }
 
@@ -250,12 +254,14 @@ struct Obs {
   std::vector<double> v;
 };
 
-void record(void* user, uint32_t site, uint32_t layer, const float* f, const int16_t* q, int32_t frac,
-            uint32_t n) {
+void record(void* user, uint32_t site, uint32_t layer, const float* f, const int16_t* q, const int32_t* q32,
+            int32_t frac, uint32_t n) {
   auto* out = static_cast<std::vector<Obs>*>(user);
   Obs o{site, layer, std::vector<double>(n)};
   for (uint32_t i = 0; i < n; ++i)
-    o.v[i] = f != nullptr ? f[i] : std::ldexp(static_cast<double>(q[i]), -frac);
+    o.v[i] = f != nullptr   ? f[i]
+             : q != nullptr ? std::ldexp(static_cast<double>(q[i]), -frac)
+                            : std::ldexp(static_cast<double>(q32[i]), -frac);
   out->push_back(std::move(o));
 }
 
@@ -314,7 +320,129 @@ int vector_frac(const std::string& n, const std::int32_t* fr) {
   throw std::runtime_error("fixed point: no site for tensor " + n);
 }
 
-ConvertResult convert_fixed(const ConvertResult& f32, const BlobContents& bc, const CalibData& calib) {
+// The int32 residual streams: 2 bits of headroom over the calibration range,
+// 8..30 fractional bits (8..24 in practice: the streams reach a few units).
+int frac_for32(double maxabs) {
+  if (!(maxabs > 0)) return 16;
+  const int f = static_cast<int>(std::floor(std::log2(2147483647.0 / (4.0 * maxabs))));
+  return f < 8 ? 8 : (f > 30 ? 30 : f);
+}
+
+struct Quantiser {
+  const ModelConfig& cfg;
+  const BlobContents& bc;
+  std::int32_t fr[kFxSites];
+
+  // The fixed blob with the weight matrices named in w16 in int16, the rest int8.
+  std::vector<std::uint8_t> blob(const std::set<std::string>& w16) const {
+    BlobContents q;
+    q.config = cfg;
+    q.bundle = bc.bundle;
+    q.fixed = true;
+    q.arena_bytes = static_cast<std::uint32_t>(dtppo_rt_arena_bytes_fixed(&cfg));
+    for_each_tensor(cfg, [&](std::uint32_t, const TensorSpec& s) {
+      const std::vector<float>& v = bc.tensors.at(s.name);
+      const std::uint32_t dt = fixed_dtype(s);
+      if (dt == DTPPO_DTYPE_F32) {
+        q.tensors[s.name] = v;
+      } else if (dt == DTPPO_DTYPE_I8) {
+        const bool wide = w16.count(s.name) != 0;
+        const double qmax = wide ? 32767.0 : 127.0;
+        const std::uint32_t out = s.shape[0], in = s.shape[1];
+        std::vector<std::int32_t> wq(v.size());
+        std::vector<std::int32_t> rec(2u * out);
+        for (std::uint32_t o = 0; o < out; ++o) {
+          double mx = 0;
+          for (std::uint32_t i = 0; i < in; ++i)
+            mx = std::max(mx, std::fabs(static_cast<double>(v[o * in + i])));
+          mult_exp(mx / qmax, &rec[2 * o], &rec[2 * o + 1]);
+          const double scale = std::ldexp(static_cast<double>(rec[2 * o]), -rec[2 * o + 1]);
+          for (std::uint32_t i = 0; i < in; ++i) {
+            const double qq = mx > 0 ? std::round(v[o * in + i] / scale) : 0.0;
+            wq[o * in + i] = static_cast<std::int32_t>(std::max(-qmax, std::min(qmax, qq)));
+          }
+        }
+        if (wide)
+          q.i16[s.name] = std::vector<std::int16_t>(wq.begin(), wq.end());
+        else
+          q.i8[s.name] = std::vector<std::int8_t>(wq.begin(), wq.end());
+        q.scales[s.name] = std::move(rec);
+      } else {
+        const int f = vector_frac(s.name, fr);
+        std::vector<std::int32_t> iv(v.size());
+        for (std::size_t i = 0; i < v.size(); ++i) {
+          const double x = std::round(std::ldexp(static_cast<double>(v[i]), f));
+          if (std::fabs(x) > 2147483647.0)
+            throw std::runtime_error(std::string("fixed point: tensor ") + s.name +
+                                     " does not fit int32 at its scale");
+          iv[i] = static_cast<std::int32_t>(x);
+        }
+        q.i32[s.name] = std::move(iv);
+        q.scales[s.name] = {1, f};
+      }
+    });
+    std::vector<std::int32_t> params(fx_params_len(cfg));
+    params[0] = static_cast<std::int32_t>(kFxParamsVersion);
+    for (std::uint32_t s = 0; s < kFxSites; ++s) params[1 + s] = fr[s];
+    const auto& mean = bc.tensors.at("norm.mean");
+    const auto& var = bc.tensors.at("norm.var");
+    for (std::uint32_t i = 0; i < feat_dim(cfg); ++i) {
+      const double m = std::round(static_cast<double>(mean[i]) * 65536.0);
+      if (std::fabs(m) > 2147483647.0) throw std::runtime_error("fixed point: norm.mean beyond Q16.16");
+      params[1 + kFxSites + 3 * i] = static_cast<std::int32_t>(m);
+      mult_exp(1.0 / std::sqrt(static_cast<double>(var[i]) + 1e-8), &params[1 + kFxSites + 3 * i + 1],
+               &params[1 + kFxSites + 3 * i + 2]);
+    }
+    q.i32[kFxParamsName] = std::move(params);
+    return write_blob(q);
+  }
+};
+
+// Actions of a blob over the calibration inputs.
+std::vector<std::array<float, 4>> calib_actions(const std::vector<std::uint8_t>& blob, const ModelConfig& cfg,
+                                                const CalibData& calib) {
+  Rt rt(blob, cfg);
+  std::vector<std::array<float, 4>> acts;
+  acts.reserve(calib.n);
+  run_calib(rt, calib, [&](std::uint32_t, const float* a) { acts.push_back({a[0], a[1], a[2], a[3]}); });
+  return acts;
+}
+
+std::pair<double, double> action_error(const std::vector<std::array<float, 4>>& a,
+                                       const std::vector<std::array<float, 4>>& b) {
+  double mx = 0, sum = 0;
+  for (std::size_t t = 0; t < a.size(); ++t)
+    for (int i = 0; i < 4; ++i) {
+      const double e = std::fabs(static_cast<double>(a[t][i]) - b[t][i]);
+      mx = std::max(mx, e);
+      sum += e;
+    }
+  return {mx, a.empty() ? 0.0 : sum / (4.0 * static_cast<double>(a.size()))};
+}
+
+// float32 blob with one weight matrix replaced by its int8 rounding (per-row
+// symmetric, as the fixed blob stores it): how much that tensor's int8
+// rounding alone moves the actions.
+std::vector<std::uint8_t> with_int8_rounding(const BlobContents& bc, const TensorSpec& s) {
+  BlobContents c = bc;
+  auto& v = c.tensors.at(s.name);
+  const std::uint32_t out = s.shape[0], in = s.shape[1];
+  for (std::uint32_t o = 0; o < out; ++o) {
+    double mx = 0;
+    for (std::uint32_t i = 0; i < in; ++i) mx = std::max(mx, std::fabs(static_cast<double>(v[o * in + i])));
+    if (!(mx > 0)) continue;
+    std::int32_t m = 0, e = 0;
+    mult_exp(mx / 127.0, &m, &e);
+    const double scale = std::ldexp(static_cast<double>(m), -e);
+    for (std::uint32_t i = 0; i < in; ++i)
+      v[o * in + i] =
+          static_cast<float>(std::max(-127.0, std::min(127.0, std::round(v[o * in + i] / scale))) * scale);
+  }
+  return write_blob(c);
+}
+
+ConvertResult convert_fixed(const ConvertResult& f32, const BlobContents& bc, const CalibData& calib,
+                            const ConvertOptions& opt) {
   const ModelConfig& cfg = f32.config;
   if (calib.agents != n_agents(cfg) || calib.obs_dim != cfg.obs_dim)
     throw std::runtime_error("calibration data: agents/obs_dim do not match the model");
@@ -330,112 +458,103 @@ ConvertResult convert_fixed(const ConvertResult& f32, const BlobContents& bc, co
       seen.clear();
     });
   }
-  std::int32_t fr[kFxSites];
-  for (std::uint32_t s = 0; s < kFxSites; ++s) fr[s] = frac_for(maxabs[s]);
-  fr[kFxIn] = 11;  // inputs are clipped to [-10, 10]
-  // 2. quantise
-  BlobContents q;
-  q.config = cfg;
-  q.bundle = bc.bundle;
-  q.fixed = true;
-  q.arena_bytes = static_cast<std::uint32_t>(dtppo_rt_arena_bytes_fixed(&cfg));
+  Quantiser qz{cfg, bc, {}};
+  for (std::uint32_t s = 0; s < kFxSites; ++s)
+    qz.fr[s] = fx_site_is_stream(s) ? frac_for32(maxabs[s]) : frac_for(maxabs[s]);
+  qz.fr[kFxIn] = 11;  // inputs are clipped to [-10, 10]
+  // previous actions and rewards have their own scales (the low-variance
+  // action and reward tokens feed LayerNorms: their rounding is amplified by
+  // 1/sd there): actions are in [-1, 1]; rewards at least +-2 of range
+  double act_max = 1.0, rew_max = 2.0;
+  for (float v : calib.prev_action) act_max = std::max(act_max, std::fabs(static_cast<double>(v)));
+  for (float v : calib.prev_reward) rew_max = std::max(rew_max, std::fabs(static_cast<double>(v)));
+  qz.fr[kFxInA] = frac_for(act_max);
+  qz.fr[kFxInR] = frac_for(rew_max);
+  // 2. weight precision: int8, int16, or (auto) int8 unless the calibration
+  // error exceeds the budget, then int16 for the tensors whose int8 rounding
+  // moves the actions most (1, 2, 4, ... of them) until it does not
+  std::vector<std::string> weights;
   for_each_tensor(cfg, [&](std::uint32_t, const TensorSpec& s) {
-    const std::vector<float>& v = bc.tensors.at(s.name);
-    const std::uint32_t dt = fixed_dtype(s);
-    if (dt == DTPPO_DTYPE_F32) {
-      q.tensors[s.name] = v;
-    } else if (dt == DTPPO_DTYPE_I8) {
-      const std::uint32_t out = s.shape[0], in = s.shape[1];
-      std::vector<std::int8_t> w(v.size());
-      std::vector<std::int32_t> rec(2u * out);
-      for (std::uint32_t o = 0; o < out; ++o) {
-        double mx = 0;
-        for (std::uint32_t i = 0; i < in; ++i)
-          mx = std::max(mx, std::fabs(static_cast<double>(v[o * in + i])));
-        mult_exp(mx / 127.0, &rec[2 * o], &rec[2 * o + 1]);
-        const double scale = std::ldexp(static_cast<double>(rec[2 * o]), -rec[2 * o + 1]);
-        for (std::uint32_t i = 0; i < in; ++i) {
-          const double qq = mx > 0 ? std::round(v[o * in + i] / scale) : 0.0;
-          w[o * in + i] = static_cast<std::int8_t>(std::max(-127.0, std::min(127.0, qq)));
-        }
-      }
-      q.i8[s.name] = std::move(w);
-      q.scales[s.name] = std::move(rec);
-    } else {
-      const int f = vector_frac(s.name, fr);
-      std::vector<std::int32_t> iv(v.size());
-      for (std::size_t i = 0; i < v.size(); ++i) {
-        const double x = std::round(std::ldexp(static_cast<double>(v[i]), f));
-        if (std::fabs(x) > 2147483647.0)
-          throw std::runtime_error(std::string("fixed point: tensor ") + s.name +
-                                   " does not fit int32 at its scale");
-        iv[i] = static_cast<std::int32_t>(x);
-      }
-      q.i32[s.name] = std::move(iv);
-      q.scales[s.name] = {1, f};
-    }
+    if (fixed_dtype(s) == DTPPO_DTYPE_I8) weights.push_back(s.name);
   });
-  std::vector<std::int32_t> params(fx_params_len(cfg));
-  params[0] = static_cast<std::int32_t>(kFxParamsVersion);
-  for (std::uint32_t s = 0; s < kFxSites; ++s) params[1 + s] = fr[s];
-  const auto& mean = bc.tensors.at("norm.mean");
-  const auto& var = bc.tensors.at("norm.var");
-  for (std::uint32_t i = 0; i < feat_dim(cfg); ++i) {
-    const double m = std::round(static_cast<double>(mean[i]) * 65536.0);
-    if (std::fabs(m) > 2147483647.0) throw std::runtime_error("fixed point: norm.mean beyond Q16.16");
-    params[1 + kFxSites + 3 * i] = static_cast<std::int32_t>(m);
-    mult_exp(1.0 / std::sqrt(static_cast<double>(var[i]) + 1e-8), &params[1 + kFxSites + 3 * i + 1],
-             &params[1 + kFxSites + 3 * i + 2]);
+  const auto ref_acts = calib_actions(f32.blob, cfg, calib);
+  std::set<std::string> w16;
+  std::vector<std::uint8_t> blob;
+  std::vector<std::pair<double, std::string>> sens;
+  if (opt.weights == "i16") {
+    w16.insert(weights.begin(), weights.end());
+    blob = qz.blob(w16);
+  } else {
+    blob = qz.blob(w16);
+    if (opt.weights == "auto" &&
+        action_error(calib_actions(blob, cfg, calib), ref_acts).first > opt.weight_budget) {
+      for_each_tensor(cfg, [&](std::uint32_t, const TensorSpec& s) {
+        if (fixed_dtype(s) != DTPPO_DTYPE_I8) return;
+        const auto e = action_error(calib_actions(with_int8_rounding(bc, s), cfg, calib), ref_acts).first;
+        sens.push_back({e, s.name});
+      });
+      std::stable_sort(sens.begin(), sens.end(),
+                       [](const auto& a, const auto& b) { return a.first > b.first; });
+      for (std::size_t k = 1;; k = std::min(sens.size(), 2 * k)) {
+        w16.clear();
+        for (std::size_t i = 0; i < k; ++i) w16.insert(sens[i].second);
+        blob = qz.blob(w16);
+        if (k == sens.size() ||
+            action_error(calib_actions(blob, cfg, calib), ref_acts).first <= opt.weight_budget)
+          break;
+      }
+    }
   }
-  q.i32[kFxParamsName] = std::move(params);
   ConvertResult r;
   r.config = cfg;
   r.bundle = f32.bundle;
-  r.blob = write_blob(q);
+  r.blob = std::move(blob);
+  r.int16_weights.assign(w16.begin(), w16.end());
   // 3. per-layer error report: both runtimes over the calibration inputs
   Rt a(f32.blob, cfg), b(r.blob, cfg);
   std::vector<Obs> fa, fb;
   dtppo_rt_set_observer(&a.ctx, record, &fa);
   dtppo_rt_set_observer(&b.ctx, record, &fb);
-  std::vector<std::array<float, 4>> acts;
-  run_calib(a, calib, [&](std::uint32_t, const float* act) {
-    acts.push_back({act[0], act[1], act[2], act[3]});
+  std::vector<std::vector<Obs>> fa_steps;
+  run_calib(a, calib, [&](std::uint32_t, const float*) {
+    fa_steps.push_back(std::move(fa));
+    fa.clear();
   });
   std::map<std::pair<std::uint32_t, std::uint32_t>, LayerError> table;
-  double amax = 0, asum = 0;
-  std::size_t idx = 0;
+  std::vector<std::array<float, 4>> acts;
   bool aligned = true;
   run_calib(b, calib, [&](std::uint32_t t, const float* act) {
-    for (int i = 0; i < 4; ++i) {
-      const double e = std::fabs(static_cast<double>(act[i]) - acts[t][i]);
-      amax = std::max(amax, e);
-      asum += e;
-    }
-    for (const auto& o : fb) {
-      if (idx >= fa.size() || fa[idx].site != o.site || fa[idx].layer != o.layer ||
-          fa[idx].v.size() != o.v.size()) {
+    acts.push_back({act[0], act[1], act[2], act[3]});
+    const std::vector<Obs>& ref = fa_steps[t];
+    if (ref.size() != fb.size()) aligned = false;
+    for (std::size_t idx = 0; aligned && idx < fb.size(); ++idx) {
+      const Obs& o = fb[idx];
+      if (ref[idx].site != o.site || ref[idx].layer != o.layer || ref[idx].v.size() != o.v.size()) {
         aligned = false;
         break;
       }
       LayerError& le = table[{o.site, o.layer}];
       le.site = fx_site_name(o.site);
       le.layer = o.layer;
-      le.frac = fr[o.site];
+      le.frac = qz.fr[o.site];
       for (std::size_t i = 0; i < o.v.size(); ++i) {
-        const double e = std::fabs(o.v[i] - fa[idx].v[i]);
+        const double e = std::fabs(o.v[i] - ref[idx].v[i]);
         le.max_err = std::max(le.max_err, e);
         le.mean_err += e;
-        le.max_abs_ref = std::max(le.max_abs_ref, std::fabs(fa[idx].v[i]));
+        le.max_abs_ref = std::max(le.max_abs_ref, std::fabs(ref[idx].v[i]));
         ++le.count;
       }
-      ++idx;
     }
     fb.clear();
   });
   if (!aligned)
     throw std::runtime_error("convert: internal error: float and fixed observations differ in order");
+  const auto [amax, amean] = action_error(acts, ref_acts);
   std::ostringstream rep;
-  rep << "fixed point vs float32 on " << calib.n << " calibration decisions\n";
+  rep << "fixed point vs float32 on " << calib.n << " calibration decisions (streams int32, " << w16.size()
+      << " of " << weights.size() << " weight matrices int16";
+  if (!sens.empty()) rep << ", chosen by their int8 rounding's action error; budget " << opt.weight_budget;
+  rep << ")\n";
   char line[200];
   std::snprintf(line, sizeof line, "  %-12s %5s %4s %12s %12s %12s\n", "site", "layer", "frac", "max|f32|",
                 "max err", "mean err");
@@ -448,10 +567,14 @@ ConvertResult convert_fixed(const ConvertResult& f32, const BlobContents& bc, co
     r.layers.push_back(le);
   }
   r.action_max_err = amax;
-  r.action_mean_err = calib.n != 0 ? asum / (4.0 * calib.n) : 0;
-  std::snprintf(line, sizeof line, "  %-12s %5s %4s %12s %12.4g %12.4g\n", "action", "", "", "", amax,
-                r.action_mean_err);
+  r.action_mean_err = amean;
+  std::snprintf(line, sizeof line, "  %-12s %5s %4s %12s %12.4g %12.4g\n", "action", "", "", "", amax, amean);
   rep << line;
+  if (!w16.empty()) {
+    rep << "  int16 weights:";
+    for (const auto& n : w16) rep << " " << n;
+    rep << "\n";
+  }
   r.report = rep.str();
   return r;
 }
@@ -543,7 +666,7 @@ std::string describe_blob(const std::uint8_t* bytes, std::size_t size) {
                   static_cast<unsigned>(static_cast<const std::uint8_t*>(t.data) - a.data()),
                   t.n_scales > 1 ? ", per-channel scales" : (t.n_scales == 1 ? ", per-tensor scale" : ""));
     o << line;
-    params += t.bytes / (t.dtype == DTPPO_DTYPE_I8 ? 1u : 4u);
+    params += t.bytes / (t.dtype == DTPPO_DTYPE_I8 ? 1u : t.dtype == DTPPO_DTYPE_I16 ? 2u : 4u);
   }
   o << "parameters: " << params << "\n";
   return o.str();

@@ -17,6 +17,11 @@ struct ConvertOptions {
   std::string dtype = "f32";                // "f32" or "fixed"
   std::string calib_path;                   // --calib (fixed point): recorded decision inputs, see CalibData
   const struct CalibData* calib = nullptr;  // in-memory alternative to calib_path (tests)
+  // --weights (fixed point): "i8", "i16", or "auto": int8 weight matrices
+  // unless the calibration action error exceeds weight_budget, then int16 for
+  // the matrices whose int8 rounding moves the actions most until it does not.
+  std::string weights = "auto";
+  double weight_budget = 0.01;
 };
 
 // Recorded decision inputs (the --calib file: a safetensors file with these
@@ -49,6 +54,7 @@ struct ConvertResult {
   std::vector<std::string> ignored;  // checkpoint tensors the blob does not hold
   // fixed point only:
   std::vector<LayerError> layers;
+  std::vector<std::string> int16_weights;  // the weight matrices stored as int16
   double action_max_err = 0, action_mean_err = 0;
   std::string report;  // the table of `layers`, one line each
 };

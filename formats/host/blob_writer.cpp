@@ -53,6 +53,10 @@ std::vector<std::uint8_t> write_blob(const BlobContents& in) {
   for (const auto& kv : in.i8)
     if (!known(kv.first))
       throw std::runtime_error("write_blob: tensor '" + kv.first + "' is not part of this model config");
+  for (const auto& kv : in.i16)
+    if (!known(kv.first) || in.i8.count(kv.first) != 0)
+      throw std::runtime_error("write_blob: tensor '" + kv.first +
+                               "' is not part of this model config or given twice");
   for (const auto& kv : in.i32)
     if (!known(kv.first))
       throw std::runtime_error("write_blob: tensor '" + kv.first + "' is not part of this model config");
@@ -67,7 +71,8 @@ std::vector<std::uint8_t> write_blob(const BlobContents& in) {
   for (std::size_t i = 0; i < specs.size(); ++i) {
     const TensorSpec& s = specs[i];
     const bool params = in.fixed && i + 1 == specs.size();
-    const std::uint32_t dtype = !in.fixed ? 0u : params ? 3u : fixed_dtype(s);  // f32 / i32 / by name
+    std::uint32_t dtype = !in.fixed ? 0u : params ? 3u : fixed_dtype(s);  // f32 / i32 / by name
+    if (dtype == DTPPO_DTYPE_I8 && in.i16.count(s.name) != 0) dtype = DTPPO_DTYPE_I16;
     Item it{dtype, DTPPO_SCALE_NONE, 0, {}, nullptr, 0, 0};
     auto need = [&](std::size_t got) {
       if (got != spec_numel(s))
@@ -90,6 +95,13 @@ std::vector<std::uint8_t> write_blob(const BlobContents& in) {
       need(f->second.size());
       it.bytes.resize(f->second.size());
       std::memcpy(it.bytes.data(), f->second.data(), it.bytes.size());
+      it.kind = DTPPO_SCALE_CHANNEL;
+      it.n_rec = s.shape[0];
+    } else if (dtype == DTPPO_DTYPE_I16) {
+      const auto& v = in.i16.at(s.name);
+      need(v.size());
+      it.bytes.resize(2 * v.size());
+      std::memcpy(it.bytes.data(), v.data(), it.bytes.size());
       it.kind = DTPPO_SCALE_CHANNEL;
       it.n_rec = s.shape[0];
     } else {
@@ -124,7 +136,7 @@ std::vector<std::uint8_t> write_blob(const BlobContents& in) {
   if (size > 0xFFFFFFF0u) throw std::runtime_error("write_blob: blob larger than 4 GiB");
   std::vector<std::uint8_t> b(size, 0);
   std::memcpy(b.data(), DTPPO_BLOB_MAGIC, 4);
-  put_u32(b, 4, in.fixed ? 2u : 1u);  // float32 blobs stay readable by version-1 readers
+  put_u32(b, 4, in.fixed ? 3u : 1u);  // float32 blobs stay readable by version-1 readers
   put_u32(b, 8, DTPPO_BLOB_HEADER_BYTES);
   put_u32(b, 12, static_cast<std::uint32_t>(size));
   put_u32(b, 20, in.fixed ? DTPPO_BLOB_FLAG_FIXED : 0u);

@@ -61,6 +61,8 @@ int BlobView::open(const void* blob, std::size_t len) {
   const std::uint32_t version = load_u32(b + kHdrVersion);
   if (version > DTPPO_BLOB_VERSION) return DTPPO_FMT_E_VERSION_NEWER;
   if (version == 0u) return DTPPO_FMT_E_VERSION;
+  if (version == 2u && load_u32(b + kHdrFlags) == DTPPO_BLOB_FLAG_FIXED)
+    return DTPPO_FMT_E_VERSION;  // version-2 fixed point (int16 streams): re-convert the checkpoint
   if (load_u32(b + kHdrSize) != DTPPO_BLOB_HEADER_BYTES) return DTPPO_FMT_E_HEADER;
   const std::uint32_t total = load_u32(b + kHdrTotal);
   if (total < DTPPO_BLOB_HEADER_BYTES) return DTPPO_FMT_E_HEADER;
@@ -69,7 +71,7 @@ int BlobView::open(const void* blob, std::size_t len) {
   if (dtppo_crc32(0, b + kHdrCrc + 4, total - (kHdrCrc + 4)) != crc) return DTPPO_FMT_E_CRC;
 
   const std::uint32_t flags = load_u32(b + kHdrFlags);
-  if (flags != 0u && !(version >= 2u && flags == DTPPO_BLOB_FLAG_FIXED)) return DTPPO_FMT_E_FLAGS;
+  if (flags != 0u && !(version >= 3u && flags == DTPPO_BLOB_FLAG_FIXED)) return DTPPO_FMT_E_FLAGS;
   const bool fixed = flags == DTPPO_BLOB_FLAG_FIXED;
   for (std::uint32_t i = kHdrReserved; i < DTPPO_BLOB_HEADER_BYTES; ++i)
     if (b[i] != 0) return DTPPO_FMT_E_HEADER;
@@ -119,7 +121,8 @@ int BlobView::open(const void* blob, std::size_t len) {
       return;
     }
     const std::uint32_t want_dtype = !fixed ? 0u : is_params ? 3u : fixed_dtype(spec);  // f32 / i32 / by name
-    if (elem_bytes(dtype) == 0u || dtype != want_dtype) {
+    const bool weight16 = want_dtype == DTPPO_DTYPE_I8 && dtype == DTPPO_DTYPE_I16;     // i8 or i16 weights
+    if (elem_bytes(dtype) == 0u || (dtype != want_dtype && !weight16)) {
       err = DTPPO_FMT_E_DTYPE;
       return;
     }
@@ -152,7 +155,7 @@ int BlobView::open(const void* blob, std::size_t len) {
     }
     prev_end = static_cast<std::uint64_t>(off) + bytes;
     const std::uint32_t want_kind = is_params || dtype == DTPPO_DTYPE_F32 ? DTPPO_SCALE_NONE
-                                    : dtype == DTPPO_DTYPE_I8             ? DTPPO_SCALE_CHANNEL
+                                    : dtype == DTPPO_DTYPE_I8 || weight16 ? DTPPO_SCALE_CHANNEL
                                                                           : DTPPO_SCALE_TENSOR;
     if (scale_kind != want_kind || (want_kind == DTPPO_SCALE_NONE) != (scale_off == 0u)) {
       err = DTPPO_FMT_E_SCALE;
@@ -189,7 +192,10 @@ int BlobView::open(const void* blob, std::size_t len) {
     }
     if (is_params) {
       bool ok = load_u32(d) == kFxParamsVersion;
-      for (std::uint32_t k = 1; k <= kFxSites; ++k) ok = ok && load_u32(d + 4 * k) <= 15u;
+      for (std::uint32_t k = 1; k <= kFxSites; ++k) {
+        const std::uint32_t f = load_u32(d + 4 * k);
+        ok = ok && (fx_site_is_stream(k - 1) ? f >= 8u && f <= 30u : f <= 15u);
+      }
       const std::uint32_t fd = feat_dim(cfg);
       for (std::uint32_t k = 0; k < fd; ++k) {
         const std::uint32_t m = load_u32(d + 4 * (1 + kFxSites + 3 * k + 1));

@@ -31,7 +31,7 @@ inline uint32_t max_u(uint32_t a, uint32_t b) {
 using namespace formats;  // fx site ids
 
 void obs(const Core& c, uint32_t site, uint32_t layer, const float* v, uint32_t n) {
-  if (c.observe != nullptr) c.observe(c.observe_user, site, layer, v, nullptr, -1, n);
+  if (c.observe != nullptr) c.observe(c.observe_user, site, layer, v, nullptr, nullptr, -1, n);
 }
 void obs_rows(const Core& c, uint32_t site, uint32_t layer, const float* v, uint32_t ld, uint32_t r0,
               uint32_t r1, uint32_t n) {

@@ -29,21 +29,34 @@ bool causal(const ModelConfig& c) {
 }
 
 void obs(const QCore& c, uint32_t site, uint32_t layer, const int16_t* q, uint32_t n) {
-  if (c.observe != nullptr) c.observe(c.observe_user, site, layer, nullptr, q, c.fr[site], n);
+  if (c.observe != nullptr) c.observe(c.observe_user, site, layer, nullptr, q, nullptr, c.fr[site], n);
+}
+void obs32(const QCore& c, uint32_t site, uint32_t layer, const int32_t* q, uint32_t n) {
+  if (c.observe != nullptr) c.observe(c.observe_user, site, layer, nullptr, nullptr, q, c.fr[site], n);
 }
 void obs_rows(const QCore& c, uint32_t site, uint32_t layer, const int16_t* q, uint32_t ld, uint32_t r0,
               uint32_t r1, uint32_t n) {
   if (c.observe == nullptr) return;
   for (uint32_t r = r0; r < r1; ++r) obs(c, site, layer, q + r * ld, n);
 }
-
-inline void lin(const QLin& L, const int16_t* X, uint32_t ldx, int fx, int16_t* Y, uint32_t ldy, int fy,
-                uint32_t rows, uint32_t out, uint32_t in) {
-  opt::qlinear(L.w, L.rec, L.b, L.fb, X, ldx, fx, Y, ldy, fy, rows, out, in);
+void obs_rows32(const QCore& c, uint32_t site, uint32_t layer, const int32_t* q, uint32_t ld, uint32_t r0,
+                uint32_t r1, uint32_t n) {
+  if (c.observe == nullptr) return;
+  for (uint32_t r = r0; r < r1; ++r) obs32(c, site, layer, q + r * ld, n);
 }
 
-void add_into(int16_t* x, const int16_t* y, uint32_t n) {
-  for (uint32_t i = 0; i < n; ++i) x[i] = sat16(static_cast<int32_t>(x[i]) + y[i]);
+// int16 outputs
+inline void lin(const QLin& L, const int16_t* X, uint32_t ldx, int fx, int16_t* Y, uint32_t ldy, int fy,
+                uint32_t rows, uint32_t out, uint32_t in) {
+  if (L.w16 == nullptr)
+    opt::qlinear(L.w, L.rec, L.b, L.fb, X, ldx, fx, Y, ldy, fy, rows, out, in);
+  else
+    opt::qlinear_g(nullptr, L.w16, L.rec, L.b, L.fb, X, ldx, fx, Y, nullptr, false, ldy, fy, rows, out, in);
+}
+// int32 outputs (the residual streams): stored, or added to them when acc
+inline void lin32(const QLin& L, const int16_t* X, uint32_t ldx, int fx, int32_t* Y, uint32_t ldy, int fy,
+                  uint32_t rows, uint32_t out, uint32_t in, bool acc) {
+  opt::qlinear_g(L.w, L.w16, L.rec, L.b, L.fb, X, ldx, fx, nullptr, Y, acc, ldy, fy, rows, out, in);
 }
 
 struct Sites {
@@ -52,26 +65,25 @@ struct Sites {
 constexpr Sites kSp{kFxSpX, kFxSpLn, kFxSpQ, kFxSpK, kFxSpV, kFxSpHid};
 constexpr Sites kTp{kFxTpX, kFxTpLn, kFxTpQ, kFxTpK, kFxTpV, kFxTpHid};
 
-void block_mlp(const QCore& c, const QBlock& B, const Sites& s, uint32_t layer, int16_t* X, uint32_t w,
+void block_mlp(const QCore& c, const QBlock& B, const Sites& s, uint32_t layer, int32_t* X, uint32_t w,
                uint32_t q0, uint32_t q1) {
   const uint32_t ld = c.W, hidden = c.cfg.mlp_ratio * w, rows = q1 - q0;
   const int fX = c.fr[s.X], fL = c.fr[s.Ln], fH = c.fr[s.Hid];
-  opt::qlayernorm(X + q0 * ld, ld, rows, w, fX, B.ln2g.v, B.ln2g.f, B.ln2b.v, B.ln2b.f, c.Y + q0 * ld, ld,
-                  fL);
+  opt::qlayernorm32(X + q0 * ld, ld, rows, w, fX, B.ln2g.v, B.ln2g.f, B.ln2b.v, B.ln2b.f, c.Y + q0 * ld, ld,
+                    fL);
   obs_rows(c, s.Ln, layer, c.Y, ld, q0, q1, w);
   lin(B.w1, c.Y + q0 * ld, ld, fL, c.H + q0 * c.hid, c.hid, fH, rows, hidden, w);
   obs_rows(c, s.Hid, layer, c.H, c.hid, q0, q1, hidden);
   for (uint32_t r = q0; r < q1; ++r) opt::gelu_inplace(c.H + r * c.hid, hidden, fH);
-  lin(B.w2, c.H + q0 * c.hid, c.hid, fH, c.Y + q0 * ld, ld, fX, rows, w, hidden);
-  for (uint32_t r = q0; r < q1; ++r) add_into(X + r * ld, c.Y + r * ld, w);
-  obs_rows(c, s.X, layer, X, ld, q0, q1, w);
+  lin32(B.w2, c.H + q0 * c.hid, c.hid, fH, X + q0 * ld, ld, fX, rows, w, hidden, true);
+  obs_rows32(c, s.X, layer, X, ld, q0, q1, w);
 }
 
-void block(const QCore& c, const QBlock& B, const Sites& s, uint32_t layer, int16_t* X, uint32_t T,
+void block(const QCore& c, const QBlock& B, const Sites& s, uint32_t layer, int32_t* X, uint32_t T,
            uint32_t w, const uint8_t* mask, uint32_t q0, uint32_t q1) {
   const uint32_t ld = c.W, in = c.inner;
   const int fX = c.fr[s.X], fL = c.fr[s.Ln], fQ = c.fr[s.Q], fK = c.fr[s.K], fV = c.fr[s.V];
-  opt::qlayernorm(X, ld, T, w, fX, B.ln1g.v, B.ln1g.f, B.ln1b.v, B.ln1b.f, c.Y, ld, fL);
+  opt::qlayernorm32(X, ld, T, w, fX, B.ln1g.v, B.ln1g.f, B.ln1b.v, B.ln1b.f, c.Y, ld, fL);
   obs_rows(c, s.Ln, layer, c.Y, ld, 0, T, w);
   lin(B.q, c.Y + q0 * ld, ld, fL, c.Q + q0 * in, in, fQ, q1 - q0, in, w);
   lin(B.k, c.Y, ld, fL, c.K, in, fK, T, in, w);
@@ -82,19 +94,18 @@ void block(const QCore& c, const QBlock& B, const Sites& s, uint32_t layer, int1
   for (uint32_t r = q0; r < q1; ++r)
     opt::qattend(c.Q + r * in, fQ, c.K, fK, c.V, in, T, mask, c.cfg.n_heads, c.cfg.head_dim, c.score_m, c.P,
                  c.O + r * in);
-  lin(B.o, c.O + q0 * in, in, fV, c.Y + q0 * ld, ld, fX, q1 - q0, w, in);
-  for (uint32_t r = q0; r < q1; ++r) add_into(X + r * ld, c.Y + r * ld, w);
-  obs_rows(c, s.X, layer, X, ld, q0, q1, w);
+  lin32(B.o, c.O + q0 * in, in, fV, X + q0 * ld, ld, fX, q1 - q0, w, in, true);
+  obs_rows32(c, s.X, layer, X, ld, q0, q1, w);
   block_mlp(c, B, s, layer, X, w, q0, q1);
 }
 
-void block_causal(const QCore& c, const QBlock& B, uint32_t layer, int16_t* X) {
+void block_causal(const QCore& c, const QBlock& B, uint32_t layer, int32_t* X) {
   const uint32_t w = c.cfg.d_temporal, in = c.inner, L = c.cfg.window;
   const Sites& s = kTp;
   const int fX = c.fr[s.X], fL = c.fr[s.Ln], fQ = c.fr[s.Q], fK = c.fr[s.K], fV = c.fr[s.V];
   int16_t* Kc = c.kv + static_cast<size_t>(layer) * 2u * L * in;
   int16_t* Vc = Kc + static_cast<size_t>(L) * in;
-  opt::qlayernorm(X, 0, 1, w, fX, B.ln1g.v, B.ln1g.f, B.ln1b.v, B.ln1b.f, c.Y, 0, fL);
+  opt::qlayernorm32(X, 0, 1, w, fX, B.ln1g.v, B.ln1g.f, B.ln1b.v, B.ln1b.f, c.Y, 0, fL);
   obs(c, s.Ln, layer, c.Y, w);
   lin(B.q, c.Y, 0, fL, c.Q, 0, fQ, 1, in, w);
   lin(B.k, c.Y, 0, fL, Kc + c.slot * in, 0, fK, 1, in, w);
@@ -104,9 +115,8 @@ void block_causal(const QCore& c, const QBlock& B, uint32_t layer, int16_t* X) {
   obs(c, s.V, layer, Vc + c.slot * in, in);
   const uint32_t nkeys = c.filled < L ? c.filled + 1u : L;
   opt::qattend(c.Q, fQ, Kc, fK, Vc, in, nkeys, nullptr, c.cfg.n_heads, c.cfg.head_dim, c.score_m, c.P, c.O);
-  lin(B.o, c.O, 0, fV, c.Y, 0, fX, 1, w, in);
-  add_into(X, c.Y, w);
-  obs(c, s.X, layer, X, w);
+  lin32(B.o, c.O, 0, fV, X, 0, fX, 1, w, in, true);
+  obs32(c, s.X, layer, X, w);
   block_mlp(c, B, s, layer, X, w, 0, 1);
 }
 
@@ -118,7 +128,7 @@ int16_t clip_in(int64_t v, int f) {
 void gather(QCore& c, const dtppo_rt_agent_q16* self, const dtppo_rt_agent_q16* nb, uint32_t n_nb) {
   const ModelConfig& m = c.cfg;
   const uint32_t fd = feat_dim(m), na = n_agents(m), ad = m.act_dim;
-  const int fi = c.fr[kFxIn];
+  const int fi = c.fr[kFxIn], fA = c.fr[kFxInA], fR = c.fr[kFxInR];
   auto norm = [&](int32_t raw, uint32_t i) {
     const int32_t* p = c.norm + 3 * i;
     return clip_in(shift_round((static_cast<int64_t>(raw) - p[0]) * p[1], p[2] + 16 - fi), fi);
@@ -139,8 +149,8 @@ void gather(QCore& c, const dtppo_rt_agent_q16* self, const dtppo_rt_agent_q16* 
       x[p] = k == 0 ? int16_t{0} : norm(a->rel_pos[i], p);
       x[v] = k == 0 ? int16_t{0} : norm(a->rel_vel[i], v);
     }
-    for (uint32_t i = 0; i < ad; ++i) c.ain[k * ad + i] = sat16(rescale(a->prev_action[i], 16, fi));
-    c.rin[k] = sat16(rescale(a->prev_reward, 16, fi));
+    for (uint32_t i = 0; i < ad; ++i) c.ain[k * ad + i] = sat16(rescale(a->prev_action[i], 16, fA));
+    c.rin[k] = sat16(rescale(a->prev_reward, 16, fR));
     c.ex[k] = 1;
   }
 }
@@ -152,56 +162,62 @@ void build_concat(QCore& c) {
   int16_t* p = c.concat;
   for (uint32_t k = 0; k < n_agents(m); ++k) {
     for (uint32_t i = 0; i < fd; ++i) *p++ = c.x[k * fd + i];
-    for (uint32_t i = 0; i < ad; ++i) *p++ = c.ain[k * ad + i];
-    *p++ = c.rin[k];
+    for (uint32_t i = 0; i < ad; ++i) *p++ = sat16(rescale(c.ain[k * ad + i], c.fr[kFxInA], c.fr[kFxIn]));
+    *p++ = sat16(rescale(c.rin[k], c.fr[kFxInR], c.fr[kFxIn]));
     *p++ = c.ex[k] != 0 ? one : int16_t{0};
   }
 }
 
-int16_t vec_at(const QVec& v, uint32_t i, int f) {
-  return sat16(rescale(v.v[i], v.f, f));
+int32_t vec_at(const QVec& v, uint32_t i, int f) {
+  return sat32(rescale(v.v[i], v.f, f));
+}
+inline int32_t add32(int32_t a, int32_t b) {
+  return sat32(static_cast<int64_t>(a) + b);
 }
 
 void spatial(QCore& c) {
   const ModelConfig& m = c.cfg;
   const uint32_t d = m.d_model, ld = c.W, na = n_agents(m), T = n_tokens(m), fd = feat_dim(m);
   const int fi = c.fr[kFxIn], fX = c.fr[kFxSpX];
-  int16_t* X = c.X;
-  for (uint32_t i = 0; i < d; ++i)
-    X[i] = sat16(static_cast<int32_t>(vec_at(c.sp_dec, i, fX)) + vec_at(c.sp_pos, i, fX));
-  lin(c.sp_in_o, c.x, fd, fi, X + 1 * ld, 3 * ld, fX, na, d, fd);
-  lin(c.sp_in_a, c.ain, m.act_dim, fi, X + 2 * ld, 3 * ld, fX, na, d, m.act_dim);
-  lin(c.sp_in_r, c.rin, 1, fi, X + 3 * ld, 3 * ld, fX, na, d, 1);
+  int32_t* X = c.X;
+  for (uint32_t i = 0; i < d; ++i) X[i] = add32(vec_at(c.sp_dec, i, fX), vec_at(c.sp_pos, i, fX));
+  lin32(c.sp_in_o, c.x, fd, fi, X + 1 * ld, 3 * ld, fX, na, d, fd, false);
+  lin32(c.sp_in_a, c.ain, m.act_dim, c.fr[kFxInA], X + 2 * ld, 3 * ld, fX, na, d, m.act_dim, false);
+  lin32(c.sp_in_r, c.rin, 1, c.fr[kFxInR], X + 3 * ld, 3 * ld, fX, na, d, 1, false);
   c.mask[0] = 1;
   for (uint32_t k = 0; k < na; ++k) {
     const uint32_t erow = c.ex[k] != 0 ? d : 0u;
     for (uint32_t t = 0; t < 3; ++t) {
       const uint32_t row = 1 + 3 * k + t;
       c.mask[row] = c.ex[k];
-      int16_t* xr = X + row * ld;
+      int32_t* xr = X + row * ld;
       for (uint32_t i = 0; i < d; ++i) {
-        int32_t v = xr[i] + vec_at(c.sp_pos, row * d + i, fX);
+        int64_t v = static_cast<int64_t>(xr[i]) + vec_at(c.sp_pos, row * d + i, fX);
         if (t < 2) v += vec_at(c.sp_exists, erow + i, fX);
-        xr[i] = sat16(v);
+        xr[i] = sat32(v);
       }
     }
   }
-  obs_rows(c, kFxSpX, 0, X, ld, 0, T, d);
+  obs_rows32(c, kFxSpX, 0, X, ld, 0, T, d);
   for (uint32_t j = 0; j < m.n_spatial_layers; ++j) {
     const bool last = j + 1 == m.n_spatial_layers;
     block(c, c.sp_blk[j], kSp, j, X, T, d, c.mask, 0, last ? 1u : T);
   }
-  opt::qlayernorm(X, 0, 1, d, fX, c.sp_lnf_g.v, c.sp_lnf_g.f, c.sp_lnf_b.v, c.sp_lnf_b.f, c.h, 0, c.fr[kFxH]);
+  opt::qlayernorm32(X, 0, 1, d, fX, c.sp_lnf_g.v, c.sp_lnf_g.f, c.sp_lnf_b.v, c.sp_lnf_b.f, c.h, 0,
+                    c.fr[kFxH]);
   obs(c, kFxH, 0, c.h, d);
 }
 
 QLin get_lin(const BlobView& v, const char* w, const char* b, bool* ok) {
   BlobTensor tw{}, tb{};
   const bool fw = v.find(w, &tw), fb = v.find(b, &tb);
-  *ok = *ok && fw && fb && tw.dtype == DTPPO_DTYPE_I8 && tb.dtype == DTPPO_DTYPE_I32;
-  if (!*ok) return QLin{nullptr, nullptr, nullptr, 0};
-  return QLin{static_cast<const int8_t*>(tw.data), tw.scales, static_cast<const int32_t*>(tb.data),
-              tb.scales[1]};
+  *ok = *ok && fw && fb && (tw.dtype == DTPPO_DTYPE_I8 || tw.dtype == DTPPO_DTYPE_I16) &&
+        tb.dtype == DTPPO_DTYPE_I32;
+  if (!*ok) return QLin{nullptr, nullptr, nullptr, nullptr, 0};
+  const bool w16 = tw.dtype == DTPPO_DTYPE_I16;
+  return QLin{w16 ? nullptr : static_cast<const int8_t*>(tw.data),
+              w16 ? static_cast<const int16_t*>(tw.data) : nullptr, tw.scales,
+              static_cast<const int32_t*>(tb.data), tb.scales[1]};
 }
 QVec get_vec(const BlobView& v, const char* n, bool* ok) {
   BlobTensor t{};
@@ -243,10 +259,10 @@ size_t layout(const ModelConfig& m, uint8_t* base) {
   c->hid = max_u(m.mlp_ratio * c->W, 1u);
   c->sp_blk = a.take<QBlock>(has_spatial(m) ? m.n_spatial_layers : 0);
   c->tp_blk = a.take<QBlock>(has_temporal_transformer(m) ? m.n_temporal_layers : 0);
-  c->ring_w = m.encoder == DTPPO_ENCODER_GRU_TEMPORAL       ? 3 * dt
-              : (has_temporal_transformer(m) && !causal(m)) ? dt
-                                                            : 0u;
-  c->ring = a.take<int16_t>(static_cast<size_t>(c->ring_w) * m.window);
+  const bool gru = m.encoder == DTPPO_ENCODER_GRU_TEMPORAL;
+  c->ring_w = gru ? 3 * dt : (has_temporal_transformer(m) && !causal(m)) ? dt : 0u;
+  c->ring = a.take<int16_t>(gru ? static_cast<size_t>(c->ring_w) * m.window : 0u);
+  c->ring32 = a.take<int32_t>(gru ? 0u : static_cast<size_t>(c->ring_w) * m.window);
   c->kv =
       a.take<int16_t>(causal(m) ? static_cast<size_t>(m.n_temporal_layers) * 2u * m.window * c->inner : 0u);
   c->x = a.take<int16_t>(static_cast<size_t>(na) * fd);
@@ -257,7 +273,7 @@ size_t layout(const ModelConfig& m, uint8_t* base) {
   c->concat = a.take<int16_t>(needs_concat ? concat_dim(m) : 0u);
   const bool attn = has_spatial(m) || has_temporal_transformer(m);
   const size_t T = c->T;
-  c->X = a.take<int16_t>(T * c->W);
+  c->X = a.take<int32_t>(T * c->W);
   c->Y = a.take<int16_t>(T * c->W);
   c->Q = a.take<int16_t>(attn ? T * c->inner : 0u);
   c->K = a.take<int16_t>(attn ? T * c->inner : 0u);
@@ -326,7 +342,10 @@ void reset(QCore* c) {
   c->slot = 0;
   c->filled = 0;
   const size_t ring = static_cast<size_t>(c->ring_w) * c->cfg.window;
-  for (size_t i = 0; i < ring; ++i) c->ring[i] = 0;
+  if (c->cfg.encoder == DTPPO_ENCODER_GRU_TEMPORAL)
+    for (size_t i = 0; i < ring; ++i) c->ring[i] = 0;
+  else
+    for (size_t i = 0; i < ring; ++i) c->ring32[i] = 0;
   if (causal(c->cfg)) {
     const size_t kv = static_cast<size_t>(c->cfg.n_temporal_layers) * 2u * c->cfg.window * c->inner;
     for (size_t i = 0; i < kv; ++i) c->kv[i] = 0;
@@ -382,32 +401,31 @@ void step(QCore* cp, const dtppo_rt_agent_q16* self, const dtppo_rt_agent_q16* n
       }
       for (uint32_t i = 0; i < dt; ++i) c.y[i] = sat16(rescale(c.g16[i], 16, fY));
     } else if (has_temporal_transformer(m) && m.temporal_mode == DTPPO_TEMPORAL_CAUSAL) {
-      int16_t* X = c.X;
+      int32_t* X = c.X;
       const int fX = c.fr[kFxTpX];
-      lin(c.tp_in, c.h, 0, fH, X, 0, fX, 1, dt, m.d_model);
-      for (uint32_t i = 0; i < dt; ++i)
-        X[i] = sat16(static_cast<int32_t>(X[i]) + vec_at(c.tp_pos, c.slot * dt + i, fX));
-      obs(c, kFxTpX, 0, X, dt);
+      lin32(c.tp_in, c.h, 0, fH, X, 0, fX, 1, dt, m.d_model, false);
+      for (uint32_t i = 0; i < dt; ++i) X[i] = add32(X[i], vec_at(c.tp_pos, c.slot * dt + i, fX));
+      obs32(c, kFxTpX, 0, X, dt);
       for (uint32_t j = 0; j < m.n_temporal_layers; ++j) block_causal(c, c.tp_blk[j], j, X);
-      opt::qlayernorm(X, 0, 1, dt, fX, c.tp_lnf_g.v, c.tp_lnf_g.f, c.tp_lnf_b.v, c.tp_lnf_b.f, c.y, 0, fY);
+      opt::qlayernorm32(X, 0, 1, dt, fX, c.tp_lnf_g.v, c.tp_lnf_g.f, c.tp_lnf_b.v, c.tp_lnf_b.f, c.y, 0, fY);
     } else {
       const int fX = c.fr[kFxTpX];
-      lin(c.tp_in, c.h, 0, fH, c.ring + c.slot * c.ring_w, 0, fX, 1, dt, m.d_model);
+      lin32(c.tp_in, c.h, 0, fH, c.ring32 + c.slot * c.ring_w, 0, fX, 1, dt, m.d_model, false);
       const uint32_t n = c.filled < L ? c.filled + 1u : L;
-      int16_t* X = c.X;
+      int32_t* X = c.X;
       for (uint32_t i = 0; i < n; ++i) {
         const uint32_t s = (c.slot + L - (n - 1u - i)) % L;
-        const int16_t* u = c.ring + s * c.ring_w;
+        const int32_t* u = c.ring32 + s * c.ring_w;
         for (uint32_t k = 0; k < dt; ++k)
-          X[i * ld + k] = sat16(static_cast<int32_t>(u[k]) + vec_at(c.tp_pos, (L - n + i) * dt + k, fX));
+          X[i * ld + k] = add32(u[k], vec_at(c.tp_pos, (L - n + i) * dt + k, fX));
       }
-      obs_rows(c, kFxTpX, 0, X, ld, 0, n, dt);
+      obs_rows32(c, kFxTpX, 0, X, ld, 0, n, dt);
       for (uint32_t j = 0; j < m.n_temporal_layers; ++j) {
         const bool last = j + 1 == m.n_temporal_layers;
         block(c, c.tp_blk[j], kTp, j, X, n, dt, nullptr, last ? n - 1u : 0u, n);
       }
-      opt::qlayernorm(X + (n - 1u) * ld, 0, 1, dt, fX, c.tp_lnf_g.v, c.tp_lnf_g.f, c.tp_lnf_b.v, c.tp_lnf_b.f,
-                      c.y, 0, fY);
+      opt::qlayernorm32(X + (n - 1u) * ld, 0, 1, dt, fX, c.tp_lnf_g.v, c.tp_lnf_g.f, c.tp_lnf_b.v,
+                        c.tp_lnf_b.f, c.y, 0, fY);
     }
   }
   obs(c, kFxY, 0, c.y, dt);

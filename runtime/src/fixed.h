@@ -15,7 +15,8 @@ namespace dtppo::rt::fx {
 using formats::ModelConfig;
 
 struct QLin {
-  const int8_t* w;
+  const int8_t* w;     // int8 weights, or
+  const int16_t* w16;  // int16 weights (exactly one is non-null)
   const int32_t* rec;
   const int32_t* b;
   int32_t fb;
@@ -47,13 +48,15 @@ struct QCore {
   QBlock* sp_blk;
   QBlock* tp_blk;
 
-  int16_t* ring;
+  int16_t* ring;    // gru_temporal: the cached W_ih h + b_ih
+  int32_t* ring32;  // window mode: the cached temporal input tokens (int32, the stream's scale)
   uint32_t ring_w;
   int16_t* kv;
   int16_t *x, *ain, *rin;
   uint8_t* ex;
   int16_t* concat;
-  int16_t *X, *Y, *Q, *K, *V, *O, *H;
+  int32_t* X;  // the residual stream (int32)
+  int16_t *Y, *Q, *K, *V, *O, *H;
   int64_t* P;
   uint8_t* mask;
   int16_t *h, *y, *z, *g14, *ah, *tmp3, *tmp3b;

@@ -139,16 +139,26 @@ TEST(Blob, EveryBadInputHasItsOwnError) {
   const std::size_t last = kEntry0 + (n - 1) * DTPPO_BLOB_ENTRY_BYTES;
   const std::vector<Mutation> ms = {
       {"wrong magic", DTPPO_FMT_E_MAGIC, false, [](auto& b) { b[0] = 'X'; }},
-      {"newer version", DTPPO_FMT_E_VERSION_NEWER, false, [](auto& b) { put_u32(b, 4, 3); }},
+      {"newer version", DTPPO_FMT_E_VERSION_NEWER, false, [](auto& b) { put_u32(b, 4, 4); }},
+      {"version 3 with an unknown flag", DTPPO_FMT_E_FLAGS, true,
+       [](auto& b) {
+         put_u32(b, 4, 3);
+         put_u32(b, 20, 3);
+       }},
+      {"version 3 fixed flag, f32 tensors", DTPPO_FMT_E_TENSOR_COUNT, true,
+       [](auto& b) {
+         put_u32(b, 4, 3);
+         put_u32(b, 20, 1);
+       }},
+      {"version 2 fixed point (int16 streams, no longer read)", DTPPO_FMT_E_VERSION, true,
+       [](auto& b) {
+         put_u32(b, 4, 2);
+         put_u32(b, 20, 1);
+       }},
       {"version 2 with an unknown flag", DTPPO_FMT_E_FLAGS, true,
        [](auto& b) {
          put_u32(b, 4, 2);
          put_u32(b, 20, 3);
-       }},
-      {"version 2 fixed flag, f32 tensors", DTPPO_FMT_E_TENSOR_COUNT, true,
-       [](auto& b) {
-         put_u32(b, 4, 2);
-         put_u32(b, 20, 1);
        }},
       {"version 0", DTPPO_FMT_E_VERSION, false, [](auto& b) { put_u32(b, 4, 0); }},
       {"header size", DTPPO_FMT_E_HEADER, false, [](auto& b) { put_u32(b, 8, 64); }},

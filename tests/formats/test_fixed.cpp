@@ -123,6 +123,49 @@ TEST(Fixed, EveryVariantWithinTwoHundredthsOfFloat) {
   }
 }
 
+// Weights with the properties that broke the version-2 numerics on trained
+// policies (docs/RUNTIME.md, "Fixed point"): the decision, action and reward
+// tokens' embeddings small (their rows' spread ~0.03 against obs tokens of
+// several units, so each LayerNorm divides their rounding by ~0.03) and
+// larger weight matrices (a network whose actions move with small
+// perturbations). int8 weights and int16 streams gave 0.1 to 0.24 max abs
+// action error on the trained `quick` checkpoints; the default conversion
+// (int32 streams, own input scales for actions and rewards, int16 weights
+// where the calibration error asks for them) must stay within 0.02.
+reference::Weights trained_like(const ModelConfig& cfg, std::uint32_t seed) {
+  auto w = reference::random_weights(cfg, seed);
+  for (auto& [name, v] : w) {
+    const bool small_token = name == "sp.dec" || name == "sp.pos" || name == "sp.exists" ||
+                             name.rfind("sp.in_a.", 0) == 0 || name.rfind("sp.in_r.", 0) == 0;
+    const bool matrix = name.find(".w") != std::string::npos && name.rfind("sp.in_", 0) != 0;
+    for (double& x : v) x *= small_token ? 0.04 : (matrix ? 1.8 : 1.0);
+  }
+  return w;
+}
+
+TEST(Fixed, TrainedLikeWeightsWithinTwoHundredthsOfFloat) {
+  ModelConfig cfg{};
+  config_preset("mcu", &cfg);
+  const auto w = trained_like(cfg, 41);
+  std::vector<std::vector<reference::StepInput>> eps;
+  for (std::uint32_t e = 0; e < 6; ++e)
+    eps.push_back(reference::random_episode(cfg, cfg.window + 6, e % 5, 600 + e));
+  const CalibData cd = calib_from(cfg, eps);
+  ConvertOptions o;
+  o.dtype = "fixed";
+  o.calib = &cd;
+  o.weights = "i8";
+  const ConvertResult r8 = convert_checkpoint(checkpoint(cfg, w), o);
+  o.weights = "auto";
+  const ConvertResult r = convert_checkpoint(checkpoint(cfg, w), o);
+  std::printf("int8 weights: max abs action error %.4g (mean %.4g)\n== default (auto)\n%s", r8.action_max_err,
+              r8.action_mean_err, r.report.c_str());
+  EXPECT_LE(r.action_max_err, 0.02);
+  const double held = held_out_error(cfg, w, r.blob, 9100);
+  std::printf("   held-out max abs action error %.4g\n", held);
+  EXPECT_LE(held, 0.02);
+}
+
 TEST(Fixed, IntegerApiEqualsFloatApiAndIsDeterministic) {
   const ModelConfig cfg = test::small_config(DTPPO_ENCODER_DUAL_T, 1);
   const auto w = reference::random_weights(cfg, 7);

@@ -117,7 +117,7 @@ TEST(Parity, ObserverSeesEveryTokenAndChangesNoAction) {
     ASSERT_EQ(observed.init_rc, DTPPO_RT_OK);
     std::uint32_t rows = 0;
     auto count = [](void* user, std::uint32_t site, std::uint32_t layer, const float*, const std::int16_t*,
-                    std::int32_t, std::uint32_t) {
+                    const std::int32_t*, std::int32_t, std::uint32_t) {
       if (site == formats::kFxSpX && layer == 0) ++*static_cast<std::uint32_t*>(user);
     };
     ASSERT_EQ(dtppo_rt_set_observer(&observed.ctx, count, &rows), DTPPO_RT_OK);

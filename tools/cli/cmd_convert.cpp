@@ -12,7 +12,8 @@ namespace dtppo::cli {
 namespace {
 
 struct ConvertArgs {
-  std::string input, output, dtype = "f32", calib, emit = "blob", name = "dtppo_policy_blob";
+  std::string input, output, dtype = "f32", calib, emit = "blob", name = "dtppo_policy_blob",
+                             weights = "auto";
 };
 
 std::string base_name(const std::string& p) {
@@ -31,6 +32,7 @@ int run_convert(const ConvertArgs& a) {
   formats::ConvertOptions opt;
   opt.dtype = a.dtype;
   opt.calib_path = a.calib;
+  opt.weights = a.weights;
   formats::ConvertResult r;
   try {
     r = formats::convert_checkpoint(ck, opt);
@@ -76,8 +78,13 @@ void add_convert_command(CLI::App& app, Runner& run) {
   cmd->add_option("-o,--output", a->output, "output file: the blob, or the .c file with --emit c")
       ->required();
   cmd->add_option("--dtype", a->dtype,
-                  "numerics of the blob: f32 | fixed (int8 weights, int16 activations; needs --calib)")
+                  "numerics of the blob: f32 | fixed (int8/int16 weights, int16 activations, int32 residual "
+                  "streams; needs --calib)")
       ->check(CLI::IsMember({"f32", "fixed"}));
+  cmd->add_option("--weights", a->weights,
+                  "fixed point weight matrices: auto (int8, int16 for the ones whose int8 rounding moves the "
+                  "calibration actions most while the max action error exceeds 0.01) | i8 | i16")
+      ->check(CLI::IsMember({"auto", "i8", "i16"}));
   cmd->add_option("--calib", a->calib,
                   "recorded decision inputs for fixed-point calibration (safetensors: obs, rel, prev_action, "
                   "prev_reward, exists, episode_start; docs/RUNTIME.md)");

@@ -16,7 +16,7 @@
 extern "C" {
 #endif
 
-#define DTPPO_RT_ABI_VERSION 2u
+#define DTPPO_RT_ABI_VERSION 3u
 #define DTPPO_RT_ACT_DIM 4u        /* the runtime serves 4-D velocity actions */
 #define DTPPO_RT_MAX_NEIGHBORS 16u /* formats limit; the blob says how many the model has */
 #define DTPPO_RT_ARENA_ALIGN 16u
@@ -66,10 +66,11 @@ typedef struct dtppo_rt_agent_q16 {
 } dtppo_rt_agent_q16;
 
 /* Host tooling (calibration, per-layer error reports): called for every row
- * of every activation site of a step; f32 (float path) or q with `frac`
- * fractional bits (fixed path). site: the fx site ids of formats/tensors.h. */
+ * of every activation site of a step; f32 (float path), or q (int16) or q32
+ * (int32: the residual streams) with `frac` fractional bits (fixed path); the
+ * other pointers are null. site: the fx site ids of formats/tensors.h. */
 typedef void (*dtppo_rt_observer)(void* user, uint32_t site, uint32_t layer, const float* f32,
-                                  const int16_t* q, int32_t frac, uint32_t n);
+                                  const int16_t* q, const int32_t* q32, int32_t frac, uint32_t n);
 
 /* Caller-allocated context; treat as opaque. */
 typedef struct dtppo_rt_ctx {

@@ -14,11 +14,13 @@ extern "C" {
 #endif
 
 #define DTPPO_BLOB_MAGIC "DTPB"
-#define DTPPO_BLOB_VERSION 2u /* 1: float32 only; 2: adds fixed-point blobs (flag bit 0) */
+#define DTPPO_BLOB_VERSION                                                   \
+  3u /* 1: float32 only; 2: fixed point with int16 streams (no longer read); \
+        3: fixed point with int32 residual streams, int8 or int16 weights */
 #define DTPPO_BLOB_HEADER_BYTES 128u
 #define DTPPO_BLOB_ENTRY_BYTES 64u
 #define DTPPO_BLOB_ALIGN 16u
-#define DTPPO_BLOB_FLAG_FIXED 1u /* fixed-point numerics (version 2) */
+#define DTPPO_BLOB_FLAG_FIXED 1u /* fixed-point numerics (version 3) */
 /* Bundle action mappings (header offset 116; SPEC.md). */
 #define DTPPO_ACTION_MAPPING_VELOCITY_AVIARY 0u /* v = speed_limit |a3| a[0:3]/|a[0:3]| */
 #define DTPPO_ACTION_MAPPING_PER_AXIS 1u        /* v = speed_limit a[0:3] / max(1, |a[0:3]|) */

@@ -148,8 +148,9 @@ inline std::uint32_t tensor_count(const ModelConfig& c) {
   return for_each_tensor(c, [](std::uint32_t, const TensorSpec&) {});
 }
 
-// Fixed-point blobs (format version 2, flag bit 0): every canonical tensor
-// keeps its name and shape; 2-D weight matrices are int8 with per-output-channel
+// Fixed-point blobs (format version 3, flag bit 0): every canonical tensor
+// keeps its name and shape; 2-D weight matrices are int8 or int16 (the
+// converter chooses per tensor) with per-output-channel
 // scale records, norm.* stay float32 (bundle truth, unused by the integer step),
 // everything else (vectors, sp.pos, tp.pos, sp.exists) is int32 with one
 // per-tensor record; then one extra tensor "fx.params" (int32) at the end.
@@ -174,10 +175,17 @@ enum FxSite : std::uint32_t {
   kFxZ,
   kFxA1,
   kFxMu,
+  kFxInA,  // the previous actions (input of sp.in_a)
+  kFxInR,  // the previous rewards (input of sp.in_r)
   kFxSites
 };
 constexpr const char* kFxParamsName = "fx.params";
-constexpr std::uint32_t kFxParamsVersion = 1;
+constexpr std::uint32_t kFxParamsVersion = 2;
+// The residual streams (sites kFxSpX, kFxTpX) are int32 with 8..30
+// fractional bits; every other site is int16 with 0..15.
+inline bool fx_site_is_stream(std::uint32_t site) {
+  return site == kFxSpX || site == kFxTpX;
+}
 // fx.params: [version, frac of each site (kFxSites), then per feature f:
 // mean (Q16.16), inv_std multiplier m, inv_std exponent e (inv_std = m 2^-e)].
 inline std::uint32_t fx_params_len(const ModelConfig& c) {
@@ -196,7 +204,8 @@ inline bool name_is(const char* a, const char* b) {
   }
   return *a == *b;
 }
-// dtype of a canonical tensor in a fixed-point blob (0 f32, 1 i8, 3 i32).
+// dtype of a canonical tensor in a fixed-point blob (0 f32, 1 i8, 3 i32);
+// a weight matrix (1) may also be stored as i16 (2).
 inline std::uint32_t fixed_dtype(const TensorSpec& s) {
   if (name_starts(s.name, "norm.")) return 0u;
   if (s.ndim == 2 && !name_is(s.name, "sp.pos") && !name_is(s.name, "tp.pos") &&

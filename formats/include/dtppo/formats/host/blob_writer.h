@@ -22,11 +22,12 @@ struct BlobContents {
   // In a fixed blob only the float32 tensors (norm.*) are here.
   std::map<std::string, std::vector<float>> tensors;
 
-  // Fixed-point blob (format version 2, flag bit 0): int8 / int32 tensors by
-  // name (fixed_dtype() says which), their {m, e} scale records, and
-  // i32["fx.params"].
+  // Fixed-point blob (format version 3, flag bit 0): int8 / int32 tensors by
+  // name (fixed_dtype() says which; a weight matrix may be in i16 instead of
+  // i8), their {m, e} scale records, and i32["fx.params"].
   bool fixed = false;
   std::map<std::string, std::vector<std::int8_t>> i8;
+  std::map<std::string, std::vector<std::int16_t>> i16;
   std::map<std::string, std::vector<std::int32_t>> i32;
   std::map<std::string, std::vector<std::int32_t>> scales;
 };
