@@ -152,6 +152,22 @@ inline void put(const Sink& k, uint32_t r, uint32_t o, int64_t acc, const OutQ& 
   }
 }
 
+// put() with the shift inline for 0 < s < 62 (the reference's other
+// branches go through put()).
+inline void put_fast(const Sink& k, uint32_t r, uint32_t o, int64_t acc, const OutQ& q) {
+  if (q.s <= 0 || q.s >= 62) {
+    put(k, r, o, acc, q);
+    return;
+  }
+  const int64_t v = ((acc * q.m + (int64_t{1} << (q.s - 1))) >> q.s) + q.bt;
+  const size_t i = static_cast<size_t>(r) * k.ldy + o;
+  if (k.y32 == nullptr) {
+    k.y16[i] = sat16(v);
+  } else {
+    k.y32[i] = sat32((k.acc ? static_cast<int64_t>(k.y32[i]) : 0) + v);
+  }
+}
+
 template <int R>
 void rows_c(const int8_t* W, const int32_t* rec, const int32_t* bias, int fb, const int16_t* x, uint32_t ldx,
             int fx, const Sink& y, int fy, uint32_t out, uint32_t in) {
@@ -204,11 +220,11 @@ void rows16(const int16_t* W, const int32_t* rec, const int32_t* bias, int fb, c
       }
     }
     const OutQ q0 = out_q(rec, bias, fb, fx, fy, o), q1 = out_q(rec, bias, fb, fx, fy, o + 1);
-    put(y, 0, o, s00, q0);
-    put(y, 0, o + 1, s01, q1);
+    put_fast(y, 0, o, s00, q0);
+    put_fast(y, 0, o + 1, s01, q1);
     if (R > 1) {
-      put(y, 1, o, s10, q0);
-      put(y, 1, o + 1, s11, q1);
+      put_fast(y, 1, o, s10, q0);
+      put_fast(y, 1, o + 1, s11, q1);
     }
   }
   if (o < out) {
@@ -219,7 +235,7 @@ void rows16(const int16_t* W, const int32_t* rec, const int32_t* bias, int fb, c
       int64_t s0 = 0;
       for (uint32_t i = 0; i < n2; i += 2) s0 = smlald(load32(w0 + i), load32(xr + i), s0);
       if (n2 < in) s0 += static_cast<int32_t>(w0[n2]) * xr[n2];
-      put(y, r, o, s0, q0);
+      put_fast(y, r, o, s0, q0);
     }
   }
 }
@@ -343,15 +359,21 @@ inline int32_t dot_1x1(const int8_t* w, const int16_t* xs, uint32_t n4) {
 }
 
 // R (1 or 2) rows through the outputs [o0, o0 + oc) (their epilogues in tab).
-inline void put32(const Sink& k, uint32_t r, int32_t acc, const OutQ32& q, const Slow& c, uint32_t o) {
+// The epilogue constants of a chunk of outputs: OutQ32 for int16 outputs,
+// OutQ (per output, computed once per call) for int32 outputs.
+union OutTab {
+  OutQ32 q32;
+  OutQ q64;
+};
+inline void put32(const Sink& k, uint32_t r, int32_t acc, const OutTab& q, const Slow& c, uint32_t o) {
   if (k.y32 == nullptr)
-    k.y16[static_cast<size_t>(r) * k.ldy + o] = finish32(acc, q, c, o);
+    k.y16[static_cast<size_t>(r) * k.ldy + o] = finish32(acc, q.q32, c, o);
   else
-    put(k, r, o, acc, out_q(c.rec, c.bias, c.fb, c.fx, c.fy, o));
+    put_fast(k, r, o, acc, q.q64);
 }
 
 template <int R>
-void rows_dsp(const int8_t* W, const OutQ32* tab, const Slow& c, uint32_t o0, const int16_t* x, uint32_t ldx,
+void rows_dsp(const int8_t* W, const OutTab* tab, const Slow& c, uint32_t o0, const int16_t* x, uint32_t ldx,
               const Sink& y, uint32_t oc, uint32_t in, int16_t* xs) {
   const uint32_t n4 = in & ~3u;
   for (int r = 0; r < R; ++r) {
@@ -473,11 +495,16 @@ void lin_dsp(const int8_t* W, const int32_t* rec, const int32_t* bias, int fb, c
   }
   alignas(8) int16_t xs[2 * kBlock];
   constexpr uint32_t kChunk = 64;  // outputs whose epilogue constants are computed once per call
-  OutQ32 tab[kChunk];
+  OutTab tab[kChunk];
   const Slow c{rec, bias, fb, fx, fy};
   for (uint32_t o0 = 0; o0 < out; o0 += kChunk) {
     const uint32_t oc = out - o0 < kChunk ? out - o0 : kChunk;
-    for (uint32_t o = 0; o < oc; ++o) tab[o] = out_q32(c, o0 + o);
+    for (uint32_t o = 0; o < oc; ++o) {
+      if (Y.y32 == nullptr)
+        tab[o].q32 = out_q32(c, o0 + o);
+      else
+        tab[o].q64 = out_q(rec, bias, fb, fx, fy, o0 + o);
+    }
     uint32_t r = 0;
     for (; r + 2 <= rows; r += 2)
       rows_dsp<2>(W, tab, c, o0, X + static_cast<size_t>(r) * ldx, ldx, row_of(Y, r), oc, in, xs);
@@ -551,6 +578,16 @@ void qlayernorm32(const int32_t* X, uint32_t ldx, uint32_t rows, uint32_t n, int
   const int64_t eps = floor_div((int64_t{1} << (2 * (fx - 8))) + 50000, 100000);
   constexpr uint32_t kE = 64;
   int32_t e[kE];  // the deviations of one row, |e| <= 2^24 + 1
+  // the bias terms rescale(b_i, fb, fy), the same for every row; with
+  // |bt| < 2^30 the output step stays in int32 after the 64-bit product
+  int32_t bt[kE];
+  bool bt_ok = n <= kE;
+  for (uint32_t i = 0; bt_ok && i < n; ++i) {
+    const int64_t t = rescale(b[i], fb, fy);
+    bt_ok = t > -(int64_t{1} << 30) && t < (int64_t{1} << 30);
+    bt[i] = static_cast<int32_t>(bt_ok ? t : 0);
+  }
+  const int64_t half = int64_t{1} << (s_out - 1);
   for (uint32_t r = 0; r < rows; ++r) {
     const int32_t* x = X + static_cast<size_t>(r) * ldx;
     int16_t* y = Y + static_cast<size_t>(r) * ldy;
@@ -567,6 +604,16 @@ void qlayernorm32(const int32_t* X, uint32_t ldx, uint32_t rows, uint32_t n, int
     int64_t sd = static_cast<int64_t>(isqrt(static_cast<uint64_t>(var + eps) << 10));
     if (sd < 1) sd = 1;
     const int64_t inv = static_cast<int64_t>((uint64_t{1} << 45) / static_cast<uint64_t>(sd));
+    if (bt_ok && inv < (int64_t{1} << 31)) {
+      // |e| < 2^25, inv < 2^31: one SMULL; |nrm| <= sqrt(n) 2^12 < 2^16; |g nrm| < 2^47
+      const int32_t inv32 = static_cast<int32_t>(inv);
+      for (uint32_t i = 0; i < n; ++i) {
+        const int32_t nrm =
+            static_cast<int32_t>((static_cast<int64_t>(e[i]) * inv32 + (int64_t{1} << 27)) >> 28);
+        y[i] = sat16(((static_cast<int64_t>(g[i]) * nrm + half) >> s_out) + bt[i]);
+      }
+      continue;
+    }
     for (uint32_t i = 0; i < n; ++i) {
       const int64_t ei = i < kE ? e[i] : sr_pos(x[i] - mean, 8);
       const int64_t nrm = sr_pos(ei * inv, 28);
