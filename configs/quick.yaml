@@ -9,6 +9,11 @@
 # - random start/goal pairs from each map's slots every episode: with fixed pairs the policy learns the 36
 #   routes of the training maps, not to fly to a goal.
 # - 12 minibatches (3 drones' episodes each) instead of 4: 48 Adam steps per update instead of 16.
+# - per_axis actions (velocity = 1 m/s x a[0:3], capped), not VelocityAviary's direction + |a3| speed: on
+#   the empty map the same budget reached 100% training success instead of 47%; on the unseen 10% maps
+#   DTPPO reaches 1 m of the goal in 81-94% of flights after 250 updates, against 44-69% after 300
+#   updates with VelocityAviary (docs/TRAINING.md).
+# - 250 updates (1.08M env steps, about 10 minutes on 2 cores).
 seed: 1
 threads: 2
 run:
@@ -20,6 +25,7 @@ sim:
   ctrl_hz: 240
   decision_hz: 6
   speed_limit: 1.0
+  action_mapping: per_axis
   drones: 4
   arena:
     size: [10.0, 10.0, 3.0]
@@ -27,7 +33,7 @@ sim:
     max_seconds: 20.0
     random_starts: true
 train:
-  updates: 100
+  updates: 250
   checkpoint_every: 5
 ppo:
   gamma: 0.96

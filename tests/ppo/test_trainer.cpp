@@ -130,3 +130,32 @@ TEST(PpoTrainer, ChunkedMinibatches) {
   bad.ppo.chunk_steps = -1;
   EXPECT_THROW(ppo::PpoTrainer{bad}, std::invalid_argument);
 }
+
+// per_axis does not fly a[3]: it must not be trained (no gradient into its mean or log-std), and the
+// flown components still are. Adam leaves a parameter with an all-zero gradient exactly unchanged.
+TEST(PpoTrainer, PerAxisDoesNotTrainTheUnflownComponent) {
+  auto def = tiny_def();
+  def.sim.flight.action_mapping = sim::ActionMapping::PerAxis;
+  ppo::PpoTrainer t(def);
+  const auto& m = t.model();
+  const int A = m.config().act_dim, H = m.config().head_hidden;
+  auto snapshot = [&] {
+    std::vector<float> v(m.param("actor.w2"), m.param("actor.w2") + static_cast<std::size_t>(A) * H);
+    v.insert(v.end(), m.param("actor.b2"), m.param("actor.b2") + A);
+    v.insert(v.end(), m.param("actor.log_std"), m.param("actor.log_std") + A);
+    return v;
+  };
+  const auto before = snapshot();
+  t.run_update();
+  t.run_update();
+  const auto after = snapshot();
+  auto changed = [&](int comp) {
+    bool any = false;
+    for (int k = 0; k < H; ++k) any = any || before[comp * H + k] != after[comp * H + k];
+    const std::size_t b = static_cast<std::size_t>(A) * H;
+    any = any || before[b + comp] != after[b + comp] || before[b + A + comp] != after[b + A + comp];
+    return any;
+  };
+  EXPECT_FALSE(changed(3));
+  for (int comp = 0; comp < 3; ++comp) EXPECT_TRUE(changed(comp)) << comp;
+}

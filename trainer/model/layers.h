@@ -570,13 +570,16 @@ void mlp2_backward(T* dx, T* dw1, T* db1, T* dw2, T* db2, T* dh, const T* dout, 
 // ---------------------------------------------------------------------------------------------------------
 // Gaussian policy with state-independent log_std [act_dim]:
 // log_prob = sum_j -0.5 ((a_j - mu_j)/sigma_j)^2 - log sigma_j - 0.5 log(2 pi); entropy = sum_j 0.5 + 0.5
-// log(2 pi) + log sigma_j.
+// log(2 pi) + log sigma_j. Rows are act_dim wide; `dims` (default all) = how many leading components form
+// the distribution (an action component the drone does not fly is not part of the policy's likelihood).
 template <class T>
-void gaussian_log_prob(T* logp, const T* mu, const T* log_std, const T* a, int n, int act_dim) {
+void gaussian_log_prob(T* logp, const T* mu, const T* log_std, const T* a, int n, int act_dim,
+                       int dims = -1) {
   const T half_log_2pi = T(0.9189385332046727);
+  if (dims < 0) dims = act_dim;
   for (int i = 0; i < n; ++i) {
     T s = T(0);
-    for (int j = 0; j < act_dim; ++j) {
+    for (int j = 0; j < dims; ++j) {
       const T z = (a[i * act_dim + j] - mu[i * act_dim + j]) * std::exp(-log_std[j]);
       s += T(-0.5) * z * z - log_std[j] - half_log_2pi;
     }
@@ -586,9 +589,10 @@ void gaussian_log_prob(T* logp, const T* mu, const T* log_std, const T* a, int n
 // dmu += dlogp * (a - mu)/sigma^2; dlog_std += dlogp * (z^2 - 1).
 template <class T>
 void gaussian_log_prob_backward(T* dmu, T* dlog_std, const T* dlogp, const T* mu, const T* log_std,
-                                const T* a, int n, int act_dim) {
+                                const T* a, int n, int act_dim, int dims = -1) {
+  if (dims < 0) dims = act_dim;
   for (int i = 0; i < n; ++i) {
-    for (int j = 0; j < act_dim; ++j) {
+    for (int j = 0; j < dims; ++j) {
       const T is = std::exp(-log_std[j]);
       const T z = (a[i * act_dim + j] - mu[i * act_dim + j]) * is;
       dmu[i * act_dim + j] += dlogp[i] * z * is;

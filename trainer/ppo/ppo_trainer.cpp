@@ -166,6 +166,9 @@ UpdateStats PpoTrainer::run_update() {
   const int T = P.rollout_steps > 0 ? P.rollout_steps : def_.sim.max_decision_steps();
   const int E = env.total_drones(), A = def_.model.act_dim;
   const int F = env.feature_dim();
+  // The action components the drone flies: per_axis ignores a[3], so it is not part of the policy's
+  // likelihood or entropy (otherwise its noise enters every PPO ratio and the entropy bonus inflates it).
+  const int flown = def_.sim.flight.action_mapping == sim::ActionMapping::PerAxis ? 3 : A;
   UpdateStats st;
 
   // ---- Rollout --------------------------------------------------------------------------------------
@@ -313,7 +316,7 @@ UpdateStats PpoTrainer::run_update() {
     for (std::size_t i = 0; i < samples.size(); ++i)
       std::copy_n(S.actions.data() + samples[i] * 4, 4, a.data() + 4 * i);
     trainer::layers::gaussian_log_prob(lp.data(), I.out.mu.data(), log_std_now, a.data(),
-                                       static_cast<int>(samples.size()), A);
+                                       static_cast<int>(samples.size()), A, flown);
   };
   t0 = Clock::now();
 
@@ -395,7 +398,7 @@ UpdateStats PpoTrainer::run_update() {
       PpoLossParams lp_params{P.clip, P.actor_coef, P.critic_coef, P.clip_value, P.norm_adv};
       const PpoLossResult L =
           ppo_loss({n, lpd.data(), lpo.data(), ad.data(), vd.data(), vo.data(), rd.data()}, lp_params);
-      const double ent = trainer::layers::gaussian_entropy(model_->log_std(), A);
+      const double ent = trainer::layers::gaussian_entropy(model_->log_std(), flown);
       double pred_loss = 0;
       const int np = I.out.n_pairs(), dt = def_.model.d_temporal;
       d.dpred.assign(static_cast<std::size_t>(np) * dt, 0.0f);
@@ -420,8 +423,8 @@ UpdateStats PpoTrainer::run_update() {
         d.dvalue[i] = static_cast<float>(L.d_value[i]);
       }
       trainer::layers::gaussian_log_prob_backward(d.dmu.data(), d.dlog_std.data(), dlogp.data(),
-                                                  I.out.mu.data(), model_->log_std(), a.data(), n, A);
-      trainer::layers::gaussian_entropy_backward(d.dlog_std.data(), static_cast<float>(-P.ent_coef), A);
+                                                  I.out.mu.data(), model_->log_std(), a.data(), n, A, flown);
+      trainer::layers::gaussian_entropy_backward(d.dlog_std.data(), static_cast<float>(-P.ent_coef), flown);
 
       t0 = Clock::now();
       model_->zero_grad();
