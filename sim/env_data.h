@@ -22,6 +22,7 @@ struct DroneData {
   double prev_reward = 0;                // r_{t-1}
   double prev_dist = 0;                  // d_{t-1}
   bool active = true;                    // false after arrival or a terminating collision
+  bool in_goal = false;                  // scratch: came within goal_radius during this decision step
   DroneEpisodeStats stats;
 };
 

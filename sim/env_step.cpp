@@ -302,6 +302,8 @@ void env_step(const WorldModel& m, EnvData& d, const double* actions) {
   for (int i = 0; i < n; ++i) acting[static_cast<size_t>(i)] = d.drones[static_cast<size_t>(i)].active;
 
   double rpm[4];
+  const double goal_r2 = rw.goal_radius * rw.goal_radius;
+  for (int i = 0; i < n; ++i) d.drones[static_cast<size_t>(i)].in_goal = false;
   for (int c = 0; c < f.rates.ctrl_per_decision(); ++c) {
     for (int i = 0; i < n; ++i) {
       DroneData& dr = d.drones[static_cast<size_t>(i)];
@@ -310,6 +312,14 @@ void env_step(const WorldModel& m, EnvData& d, const double* actions) {
       control_step(f, dr.prev_action, dr.state, dr.ctrl, rpm);
     }
     resolve_collisions(m, d);
+    // Arrival is judged on the flown path at the control rate, not only where the decision steps
+    // sample it: at 6 Hz and 1 m/s a drone moves 0.17 m between decisions and can cross the goal ball
+    // unseen.
+    for (int i = 0; i < n; ++i) {
+      DroneData& dr = d.drones[static_cast<size_t>(i)];
+      if (dr.active && (d.goals[static_cast<size_t>(i)] - dr.state.pos).squaredNorm() <= goal_r2)
+        dr.in_goal = true;
+    }
   }
 
   const double ctrl_s = 1.0 / f.rates.decision_hz;
@@ -334,7 +344,7 @@ void env_step(const WorldModel& m, EnvData& d, const double* actions) {
     dr.stats.collision_steps += d.collided[u];
     dr.prev_dist = dist;
     dr.prev_reward = r;
-    if (dr.active && !dr.stats.success && dist <= rw.goal_radius) {
+    if (dr.active && !dr.stats.success && (dr.in_goal || dist <= rw.goal_radius)) {
       dr.stats.success = true;
       dr.stats.time_to_goal = (d.step + 1) * ctrl_s;
       if (def.episode.on_arrival == ArrivalResponse::Terminate) {
