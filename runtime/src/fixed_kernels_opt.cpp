@@ -107,6 +107,7 @@ inline int16_t finish(int64_t acc, const OutQ& q) {
 }
 
 constexpr uint32_t kBlock = 256;  // 256 products int8 x int16 (|p| <= 2^22) sum exactly in int32
+constexpr uint32_t kChunk = 64;   // outputs whose epilogue constants the DSP linears compute at once
 
 // Portable tile: R rows x O outputs, sums over [0, in) in int32 blocks.
 template <int R, int O>
@@ -240,32 +241,128 @@ void rows16(const int16_t* W, const int32_t* rec, const int32_t* bias, int fb, c
   }
 }
 
-// The DSP epilogue: finish() in 32-bit steps when the bounds allow it: the
-// sum |acc| < 2^30 (one block of <= 256 products), 0 < m < 2^15, 16 <= s <= 31
-// (so |acc m| < 2^45 and |shift_round(acc m, s)| < 2^29) and |bias term| <= 2^30
-// (so adding it cannot overflow int32 before the saturation).
+// The DSP epilogue: put() in 32-bit steps (exactly; where it cannot be done
+// so, put() itself). With P = acc m + 2^(s-1) (computed modulo 2^64; exact as
+// |acc m| < 2^53 for in <= 256), shift_round(acc m, s) = floor(P / 2^s): one
+// 64-bit multiply-accumulate (SMLAL for int32 sums; UMLAL + MLA for int64
+// sums), then from its words lo, hi:
+//  - mode H, s >= 33 (s = 32 as m' = 2m, s' = 33): floor(P / 2^s) = hi >> (s -
+//    32), within 2^30 as |acc m| < 2^53;
+//  - mode S, 16 <= s <= 31 when the largest |acc| (amax = in 2^22 for int8
+//    weights, in 2^30 for int16) gives amax m < 2^(s + 29): with m' = m 2^(32 -
+//    s), floor((acc m' + 2^31) / 2^32) is the result, within 2^29 (exact modulo
+//    2^64), and the bias term rides along in the high word of the added term;
+//  - mode L, 1 <= s <= 31 otherwise: P' = P + 2^(30 + s); when 0 <= P' <
+//    2^(31 + s), i.e. hi < 2^(s-1) unsigned (checked per output), floor(P' /
+//    2^s) = (lo >> s) | (hi << (32 - s)) is the result plus 2^30 (subtracted
+//    from the bias term), else put().
+// Then |result| <= 2^30 and |bias term| <= 2^30 (else put() for that output)
+// keep the sum in int32: int16 outputs saturate it (SSAT), int32 outputs add
+// it to what they hold, saturating (QADD).
 struct Slow {  // what the reference epilogue needs
   const int32_t* rec;
   const int32_t* bias;
   int fb, fx, fy;
 };
-struct OutQ32 {
-  int32_t m, bt;
-  uint32_t half;  // 2^(s-1)
-  int32_t s;      // 0: outside the bounds, finish32 takes the reference formula
+enum Mode { kModeS, kModeL, kModeMixed };
+struct Epi {
+  int32_t m;        // m or m'
+  uint32_t hl, hh;  // the term added to acc m before the high word is taken
+  int32_t s;        // < 32: mode L, the checked funnel shift by s; >= 32: hi >> (s - 32)
+  uint32_t lim;     // mode L: hi must be below it (0: put() for this output)
+  int32_t bt;       // the bias term (mode L: minus 2^30; mode S: 0, it is in hh)
 };
-inline OutQ32 out_q32(const Slow& c, uint32_t o) {
-  const OutQ q = out_q(c.rec, c.bias, c.fb, c.fx, c.fy, o);
-  const bool fast = q.m > 0 && q.m < 32768 && q.s >= 16 && q.s <= 31 && q.bt >= -(int64_t{1} << 30) &&
-                    q.bt <= (int64_t{1} << 30);
-  if (!fast) return OutQ32{0, 0, 0, 0};
-  return OutQ32{q.m, static_cast<int32_t>(q.bt), uint32_t{1} << (q.s - 1), q.s};
+inline Epi epi_of(const Slow& c, uint32_t o, uint32_t in, int p_log2, int* mode) {
+  OutQ q = out_q(c.rec, c.bias, c.fb, c.fx, c.fy, o);
+  if (q.m <= 0 || q.m >= 32768 || q.s <= 0 || q.s > 62 || in > kBlock || q.bt < -(int64_t{1} << 30) ||
+      q.bt > (int64_t{1} << 30)) {
+    *mode = kModeL;  // lim 0: the check sends it to put()
+    return Epi{0, 0, 0, 1, 0, 0};
+  }
+  const int32_t bt = static_cast<int32_t>(q.bt);
+  if (q.s >= 16 && q.s <= 31 &&
+      static_cast<uint64_t>(in) * static_cast<uint64_t>(q.m) < (uint64_t{1} << (q.s + 29 - p_log2))) {
+    *mode = kModeS;
+    return Epi{q.m << (32 - q.s), 0x80000000u, static_cast<uint32_t>(bt), 32, 0, 0};
+  }
+  if (q.s == 32) {
+    q.m *= 2;
+    q.s = 33;
+  }
+  if (q.s >= 33) {
+    *mode = kModeMixed;
+    return Epi{q.m, 0, uint32_t{1} << (q.s - 33), q.s, 0, bt};
+  }
+  *mode = kModeL;
+  const uint64_t h = (uint64_t{1} << (q.s - 1)) + (uint64_t{1} << (30 + q.s));
+  return Epi{q.m, static_cast<uint32_t>(h), static_cast<uint32_t>(h >> 32),
+             q.s, uint32_t{1} << (q.s - 1), bt - (int32_t{1} << 30)};
 }
-inline int16_t finish32(int32_t acc, const OutQ32& q, const Slow& c, uint32_t o) {
-  if (q.s == 0) return finish(acc, out_q(c.rec, c.bias, c.fb, c.fx, c.fy, o));
-  const uint64_t p = static_cast<uint64_t>(static_cast<int64_t>(acc) * q.m) + q.half;
-  const uint32_t lo = static_cast<uint32_t>(p), hi = static_cast<uint32_t>(p >> 32);
-  return ssat16(static_cast<int32_t>((lo >> q.s) | (hi << (32 - q.s))) + q.bt);
+inline uint64_t epi_mac(int32_t acc, const Epi& e) {  // h + acc m: SMLAL (|acc m| < 2^61)
+  const int64_t h = static_cast<int64_t>((static_cast<uint64_t>(e.hh) << 32) | e.hl);
+  return static_cast<uint64_t>(h + static_cast<int64_t>(acc) * e.m);
+}
+inline uint64_t epi_mac(int64_t acc, const Epi& e) {  // modulo 2^64
+  return ((static_cast<uint64_t>(e.hh) << 32) | e.hl) +
+         static_cast<uint64_t>(acc) * static_cast<uint32_t>(e.m);
+}
+inline int32_t qadd32(int32_t a, int32_t b) {  // sat32(a + b)
+#if DTPPO_FX_ARM_DSP
+  return __qadd(a, b);
+#else
+  return sat32(static_cast<int64_t>(a) + b);
+#endif
+}
+// The outputs: int16 (sat16), int32 stored, int32 added (sat32).
+enum Kind { kY16, kY32, kY32Acc };
+
+// put() for one output (what the fast modes cannot do).
+__attribute__((noinline)) void epi_ref(const Sink& y, uint32_t r, uint32_t o, int64_t acc, const Slow& c) {
+  put(y, r, o, acc, out_q(c.rec, c.bias, c.fb, c.fx, c.fy, o));
+}
+
+// The epilogues of one row's outputs [o0, o0 + n) from their sums, for the
+// chunk's mode M (kModeS: every output in mode S; kModeL: every output in mode
+// L; kModeMixed: any).
+template <int K, int M, class Acc>
+void epi_row(const Acc* S, const Epi* tab, const Slow& c, const Sink& y, uint32_t r, uint32_t o0,
+             uint32_t n) {
+  const size_t off = static_cast<size_t>(r) * y.ldy + o0;
+  int16_t* y16 = K == kY16 ? y.y16 + off : nullptr;
+  int32_t* y32 = K != kY16 ? y.y32 + off : nullptr;
+  for (uint32_t o = 0; o < n; ++o) {
+    const Epi& e = tab[o];
+    const uint64_t p = epi_mac(S[o], e);
+    const uint32_t lo = static_cast<uint32_t>(p), hi = static_cast<uint32_t>(p >> 32);
+    int32_t v;
+    if (M == kModeS) {
+      v = static_cast<int32_t>(hi);
+    } else if (M == kModeL || e.s < 32) {
+      if (hi >= e.lim) {
+        epi_ref(y, r, o0 + o, S[o], c);
+        continue;
+      }
+      v = static_cast<int32_t>((lo >> e.s) | (hi << (32 - e.s))) + e.bt;
+    } else {
+      v = (static_cast<int32_t>(hi) >> (e.s - 32)) + e.bt;
+    }
+    if (K == kY16)
+      y16[o] = ssat16(v);
+    else if (K == kY32)
+      y32[o] = v;
+    else
+      y32[o] = qadd32(y32[o], v);
+  }
+}
+template <int K, class Acc>
+void epi_row(int mode, const Acc* S, const Epi* tab, const Slow& c, const Sink& y, uint32_t r, uint32_t o0,
+             uint32_t n) {
+  if (mode == kModeS)
+    epi_row<K, kModeS>(S, tab, c, y, r, o0, n);
+  else if (mode == kModeL)
+    epi_row<K, kModeL>(S, tab, c, y, r, o0, n);
+  else
+    epi_row<K, kModeMixed>(S, tab, c, y, r, o0, n);
 }
 
 // SMLAD sums over n4 (a multiple of 4, <= 256) reordered columns. xs rows
@@ -358,23 +455,11 @@ inline int32_t dot_1x1(const int8_t* w, const int16_t* xs, uint32_t n4) {
   return s0;
 }
 
-// R (1 or 2) rows through the outputs [o0, o0 + oc) (their epilogues in tab).
-// The epilogue constants of a chunk of outputs: OutQ32 for int16 outputs,
-// OutQ (per output, computed once per call) for int32 outputs.
-union OutTab {
-  OutQ32 q32;
-  OutQ q64;
-};
-inline void put32(const Sink& k, uint32_t r, int32_t acc, const OutTab& q, const Slow& c, uint32_t o) {
-  if (k.y32 == nullptr)
-    k.y16[static_cast<size_t>(r) * k.ldy + o] = finish32(acc, q.q32, c, o);
-  else
-    put_fast(k, r, o, acc, q.q64);
-}
-
+// The sums of R (1 or 2) rows for the outputs [o0, o0 + oc) into S (row r
+// at S + r kChunk), int8 weights.
 template <int R>
-void rows_dsp(const int8_t* W, const OutTab* tab, const Slow& c, uint32_t o0, const int16_t* x, uint32_t ldx,
-              const Sink& y, uint32_t oc, uint32_t in, int16_t* xs) {
+void sums_dsp(const int8_t* W, uint32_t o0, const int16_t* x, uint32_t ldx, uint32_t oc, uint32_t in,
+              int16_t* xs, int32_t* S) {
   const uint32_t n4 = in & ~3u;
   for (int r = 0; r < R; ++r) {
     const int16_t* src = x + static_cast<size_t>(r) * ldx;
@@ -405,11 +490,11 @@ void rows_dsp(const int8_t* W, const OutTab* tab, const Slow& c, uint32_t o0, co
         s[3] += w1[i] * x1[i];
       }
     }
-    put32(y, 0, s[0], tab[o], c, o0 + o);
-    put32(y, 0, s[1], tab[o + 1], c, o0 + o + 1);
+    S[o] = s[0];
+    S[o + 1] = s[1];
     if (R == 2) {
-      put32(y, 1, s[2], tab[o], c, o0 + o);
-      put32(y, 1, s[3], tab[o + 1], c, o0 + o + 1);
+      S[kChunk + o] = s[2];
+      S[kChunk + o + 1] = s[3];
     }
   }
   if (o < oc) {
@@ -418,7 +503,140 @@ void rows_dsp(const int8_t* W, const OutTab* tab, const Slow& c, uint32_t o0, co
       int32_t s0 = dot_1x1(w0, xs + r * kBlock, n4);
       const int16_t* xr = x + static_cast<size_t>(r) * ldx;
       for (uint32_t i = n4; i < in; ++i) s0 += w0[i] * xr[i];
-      put32(y, static_cast<uint32_t>(r), s0, tab[o], c, o0 + o);
+      S[r * kChunk + o] = s0;
+    }
+  }
+}
+
+// int16 weights, 2 rows x 2 outputs: SMLALD (two int16 products into int64)
+// over xi, the two rows' activations interleaved per column pair ([row 0's
+// pair, row 1's pair] per two columns), for the first n16 columns (a multiple
+// of 16). |products| <= 2^30: the int64 sums are exact.
+#if DTPPO_FX_ARM_DSP
+// Hand-scheduled (the loop needs 14 registers: GCC's inline asm cannot have
+// them): 59 instructions per 16 columns (64 MACs); s = {s00, s01, s10, s11}.
+extern "C" void dtppo_fx_dot16_2x2(const int16_t* w0, const int16_t* w1, const uint32_t* xi,
+                                   const uint32_t* xi_end, int64_t* s);
+__asm__(
+    "  .pushsection .text.dtppo_fx_dot16_2x2,\"ax\",%progbits\n"
+    "  .p2align 2\n"
+    "  .global dtppo_fx_dot16_2x2\n"
+    "  .type dtppo_fx_dot16_2x2, %function\n"
+    "  .thumb_func\n"
+    "dtppo_fx_dot16_2x2:\n"
+    "  push {r3-r11, lr}\n"  // [sp] = xi_end, [sp, #40] = s
+    "  movs r4, #0\n"
+    "  movs r5, #0\n"
+    "  movs r6, #0\n"
+    "  movs r7, #0\n"
+    "  mov r8, r4\n"
+    "  mov r9, r4\n"
+    "  mov r10, r4\n"
+    "  mov r11, r4\n"
+    "1:\n"
+    "  .rept 8\n"
+    "  ldrd r3, r12, [r2], #8\n"  // row 0's and row 1's pair
+    "  ldr lr, [r0], #4\n"
+    "  smlald r4, r5, lr, r3\n"
+    "  smlald r8, r9, lr, r12\n"
+    "  ldr lr, [r1], #4\n"
+    "  smlald r6, r7, lr, r3\n"
+    "  smlald r10, r11, lr, r12\n"
+    "  .endr\n"
+    "  ldr lr, [sp]\n"
+    "  cmp r2, lr\n"
+    "  bne 1b\n"
+    "  ldr lr, [sp, #40]\n"
+    "  strd r4, r5, [lr]\n"
+    "  strd r6, r7, [lr, #8]\n"
+    "  strd r8, r9, [lr, #16]\n"
+    "  strd r10, r11, [lr, #24]\n"
+    "  pop {r3-r11, pc}\n"
+    "  .size dtppo_fx_dot16_2x2, . - dtppo_fx_dot16_2x2\n"
+    "  .popsection\n");
+#endif
+inline void dot16_2x2(const int16_t* w0, const int16_t* w1, const uint32_t* xi, uint32_t n16, int64_t* s) {
+#if DTPPO_FX_ARM_DSP
+  if (n16 != 0) {
+    dtppo_fx_dot16_2x2(w0, w1, xi, xi + n16, s);
+    return;
+  }
+  s[0] = s[1] = s[2] = s[3] = 0;
+#else
+  int64_t s00 = 0, s01 = 0, s10 = 0, s11 = 0;
+  for (uint32_t i = 0; i < n16; i += 2) {
+    const uint32_t a = load32(w0 + i), b = load32(w1 + i), x0 = xi[i], x1 = xi[i + 1];
+    s00 = smlald(a, x0, s00);
+    s10 = smlald(a, x1, s10);
+    s01 = smlald(b, x0, s01);
+    s11 = smlald(b, x1, s11);
+  }
+  s[0] = s00;
+  s[1] = s01;
+  s[2] = s10;
+  s[3] = s11;
+#endif
+}
+
+// The sums of R (1 or 2) rows for the outputs [o0, o0 + oc) into S (row r at
+// S + r kChunk), int16 weights; in <= kBlock, xi: scratch of kBlock words.
+template <int R>
+void sums16_dsp(const int16_t* W, uint32_t o0, const int16_t* x, uint32_t ldx, uint32_t oc, uint32_t in,
+                uint32_t* xi, int64_t* S) {
+  const uint32_t n2 = in & ~1u, n16 = R == 2 ? in & ~15u : 0u;
+  const int16_t* x1 = x + (R > 1 ? ldx : 0u);
+  if (R == 2)
+    for (uint32_t i = 0; i < n2; i += 2) {
+      xi[i] = load32(x + i);
+      xi[i + 1] = load32(x1 + i);
+    }
+  uint32_t o = 0;
+  for (; o + 2 <= oc; o += 2) {
+    const int16_t* w0 = W + static_cast<size_t>(o0 + o) * in;
+    const int16_t* w1 = w0 + in;
+    int64_t s[4];
+    if (R == 2) {
+      dot16_2x2(w0, w1, xi, n16, s);
+      for (uint32_t i = n16; i < n2; i += 2) {
+        const uint32_t a = load32(w0 + i), b = load32(w1 + i);
+        s[0] = smlald(a, xi[i], s[0]);
+        s[1] = smlald(b, xi[i], s[1]);
+        s[2] = smlald(a, xi[i + 1], s[2]);
+        s[3] = smlald(b, xi[i + 1], s[3]);
+      }
+    } else {
+      int64_t s0 = 0, s1 = 0;
+      for (uint32_t i = 0; i < n2; i += 2) {
+        const uint32_t xv = load32(x + i);
+        s0 = smlald(load32(w0 + i), xv, s0);
+        s1 = smlald(load32(w1 + i), xv, s1);
+      }
+      s[0] = s0;
+      s[1] = s1;
+    }
+    if (n2 < in) {
+      s[0] += static_cast<int32_t>(w0[n2]) * x[n2];
+      s[1] += static_cast<int32_t>(w1[n2]) * x[n2];
+      if (R == 2) {
+        s[2] += static_cast<int32_t>(w0[n2]) * x1[n2];
+        s[3] += static_cast<int32_t>(w1[n2]) * x1[n2];
+      }
+    }
+    S[o] = s[0];
+    S[o + 1] = s[1];
+    if (R == 2) {
+      S[kChunk + o] = s[2];
+      S[kChunk + o + 1] = s[3];
+    }
+  }
+  if (o < oc) {
+    const int16_t* w0 = W + static_cast<size_t>(o0 + o) * in;
+    for (int r = 0; r < R; ++r) {
+      const int16_t* xr = x + static_cast<size_t>(r) * ldx;
+      int64_t s0 = 0;
+      for (uint32_t i = 0; i < n2; i += 2) s0 = smlald(load32(w0 + i), load32(xr + i), s0);
+      if (n2 < in) s0 += static_cast<int32_t>(w0[n2]) * xr[n2];
+      S[r * kChunk + o] = s0;
     }
   }
 }
@@ -487,38 +705,96 @@ void lin_c(const int8_t* W, const int32_t* rec, const int32_t* bias, int fb, con
     rows_c<1>(W, rec, bias, fb, X + static_cast<size_t>(r) * ldx, ldx, fx, row_of(Y, r), fy, out, in);
 }
 
+// lin_dsp / lin16 for one output kind K: outputs in chunks of kChunk (their
+// epilogue constants computed once per call), rows in pairs.
+template <int K, class Wt, class Acc, class Sums2, class Sums1>
+void lin_rows(const Wt* W, const Slow& c, const int16_t* X, uint32_t ldx, const Sink& Y, uint32_t rows,
+              uint32_t out, uint32_t in, int p_log2, Acc* S, Sums2 sums2, Sums1 sums1) {
+  Epi tab[kChunk];
+  for (uint32_t o0 = 0; o0 < out; o0 += kChunk) {
+    const uint32_t oc = out - o0 < kChunk ? out - o0 : kChunk;
+    int mode = -1;
+    for (uint32_t o = 0; o < oc; ++o) {
+      int m;
+      tab[o] = epi_of(c, o0 + o, in, p_log2, &m);
+      mode = mode == -1 || mode == m ? m : kModeMixed;
+    }
+    for (uint32_t r = 0; r < rows; r += 2) {
+      const int16_t* x = X + static_cast<size_t>(r) * ldx;
+      if (r + 2 <= rows) {
+        sums2(W, o0, x, ldx, oc, in, S);
+        epi_row<K>(mode, S, tab, c, Y, r, o0, oc);
+        epi_row<K>(mode, S + kChunk, tab, c, Y, r + 1, o0, oc);
+      } else {
+        sums1(W, o0, x, ldx, oc, in, S);
+        epi_row<K>(mode, S, tab, c, Y, r, o0, oc);
+      }
+    }
+  }
+}
+
+template <int K>
+void lin_dsp_k(const int8_t* W, const Slow& c, const int16_t* X, uint32_t ldx, const Sink& Y, uint32_t rows,
+               uint32_t out, uint32_t in) {
+  alignas(8) int16_t xs[2 * kBlock];
+  int32_t S[2 * kChunk];
+  lin_rows<K>(
+      W, c, X, ldx, Y, rows, out, in, 22, S,
+      [&](const int8_t* w, uint32_t o0, const int16_t* x, uint32_t lx, uint32_t oc, uint32_t n, int32_t* s) {
+        sums_dsp<2>(w, o0, x, lx, oc, n, xs, s);
+      },
+      [&](const int8_t* w, uint32_t o0, const int16_t* x, uint32_t lx, uint32_t oc, uint32_t n, int32_t* s) {
+        sums_dsp<1>(w, o0, x, lx, oc, n, xs, s);
+      });
+}
+
 void lin_dsp(const int8_t* W, const int32_t* rec, const int32_t* bias, int fb, const int16_t* X, uint32_t ldx,
              int fx, const Sink& Y, int fy, uint32_t rows, uint32_t out, uint32_t in) {
   if (in > kBlock) {
     lin_c(W, rec, bias, fb, X, ldx, fx, Y, fy, rows, out, in);
     return;
   }
-  alignas(8) int16_t xs[2 * kBlock];
-  constexpr uint32_t kChunk = 64;  // outputs whose epilogue constants are computed once per call
-  OutTab tab[kChunk];
   const Slow c{rec, bias, fb, fx, fy};
-  for (uint32_t o0 = 0; o0 < out; o0 += kChunk) {
-    const uint32_t oc = out - o0 < kChunk ? out - o0 : kChunk;
-    for (uint32_t o = 0; o < oc; ++o) {
-      if (Y.y32 == nullptr)
-        tab[o].q32 = out_q32(c, o0 + o);
-      else
-        tab[o].q64 = out_q(rec, bias, fb, fx, fy, o0 + o);
-    }
-    uint32_t r = 0;
-    for (; r + 2 <= rows; r += 2)
-      rows_dsp<2>(W, tab, c, o0, X + static_cast<size_t>(r) * ldx, ldx, row_of(Y, r), oc, in, xs);
-    if (r < rows) rows_dsp<1>(W, tab, c, o0, X + static_cast<size_t>(r) * ldx, ldx, row_of(Y, r), oc, in, xs);
-  }
+  if (Y.y32 == nullptr)
+    lin_dsp_k<kY16>(W, c, X, ldx, Y, rows, out, in);
+  else if (Y.acc)
+    lin_dsp_k<kY32Acc>(W, c, X, ldx, Y, rows, out, in);
+  else
+    lin_dsp_k<kY32>(W, c, X, ldx, Y, rows, out, in);
+}
+
+template <int K>
+void lin16_k(const int16_t* W, const Slow& c, const int16_t* X, uint32_t ldx, const Sink& Y, uint32_t rows,
+             uint32_t out, uint32_t in) {
+  alignas(8) uint32_t xi[kBlock];
+  int64_t S[2 * kChunk];
+  lin_rows<K>(
+      W, c, X, ldx, Y, rows, out, in, 30, S,
+      [&](const int16_t* w, uint32_t o0, const int16_t* x, uint32_t lx, uint32_t oc, uint32_t n, int64_t* s) {
+        sums16_dsp<2>(w, o0, x, lx, oc, n, xi, s);
+      },
+      [&](const int16_t* w, uint32_t o0, const int16_t* x, uint32_t lx, uint32_t oc, uint32_t n, int64_t* s) {
+        sums16_dsp<1>(w, o0, x, lx, oc, n, xi, s);
+      });
 }
 
 void lin16(const int16_t* W, const int32_t* rec, const int32_t* bias, int fb, const int16_t* X, uint32_t ldx,
            int fx, const Sink& Y, int fy, uint32_t rows, uint32_t out, uint32_t in) {
-  uint32_t r = 0;
-  for (; r + 2 <= rows; r += 2)
-    rows16<2>(W, rec, bias, fb, X + static_cast<size_t>(r) * ldx, ldx, fx, row_of(Y, r), fy, out, in);
-  if (r < rows)
-    rows16<1>(W, rec, bias, fb, X + static_cast<size_t>(r) * ldx, ldx, fx, row_of(Y, r), fy, out, in);
+  if (in > kBlock) {  // the portable 2 x 2 loop
+    uint32_t r = 0;
+    for (; r + 2 <= rows; r += 2)
+      rows16<2>(W, rec, bias, fb, X + static_cast<size_t>(r) * ldx, ldx, fx, row_of(Y, r), fy, out, in);
+    if (r < rows)
+      rows16<1>(W, rec, bias, fb, X + static_cast<size_t>(r) * ldx, ldx, fx, row_of(Y, r), fy, out, in);
+    return;
+  }
+  const Slow c{rec, bias, fb, fx, fy};
+  if (Y.y32 == nullptr)
+    lin16_k<kY16>(W, c, X, ldx, Y, rows, out, in);
+  else if (Y.acc)
+    lin16_k<kY32Acc>(W, c, X, ldx, Y, rows, out, in);
+  else
+    lin16_k<kY32>(W, c, X, ldx, Y, rows, out, in);
 }
 
 }  // namespace

@@ -145,6 +145,71 @@ TEST(FixedKernels, GeneralLinearOptimizedEqualsReference) {
         check_linear_g(s[0], s[1], s[2], 15, mode == 0 ? 0 : 24, 31, w16, mode != 0, mode == 2, true, rng);
 }
 
+// The DSP epilogue's modes (fixed_kernels_opt.cpp) at their bounds: every
+// shift s from 1 to 62, multipliers at the mode-S bound (in m < 2^(s + 29 -
+// p_log2)) and one past it, bias terms at +-2^30 and one past, sums at their
+// largest (all weights and activations at the ends of their ranges, both
+// signs) and random; int16, int32 and int32-added outputs (the latter near
+// saturation).
+TEST(FixedKernels, LinearEpilogueModesAtTheirBounds) {
+  std::mt19937 rng(17);
+  std::uniform_int_distribution<int> x16(-32768, 32767), w8d(-128, 127), m15(1, 32767);
+  std::uniform_int_distribution<int32_t> y32d(-2147483647 - 1, 2147483647);
+  const int fx = 10, fy = 12;
+  for (bool w16 : {false, true})
+    for (uint32_t in : {1u, 2u, 16u, 17u, 32u, 64u, 97u, 256u}) {
+      const int p_log2 = w16 ? 30 : 22;
+      std::vector<int32_t> rec, b;
+      const int32_t bts[] = {0, 1 << 30, -(1 << 30), (1 << 30) + 1, -(1 << 30) - 1, 12345};
+      for (int s = 1; s <= 62; ++s) {
+        const int sh = s + 29 - p_log2;
+        const int64_t mb = sh >= 40 ? 32767 : ((int64_t{1} << sh) - 1) / in;  // largest m in mode S
+        for (int64_t m : {int64_t{1}, mb, mb + 1, int64_t{32767}, int64_t{m15(rng)}}) {
+          if (m < 1 || m > 32767) continue;
+          rec.push_back(static_cast<int32_t>(m));
+          rec.push_back(s - fx + fy);
+          b.push_back(bts[b.size() % 6]);
+        }
+      }
+      const uint32_t out = static_cast<uint32_t>(b.size()), rows = 5, ldx = in, ldy = out;
+      for (int kind = 0; kind < 4; ++kind) {
+        std::vector<int8_t> W8(static_cast<size_t>(out) * in);
+        std::vector<int16_t> W16(W8.size()), X(static_cast<size_t>(rows) * ldx);
+        for (size_t i = 0; i < W8.size(); ++i) {
+          const bool lo = kind == 0 || (kind == 2 && i % 3 == 0);
+          W8[i] = static_cast<int8_t>(kind == 3 ? w8d(rng) : (lo ? -128 : 127));
+          W16[i] = static_cast<int16_t>(kind == 3 ? x16(rng) : (lo ? -32768 : 32767));
+        }
+        for (size_t i = 0; i < X.size(); ++i)
+          X[i] = static_cast<int16_t>(kind == 3 ? x16(rng) : (i % 2 == 0 || kind == 0 ? -32768 : 32767));
+        for (int mode = 0; mode < 3; ++mode) {
+          std::vector<int32_t> init(static_cast<size_t>(rows) * ldy);
+          for (auto& v : init) v = mode == 2 ? y32d(rng) : 0;
+          std::vector<int16_t> r16(init.size(), 7), o16(r16);
+          std::vector<int32_t> r32(init), o32(init), d32(init);
+          std::vector<int16_t> d16(r16);
+          const bool y32 = mode != 0;
+          const int8_t* w8 = w16 ? nullptr : W8.data();
+          const int16_t* wq = w16 ? W16.data() : nullptr;
+          ref::qlinear_g(w8, wq, rec.data(), b.data(), fy, X.data(), ldx, fx, y32 ? nullptr : r16.data(),
+                         y32 ? r32.data() : nullptr, mode == 2, ldy, fy, rows, out, in);
+          opt::qlinear_g(w8, wq, rec.data(), b.data(), fy, X.data(), ldx, fx, y32 ? nullptr : o16.data(),
+                         y32 ? o32.data() : nullptr, mode == 2, ldy, fy, rows, out, in);
+          const std::string what = std::string(w16 ? "w16" : "w8") + " in " + std::to_string(in) + " kind " +
+                                   std::to_string(kind) + " mode " + std::to_string(mode);
+          ASSERT_EQ(o16, r16) << what;
+          ASSERT_EQ(o32, r32) << what;
+          if (!w16) {
+            opt::qlinear_g_dsp(w8, rec.data(), b.data(), fy, X.data(), ldx, fx, y32 ? nullptr : d16.data(),
+                               y32 ? d32.data() : nullptr, mode == 2, ldy, fy, rows, out, in);
+            ASSERT_EQ(d16, r16) << what << " dsp";
+            ASSERT_EQ(d32, r32) << what << " dsp";
+          }
+        }
+      }
+    }
+}
+
 void check_layernorm32(uint32_t rows, uint32_t n, int fx, int fy, int fg, int fb, int kind,
                        std::mt19937& rng) {
   const uint32_t ldx = n + 2, ldy = n + 1;
