@@ -657,6 +657,52 @@ inline uint32_t isqrt32(uint32_t n) {
   return r;
 }
 
+// floor(sqrt(n)) for n < 2^62: isqrt32 of the top bits (isqrt(n >> 2k) =
+// isqrt(n) >> k), then the k low bits one at a time (c^2 <= n, c < 2^31).
+inline uint32_t isqrt62(uint64_t n) {
+  if ((n >> 32) == 0) return isqrt32(static_cast<uint32_t>(n));
+  const int k = (64 - __builtin_clzll(n) - 31) / 2;  // n >> 2k < 2^32
+  uint32_t r = isqrt32(static_cast<uint32_t>(n >> (2 * k))) << k;
+  for (int b = k - 1; b >= 0; --b) {
+    const uint32_t c = r | (uint32_t{1} << b);
+    if (static_cast<uint64_t>(c) * c <= n) r = c;
+  }
+  return r;
+}
+
+// floor(a / d) and a mod d for 1 <= d < 2^16: the high word, then two 16-bit
+// digits (each partial remainder times 2^16 stays below 2^32), 32-bit UDIVs.
+inline uint64_t udiv_small(uint64_t a, uint32_t d, uint32_t* rem) {
+  const uint32_t hi = static_cast<uint32_t>(a >> 32), lo = static_cast<uint32_t>(a);
+  const uint32_t q2 = hi / d;
+  uint32_t r = hi - q2 * d;
+  uint32_t t = (r << 16) | (lo >> 16);
+  const uint32_t q1 = t / d;
+  r = t - q1 * d;
+  t = (r << 16) | (lo & 0xFFFFu);
+  const uint32_t q0 = t / d;
+  *rem = t - q0 * d;
+  return (static_cast<uint64_t>(q2) << 32) + (q1 << 16) + q0;
+}
+
+// floor(2^45 / d) for 1 <= d < 2^31: floor(2^31 / d), then the other 14 bits
+// in digits of clz(d) >= 1 bits (the remainder, below d, times 2^clz(d) stays
+// below 2^32).
+inline uint64_t recip45(uint32_t d) {
+  uint32_t q = 0x80000000u / d, r = 0x80000000u - q * d;
+  uint64_t acc = q;
+  const int c = __builtin_clz(d);
+  for (int left = 14; left > 0;) {
+    const int t = left < c ? left : c;
+    r <<= t;
+    const uint32_t qd = r / d;
+    r -= qd * d;
+    acc = (acc << t) | qd;
+    left -= t;
+  }
+  return acc;
+}
+
 // floor(2^40 / d), d >= 1: three 16-bit digits of long division with 32-bit
 // divides while d < 2^16, else one 64-bit divide.
 inline int64_t recip40(uint32_t d) {
@@ -842,6 +888,88 @@ void qlinear(const int8_t* W, const int32_t* rec, const int32_t* bias, int fb, c
 #endif
 }
 
+namespace {
+
+// qlayernorm32 in 32-bit steps for rows of n <= 64 (false: outside its
+// bounds, nothing written). Per row: the mean and var by udiv_small, the
+// deviations e = shift_round(x - mean, 8) as (x >> 8) + (c >> 8) + (((x & 255) +
+// (c & 255)) >> 8) with c = 128 - mean (all within int32), sd by isqrt62, inv =
+// floor(2^45 / sd) by recip45; nrm = shift_round(e inv, 28) is the high word
+// of e (16 inv) + 2^31 (SMLAL) when inv < 2^27. |nrm| <= sqrt(n) 2^17 + 1 <
+// 2^21 (|e| < sqrt(n (var + 1)) and sd >= 32 sqrt(var) - 1, or |e| < sqrt(n)
+// and inv <= 2^45 when var = 0), so with a + b = 32 - s_out, b = min(10, 32 -
+// s_out), g' = g 2^a < 2^31 and nrm' = nrm 2^b < 2^31, the output
+// sat16(shift_round(g nrm, s_out) + bt) is SSAT of the high word of g' nrm' +
+// 2^31 + bt 2^32 (exact: |g'nrm'| < 2^62; the high word, the result plus bt,
+// fits int32 as max |g| < 2^(s_out + 8) makes |result| <= 2^29 + 1 and |bt| <
+// 2^30).
+bool ln32_fast(const int32_t* X, uint32_t ldx, uint32_t rows, uint32_t n, int64_t eps, const int32_t* g,
+               const int32_t* b, int fb, int fy, int s_out, int16_t* Y, uint32_t ldy) {
+  constexpr uint32_t kE = 64;
+  if (n > kE || s_out > 32) return false;
+  const int sb = 32 - s_out < 10 ? 32 - s_out : 10, sa = 32 - s_out - sb;
+  int32_t gs[kE];
+  uint32_t bt[kE];  // the bias terms' words
+  for (uint32_t i = 0; i < n; ++i) {
+    const int64_t t = rescale(b[i], fb, fy);
+    const int64_t ga = g[i] < 0 ? -static_cast<int64_t>(g[i]) : g[i];
+    if (t <= -(int64_t{1} << 30) || t >= (int64_t{1} << 30) || ga >= (int64_t{1} << (s_out + 8)) ||
+        (ga << sa) >= (int64_t{1} << 31))
+      return false;
+    gs[i] = static_cast<int32_t>(static_cast<uint32_t>(g[i]) << sa);
+    bt[i] = static_cast<uint32_t>(static_cast<int32_t>(t));
+  }
+  int32_t e[kE];
+  for (uint32_t r = 0; r < rows; ++r) {
+    const int32_t* x = X + static_cast<size_t>(r) * ldx;
+    int16_t* y = Y + static_cast<size_t>(r) * ldy;
+    int64_t sum = 0;
+    for (uint32_t i = 0; i < n; ++i) sum += x[i];
+    // mean = floor((2 sum + n) / 2n), |mean| < 2^31
+    const int64_t A = 2 * sum + n;
+    uint32_t rem;
+    const uint64_t qa =
+        udiv_small(A < 0 ? 0 - static_cast<uint64_t>(A) : static_cast<uint64_t>(A), 2 * n, &rem);
+    const int64_t mean = A < 0 ? -static_cast<int64_t>(qa + (rem != 0 ? 1u : 0u)) : static_cast<int64_t>(qa);
+    const int64_t c = 128 - mean;
+    const int32_t cq = static_cast<int32_t>(c >> 8), cr = static_cast<int32_t>(c & 255);
+    int64_t ss = 0;  // e^2 < 2^50, n <= 64 of them
+    for (uint32_t i = 0; i < n; ++i) {
+      const int32_t ei = (x[i] >> 8) + cq + (((x[i] & 255) + cr) >> 8);
+      e[i] = ei;
+      ss += static_cast<int64_t>(ei) * ei;
+    }
+    const uint64_t var = udiv_small(static_cast<uint64_t>(ss), n, &rem);
+    uint32_t sd = isqrt62((var + static_cast<uint64_t>(eps)) << 10);  // < 2^61
+    if (sd < 1) sd = 1;
+    const uint64_t inv = recip45(sd);
+    if (inv < (uint64_t{1} << 27)) {
+      const int32_t inv16 = static_cast<int32_t>(inv << 4);
+      for (uint32_t i = 0; i < n; ++i) {
+        const int32_t nrm = static_cast<int32_t>(
+            static_cast<uint64_t>(static_cast<int64_t>(0x80000000u) + static_cast<int64_t>(e[i]) * inv16) >>
+            32);
+        const int64_t h = static_cast<int64_t>((static_cast<uint64_t>(bt[i]) << 32) | 0x80000000u);
+        const int64_t p =
+            h + static_cast<int64_t>(gs[i]) * static_cast<int32_t>(static_cast<uint32_t>(nrm) << sb);
+        y[i] = ssat16(static_cast<int32_t>(static_cast<uint32_t>(static_cast<uint64_t>(p) >> 32)));
+      }
+    } else {
+      for (uint32_t i = 0; i < n; ++i) {
+        const int32_t nrm =
+            static_cast<int32_t>(sr_pos(static_cast<int64_t>(e[i]) * static_cast<int64_t>(inv), 28));
+        const int64_t h = static_cast<int64_t>((static_cast<uint64_t>(bt[i]) << 32) | 0x80000000u);
+        const int64_t p =
+            h + static_cast<int64_t>(gs[i]) * static_cast<int32_t>(static_cast<uint32_t>(nrm) << sb);
+        y[i] = ssat16(static_cast<int32_t>(static_cast<uint32_t>(static_cast<uint64_t>(p) >> 32)));
+      }
+    }
+  }
+  return true;
+}
+
+}  // namespace
+
 void qlayernorm32(const int32_t* X, uint32_t ldx, uint32_t rows, uint32_t n, int fx, const int32_t* g, int fg,
                   const int32_t* b, int fb, int16_t* Y, uint32_t ldy, int fy) {
   const int s_out = fg + 12 - fy;
@@ -852,6 +980,7 @@ void qlayernorm32(const int32_t* X, uint32_t ldx, uint32_t rows, uint32_t n, int
     return;
   }
   const int64_t eps = floor_div((int64_t{1} << (2 * (fx - 8))) + 50000, 100000);
+  if (ln32_fast(X, ldx, rows, n, eps, g, b, fb, fy, s_out, Y, ldy)) return;
   constexpr uint32_t kE = 64;
   int32_t e[kE];  // the deviations of one row, |e| <= 2^24 + 1
   // the bias terms rescale(b_i, fb, fy), the same for every row; with

@@ -247,6 +247,8 @@ TEST(FixedKernels, LayerNorm32OptimizedEqualsReference) {
         check_layernorm32(3, n, fx, 11, 14, 16, kind, rng);
         check_layernorm32(1, n, fx, 15, 20, 9, kind, rng);
       }
+  for (int fg : {4, 16, 20, 28, 32, 33})  // output shifts around the 32-bit step's range
+    for (int kind = 0; kind < 6; ++kind) check_layernorm32(2, 32, 27, 12, fg, 12, kind, rng);
   check_layernorm32(2, 32, 24, 30, 10, 16, 0, rng);
   check_layernorm32(2, 32, 24, 0, 55, 16, 0, rng);
   check_layernorm32(2, 32, 24, 5, 14, 80, 0, rng);
