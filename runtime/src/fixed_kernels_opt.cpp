@@ -107,7 +107,7 @@ inline int16_t finish(int64_t acc, const OutQ& q) {
 }
 
 constexpr uint32_t kBlock = 256;  // 256 products int8 x int16 (|p| <= 2^22) sum exactly in int32
-constexpr uint32_t kChunk = 64;   // outputs whose epilogue constants the DSP linears compute at once
+constexpr uint32_t kChunk = 32;   // outputs whose epilogue constants the DSP linears compute at once
 
 // Portable tile: R rows x O outputs, sums over [0, in) in int32 blocks.
 template <int R, int O>
