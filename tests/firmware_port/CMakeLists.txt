@@ -78,7 +78,9 @@ set_tests_properties(fw.make_mcu_blob PROPERTIES FIXTURES_SETUP fw_model)
 # Per numeric mode: host bit for bit against the in-process runtime; the
 # Cortex-M images (the blob's C array linked in) and aarch64: fixed point bit
 # for bit, f32 within 1e-5 (the float kernels may round differently per ISA).
-foreach(_mode f32 fixed)
+# fixed16 is the fixed-point blob with every weight matrix int16 (what trained
+# checkpoints get), which runs the int16-weight kernels (SMLALD on Cortex-M).
+foreach(_mode f32 fixed fixed16)
   set(_blob ${_model_dir}/mcu_${_mode}.blob)
   if(_mode STREQUAL "f32")
     set(_tol 1e-5)

@@ -7,7 +7,10 @@
 // The fixed-point blob goes through the converter (`--dtype fixed`) with
 // calibration inputs from the reference model's random episodes.
 //
-//   fw_make_test_blob PRESET SEED OUT_DIR    -> OUT_DIR/PRESET_{f32,fixed}.{blob,c,h}
+// PRESET_fixed16 is the same model with every weight matrix int16 (`--weights
+// i16`, what the converter picks for trained checkpoints).
+//
+//   fw_make_test_blob PRESET SEED OUT_DIR    -> OUT_DIR/PRESET_{f32,fixed,fixed16}.{blob,c,h}
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
@@ -101,6 +104,10 @@ int main(int argc, char** argv) {
     o.calib = &cd;
     const formats::ConvertResult r = formats::convert_checkpoint(checkpoint(cfg, w), o);
     write_all(dir, std::string(argv[1]) + "_fixed", r.blob,
+              static_cast<std::uint32_t>(dtppo_rt_arena_bytes_fixed(&cfg)));
+    o.weights = "i16";
+    const formats::ConvertResult r16 = formats::convert_checkpoint(checkpoint(cfg, w), o);
+    write_all(dir, std::string(argv[1]) + "_fixed16", r16.blob,
               static_cast<std::uint32_t>(dtppo_rt_arena_bytes_fixed(&cfg)));
   } catch (const std::exception& e) {
     std::fprintf(stderr, "fw_make_test_blob: %s\n", e.what());
