@@ -210,9 +210,30 @@ TEST(FixedKernels, LinearEpilogueModesAtTheirBounds) {
     }
 }
 
+// Random gains and biases (drawn after X, from the same stream), then the optimized LayerNorm over all rows
+// must equal the reference row by row, bit for bit (int16 or int32 input rows).
+template <class T, class Ref, class Opt>
+void expect_layernorm_opt_equals_ref(const std::vector<T>& X, uint32_t rows, uint32_t n, uint32_t ldx, int fx,
+                                     int fy, int fg, int fb, int kind, std::mt19937& rng, Ref ref_ln,
+                                     Opt opt_ln) {
+  const uint32_t ldy = n + 1;
+  std::uniform_int_distribution<int> x16(-32768, 32767);
+  std::vector<int32_t> g(n), b(n);
+  for (uint32_t i = 0; i < n; ++i) {
+    g[i] = x16(rng) * 4;
+    b[i] = x16(rng) * 64;
+  }
+  std::vector<int16_t> yr(static_cast<size_t>(rows) * ldy, 55), yo(yr);
+  for (uint32_t r = 0; r < rows; ++r)
+    ref_ln(X.data() + r * ldx, n, fx, g.data(), fg, b.data(), fb, yr.data() + r * ldy, fy);
+  opt_ln(X.data(), ldx, rows, n, fx, g.data(), fg, b.data(), fb, yo.data(), ldy, fy);
+  ASSERT_EQ(yo, yr) << "rows " << rows << " n " << n << " fx " << fx << " fy " << fy << " fg " << fg << " fb "
+                    << fb << " kind " << kind;
+}
+
 void check_layernorm32(uint32_t rows, uint32_t n, int fx, int fy, int fg, int fb, int kind,
                        std::mt19937& rng) {
-  const uint32_t ldx = n + 2, ldy = n + 1;
+  const uint32_t ldx = n + 2;
   std::uniform_int_distribution<int32_t> x32(-2147483647 - 1, 2147483647), small(-300, 300);
   std::uniform_int_distribution<int> x16(-32768, 32767);
   std::vector<int32_t> X(static_cast<size_t>(rows) * ldx);
@@ -226,17 +247,9 @@ void check_layernorm32(uint32_t rows, uint32_t n, int fx, int fy, int fg, int fb
       if (kind == 5) v = 1000000000 + small(rng);                           // tiny variance on a large mean
       X[static_cast<size_t>(r) * ldx + i] = v;
     }
-  std::vector<int32_t> g(n), b(n);
-  for (uint32_t i = 0; i < n; ++i) {
-    g[i] = x16(rng) * 4;
-    b[i] = x16(rng) * 64;
-  }
-  std::vector<int16_t> yr(static_cast<size_t>(rows) * ldy, 55), yo(yr);
-  for (uint32_t r = 0; r < rows; ++r)
-    ref::qlayernorm32(X.data() + r * ldx, n, fx, g.data(), fg, b.data(), fb, yr.data() + r * ldy, fy);
-  opt::qlayernorm32(X.data(), ldx, rows, n, fx, g.data(), fg, b.data(), fb, yo.data(), ldy, fy);
-  ASSERT_EQ(yo, yr) << "rows " << rows << " n " << n << " fx " << fx << " fy " << fy << " fg " << fg << " fb "
-                    << fb << " kind " << kind;
+  expect_layernorm_opt_equals_ref(
+      X, rows, n, ldx, fx, fy, fg, fb, kind, rng, [](auto&&... a) { ref::qlayernorm32(a...); },
+      [](auto&&... a) { opt::qlayernorm32(a...); });
 }
 
 TEST(FixedKernels, LayerNorm32OptimizedEqualsReference) {
@@ -293,7 +306,7 @@ TEST(FixedKernels, DspInstructionModels) {
 }
 
 void check_layernorm(uint32_t rows, uint32_t n, int fx, int fy, int fg, int fb, int kind, std::mt19937& rng) {
-  const uint32_t ldx = n + 2, ldy = n + 1;
+  const uint32_t ldx = n + 2;
   std::uniform_int_distribution<int> x16(-32768, 32767), small(-3, 3);
   std::vector<int16_t> X(static_cast<size_t>(rows) * ldx);
   for (uint32_t r = 0; r < rows; ++r)
@@ -305,17 +318,9 @@ void check_layernorm(uint32_t rows, uint32_t n, int fx, int fy, int fg, int fb, 
       if (kind == 4) v = static_cast<int>(r * 97 + i) % 300;  // ramps
       X[static_cast<size_t>(r) * ldx + i] = static_cast<int16_t>(v);
     }
-  std::vector<int32_t> g(n), b(n);
-  for (uint32_t i = 0; i < n; ++i) {
-    g[i] = x16(rng) * 4;
-    b[i] = x16(rng) * 64;
-  }
-  std::vector<int16_t> yr(static_cast<size_t>(rows) * ldy, 55), yo(yr);
-  for (uint32_t r = 0; r < rows; ++r)
-    ref::qlayernorm(X.data() + r * ldx, n, fx, g.data(), fg, b.data(), fb, yr.data() + r * ldy, fy);
-  opt::qlayernorm(X.data(), ldx, rows, n, fx, g.data(), fg, b.data(), fb, yo.data(), ldy, fy);
-  ASSERT_EQ(yo, yr) << "rows " << rows << " n " << n << " fx " << fx << " fy " << fy << " fg " << fg << " fb "
-                    << fb << " kind " << kind;
+  expect_layernorm_opt_equals_ref(
+      X, rows, n, ldx, fx, fy, fg, fb, kind, rng, [](auto&&... a) { ref::qlayernorm(a...); },
+      [](auto&&... a) { opt::qlayernorm(a...); });
 }
 
 TEST(FixedKernels, LayerNormOptimizedEqualsReference) {
