@@ -82,6 +82,14 @@ TEST(PpoLoss, LearningRateAnnealsLinearlyToZero) {
   EXPECT_DOUBLE_EQ(annealed_lr(5e-4, 12, 10), 0.0);
 }
 
+TEST(PpoLoss, LearningRateHoldsThenAnnealsFromTheGivenFraction) {
+  EXPECT_DOUBLE_EQ(annealed_lr(5e-4, 0, 10, 0.6), 5e-4);
+  EXPECT_DOUBLE_EQ(annealed_lr(5e-4, 6, 10, 0.6), 5e-4);
+  EXPECT_DOUBLE_EQ(annealed_lr(5e-4, 8, 10, 0.6), 2.5e-4);
+  EXPECT_DOUBLE_EQ(annealed_lr(5e-4, 10, 10, 0.6), 0.0);
+  EXPECT_DOUBLE_EQ(annealed_lr(5e-4, 11, 10, 0.6), 0.0);
+}
+
 TEST(PpoLoss, RejectsAnEmptyMinibatch) {
   EXPECT_THROW(ppo_loss(PpoMinibatch{}, PpoLossParams{}), std::invalid_argument);
 }

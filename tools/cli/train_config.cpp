@@ -69,6 +69,7 @@ ppo::TrainDef train_def_from_config(const config::Config& cfg) {
   p.chunk_steps = static_cast<int>(cfg.get_int("ppo.chunk_steps"));
   p.lr = cfg.get_double("ppo.lr");
   p.anneal_lr = cfg.get_bool("ppo.anneal_lr");
+  p.anneal_from = cfg.get_double("ppo.anneal_from");
   p.gamma = cfg.get_double("ppo.gamma");
   p.gae_lambda = cfg.get_double("ppo.gae_lambda");
   p.clip = cfg.get_double("ppo.clip");

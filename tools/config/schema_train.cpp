@@ -16,6 +16,8 @@ void add_train_keys(Schema& s) {
         "epoch minibatches from chunks of this many steps of one drone (0: whole rollouts)");
   s.add("ppo.lr", Type::Double, 5e-4, "Adam learning rate (paper: 5e-4)");
   s.add("ppo.anneal_lr", Type::Bool, true, "anneal the learning rate linearly to 0");
+  s.add("ppo.anneal_from", Type::Double, 0.0,
+        "fraction of train.updates at the full learning rate before the annealing starts (0: CleanRL)");
   s.add("ppo.gamma", Type::Double, 0.99, "discount (paper: 0.99)");
   s.add("ppo.gae_lambda", Type::Double, 0.95, "GAE lambda");
   s.add("ppo.clip", Type::Double, 0.2, "PPO clip epsilon (paper: 0.2)");

@@ -41,10 +41,14 @@ struct PpoLossResult {
 
 PpoLossResult ppo_loss(const PpoMinibatch& mb, const PpoLossParams& p);
 
-// Linear learning-rate annealing from lr0 to 0 over the run (CleanRL's anneal_lr).
-inline double annealed_lr(double lr0, long update, long total_updates) {
+// Linear learning-rate annealing to 0 at the end of the run (CleanRL's anneal_lr), starting after the
+// first `from` fraction of the updates (0: from the first update, as CleanRL; the LR is lr0 before).
+inline double annealed_lr(double lr0, long update, long total_updates, double from = 0.0) {
   if (total_updates <= 0) return lr0;
-  const double frac = 1.0 - static_cast<double>(update) / static_cast<double>(total_updates);
+  const double start = from * static_cast<double>(total_updates);
+  if (static_cast<double>(update) <= start) return lr0;
+  const double frac =
+      1.0 - (static_cast<double>(update) - start) / (static_cast<double>(total_updates) - start);
   return lr0 * (frac > 0 ? frac : 0.0);
 }
 

@@ -82,6 +82,8 @@ void validate(const TrainDef& d) {
   if (p.minibatches <= 0) throw std::invalid_argument("ppo.minibatches must be positive");
   if (p.chunk_steps < 0) throw std::invalid_argument("ppo.chunk_steps must be >= 0 (0: whole rollouts)");
   if (!(p.lr > 0)) throw std::invalid_argument("ppo.lr must be positive");
+  if (!(p.anneal_from >= 0 && p.anneal_from < 1))
+    throw std::invalid_argument("ppo.anneal_from must be in [0, 1)");
   if (!(p.gamma > 0 && p.gamma <= 1)) throw std::invalid_argument("ppo.gamma must be in (0, 1]");
   if (!(p.gae_lambda >= 0 && p.gae_lambda <= 1))
     throw std::invalid_argument("ppo.gae_lambda must be in [0, 1]");
@@ -363,7 +365,7 @@ UpdateStats PpoTrainer::run_update() {
   compute_gae(gi, GaeParams{P.gamma, P.gae_lambda}, adv, ret);
 
   // ---- PPO epochs ------------------------------------------------------------------------------------
-  const double lr = P.anneal_lr ? annealed_lr(P.lr, update_, def_.total_updates) : P.lr;
+  const double lr = P.anneal_lr ? annealed_lr(P.lr, update_, def_.total_updates, P.anneal_from) : P.lr;
   st.lr = lr;
   std::vector<int> order(static_cast<std::size_t>(U));
   int n_mb = 0;

@@ -24,6 +24,7 @@ struct PpoDef {
   int chunk_steps = 0;
   double lr = 5e-4;  // paper
   bool anneal_lr = true;
+  double anneal_from = 0.0;  // fraction of the updates run at the full lr before the linear annealing starts
   double gamma = 0.99;  // paper
   double gae_lambda = 0.95;
   double clip = 0.2;                                                              // paper
