@@ -1,7 +1,7 @@
 # mcu: the quick setting (configs/quick.yaml: 6 Hz decisions at up to 1 m/s, random start/goal pairs,
 # gamma 0.96) with the `mcu` model (width 32, 2 x 16 heads, 2 + 2 layers, MLP ratio 2), the policy that
-# fits an STM32F405 (1 MB flash, 192 KB RAM). per_axis actions and 1000 updates, as quick (the mcu
-# model at 1000 updates has not been trained to the end yet).
+# fits an STM32F405 (1 MB flash, 192 KB RAM). per_axis actions and quick's schedule: 400 updates of 2
+# epochs, the learning rate held for 60% of them and then annealed to 0.
 seed: 1
 threads: 2
 run:
@@ -19,9 +19,10 @@ sim:
     max_seconds: 20.0
     random_starts: true
 train:
-  updates: 1000
+  updates: 400
   checkpoint_every: 5
 ppo:
   gamma: 0.96
-  epochs: 4
+  epochs: 2
   minibatches: 12
+  anneal_from: 0.6

@@ -8,15 +8,18 @@
 #   6 Hz would look 2.5x further ahead in time than the paper does.
 # - random start/goal pairs from each map's slots every episode: with fixed pairs the policy learns the 36
 #   routes of the training maps, not to fly to a goal.
-# - 12 minibatches (3 drones' episodes each) instead of 4: 48 Adam steps per update instead of 16.
+# - 12 minibatches (3 drones' episodes each) instead of 4: 24 Adam steps per update (2 epochs) instead of 8.
 # - per_axis actions (velocity = 1 m/s x a[0:3], capped), not VelocityAviary's direction + |a3| speed: on
 #   the empty map the same budget reached 100% training success instead of 47%; on the unseen 10% maps
 #   DTPPO reaches 1 m of the goal in 81-94% of flights after 250 updates, against 44-69% after 300
 #   updates with VelocityAviary (docs/TRAINING.md).
-# - 1000 updates (4.3M env steps, ~41 minutes on 2 idle cores; the issue asks for ~10): with 250 updates the
-#   linear LR annealing ends learning before it takes off; on this 1000-update schedule DTPPO's training
-#   success goes 6% (update 200) -> 53% (300) -> 94% (350), and the update-465 checkpoint succeeds on
-#   100/100/88% of the unseen 10% flights and 81/75/88% of the 50% ones (docs/TRAINING.md).
+# - 2 epochs per update (the paper's table gives none; CleanRL uses 10, we used 4): the learner is ~85% of
+#   an update, so an update costs about half; on this setting 2 epochs also took off in fewer updates
+#   (training success 56% at update 220 against 4 epochs' 53% at 300).
+# - 400 updates (1.73M env steps, ~11 minutes on 2 idle cores), the learning rate held at 5e-4 for the
+#   first 60% (ppo.anneal_from) and annealed linearly to 0 after: annealing from the first update had
+#   DTPPO's success take off ~100 updates later, a constant rate to the end left the last policies
+#   oscillating (docs/TRAINING.md).
 seed: 1
 threads: 2
 run:
@@ -36,9 +39,10 @@ sim:
     max_seconds: 20.0
     random_starts: true
 train:
-  updates: 1000
+  updates: 400
   checkpoint_every: 5
 ppo:
   gamma: 0.96
-  epochs: 4
+  epochs: 2
   minibatches: 12
+  anneal_from: 0.6
