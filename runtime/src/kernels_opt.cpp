@@ -12,6 +12,8 @@
 // after next is prefetched (the hardware prefetcher does not run ahead of a
 // panel that is revisited once per row triple). One row (decoding, causal
 // mode): 8 outputs per tile, a plain stream the hardware prefetcher follows.
+// Small `in` (<= 64) with 8 or more rows (the mcu preset, attention scores):
+// rows in lanes instead (lanes_block), which needs no horizontal reductions.
 #include "kernels.h"
 
 // The 8-wide helpers are internal (anonymous namespace, inlined): the ABI note
@@ -209,6 +211,79 @@ inline void rows_tile(const float* const* w, const float* X, size_t ldx, float* 
     finish4<E>(reduce4(acc[0][r], acc[1][r], acc[2][r], acc[3][r]), b, o0, n, Y + (r0 + r) * ldy);
 }
 
+// In place: v[j] lane l becomes v[l] lane j (an 8 x 8 transpose in 24 shuffles).
+inline void transpose8(v8 (&v)[8]) {
+  v8 t[8], u[8];
+  for (int k = 0; k < 8; k += 2) {
+    t[k] = __builtin_shufflevector(v[k], v[k + 1], 0, 8, 1, 9, 4, 12, 5, 13);
+    t[k + 1] = __builtin_shufflevector(v[k], v[k + 1], 2, 10, 3, 11, 6, 14, 7, 15);
+  }
+  for (int k = 0; k < 8; k += 4)
+    for (int j = 0; j < 2; ++j) {
+      u[k + 2 * j] = __builtin_shufflevector(t[k + j], t[k + j + 2], 0, 1, 8, 9, 4, 5, 12, 13);
+      u[k + 2 * j + 1] = __builtin_shufflevector(t[k + j], t[k + j + 2], 2, 3, 10, 11, 6, 7, 14, 15);
+    }
+  for (int j = 0; j < 4; ++j) {
+    v[j] = __builtin_shufflevector(u[j], u[j + 4], 0, 1, 2, 3, 8, 9, 10, 11);
+    v[j + 4] = __builtin_shufflevector(u[j], u[j + 4], 4, 5, 6, 7, 12, 13, 14, 15);
+  }
+}
+
+// Rows in lanes, for several rows at a small `in` (the mcu preset's 32 and 64), where a dot-product tile
+// is only in/8 FMA steps and its horizontal reduction costs as much as they do. A block of 8 H input
+// rows is transposed into a stack panel xt[i][8 H] (row l of the block in lane l % 8 of vector l / 8);
+// every weight is broadcast once and multiplied into all the block's rows, so nothing is reduced and the
+// sum along `in` runs in the reference order. H = 2: 4 outputs x 16 rows per register tile (8
+// accumulators, 6 loads per 8 FMAs); H = 1: 8 outputs x 8 rows. Each 8 x 8 block of results is
+// transposed back to rows before the bias, the residual add and the store.
+constexpr uint32_t kLanesMaxIn = 64;
+
+template <uint32_t E, int H>
+inline void lanes_block(const float* W, size_t ldw, const float* b, const float* X, size_t ldx, float* Y,
+                        size_t ldy, uint32_t out, uint32_t in) {
+  constexpr int NL = 8 * H;          // rows of the block
+  constexpr int K = H == 2 ? 4 : 8;  // outputs per register tile
+  alignas(32) float xt[kLanesMaxIn * NL];
+  const uint32_t nfull = in & ~7u;
+  for (int h = 0; h < H; ++h) {
+    for (uint32_t i0 = 0; i0 < nfull; i0 += 8) {
+      v8 c[8];
+      for (int l = 0; l < 8; ++l) c[l] = load(X + static_cast<size_t>(8 * h + l) * ldx + i0);
+      transpose8(c);
+      for (int j = 0; j < 8; ++j) store(xt + (i0 + j) * NL + 8 * h, c[j]);
+    }
+    for (uint32_t i = nfull; i < in; ++i)
+      for (int l = 0; l < 8; ++l) xt[i * NL + 8 * h + l] = X[static_cast<size_t>(8 * h + l) * ldx + i];
+  }
+  alignas(32) float res[8][NL];  // 8 outputs x the block's rows
+  for (uint32_t o = 0; o < out; o += 8) {
+    for (int k0 = 0; k0 < 8; k0 += K) {
+      const float* w[K];
+      for (int k = 0; k < K; ++k) w[k] = W + static_cast<size_t>(min_u(o + k0 + k, out - 1u)) * ldw;
+      v8 acc[K][H];
+      for (int k = 0; k < K; ++k)
+        for (int h = 0; h < H; ++h) acc[k][h] = v8{};
+      for (uint32_t i = 0; i < in; ++i) {
+        v8 xv[H];
+        for (int h = 0; h < H; ++h) xv[h] = load(xt + i * NL + 8 * h);
+        for (int k = 0; k < K; ++k) {
+          const v8 wk = splat(w[k][i]);
+          for (int h = 0; h < H; ++h) acc[k][h] += wk * xv[h];
+        }
+      }
+      for (int k = 0; k < K; ++k)
+        for (int h = 0; h < H; ++h) store(&res[k0 + k][8 * h], acc[k][h]);
+    }
+    const uint32_t no = min_u(8u, out - o);
+    for (int h = 0; h < H; ++h) {
+      v8 c[8];
+      for (int k = 0; k < 8; ++k) c[k] = load(&res[k][8 * h]);
+      transpose8(c);
+      for (int l = 0; l < 8; ++l) finish8<E>(c[l], b, o, no, Y + static_cast<size_t>(8 * h + l) * ldy);
+    }
+  }
+}
+
 constexpr uint32_t kPrefetchRows = 8;  // weight rows ahead of the current panel
 
 // Y = X W^T + b (E: none or accumulate). Several rows: 4 weight rows at a
@@ -218,6 +293,18 @@ constexpr uint32_t kPrefetchRows = 8;  // weight rows ahead of the current panel
 template <uint32_t E>
 void linear_t(const float* W, size_t ldw, const float* b, const float* X, size_t ldx, float* Y, size_t ldy,
               uint32_t rows, uint32_t out, uint32_t in) {
+  if (in <= kLanesMaxIn && rows >= 8) {
+    uint32_t r = 0;
+    for (; r + 16 <= rows; r += 16) lanes_block<E, 2>(W, ldw, b, X + r * ldx, ldx, Y + r * ldy, ldy, out, in);
+    if (rows - r >= 8) {
+      lanes_block<E, 1>(W, ldw, b, X + r * ldx, ldx, Y + r * ldy, ldy, out, in);
+      r += 8;
+    }
+    if (r == rows) return;
+    X += r * ldx;
+    Y += r * ldy;
+    rows -= r;
+  }
   const Span s(in);
   if (rows >= 2) {
     for (uint32_t o = 0; o < out; o += 4) {

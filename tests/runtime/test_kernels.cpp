@@ -17,7 +17,8 @@ TEST(Kernels, OptimizedLinearEqualsReference) {
   std::uniform_real_distribution<float> u(-1, 1);
   const std::uint32_t shapes[][3] = {{1, 1, 1},     {1, 4, 149},  {16, 150, 149}, {20, 596, 149},
                                      {3, 149, 596}, {5, 7, 9},    {4, 2, 8},      {7, 33, 17},
-                                     {1, 4, 32},    {21, 64, 64}, {16, 32, 97},   {2, 3, 1}};
+                                     {1, 4, 32},    {21, 64, 64}, {16, 32, 97},   {2, 3, 1},
+                                     {20, 96, 32},  {9, 7, 64},   {32, 64, 65},   {8, 8, 8}};
   for (const auto& s : shapes) {
     const std::uint32_t rows = s[0], out = s[1], in = s[2];
     const std::size_t ldx = in + 3, ldy = out + 5;
@@ -45,13 +46,16 @@ TEST(Kernels, OptimizedLinearEqualsReference) {
 }
 
 // linear_ex: strided weight rows and every fused epilogue; one row (the
-// decoding tile), odd rows, outputs not a multiple of the tile.
+// decoding tile), odd rows, outputs not a multiple of the tile; and the
+// rows-in-lanes path (in <= 64, 8 or more rows: blocks of 16 and 8 rows, the
+// rest by the dot-product tiles, `in` not a multiple of 8).
 TEST(Kernels, OptimizedLinearExEqualsReference) {
   std::mt19937 rng(2);
   std::uniform_real_distribution<float> u(-1, 1);
   const std::uint32_t shapes[][3] = {{1, 149, 149}, {1, 20, 25},  {16, 16, 25}, {20, 596, 149},
                                      {5, 32, 97},   {3, 9, 8},    {2, 5, 33},   {1, 3, 7},
-                                     {7, 64, 32},   {20, 20, 16}, {5, 32, 4},   {5, 32, 1}};
+                                     {7, 64, 32},   {20, 20, 16}, {5, 32, 4},   {5, 32, 1},
+                                     {8, 33, 29},   {24, 96, 32}, {12, 20, 64}, {17, 5, 9}};
   for (const auto& s : shapes) {
     const std::uint32_t rows = s[0], out = s[1], in = s[2];
     const std::size_t ldw = in + 2, ldx = in + 3, ldy = out + 5;
