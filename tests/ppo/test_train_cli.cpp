@@ -102,6 +102,20 @@ TEST(TrainCli, BadInputIsOneLineAndExit2) {
   EXPECT_EQ(wait_exit(spawn({"eval", base + "/missing.safetensors"})), 2);
 }
 
+// Every encoder the configs select trains and exits 0 with its checkpoint written. The GRU variant used to
+// die with SIGSEGV at exit (release build, after its last checkpoint; session 4).
+TEST(TrainCli, EveryEncoderTrainsAndExitsZero) {
+  const auto base = setup_dir("dtppo_train_encoders");
+  for (const char* enc : {"dual_t", "mlp", "no_spatial", "gru_temporal"}) {
+    const std::string run = base + "/" + enc;
+    EXPECT_EQ(wait_exit(spawn({"train", "--config", base + "/tiny.yaml", "--updates", "1", "--set",
+                               std::string("model.encoder=") + enc, "--set", "run.dir=" + run})),
+              0)
+        << enc;
+    EXPECT_TRUE(fs::exists(run + "/checkpoint.safetensors")) << enc;
+  }
+}
+
 // Fixed seeds: evaluating the same checkpoint twice gives the same table, byte for byte, and the table has
 // the paper's rows plus success, collision-free success and time to goal for every method.
 TEST(EvalCli, TableIsReproducibleAndHasEveryRow) {
