@@ -14,8 +14,9 @@
 #   DTPPO reaches 1 m of the goal in 81-94% of flights after 250 updates, against 44-69% after 300
 #   updates with VelocityAviary (docs/TRAINING.md).
 # - 2 epochs per update (the paper's table gives none; CleanRL uses 10, we used 4): the learner is ~85% of
-#   an update, so an update costs about half; on this setting 2 epochs also took off in fewer updates
-#   (training success 56% at update 220 against 4 epochs' 53% at 300).
+#   an update, so an update costs about two thirds (2,545 against 1,710 env steps/s); on this setting
+#   2 epochs also took off in fewer updates (training success 56% at update 220 against 4 epochs' 53% at
+#   300).
 # - 400 updates (1.73M env steps, ~11 minutes on 2 idle cores), the learning rate held at 5e-4 for the
 #   first 60% (ppo.anneal_from) and annealed linearly to 0 after: annealing from the first update had
 #   DTPPO's success take off ~100 updates later, a constant rate to the end left the last policies
