@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <string>
 
 #include "gradcheck.h"
 #include "model_test_util.h"
@@ -60,8 +61,13 @@ TEST(trainer_ModelGrad, AllVariantsMatchFiniteDifferences) {
                 variant_name(c).c_str(), r.max_rel, r.max_abs, r.max_grad, r.n_checked, r.n_total);
     EXPECT_LE(r.max_rel, 1e-6) << variant_name(c);
     EXPECT_LE(r.max_abs, 1e-8 * std::max(1.0, r.max_grad)) << variant_name(c);
-    // Every tensor of the variant gets a gradient somewhere (no dead path).
+    // Every tensor of the variant gets a gradient somewhere (no dead path), except the key bias of the last
+    // block of each stack: only one query per key set is read there, and q . b_k shifts all its scores
+    // equally, so softmax cancels it (its gradient is exactly 0; the finite differences above check that).
+    const std::string last_sp = "sp.blk" + std::to_string(c.n_spatial_layers - 1) + ".attn.bk";
+    const std::string last_tp = "tp.blk" + std::to_string(c.n_temporal_layers - 1) + ".attn.bk";
     for (const auto& e : m.table().entries()) {
+      if (e.name == last_sp || e.name == last_tp) continue;
       double s = 0;
       for (std::size_t i = 0; i < e.size; ++i) s += std::fabs(m.grads[e.offset + i]);
       EXPECT_GT(s, 0.0) << variant_name(c) << " tensor " << e.name << " has zero gradient";

@@ -3,9 +3,11 @@
 // blocks of a stack (BlockScratch). Buffers only grow (no per-call allocation at a steady batch shape).
 #pragma once
 
+#include <stdexcept>
 #include <vector>
 
 #include "aligned.h"
+#include "folded_attention.h"
 #include "layers.h"
 #include "parallel.h"
 
@@ -51,10 +53,10 @@ inline void grow(V& v, std::size_t n) {
 
 // hgrad holds GELU'(pre-activation) of the MLP (kept instead of the pre-activation: backward is one
 // multiply, no second tanh). lnq, qq: the gathered LN1 rows and their queries of the "output rows only"
-// variant.
+// variant; qt, lbar: its folded attention (folded_attention.h).
 template <class T>
 struct BlockCache {
-  AVec<T> x, ln1, m1, r1, qkv, probs, ao, xm, ln2, m2, r2, hgrad, hact, lnq, qq;
+  AVec<T> x, ln1, m1, r1, qkv, probs, ao, xm, ln2, m2, r2, hgrad, hact, lnq, qq, qt, lbar;
   void reserve(int n, const BlockDims& d, int maxk) {
     const std::size_t N = static_cast<std::size_t>(n);
     grow(x, N * d.w);
@@ -75,7 +77,7 @@ struct BlockCache {
 
 template <class T>
 struct BlockScratch {
-  AVec<T> dh, dln, dao, dqkv, dxm, lnred, dqq, dlnq;
+  AVec<T> dh, dln, dao, dqkv, dxm, lnred, dqq, dlnq, dqt, dlbar;
   void reserve(int n, const BlockDims& d) {
     const std::size_t N = static_cast<std::size_t>(n);
     grow(dh, N * d.hid);
@@ -167,40 +169,32 @@ void block_backward(ThreadPool* pool, T* dx, BlockScratch<T>& s, const BlockWeig
 }
 
 // The last block of a stack when only the rows `rows[0..nr)` of its output are needed (the spatial decision
-// tokens, the temporal output tokens): LN1 and the K|V projection run on every row (keys and values), the
-// Q projection, attention, the output projection, LN2 and the MLP only on the nr query rows. c.x holds the
-// full input [n, w]; y [nr, w]. The caches ao, probs, xm, ln2, m2, r2, hgrad, hact, lnq, qq hold nr rows;
-// the Q columns of c.qkv are written only at the query rows.
+// tokens, the temporal output tokens): LN1 runs on every row (the keys), the Q projection, the attention
+// (folded_attention.h: no K|V rows are formed), the output projection, LN2 and the MLP only on the nr query
+// rows. c.x holds the full input [n, w]; y [nr, w]. The caches ao, probs, xm, ln2, m2, r2, hgrad, hact, lnq,
+// qq, qt, lbar hold nr rows. The mask must not use key_ok.
 template <class T>
 void block_forward_rows(ThreadPool* pool, T* y, BlockCache<T>& c, const BlockWeights<const T>& p,
                         const BlockDims& d, const AttnMask& m, int n, const int* rows, int nr) {
   using namespace layers;
   const int w = d.w, I = d.inner();
+  const FoldedDims fd{w, d.n_heads, d.head_dim, m.maxk};
+  if (m.key_ok != nullptr) throw std::invalid_argument("block_forward_rows: key_ok masks are not supported");
   c.reserve(n, d, m.maxk);
   grow(c.lnq, static_cast<std::size_t>(nr) * w);
   grow(c.qq, static_cast<std::size_t>(nr) * I);
+  grow(c.qt, static_cast<std::size_t>(nr) * fd.hw());
+  grow(c.lbar, static_cast<std::size_t>(nr) * fd.hw());
   par_layernorm_forward(pool, c.ln1.data(), c.m1.data(), c.r1.data(), c.x.data(), p.ln1g, p.ln1b, n, w);
-  // K|V: rows [I, 3I) of wqkv into columns [I, 3I) of qkv.
-  par_linear_forward(pool, c.qkv.data() + I, c.ln1.data(), p.wqkv + static_cast<std::size_t>(I) * w,
-                     p.bqkv + I, n, w, 2 * I, false, 3 * I);
   for (int q = 0; q < nr; ++q)
     std::copy(c.ln1.data() + static_cast<std::size_t>(rows[q]) * w,
               c.ln1.data() + static_cast<std::size_t>(rows[q] + 1) * w,
               c.lnq.data() + static_cast<std::size_t>(q) * w);
   par_linear_forward(pool, c.qq.data(), c.lnq.data(), p.wqkv, p.bqkv, nr, w, I);
-  for (int q = 0; q < nr; ++q)
-    std::copy(c.qq.data() + static_cast<std::size_t>(q) * I,
-              c.qq.data() + static_cast<std::size_t>(q + 1) * I,
-              c.qkv.data() + static_cast<std::size_t>(rows[q]) * 3 * I);
-  const int nt = n_par(pool, nr, 8);
-  auto attn = [&](int t) {
-    attention_forward(c.ao.data(), c.probs.data(), c.qkv.data(), m.kbeg, m.kend, m.key_ok, n, d.n_heads,
-                      d.head_dim, m.maxk, nr * t / nt, nr * (t + 1) / nt, rows);
-  };
-  if (nt == 1)
-    attn(0);
-  else
-    pool->run(nt, attn);
+  const std::size_t wk = static_cast<std::size_t>(I) * w;  // W_k, W_v: rows [I, 2I), [2I, 3I) of wqkv
+  par_folded_attention_forward(pool, c.ao.data(), c.qt.data(), c.probs.data(), c.lbar.data(), c.qq.data(),
+                               c.ln1.data(), p.wqkv + wk, p.wqkv + 2 * wk, p.bqkv + 2 * I, m.kbeg, m.kend,
+                               rows, fd, nr);
   for (int q = 0; q < nr; ++q)
     std::copy(c.x.data() + static_cast<std::size_t>(rows[q]) * w,
               c.x.data() + static_cast<std::size_t>(rows[q] + 1) * w,
@@ -232,26 +226,17 @@ void block_backward_rows(ThreadPool* pool, T* dx, BlockScratch<T>& s, const Bloc
   par_layernorm_backward(pool, s.lnred, dxm, g.ln2g, g.ln2b, s.dln.data(), c.xm.data(), c.m2.data(),
                          c.r2.data(), p.ln2g, nr, w, true);
   par_linear_backward(pool, s.dao.data(), g.wo, g.bo, dxm, c.ao.data(), p.wo, nr, I, w);
-  // dK, dV land on every key row, dQ on the query rows: zero the K|V columns, and the Q columns of the query
-  // rows.
-  T* dqkv = s.dqkv.data();
-  for (int r = 0; r < n; ++r)
-    std::fill(dqkv + static_cast<std::size_t>(r) * 3 * I + I, dqkv + static_cast<std::size_t>(r + 1) * 3 * I,
-              T(0));
-  for (int q = 0; q < nr; ++q)
-    std::fill(dqkv + static_cast<std::size_t>(rows[q]) * 3 * I,
-              dqkv + static_cast<std::size_t>(rows[q]) * 3 * I + I, T(0));
-  // Query rows of different groups may share keys only inside a group; one thread keeps it simple (nr is
-  // small).
-  attention_backward(dqkv, s.dao.data(), c.probs.data(), c.qkv.data(), m.kbeg, m.kend, n, d.n_heads,
-                     d.head_dim, m.maxk, 0, nr, rows);
-  // K|V projection over all rows, Q projection over the query rows.
-  par_linear_backward(pool, s.dln.data(), g.wqkv + static_cast<std::size_t>(I) * w, g.bqkv + I, dqkv + I,
-                      c.ln1.data(), p.wqkv + static_cast<std::size_t>(I) * w, n, w, 2 * I, false, 3 * I);
-  for (int q = 0; q < nr; ++q)
-    std::copy(dqkv + static_cast<std::size_t>(rows[q]) * 3 * I,
-              dqkv + static_cast<std::size_t>(rows[q]) * 3 * I + I,
-              s.dqq.data() + static_cast<std::size_t>(q) * I);
+  // The folded attention: dK|dV never exist; the key rows' LN1 gradient accumulates into dln.
+  const FoldedDims fd{w, d.n_heads, d.head_dim, m.maxk};
+  grow(s.dqt, static_cast<std::size_t>(nr) * fd.hw());
+  grow(s.dlbar, static_cast<std::size_t>(nr) * fd.hw());
+  std::fill(s.dln.data(), s.dln.data() + static_cast<std::size_t>(n) * w, T(0));
+  const std::size_t wk = static_cast<std::size_t>(I) * w;
+  folded_attention_backward(pool, s.dln.data(), s.dqq.data(), g.wqkv + wk, g.wqkv + 2 * wk, g.bqkv + 2 * I,
+                            s.dqt.data(), s.dlbar.data(), s.dao.data(), c.qt.data(), c.probs.data(),
+                            c.lbar.data(), c.qq.data(), c.ln1.data(), p.wqkv + wk, p.wqkv + 2 * wk, m.kbeg,
+                            m.kend, rows, fd, nr);
+  // Q projection over the query rows.
   par_linear_backward(pool, s.dlnq.data(), g.wqkv, g.bqkv, s.dqq.data(), c.lnq.data(), p.wqkv, nr, w, I);
   for (int q = 0; q < nr; ++q)
     MapR<T>(s.dln.data() + static_cast<std::size_t>(rows[q]) * w, w) +=

@@ -667,25 +667,27 @@ double Model<T>::train_flops(const Batch<T>& b) const {
           tp_rows += std::min(c.window, i - lo + 1);
         }
   }
-  // The last block of each stack computes Q, attention, Wo and the MLP only on its output rows (decision
-  // tokens / output tokens), K and V on all rows. Attention: QK^T and AV over the group's keys.
+  // The last block of each stack runs only on its output rows (decision tokens / output tokens), with the
+  // K and V projections folded into the query and the output (folded_attention.h): Q, qt = q W_k, ao =
+  // lbar W_v^T and Wo are I*wd each, scores and lbar n_heads*keys*wd each. Attention elsewhere: QK^T and AV
+  // over the group's keys.
   auto block = [&](double rows, double wd, double keys) {
     return rows * (3 * I * wd + I * wd + 2 * c.mlp_ratio * wd * wd) + rows * keys * I * 2;
   };
-  auto last_block = [&](double rows, double out_rows, double wd, double keys) {
-    return rows * 2 * I * wd + out_rows * (2 * I * wd + 2 * c.mlp_ratio * wd * wd + keys * I * 2);
+  auto last_block = [&](double out_rows, double wd, double keys) {
+    return out_rows * (4 * I * wd + 2 * c.n_heads * keys * wd + 2 * c.mlp_ratio * wd * wd);
   };
   double macs = 0;
   if (c.has_spatial()) {
     const double keys = N > 0 ? sp_rows / N : 0;  // mean group size
     macs += N * na * (c.feat_dim() + c.act_dim) * d;
-    macs += (c.n_spatial_layers - 1) * block(sp_rows, d, keys) + last_block(sp_rows, N, d, keys);
+    macs += (c.n_spatial_layers - 1) * block(sp_rows, d, keys) + last_block(N, d, keys);
   }
   if (c.encoder == Encoder::NoSpatial) macs += N * c.concat_dim() * d;
   if (c.has_temporal_transformer()) {
     macs += N * d * dt;
     const double keys = c.temporal_mode == TemporalMode::Window ? (NS > 0 ? tp_rows / NS : 0) : L;
-    macs += (c.n_temporal_layers - 1) * block(tp_rows, dt, keys) + last_block(tp_rows, NS, dt, keys);
+    macs += (c.n_temporal_layers - 1) * block(tp_rows, dt, keys) + last_block(NS, dt, keys);
   }
   if (c.encoder == Encoder::GruTemporal) macs += N * d * 3 * dt + NS * L * dt * 3 * dt;
   if (c.encoder == Encoder::Mlp) macs += NS * (c.concat_dim() * d + d * dt);
