@@ -430,8 +430,9 @@ TEST(trainer_LayerGrad, GeluWithKeptDerivative) {
   }
 }
 
-// The "output rows only" last block (K|V on all rows; Q, attention, Wo, LN2, MLP on the query rows) against
-// the full block read at those rows, forward and backward, and its own finite-difference check.
+// The "output rows only" last block (LN1 on all rows; Q, the folded attention, Wo, LN2, MLP on the query
+// rows) against the full block read at those rows, forward and backward, and its own finite-difference
+// check. The key ranges overlap in the last rows (a causal band), as in causal mode.
 TEST(trainer_LayerGrad, BlockOutputRowsMatchFullBlock) {
   std::mt19937_64 g(80);
   const BlockDims bd{5, 2, 3, 10};
@@ -497,4 +498,94 @@ TEST(trainer_LayerGrad, BlockOutputRowsMatchFullBlock) {
   for (std::size_t i = 0; i < grad.size(); ++i) e = std::max(e, std::fabs(grad[i] - gfull[i]));
   EXPECT_LE(e, 1e-12) << "rows-only backward vs full-block backward";
   report("block, output rows only", gradcheck(P.theta, grad, loss));
+}
+
+// A block whose input rows are sums of shared rows (x_r = u[iu[r]] + v[iv[r]], shared_rows_qkv.h) against the
+// plain block on the same rows: same output, same parameter gradients, and the same gradient into u and v
+// once the plain block's row gradients are summed onto the rows they came from; then its own
+// finite-difference check over u, v and the weights.
+TEST(trainer_LayerGrad, BlockWithSharedInputRowsMatchesPlainBlock) {
+  std::mt19937_64 g(90);
+  const BlockDims bd{5, 2, 3, 10};
+  const int nu = 5, nv = 4, w = bd.w, I = bd.inner();
+  // Windows of 4 consecutive u rows at positions 0..3 (the first window starts one slot late).
+  std::vector<int> iu, iv, kb, ke;
+  for (int s0 = -1; s0 + 3 < nu; ++s0) {
+    const int row0 = static_cast<int>(iu.size());
+    for (int p = 0; p < nv; ++p) {
+      if (s0 + p < 0) continue;
+      iu.push_back(s0 + p);
+      iv.push_back(p);
+    }
+    for (int r = row0; r < static_cast<int>(iu.size()); ++r) {
+      kb.push_back(row0);
+      ke.push_back(static_cast<int>(iu.size()));
+    }
+  }
+  const int n = static_cast<int>(iu.size());
+  Pack P;
+  auto U = P.add(nu * w, g), V = P.add(nv * w, g);
+  std::size_t k[12];
+  const std::size_t sizes[12] = {std::size_t(w),      std::size_t(w),          std::size_t(3 * I * w),
+                                 std::size_t(3 * I),  std::size_t(w * I),      std::size_t(w),
+                                 std::size_t(w),      std::size_t(w),          std::size_t(bd.hid * w),
+                                 std::size_t(bd.hid), std::size_t(w * bd.hid), std::size_t(w)};
+  for (int i = 0; i < 12; ++i) k[i] = P.add(sizes[i], g, 0.5);
+  const AttnMask m{kb.data(), ke.data(), nullptr, nv};
+  auto views = [&](double* base) {
+    return BlockWeights<double>{base + P.off[k[0]], base + P.off[k[1]],  base + P.off[k[2]],
+                                base + P.off[k[3]], base + P.off[k[4]],  base + P.off[k[5]],
+                                base + P.off[k[6]], base + P.off[k[7]],  base + P.off[k[8]],
+                                base + P.off[k[9]], base + P.off[k[10]], base + P.off[k[11]]};
+  };
+  auto cviews = [&] {
+    auto v = views(P.theta.data());
+    return BlockWeights<const double>{v.ln1g, v.ln1b, v.wqkv, v.bqkv, v.wo, v.bo,
+                                      v.ln2g, v.ln2b, v.w1,   v.b1,   v.w2, v.b2};
+  };
+  auto R = rnd(n * w, g);
+  auto fill_rows = [&](BlockCache<double>& c) {
+    c.reserve(n, bd, nv);
+    for (int r = 0; r < n; ++r)
+      for (int j = 0; j < w; ++j) c.x[r * w + j] = P.p(U)[iu[r] * w + j] + P.p(V)[iv[r] * w + j];
+  };
+  // Plain block.
+  BlockCache<double> cp;
+  BlockScratch<double> sp;
+  std::vector<double> yp(n * w), dxp(n * w);
+  fill_rows(cp);
+  block_forward<double>(nullptr, yp.data(), cp, cviews(), bd, m, n);
+  std::vector<double> gp(P.theta.size(), 0.0);
+  block_backward<double>(nullptr, dxp.data(), sp, views(gp.data()), cp, cviews(), bd, m, R.data(), n);
+  for (int r = 0; r < n; ++r)
+    for (int j = 0; j < w; ++j) {
+      gp[P.off[U] + iu[r] * w + j] += dxp[r * w + j];
+      gp[P.off[V] + iv[r] * w + j] += dxp[r * w + j];
+    }
+  // Shared rows.
+  BlockCache<double> c;
+  BlockScratch<double> s;
+  std::vector<double> y(n * w), dx(n * w), du(nu * w), dv(nv * w);
+  const SharedRows<double> sr{P.p(U), iu.data(), nu, P.p(V), iv.data(), nv};
+  auto loss = [&] {
+    fill_rows(c);
+    block_forward<double>(nullptr, y.data(), c, cviews(), bd, m, n, &sr);
+    return dot(R, y.data());
+  };
+  loss();
+  for (int i = 0; i < n * w; ++i) EXPECT_NEAR(y[i], yp[i], 1e-12);
+  std::vector<double> grad(P.theta.size(), 0.0);
+  block_backward<double>(nullptr, dx.data(), s, views(grad.data()), c, cviews(), bd, m, R.data(), n, &sr,
+                         du.data(), dv.data());
+  for (int i = 0; i < nu * w; ++i) grad[P.off[U] + i] += du[i];
+  for (int i = 0; i < nv * w; ++i) grad[P.off[V] + i] += dv[i];
+  for (int r = 0; r < n; ++r)
+    for (int j = 0; j < w; ++j) {
+      grad[P.off[U] + iu[r] * w + j] += dx[r * w + j];
+      grad[P.off[V] + iv[r] * w + j] += dx[r * w + j];
+    }
+  double e = 0;
+  for (std::size_t i = 0; i < grad.size(); ++i) e = std::max(e, std::fabs(grad[i] - gp[i]));
+  EXPECT_LE(e, 1e-12) << "shared-rows backward vs plain-block backward";
+  report("block, shared input rows", gradcheck(P.theta, grad, loss));
 }

@@ -11,4 +11,10 @@ namespace dtppo::trainer {
 template <class T>
 using AVec = std::vector<T, Eigen::aligned_allocator<T>>;
 
+// Workspace buffers only grow: a steady batch shape allocates nothing.
+template <class V>
+inline void grow(V& v, std::size_t n) {
+  if (v.size() < n) v.resize(n);
+}
+
 }  // namespace dtppo::trainer

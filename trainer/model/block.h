@@ -10,6 +10,7 @@
 #include "folded_attention.h"
 #include "layers.h"
 #include "parallel.h"
+#include "shared_rows_qkv.h"
 
 namespace dtppo::trainer {
 
@@ -46,17 +47,13 @@ struct BlockDims {
   int inner() const { return n_heads * head_dim; }
 };
 
-template <class V>
-inline void grow(V& v, std::size_t n) {
-  if (v.size() < n) v.resize(n);
-}
-
 // hgrad holds GELU'(pre-activation) of the MLP (kept instead of the pre-activation: backward is one
 // multiply, no second tanh). lnq, qq: the gathered LN1 rows and their queries of the "output rows only"
 // variant; qt, lbar: its folded attention (folded_attention.h).
 template <class T>
 struct BlockCache {
   AVec<T> x, ln1, m1, r1, qkv, probs, ao, xm, ln2, m2, r2, hgrad, hact, lnq, qq, qt, lbar;
+  SharedRowsCache<T> shared;  // block_forward with shared input rows (ln1 is then not written)
   void reserve(int n, const BlockDims& d, int maxk) {
     const std::size_t N = static_cast<std::size_t>(n);
     grow(x, N * d.w);
@@ -78,6 +75,7 @@ struct BlockCache {
 template <class T>
 struct BlockScratch {
   AVec<T> dh, dln, dao, dqkv, dxm, lnred, dqq, dlnq, dqt, dlbar;
+  SharedRowsScratch<T> shared;
   void reserve(int n, const BlockDims& d) {
     const std::size_t N = static_cast<std::size_t>(n);
     grow(dh, N * d.hid);
@@ -113,15 +111,21 @@ void par_attention_backward(ThreadPool* pool, T* dqkv, const T* dout, const T* p
 }
 
 // c.x must hold the block input [n, w] (the caller writes it there); y [n, w] receives the output
-// (y may be the next block's c.x). pool may be null (single-threaded).
+// (y may be the next block's c.x). pool may be null (single-threaded). sr (may be null): c.x's rows are
+// sums of shared rows (shared_rows_qkv.h), which LN1 + QKV then exploit.
 template <class T>
 void block_forward(ThreadPool* pool, T* y, BlockCache<T>& c, const BlockWeights<const T>& p,
-                   const BlockDims& d, const AttnMask& m, int n) {
+                   const BlockDims& d, const AttnMask& m, int n, const SharedRows<T>* sr = nullptr) {
   using namespace layers;
   const int w = d.w, I = d.inner();
   c.reserve(n, d, m.maxk);
-  par_layernorm_forward(pool, c.ln1.data(), c.m1.data(), c.r1.data(), c.x.data(), p.ln1g, p.ln1b, n, w);
-  par_linear_forward(pool, c.qkv.data(), c.ln1.data(), p.wqkv, p.bqkv, n, w, 3 * I);
+  if (sr != nullptr) {
+    shared_rows_qkv_forward(pool, c.qkv.data(), c.m1.data(), c.r1.data(), c.shared, c.x.data(), *sr, p.ln1g,
+                            p.ln1b, p.wqkv, p.bqkv, n, w, 3 * I);
+  } else {
+    par_layernorm_forward(pool, c.ln1.data(), c.m1.data(), c.r1.data(), c.x.data(), p.ln1g, p.ln1b, n, w);
+    par_linear_forward(pool, c.qkv.data(), c.ln1.data(), p.wqkv, p.bqkv, n, w, 3 * I);
+  }
   par_attention_forward(pool, c.ao.data(), c.probs.data(), c.qkv.data(), m, n, d);
   const std::size_t nw = static_cast<std::size_t>(n) * w;
   std::copy(c.x.data(), c.x.data() + nw, c.xm.data());
@@ -136,11 +140,14 @@ void block_forward(ThreadPool* pool, T* y, BlockCache<T>& c, const BlockWeights<
 }
 
 // dy [n, w]: gradient into the block output. dx [n, w] receives the gradient into the block input
-// (dx may equal dy). Parameter gradients accumulate into g.
+// (dx may equal dy). Parameter gradients accumulate into g. With shared input rows (sr, as in the
+// forward pass) the gradient through LN1's centring and the QKV product is written to du [nu, w] and dv
+// [nv, w] instead: the input row x_r = u[iu[r]] + v[iv[r]] then gets dx_r + du[iu[r]] + dv[iv[r]].
 template <class T>
 void block_backward(ThreadPool* pool, T* dx, BlockScratch<T>& s, const BlockWeights<T>& g,
                     const BlockCache<T>& c, const BlockWeights<const T>& p, const BlockDims& d,
-                    const AttnMask& m, const T* dy, int n) {
+                    const AttnMask& m, const T* dy, int n, const SharedRows<T>* sr = nullptr, T* du = nullptr,
+                    T* dv = nullptr) {
   using namespace layers;
   const int w = d.w, I = d.inner();
   s.reserve(n, d);
@@ -162,6 +169,13 @@ void block_backward(ThreadPool* pool, T* dx, BlockScratch<T>& s, const BlockWeig
     std::fill(s.dqkv.data() + a, s.dqkv.data() + a + k, T(0));
   });
   par_attention_backward(pool, s.dqkv.data(), s.dao.data(), c.probs.data(), c.qkv.data(), m, n, d);
+  if (sr != nullptr) {
+    if (dx != dxm) std::copy(dxm, dxm + nw, dx);
+    shared_rows_qkv_backward(pool, dx, du, dv, g.ln1g, g.ln1b, g.wqkv, g.bqkv, s.shared, s.dqkv.data(),
+                             c.shared, c.x.data(), c.m1.data(), c.r1.data(), *sr, p.ln1g, p.ln1b, p.wqkv, n,
+                             w, 3 * I);
+    return;
+  }
   par_linear_backward(pool, s.dln.data(), g.wqkv, g.bqkv, s.dqkv.data(), c.ln1.data(), p.wqkv, n, w, 3 * I);
   if (dx != dxm) std::copy(dxm, dxm + nw, dx);
   par_layernorm_backward(pool, s.lnred, dx, g.ln1g, g.ln1b, s.dln.data(), c.x.data(), c.m1.data(),

@@ -66,6 +66,7 @@ struct WorkspaceImpl {
   AVec<T> mlp_hpre, mlp_hact, S, Z, a_hpre, a_hact, c_hpre, c_hact, pin, p_hpre, p_hact;
   // backward
   BlockScratch<T> sp_scr, tp_scr;
+  AVec<T> dtpos;  // [L, dt] position-embedding gradient of the shared first temporal block
   AVec<T> dZ, dY, dh, dpin, dxtp, dG, dH, dxsp, dxdec, dGI, dg, dgi, dgh, dyraw, dx0, dto, dta;
 };
 
@@ -331,9 +332,13 @@ void Model<T>::forward(const Batch<T>& b, Workspace<T>& ws, Outputs<T>& out) con
                      static_cast<int>(w.tp_splits.size()) - 1};
     grow(w.yraw, static_cast<std::size_t>(NS) * dt);
     const int nl = c.n_temporal_layers;
+    // Window mode: the first block's rows are step projections plus position embeddings, each shared by
+    // many windows (shared_rows_qkv.h).
+    const SharedRows<T> sr{w.G.data(), w.tp_step.data(), N, tpos, w.tp_pos.data(), L};
     for (int j = 0; j + 1 < nl; ++j)
       block_forward(w.pool.get(), w.tp_blk[j + 1].x.data(), w.tp_blk[j],
-                    block_views<const T, T>(P, table_, "tp.blk" + std::to_string(j) + "."), bd, m, NTr);
+                    block_views<const T, T>(P, table_, "tp.blk" + std::to_string(j) + "."), bd, m, NTr,
+                    window && j == 0 ? &sr : nullptr);
     // Last block: only the output token of each sample is needed.
     block_forward_rows(w.pool.get(), w.yraw.data(), w.tp_blk[nl - 1],
                        block_views<const T, T>(P, table_, "tp.blk" + std::to_string(nl - 1) + "."), bd, m,
@@ -523,15 +528,21 @@ void Model<T>::backward(const Batch<T>& b, Workspace<T>& ws, const OutputGrads<T
                           w.tp_blk[jl], block_views<const T, T>(P, table_, pre), bd, m, w.dyraw.data(), NTr,
                           w.out_row.data(), NS);
     }
-    for (int j = c.n_temporal_layers - 2; j >= 0; --j) {
-      const std::string pre = "tp.blk" + std::to_string(j) + ".";
-      block_backward(w.pool.get(), w.dxtp.data(), w.tp_scr, block_views<T, T>(Gd, table_, pre), w.tp_blk[j],
-                     block_views<const T, T>(P, table_, pre), bd, m, w.dxtp.data(), NTr);
-    }
     const std::size_t ng = static_cast<std::size_t>(N) * dt;
     grow(w.dG, ng);
     std::fill(w.dG.data(), w.dG.data() + ng, T(0));
     T* dpos = gr("tp.pos");
+    const bool shared = c.temporal_mode == TemporalMode::Window && c.n_temporal_layers >= 2;
+    const SharedRows<T> sr{w.G.data(), w.tp_step.data(), N, at("tp.pos"), w.tp_pos.data(), L};
+    grow(w.dtpos, static_cast<std::size_t>(L) * dt);
+    for (int j = c.n_temporal_layers - 2; j >= 0; --j) {
+      const std::string pre = "tp.blk" + std::to_string(j) + ".";
+      const bool sj = shared && j == 0;  // writes dG and dtpos (the rows' own gradient stays in dxtp)
+      block_backward(w.pool.get(), w.dxtp.data(), w.tp_scr, block_views<T, T>(Gd, table_, pre), w.tp_blk[j],
+                     block_views<const T, T>(P, table_, pre), bd, m, w.dxtp.data(), NTr, sj ? &sr : nullptr,
+                     w.dG.data(), w.dtpos.data());
+      if (sj) MapR<T>(dpos, static_cast<Eigen::Index>(L) * dt) += CMapR<T>(w.dtpos.data(), L * dt);
+    }
     for (int r = 0; r < NTr; ++r) {
       if (w.tp_step[r] < 0) continue;
       CMapR<T> du(w.dxtp.data() + static_cast<std::size_t>(r) * dt, dt);
@@ -688,6 +699,10 @@ double Model<T>::train_flops(const Batch<T>& b) const {
     macs += N * d * dt;
     const double keys = c.temporal_mode == TemporalMode::Window ? (NS > 0 ? tp_rows / NS : 0) : L;
     macs += (c.n_temporal_layers - 1) * block(tp_rows, dt, keys) + last_block(NS, dt, keys);
+    // Window mode: the first block's QKV product runs on the N steps and L positions, not on every row
+    // (shared_rows_qkv.h).
+    if (c.temporal_mode == TemporalMode::Window && c.n_temporal_layers >= 2)
+      macs -= (tp_rows - N - L) * 3 * I * dt;
   }
   if (c.encoder == Encoder::GruTemporal) macs += N * d * 3 * dt + NS * L * dt * 3 * dt;
   if (c.encoder == Encoder::Mlp) macs += NS * (c.concat_dim() * d + d * dt);
