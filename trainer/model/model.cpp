@@ -53,9 +53,9 @@ struct WorkspaceImpl {
   std::vector<int> seg_start, ep_lo;
   std::vector<int> dec_rows, sp_kbeg, sp_kend, tp_kbeg, tp_kend, tp_step, tp_pos, out_row, exists_idx;
   std::vector<int> sp_tok;  // [n_sp_rows] token index (0 = dec, 1 + 3k + j) of each spatial row
-  // Plain vector: no Eigen code reads these flags. As AVec<uint8_t> (Eigen's aligned_allocator) the release
-  // build's GRU training freed a corrupted block header at exit (SIGSEGV in ~WorkspaceImpl, not seen under
-  // ASan); root cause not established, see docs/TRAINING.md.
+  // Plain vector: no Eigen code reads these flags. As AVec<uint8_t>, when AVec still used Eigen's
+  // aligned_allocator, the release build's GRU training freed a corrupted block header at exit (SIGSEGV in
+  // ~WorkspaceImpl, not seen under ASan); root cause not established, see docs/TRAINING.md.
   std::vector<std::uint8_t> gru_valid;
   int n_sp_rows = 0, n_tp_rows = 0;
   // forward
