@@ -55,8 +55,8 @@ struct WorkspaceImpl {
   std::vector<int> sp_tok;  // [n_sp_rows] token index (0 = dec, 1 + 3k + j) of each spatial row
   // Plain vector: no Eigen code reads these flags. As AVec<uint8_t>, when AVec still used Eigen's
   // aligned_allocator, the release build's GRU training freed a corrupted block header at exit (SIGSEGV in
-  // ~WorkspaceImpl, not seen under ASan); with aligned.h's own allocator the same AVec<uint8_t> runs that case
-  // cleanly. Root cause not established, see docs/TRAINING.md.
+  // ~WorkspaceImpl, not seen under ASan); with aligned.h's own allocator the same AVec<uint8_t> runs that
+  // case cleanly. Root cause not established, see docs/TRAINING.md.
   std::vector<std::uint8_t> gru_valid;
   int n_sp_rows = 0, n_tp_rows = 0;
   // forward
