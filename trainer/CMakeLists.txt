@@ -52,6 +52,12 @@ if(dtppo_model_march AND NOT dtppo_model_march STREQUAL "OFF")
   message(STATUS "dtppo_model: -march=${dtppo_model_march}")
   target_compile_options(dtppo_model PRIVATE -march=${dtppo_model_march})
   target_compile_options(bench_trainer PRIVATE -march=${dtppo_model_march})
+  # GCC 12 also reports a false -Wuninitialized inside avx512fintrin.h at -O2 with the sanitizers (the asan
+  # preset); as above, not in our code.
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+    target_compile_options(dtppo_model PRIVATE -Wno-uninitialized)
+    target_compile_options(bench_trainer PRIVATE -Wno-uninitialized)
+  endif()
 else()
   message(STATUS "dtppo_model: the preset's -march")
 endif()

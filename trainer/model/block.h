@@ -54,21 +54,24 @@ template <class T>
 struct BlockCache {
   AVec<T> x, ln1, m1, r1, qkv, probs, ao, xm, ln2, m2, r2, hgrad, hact, lnq, qq, qt, lbar;
   SharedRowsCache<T> shared;  // block_forward with shared input rows (ln1 is then not written)
-  void reserve(int n, const BlockDims& d, int maxk) {
+  // n input rows; n_out rows whose output is computed (the "output rows only" last block, which forms no
+  // qkv rows; -1: all n).
+  void reserve(int n, const BlockDims& d, int maxk, int n_out = -1) {
     const std::size_t N = static_cast<std::size_t>(n);
+    const std::size_t R = n_out < 0 ? N : static_cast<std::size_t>(n_out);
     grow(x, N * d.w);
     grow(ln1, N * d.w);
     grow(m1, N);
     grow(r1, N);
-    grow(qkv, N * 3 * d.inner());
-    grow(probs, N * d.n_heads * maxk);
-    grow(ao, N * d.inner());
-    grow(xm, N * d.w);
-    grow(ln2, N * d.w);
-    grow(m2, N);
-    grow(r2, N);
-    grow(hgrad, N * d.hid);
-    grow(hact, N * d.hid);
+    if (n_out < 0) grow(qkv, N * 3 * d.inner());
+    grow(probs, R * d.n_heads * maxk);
+    grow(ao, R * d.inner());
+    grow(xm, R * d.w);
+    grow(ln2, R * d.w);
+    grow(m2, R);
+    grow(r2, R);
+    grow(hgrad, R * d.hid);
+    grow(hact, R * d.hid);
   }
 };
 
@@ -194,7 +197,7 @@ void block_forward_rows(ThreadPool* pool, T* y, BlockCache<T>& c, const BlockWei
   const int w = d.w, I = d.inner();
   const FoldedDims fd{w, d.n_heads, d.head_dim, m.maxk};
   if (m.key_ok != nullptr) throw std::invalid_argument("block_forward_rows: key_ok masks are not supported");
-  c.reserve(n, d, m.maxk);
+  c.reserve(n, d, m.maxk, nr);
   grow(c.lnq, static_cast<std::size_t>(nr) * w);
   grow(c.qq, static_cast<std::size_t>(nr) * I);
   grow(c.qt, static_cast<std::size_t>(nr) * fd.hw());

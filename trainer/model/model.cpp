@@ -201,7 +201,8 @@ void Model<T>::forward(const Batch<T>& b, Workspace<T>& ws, Outputs<T>& out) con
     w.n_sp_rows = Nsp;
     const BlockDims bd{d, c.n_heads, c.head_dim, c.mlp_ratio * d};
     w.sp_blk.resize(c.n_spatial_layers);
-    for (auto& bc : w.sp_blk) bc.reserve(Nsp, bd, NT);
+    for (int j = 0; j < c.n_spatial_layers; ++j)  // the last block computes the decision rows only
+      w.sp_blk[j].reserve(Nsp, bd, NT, j + 1 == c.n_spatial_layers ? N : -1);
     grow(w.sp_kbeg, Nsp);
     grow(w.sp_kend, Nsp);
     grow(w.sp_tok, Nsp);
@@ -290,7 +291,8 @@ void Model<T>::forward(const Batch<T>& b, Workspace<T>& ws, Outputs<T>& out) con
     w.n_tp_rows = NTr;
     const BlockDims bd{dt, c.n_heads, c.head_dim, c.mlp_ratio * dt};
     w.tp_blk.resize(c.n_temporal_layers);
-    for (auto& bc : w.tp_blk) bc.reserve(NTr, bd, L);
+    for (int j = 0; j < c.n_temporal_layers; ++j)  // the last block computes the output rows only
+      w.tp_blk[j].reserve(NTr, bd, L, j + 1 == c.n_temporal_layers ? NS : -1);
     grow(w.tp_kbeg, NTr);
     grow(w.tp_kend, NTr);
     grow(w.tp_step, NTr);
