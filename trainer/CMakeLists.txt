@@ -27,12 +27,12 @@ dtppo_add_benchmark(NAME bench_trainer SOURCES bench/bench_trainer.cpp LIBS dtpp
 dtppo_eigen_target(bench_trainer)
 
 # The model library (and its benchmark) is compiled for x86-64-v4 (AVX-512) when the build host runs it:
-# Eigen's GEMMs, most of a training step, then use 512-bit vectors (~1.2x on quick, docs/TRAINER_MODEL.md),
-# as PyTorch with OpenBLAS does on such a machine (both pick AVX-512 kernels at run time). Only this
-# library: the rest of the project (the runtime and its Eigen roofline, the simulator) keeps the preset's
-# x86-64-v3. DTPPO_MODEL_MARCH=auto (default; empty means the same): x86-64-v4 if this machine has it, else the preset's flags;
-# =OFF: the preset's flags (binaries that must run on an AVX2-only machine, or under valgrind, which has
-# no AVX-512); any other value is passed as -march=.
+# Eigen's GEMMs, half of a training step, then use 512-bit vectors (quick: 1.4x the AVX2 build,
+# docs/TRAINER_MODEL.md), as PyTorch with OpenBLAS does on such a machine (both pick AVX-512 kernels at run
+# time). Only this library: the rest of the project (the runtime and its Eigen roofline, the simulator)
+# keeps the preset's x86-64-v3. DTPPO_MODEL_MARCH=auto (the default; empty means the same): x86-64-v4 if
+# this machine runs it, else the preset's flags; OFF: the preset's flags (binaries that must run on an
+# AVX2-only machine, or under valgrind, which has no AVX-512); any other value is passed as -march=.
 set(DTPPO_MODEL_MARCH "auto" CACHE STRING "-march= for dtppo_model and bench_trainer (auto | OFF | an -march value)")
 set(dtppo_model_march "${DTPPO_MODEL_MARCH}")
 if(dtppo_model_march STREQUAL "auto" OR dtppo_model_march STREQUAL "")

@@ -144,8 +144,8 @@ void block_forward(ThreadPool* pool, T* y, BlockCache<T>& c, const BlockWeights<
 
 // dy [n, w]: gradient into the block output. dx [n, w] receives the gradient into the block input
 // (dx may equal dy). Parameter gradients accumulate into g. With shared input rows (sr, as in the
-// forward pass) the gradient through LN1's centring and the QKV product is written to du [nu, w] and dv
-// [nv, w] instead: the input row x_r = u[iu[r]] + v[iv[r]] then gets dx_r + du[iu[r]] + dv[iv[r]].
+// forward pass) the gradient through LN1's centring and the QKV product ACCUMULATES into du [nu, w] and
+// dv [nv, w] instead: the input row x_r = u[iu[r]] + v[iv[r]] then gets dx_r + du[iu[r]] + dv[iv[r]].
 template <class T>
 void block_backward(ThreadPool* pool, T* dx, BlockScratch<T>& s, const BlockWeights<T>& g,
                     const BlockCache<T>& c, const BlockWeights<const T>& p, const BlockDims& d,

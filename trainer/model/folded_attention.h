@@ -18,6 +18,7 @@
 #include <limits>
 
 #include "layers.h"
+#include "parallel.h"
 #include "thread_pool.h"
 
 namespace dtppo::trainer {
@@ -81,7 +82,7 @@ template <class T>
 void par_folded_attention_forward(ThreadPool* pool, T* ao, T* qt, T* probs, T* lbar, const T* qq, const T* ln,
                                   const T* wk, const T* wv, const T* bv, const int* kbeg, const int* kend,
                                   const int* rows, const FoldedDims& d, int nr) {
-  const int nt = pool == nullptr ? 1 : std::min(pool->size(), std::max(1, nr / 16));
+  const int nt = n_par(pool, nr, 16);
   if (nt == 1)
     return folded_attention_forward(ao, qt, probs, lbar, qq, ln, wk, wv, bv, kbeg, kend, rows, d, 0, nr);
   pool->run(nt, [&](int t) {

@@ -67,7 +67,6 @@ struct WorkspaceImpl {
   AVec<T> mlp_hpre, mlp_hact, S, Z, a_hpre, a_hact, c_hpre, c_hact, pin, p_hpre, p_hact;
   // backward
   BlockScratch<T> sp_scr, tp_scr;
-  AVec<T> dtpos;  // [L, dt] position-embedding gradient of the shared first temporal block
   AVec<T> dZ, dY, dh, dpin, dxtp, dG, dH, dxsp, dxdec, dGI, dg, dgi, dgh, dyraw, dx0, dto, dta;
 };
 
@@ -143,6 +142,12 @@ void build_concat(T* c, const ModelConfig& cfg, const T* xn, const Batch<T>& b, 
       *row++ = b.exists[ak];
     }
   }
+}
+
+// Window mode: the first temporal block's rows are step projections plus position embeddings, each
+// shared by many windows (shared_rows_qkv.h); with one block that block is the rows-only last one.
+bool shares_first_temporal_block(const ModelConfig& c) {
+  return c.temporal_mode == TemporalMode::Window && c.n_temporal_layers >= 2;
 }
 
 }  // namespace
@@ -335,13 +340,12 @@ void Model<T>::forward(const Batch<T>& b, Workspace<T>& ws, Outputs<T>& out) con
                      static_cast<int>(w.tp_splits.size()) - 1};
     grow(w.yraw, static_cast<std::size_t>(NS) * dt);
     const int nl = c.n_temporal_layers;
-    // Window mode: the first block's rows are step projections plus position embeddings, each shared by
-    // many windows (shared_rows_qkv.h).
     const SharedRows<T> sr{w.G.data(), w.tp_step.data(), N, tpos, w.tp_pos.data(), L};
+    const bool shared = shares_first_temporal_block(c);
     for (int j = 0; j + 1 < nl; ++j)
       block_forward(w.pool.get(), w.tp_blk[j + 1].x.data(), w.tp_blk[j],
                     block_views<const T, T>(P, table_, "tp.blk" + std::to_string(j) + "."), bd, m, NTr,
-                    window && j == 0 ? &sr : nullptr);
+                    shared && j == 0 ? &sr : nullptr);
     // Last block: only the output token of each sample is needed.
     block_forward_rows(w.pool.get(), w.yraw.data(), w.tp_blk[nl - 1],
                        block_views<const T, T>(P, table_, "tp.blk" + std::to_string(nl - 1) + "."), bd, m,
@@ -535,16 +539,14 @@ void Model<T>::backward(const Batch<T>& b, Workspace<T>& ws, const OutputGrads<T
     grow(w.dG, ng);
     std::fill(w.dG.data(), w.dG.data() + ng, T(0));
     T* dpos = gr("tp.pos");
-    const bool shared = c.temporal_mode == TemporalMode::Window && c.n_temporal_layers >= 2;
     const SharedRows<T> sr{w.G.data(), w.tp_step.data(), N, at("tp.pos"), w.tp_pos.data(), L};
-    grow(w.dtpos, static_cast<std::size_t>(L) * dt);
+    const bool shared = shares_first_temporal_block(c);
     for (int j = c.n_temporal_layers - 2; j >= 0; --j) {
       const std::string pre = "tp.blk" + std::to_string(j) + ".";
-      const bool sj = shared && j == 0;  // writes dG and dtpos (the rows' own gradient stays in dxtp)
+      // The shared first block adds into dG and dpos; the rows' own gradient stays in dxtp.
       block_backward(w.pool.get(), w.dxtp.data(), w.tp_scr, block_views<T, T>(Gd, table_, pre), w.tp_blk[j],
-                     block_views<const T, T>(P, table_, pre), bd, m, w.dxtp.data(), NTr, sj ? &sr : nullptr,
-                     w.dG.data(), w.dtpos.data());
-      if (sj) MapR<T>(dpos, static_cast<Eigen::Index>(L) * dt) += CMapR<T>(w.dtpos.data(), L * dt);
+                     block_views<const T, T>(P, table_, pre), bd, m, w.dxtp.data(), NTr,
+                     shared && j == 0 ? &sr : nullptr, w.dG.data(), dpos);
     }
     for (int r = 0; r < NTr; ++r) {
       if (w.tp_step[r] < 0) continue;
@@ -704,8 +706,7 @@ double Model<T>::train_flops(const Batch<T>& b) const {
     macs += (c.n_temporal_layers - 1) * block(tp_rows, dt, keys) + last_block(NS, dt, keys);
     // Window mode: the first block's QKV product runs on the N steps and L positions, not on every row
     // (shared_rows_qkv.h).
-    if (c.temporal_mode == TemporalMode::Window && c.n_temporal_layers >= 2)
-      macs -= (tp_rows - N - L) * 3 * I * dt;
+    if (shares_first_temporal_block(c)) macs -= (tp_rows - N - L) * 3 * I * dt;
   }
   if (c.encoder == Encoder::GruTemporal) macs += N * d * 3 * dt + NS * L * dt * 3 * dt;
   if (c.encoder == Encoder::Mlp) macs += NS * (c.concat_dim() * d + d * dt);

@@ -35,7 +35,7 @@ struct SharedRowsCache {  // forward values kept for backward
 
 template <class T>
 struct SharedRowsScratch {
-  AVec<T> dA, dB, dug, dvg, drs, dc0;
+  AVec<T> dA, dB, dug, dvg, dc0;
 };
 
 namespace shared_rows_detail {
@@ -94,8 +94,8 @@ void shared_rows_qkv_forward(ThreadPool* pool, T* qkv, T* mean, T* rstd, SharedR
     pool->run(nt, [&](int t) { rows(n * t / nt, n * (t + 1) / nt); });
 }
 
-// dqkv [n, O] in. dx [n, w] ACCUMULATES the gradient through rstd_r; du [nu, w] and dv [nv, w] are WRITTEN
-// with the gradient through A and B; dg, dbeta, dw, db accumulate (LN1 gain and bias, W, b_qkv).
+// dqkv [n, O] in. dx [n, w] ACCUMULATES the gradient through rstd_r, du [nu, w] and dv [nv, w] the gradient
+// through A and B; dg, dbeta, dw, db accumulate (LN1 gain and bias, W, b_qkv).
 template <class T>
 void shared_rows_qkv_backward(ThreadPool* pool, T* dx, T* du, T* dv, T* dg, T* dbeta, T* dw, T* db,
                               SharedRowsScratch<T>& sc, const T* dqkv, const SharedRowsCache<T>& c,
@@ -107,11 +107,9 @@ void shared_rows_qkv_backward(ThreadPool* pool, T* dx, T* du, T* dv, T* dg, T* d
   grow(sc.dB, static_cast<std::size_t>(s.nv) * O);
   grow(sc.dug, s.nu * W);
   grow(sc.dvg, s.nv * W);
-  grow(sc.drs, static_cast<std::size_t>(n));
   grow(sc.dc0, static_cast<std::size_t>(O));
-  const int nt = pool == nullptr ? 1 : pool->size();
   auto par = [&](int count, int min_count, auto&& f) {  // f(begin, end) over [0, count)
-    const int k = std::min(nt, std::max(1, count / min_count));
+    const int k = n_par(pool, count, min_count);
     if (k == 1) return f(0, count);
     pool->run(k, [&](int t) { f(count * t / k, count * (t + 1) / k); });
   };
@@ -121,7 +119,6 @@ void shared_rows_qkv_backward(ThreadPool* pool, T* dx, T* du, T* dv, T* dg, T* d
       CMapR<T> dQ(dqkv + static_cast<std::size_t>(r) * O, O);
       const T drs = dQ.dot(CMapR<T>(c.A.data() + static_cast<std::size_t>(s.iu[r]) * O, O) +
                            CMapR<T>(c.B.data() + static_cast<std::size_t>(s.iv[r]) * O, O));
-      sc.drs[r] = drs;
       const T rs = rstd[r], dvar = T(-0.5) * rs * rs * rs * drs;
       MapR<T>(dx + r * W, w).array() += (T(2) * dvar / T(w)) * (CMapR<T>(x + r * W, w).array() - mean[r]);
     }
@@ -154,16 +151,16 @@ void shared_rows_qkv_backward(ThreadPool* pool, T* dx, T* du, T* dv, T* dg, T* d
                       s.nu, w, O);
   par_linear_backward(pool, sc.dvg.data(), dw, static_cast<T*>(nullptr), sc.dB.data(), c.vg.data(), wqkv,
                       s.nv, w, O);
-  // ubar = u - mean(u): du = g dug - mean(g dug); dg += dug ubar (and the same for v).
-  auto uncentre = [&](T* dout, const T* dgb, const T* bar, int m) {
+  // ubar = u - mean(u): du += g dug - mean(g dug); dg += dug ubar (and the same for v).
+  auto uncentre = [&](T* dout, T* dgb, const T* bar, int m) {  // dgb is overwritten
     CMapR<T> G(g, w);
     MapR<T> dG(dg, w);
     for (int i = 0; i < m; ++i) {
-      CMapR<T> D(dgb + i * W, w);
+      MapR<T> D(dgb + i * W, w);
       dG.array() += D.array() * CMapR<T>(bar + i * W, w).array();
-      MapR<T> O_(dout + i * W, w);
-      O_.array() = D.array() * G.array();
-      O_.array() -= O_.mean();
+      D.array() *= G.array();
+      D.array() -= D.mean();
+      MapR<T>(dout + i * W, w) += D;
     }
   };
   uncentre(du, sc.dug.data(), c.ubar.data(), s.nu);
