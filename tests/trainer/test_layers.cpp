@@ -1,6 +1,7 @@
 // Gradient checks of every layer function (double, central differences) and a float-vs-double check.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cstdio>
 #include <random>
 #include <string>
@@ -47,6 +48,31 @@ struct Pack {
     return off.size() - 1;
   }
   double* p(std::size_t k) { return theta.data() + off[k]; }
+};
+
+// The 12 tensors of a transformer block, in BlockWeights order.
+std::array<std::size_t, 12> block_tensor_sizes(const BlockDims& bd) {
+  const std::size_t w = bd.w, I = bd.inner(), h = bd.hid;
+  return {w, w, 3 * I * w, 3 * I, w * I, w, w, w, h * w, h, w * h, w};
+}
+
+// A block's tensors added to a Pack (N(0, 0.5^2)), and views of them into the Pack or a gradient buffer of
+// the same layout.
+struct BlockParams {
+  std::size_t off[12];
+  BlockParams(Pack& P, const BlockDims& bd, std::mt19937_64& g) {
+    const auto sizes = block_tensor_sizes(bd);
+    for (int i = 0; i < 12; ++i) off[i] = P.off[P.add(sizes[i], g, 0.5)];
+  }
+  BlockWeights<double> views(double* b) const {
+    return BlockWeights<double>{b + off[0], b + off[1], b + off[2], b + off[3], b + off[4],  b + off[5],
+                                b + off[6], b + off[7], b + off[8], b + off[9], b + off[10], b + off[11]};
+  }
+  BlockWeights<const double> cviews(const double* b) const {
+    auto v = views(const_cast<double*>(b));
+    return BlockWeights<const double>{v.ln1g, v.ln1b, v.wqkv, v.bqkv, v.wo, v.bo,
+                                      v.ln2g, v.ln2b, v.w1,   v.b1,   v.w2, v.b2};
+  }
 };
 
 }  // namespace
@@ -208,15 +234,10 @@ TEST(trainer_LayerGrad, Mlp2TanhAndGelu) {
 TEST(trainer_LayerGrad, TransformerBlock) {
   std::mt19937_64 g(30);
   const BlockDims bd{5, 2, 3, 10};
-  const int n = 8, w = bd.w, I = bd.inner();
+  const int n = 8, w = bd.w;
   Pack P;
   auto X = P.add(n * w, g);
-  std::size_t k[12];
-  const std::size_t sizes[12] = {std::size_t(w),      std::size_t(w),          std::size_t(3 * I * w),
-                                 std::size_t(3 * I),  std::size_t(w * I),      std::size_t(w),
-                                 std::size_t(w),      std::size_t(w),          std::size_t(bd.hid * w),
-                                 std::size_t(bd.hid), std::size_t(w * bd.hid), std::size_t(w)};
-  for (int i = 0; i < 12; ++i) k[i] = P.add(sizes[i], g, 0.5);
+  const BlockParams bp(P, bd, g);
   std::vector<int> kb(n), ke(n);
   std::vector<std::uint8_t> ok(n, 1);
   for (int i = 0; i < n; ++i) {
@@ -229,17 +250,8 @@ TEST(trainer_LayerGrad, TransformerBlock) {
   BlockCache<double> c;
   BlockScratch<double> s;
   std::vector<double> y(n * w);
-  auto views = [&](double* base) {
-    return BlockWeights<double>{base + P.off[k[0]], base + P.off[k[1]],  base + P.off[k[2]],
-                                base + P.off[k[3]], base + P.off[k[4]],  base + P.off[k[5]],
-                                base + P.off[k[6]], base + P.off[k[7]],  base + P.off[k[8]],
-                                base + P.off[k[9]], base + P.off[k[10]], base + P.off[k[11]]};
-  };
-  auto cviews = [&] {
-    auto v = views(P.theta.data());
-    return BlockWeights<const double>{v.ln1g, v.ln1b, v.wqkv, v.bqkv, v.wo, v.bo,
-                                      v.ln2g, v.ln2b, v.w1,   v.b1,   v.w2, v.b2};
-  };
+  auto views = [&](double* base) { return bp.views(base); };
+  auto cviews = [&] { return bp.cviews(P.theta.data()); };
   auto loss = [&] {
     c.reserve(n, bd, 4);
     std::copy(P.p(X), P.p(X) + n * w, c.x.data());
@@ -304,11 +316,8 @@ TEST(trainer_LayerGrad, GaussianPolicy) {
 TEST(trainer_LayerFloat, BlockFloatMatchesDouble) {
   std::mt19937_64 g(60);
   const BlockDims bd{16, 2, 8, 32};
-  const int n = 16, w = bd.w, I = bd.inner();
-  const std::size_t sizes[12] = {std::size_t(w),      std::size_t(w),          std::size_t(3 * I * w),
-                                 std::size_t(3 * I),  std::size_t(w * I),      std::size_t(w),
-                                 std::size_t(w),      std::size_t(w),          std::size_t(bd.hid * w),
-                                 std::size_t(bd.hid), std::size_t(w * bd.hid), std::size_t(w)};
+  const int n = 16, w = bd.w;
+  const auto sizes = block_tensor_sizes(bd);
   std::vector<std::vector<double>> pd;
   std::vector<std::vector<float>> pf;
   for (auto s : sizes) {
@@ -436,15 +445,10 @@ TEST(trainer_LayerGrad, GeluWithKeptDerivative) {
 TEST(trainer_LayerGrad, BlockOutputRowsMatchFullBlock) {
   std::mt19937_64 g(80);
   const BlockDims bd{5, 2, 3, 10};
-  const int n = 12, w = bd.w, I = bd.inner();
+  const int n = 12, w = bd.w;
   Pack P;
   auto X = P.add(n * w, g);
-  std::size_t k[12];
-  const std::size_t sizes[12] = {std::size_t(w),      std::size_t(w),          std::size_t(3 * I * w),
-                                 std::size_t(3 * I),  std::size_t(w * I),      std::size_t(w),
-                                 std::size_t(w),      std::size_t(w),          std::size_t(bd.hid * w),
-                                 std::size_t(bd.hid), std::size_t(w * bd.hid), std::size_t(w)};
-  for (int i = 0; i < 12; ++i) k[i] = P.add(sizes[i], g, 0.5);
+  const BlockParams bp(P, bd, g);
   std::vector<int> kb(n), ke(n);
   for (int i = 0; i < n; ++i) {  // windows of 4 (the first with an empty slot), a band in the last 4 rows
     kb[i] = i < 8 ? i / 4 * 4 + (i < 4 ? 1 : 0) : std::max(8, i - 2);
@@ -453,17 +457,8 @@ TEST(trainer_LayerGrad, BlockOutputRowsMatchFullBlock) {
   const std::vector<int> rows = {3, 7, 9, 11};
   const int nr = static_cast<int>(rows.size());
   const AttnMask m{kb.data(), ke.data(), nullptr, 4};
-  auto views = [&](double* base) {
-    return BlockWeights<double>{base + P.off[k[0]], base + P.off[k[1]],  base + P.off[k[2]],
-                                base + P.off[k[3]], base + P.off[k[4]],  base + P.off[k[5]],
-                                base + P.off[k[6]], base + P.off[k[7]],  base + P.off[k[8]],
-                                base + P.off[k[9]], base + P.off[k[10]], base + P.off[k[11]]};
-  };
-  auto cviews = [&] {
-    auto v = views(P.theta.data());
-    return BlockWeights<const double>{v.ln1g, v.ln1b, v.wqkv, v.bqkv, v.wo, v.bo,
-                                      v.ln2g, v.ln2b, v.w1,   v.b1,   v.w2, v.b2};
-  };
+  auto views = [&](double* base) { return bp.views(base); };
+  auto cviews = [&] { return bp.cviews(P.theta.data()); };
   auto R = rnd(nr * w, g);
   // Full block.
   BlockCache<double> cf;
@@ -507,7 +502,7 @@ TEST(trainer_LayerGrad, BlockOutputRowsMatchFullBlock) {
 TEST(trainer_LayerGrad, BlockWithSharedInputRowsMatchesPlainBlock) {
   std::mt19937_64 g(90);
   const BlockDims bd{5, 2, 3, 10};
-  const int nu = 5, nv = 4, w = bd.w, I = bd.inner();
+  const int nu = 5, nv = 4, w = bd.w;
   // Windows of 4 consecutive u rows at positions 0..3 (the first window starts one slot late).
   std::vector<int> iu, iv, kb, ke;
   for (int s0 = -1; s0 + 3 < nu; ++s0) {
@@ -525,24 +520,10 @@ TEST(trainer_LayerGrad, BlockWithSharedInputRowsMatchesPlainBlock) {
   const int n = static_cast<int>(iu.size());
   Pack P;
   auto U = P.add(nu * w, g), V = P.add(nv * w, g);
-  std::size_t k[12];
-  const std::size_t sizes[12] = {std::size_t(w),      std::size_t(w),          std::size_t(3 * I * w),
-                                 std::size_t(3 * I),  std::size_t(w * I),      std::size_t(w),
-                                 std::size_t(w),      std::size_t(w),          std::size_t(bd.hid * w),
-                                 std::size_t(bd.hid), std::size_t(w * bd.hid), std::size_t(w)};
-  for (int i = 0; i < 12; ++i) k[i] = P.add(sizes[i], g, 0.5);
+  const BlockParams bp(P, bd, g);
   const AttnMask m{kb.data(), ke.data(), nullptr, nv};
-  auto views = [&](double* base) {
-    return BlockWeights<double>{base + P.off[k[0]], base + P.off[k[1]],  base + P.off[k[2]],
-                                base + P.off[k[3]], base + P.off[k[4]],  base + P.off[k[5]],
-                                base + P.off[k[6]], base + P.off[k[7]],  base + P.off[k[8]],
-                                base + P.off[k[9]], base + P.off[k[10]], base + P.off[k[11]]};
-  };
-  auto cviews = [&] {
-    auto v = views(P.theta.data());
-    return BlockWeights<const double>{v.ln1g, v.ln1b, v.wqkv, v.bqkv, v.wo, v.bo,
-                                      v.ln2g, v.ln2b, v.w1,   v.b1,   v.w2, v.b2};
-  };
+  auto views = [&](double* base) { return bp.views(base); };
+  auto cviews = [&] { return bp.cviews(P.theta.data()); };
   auto R = rnd(n * w, g);
   auto fill_rows = [&](BlockCache<double>& c) {
     c.reserve(n, bd, nv);
