@@ -1,5 +1,6 @@
 #include "sim/batched_env.h"
 
+#include <algorithm>
 #include <cstring>
 #include <stdexcept>
 
@@ -59,6 +60,7 @@ BatchedEnv::BatchedEnv(const SimDef& def, const std::vector<MapDef>& maps, bool 
   collided_.assign(n, 0);
   ended_.assign(maps.size(), 0);
   episodes_.assign(maps.size(), 0);
+  for (size_t b = 0; b < maps.size(); ++b) streams_.push_back(b);
   metrics_.resize(maps.size());
   if (def.episode.random_starts)
     for (int b = 0; b < num_envs(); ++b)
@@ -69,7 +71,13 @@ BatchedEnv::BatchedEnv(const SimDef& def, const std::vector<MapDef>& maps, bool 
 std::uint64_t BatchedEnv::episode_seed(int b) {
   const auto ub = static_cast<size_t>(b);
   const std::uint64_t e = ++episodes_[ub];
-  return (models_[ub]->map().def.seed * 1000003ull + ub) * 1000033ull + e;
+  return (models_[ub]->map().def.seed * 1000003ull + streams_[ub]) * 1000033ull + e;
+}
+
+void BatchedEnv::set_stream_ids(std::vector<std::uint64_t> ids) {
+  if (ids.size() != streams_.size()) throw std::invalid_argument("BatchedEnv: one stream id per env");
+  streams_ = std::move(ids);
+  std::fill(episodes_.begin(), episodes_.end(), 0);
 }
 
 void BatchedEnv::gather(int b, bool final_only) {

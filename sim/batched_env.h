@@ -34,6 +34,11 @@ class BatchedEnv {
   int obs_dim() const { return obs_dim_; }
   int feature_dim() const { return feature_dim_; }
 
+  // Episode seeds for random starts are keyed by (map seed, stream id, episode counter); the stream id of
+  // env b is b unless set here. Evaluation gives every env stream 0, so an env's episodes depend on its
+  // own map seed alone, not on its place in the batch. Takes effect from the next reset.
+  void set_stream_ids(std::vector<std::uint64_t> ids);
+
   void reset(ThreadPool* pool = nullptr);
   // actions: total_drones() x 4, in [-1, 1] (clipped). Allocation-free.
   void step(const double* actions, ThreadPool* pool = nullptr);
@@ -69,6 +74,7 @@ class BatchedEnv {
   std::vector<std::uint8_t> terminated_, truncated_, collided_, ended_;
   std::vector<EpisodeMetrics> metrics_;
   std::vector<std::uint64_t> episodes_;  // per env: episodes started (seeds random starts)
+  std::vector<std::uint64_t> streams_;   // per env: stream id in the episode seed
 };
 
 // FNV-1a of one env's data (states, controllers, histories, outputs).

@@ -21,6 +21,7 @@ struct DroneData {
   double prev_action[4] = {0, 0, 0, 0};  // a_{t-1}, as executed (clipped)
   double prev_reward = 0;                // r_{t-1}
   double prev_dist = 0;                  // d_{t-1}
+  bool prev_collided = false;            // a contact in the previous decision step (contact onsets)
   bool active = true;                    // false after arrival or a terminating collision
   bool in_goal = false;                  // scratch: came within goal_radius during this decision step
   DroneEpisodeStats stats;

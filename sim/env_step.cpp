@@ -165,15 +165,17 @@ void resolve_collisions(const WorldModel& m, EnvData& d) {
       }
 }
 
-bool in_free_space(const WorldModel& m, const EnvData& d, int i) {
-  const double r = m.def().flight.drone.collision_radius, need = r + m.def().reward.free_distance;
+// Distance from drone i's surface to the nearest obstacle, arena face or other active drone's surface,
+// capped at `cap`.
+double surface_clearance(const WorldModel& m, const EnvData& d, int i, double cap) {
+  const double r = m.def().flight.drone.collision_radius;
   const Eigen::Vector3d& p = d.drones[static_cast<size_t>(i)].state.pos;
-  if (m.world().clearance(p, need) < need) return false;
+  double c = m.world().clearance(p, cap + r) - r;
   for (int j = 0; j < m.drones(); ++j) {
     if (j == i || !d.drones[static_cast<size_t>(j)].active) continue;
-    if ((d.drones[static_cast<size_t>(j)].state.pos - p).norm() - r < need) return false;
+    c = std::min(c, (d.drones[static_cast<size_t>(j)].state.pos - p).norm() - 2 * r);
   }
-  return true;
+  return std::min(c, cap);
 }
 
 void finish_metrics(const WorldModel& m, EnvData& d) {
@@ -192,7 +194,14 @@ void finish_metrics(const WorldModel& m, EnvData& d) {
     if (dr.stats.success) {
       ++arrived;
       ttg += dr.stats.time_to_goal;
-      if (dr.stats.collision_steps == 0) e.collision_free_success_rate += 1;
+    }
+    if (dr.stats.crashed) {
+      e.crash_rate += 1;
+    } else if (dr.stats.success) {
+      ++e.collision_free_arrivals;
+      e.sum_time_to_goal_cf += dr.stats.time_to_goal;
+    } else {
+      e.timeout_rate += 1;
     }
   }
   const double n = e.drones;
@@ -202,7 +211,9 @@ void finish_metrics(const WorldModel& m, EnvData& d) {
   e.mean_reward /= n;
   e.mean_collision_steps /= n;
   e.success_rate = arrived / n;
-  e.collision_free_success_rate /= n;
+  e.collision_free_success_rate = e.collision_free_arrivals / n;
+  e.crash_rate /= n;
+  e.timeout_rate /= n;
   e.mean_time_to_goal = arrived > 0 ? ttg / arrived : -1;
   for (auto t : d.truncated) e.truncated = e.truncated || t;
 }
@@ -331,8 +342,17 @@ void env_step(const WorldModel& m, EnvData& d, const double* actions) {
     const double dist = (d.goals[u] - dr.state.pos).norm();
     const double r_trans = (dr.prev_dist - dist) + std::max(0.0, 2.0 - dist * dist);
     const double r_col = d.collided[u] ? rw.collision_penalty : 0.0;
-    const double r_free = (!d.collided[u] && in_free_space(m, d, i)) ? rw.free_reward : 0.0;
-    const double r = rw.w_trans * r_trans + rw.w_col * r_col + rw.w_free * r_free;
+    // Free space: every obstacle, arena face and other drone at least free_distance beyond the drone's
+    // surface (their centres free_distance + 2 r apart for a drone).
+    const bool shaping = rw.proximity_penalty > 0;
+    const double cap = shaping ? std::max(rw.free_distance, rw.proximity_distance) : rw.free_distance;
+    const double clear = surface_clearance(m, d, i, cap);
+    const double r_free = (!d.collided[u] && clear >= rw.free_distance) ? rw.free_reward : 0.0;
+    double r = rw.w_trans * r_trans + rw.w_col * r_col + rw.w_free * r_free;
+    if (d.collided[u] && !dr.prev_collided) r -= rw.contact_penalty;
+    if (shaping)
+      r -= rw.proximity_penalty * std::max(0.0, 1.0 - std::max(0.0, clear) / rw.proximity_distance);
+    dr.prev_collided = d.collided[u] != 0;
     d.r_trans[u] = r_trans;
     d.r_col[u] = r_col;
     d.r_free[u] = r_free;
@@ -342,6 +362,8 @@ void env_step(const WorldModel& m, EnvData& d, const double* actions) {
     dr.stats.sum_r_free += r_free;
     dr.stats.sum_reward += r;
     dr.stats.collision_steps += d.collided[u];
+    // A contact in the step that would have arrived counts as a crash: the contact may have come first.
+    if (d.collided[u] && !dr.stats.success) dr.stats.crashed = true;
     dr.prev_dist = dist;
     dr.prev_reward = r;
     if (dr.active && !dr.stats.success && (dr.in_goal || dist <= rw.goal_radius)) {

@@ -11,6 +11,9 @@ struct DroneEpisodeStats {
   int collision_steps = 0;   // decision steps with a contact
   bool success = false;      // reached the goal radius
   double time_to_goal = -1;  // s, -1 when not reached
+  // A contact (obstacle, arena or drone) in a decision step that ended before the drone had arrived: on
+  // hardware the flight is over. Contacts after arrival do not count (the flight's task is done).
+  bool crashed = false;
 };
 
 struct EpisodeMetrics {
@@ -24,6 +27,13 @@ struct EpisodeMetrics {
   double collision_free_success_rate = 0;
   double mean_time_to_goal = -1;  // over the drones that arrived; -1 when none did
   double mean_collision_steps = 0;
+  // The flight outcomes under crash semantics, fractions of the drones that sum to 1: arrived before any
+  // contact (the headline), crashed (a contact before arrival), timed out (neither: deadlock or too slow).
+  // Under `terminate` a crash ends the flight; under `bounce` the drone flies on, but the flight counts as
+  // crashed even if it later arrives. collision_free_success_rate is the first of the three.
+  double crash_rate = 0, timeout_rate = 0;
+  int collision_free_arrivals = 0;  // drones
+  double sum_time_to_goal_cf = 0;   // s, summed over the collision-free arrivals
 };
 
 }  // namespace dtppo::sim

@@ -26,6 +26,14 @@ struct RewardDef {
   // least free_distance beyond the drone's own radius.
   double free_distance = 0.3;
   double goal_radius = 0.25;  // m; success = centre within goal_radius of the goal
+  // Shaping for obstacle avoidance, added to r outside the paper's three terms (0 = the paper's reward;
+  // the paper's metrics never include them). A one-off penalty on each new contact (a contact in a
+  // decision step whose previous step had none), and a proximity penalty that grows linearly from 0 at
+  // proximity_distance to proximity_penalty at contact, on the drone's surface distance to the nearest
+  // obstacle, arena face or other drone.
+  double contact_penalty = 0;       // > 0 subtracts this on each new contact
+  double proximity_penalty = 0;     // > 0 subtracts up to this per decision step
+  double proximity_distance = 0.3;  // m beyond the drone's radius
 };
 
 enum class CollisionResponse : std::uint8_t { Bounce, Terminate };

@@ -20,6 +20,12 @@ void validate(const SimDef& d) {
     throw std::invalid_argument("sim.sensing.neighbour_range must be >= 0");
   if (!(d.reward.free_distance >= 0)) throw std::invalid_argument("sim.reward.free_distance must be >= 0");
   if (!(d.reward.goal_radius > 0)) throw std::invalid_argument("sim.reward.goal_radius must be > 0");
+  if (!(d.reward.contact_penalty >= 0 && std::isfinite(d.reward.contact_penalty)))
+    throw std::invalid_argument("sim.reward.contact_penalty must be finite and >= 0");
+  if (!(d.reward.proximity_penalty >= 0 && std::isfinite(d.reward.proximity_penalty)))
+    throw std::invalid_argument("sim.reward.proximity_penalty must be finite and >= 0");
+  if (!(d.reward.proximity_distance > 0 && std::isfinite(d.reward.proximity_distance)))
+    throw std::invalid_argument("sim.reward.proximity_distance must be finite and > 0");
   if (!(d.episode.max_seconds > 0) || d.max_decision_steps() < 1)
     throw std::invalid_argument("sim.episode.max_seconds must be at least one decision step");
 }

@@ -176,9 +176,9 @@ TEST(LearningCurves, BadCsvNamesFileLineAndColumn) {
 }
 
 TEST(LearningCurves, PanelsAreTheIssueList) {
-  const std::vector<std::string> want = {"env_steps", "mean_reward", "success_rate", "abs_r_col",
-                                         "r_trans",   "r_free",      "entropy",      "explained_variance",
-                                         "approx_kl"};
+  const std::vector<std::string> want = {
+      "env_steps", "mean_reward", "cf_success_rate", "success_rate",       "abs_r_col",
+      "r_trans",   "r_free",      "entropy",         "explained_variance", "approx_kl"};
   EXPECT_EQ(learning_curve_columns(), want);
   EXPECT_THROW(plot_learning_curves({}, "/tmp/never.png"), std::invalid_argument);
 }

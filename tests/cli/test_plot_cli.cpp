@@ -56,7 +56,8 @@ Image decode(const std::string& path) {
 }
 
 const char* kHeader =
-    "update,env_steps,episodes,mean_reward,success_rate,r_trans,abs_r_col,r_free,actor_loss,critic_loss,"
+    "update,env_steps,episodes,mean_reward,success_rate,cf_success_rate,crash_rate,r_trans,abs_r_col,r_free,"
+    "actor_loss,critic_loss,"
     "pred_loss,entropy,approx_kl,clip_fraction,grad_norm,explained_variance,lr,seconds,seconds_sim,"
     "seconds_policy,seconds_forward,seconds_backward,seconds_optim";
 
@@ -68,9 +69,10 @@ std::string synthetic_csv(const std::string& dir, int rows, double rate) {
   f << kHeader << "\n";
   for (int u = 1; u <= rows; ++u) {
     const double p = 1 - std::exp(-rate * u);
-    f << u << ',' << 4096 * u << ",32," << -2 + 5 * p << ',' << p << ',' << 3 * p << ',' << 0.8 * (1 - p)
-      << ',' << 0.04 * p << ",0.1,0.5,0.01," << 1.4 - 0.6 * p << ',' << 0.01 * (1 - p) << ",0.1,0.7,"
-      << (u == 1 ? std::string("nan") : std::to_string(0.9 * p)) << ",0.0005,1.5,1,0.2,0.1,0.1,0.1\n";
+    f << u << ',' << 4096 * u << ",32," << -2 + 5 * p << ',' << p << ',' << 0.5 * p << ',' << 0.5 * (1 - p)
+      << ',' << 3 * p << ',' << 0.8 * (1 - p) << ',' << 0.04 * p << ",0.1,0.5,0.01," << 1.4 - 0.6 * p << ','
+      << 0.01 * (1 - p) << ",0.1,0.7," << (u == 1 ? std::string("nan") : std::to_string(0.9 * p))
+      << ",0.0005,1.5,1,0.2,0.1,0.1,0.1\n";
   }
   return path;
 }
@@ -92,8 +94,8 @@ TEST(PlotCli, TwoRunsMakeADecodablePngWithBothColours) {
   ASSERT_EQ(r.code, 0) << r.out;
   const Image img = decode(png);
   EXPECT_EQ(img.w, 1680);  // 4 panels of 420 a row
-  EXPECT_EQ(img.h, 676);   // a 36 px legend over 2 rows of 320
-  // The lines: 2 px wide in 8 panels, thousands of pixels in each run's colour.
+  EXPECT_EQ(img.h, 996);   // a 36 px legend over 3 rows of 320
+  // The lines: 2 px wide in 9 panels, thousands of pixels in each run's colour.
   EXPECT_GT(img.count(palette(0)), 2000);
   EXPECT_GT(img.count(palette(1)), 2000);
   EXPECT_GT(img.count({255, 255, 255}), img.w * img.h / 2);  // mostly background
@@ -120,7 +122,7 @@ TEST(PlotCli, BadInputIsOneLineNonZeroAndNoFile) {
   // A header without abs_r_col.
   std::string header = kHeader;
   header.replace(header.find("abs_r_col,"), 10, "");
-  std::ofstream(dir + "/no_col.csv") << header << "\n1,100,1,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0\n";
+  std::ofstream(dir + "/no_col.csv") << header << "\n1,100,1,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0\n";
   // A good file with one non-numeric cell (entropy, row 3 = line 4).
   const auto good = synthetic_csv(dir + "/text", 5, 0.1);
   std::ifstream in(good);
@@ -128,7 +130,7 @@ TEST(PlotCli, BadInputIsOneLineNonZeroAndNoFile) {
   size_t line_start = 0;
   for (int k = 0; k < 3; ++k) line_start = text.find('\n', line_start) + 1;
   size_t cell = line_start;
-  for (int k = 0; k < 11; ++k) cell = text.find(',', cell) + 1;  // entropy is column 12
+  for (int k = 0; k < 13; ++k) cell = text.find(',', cell) + 1;  // entropy is column 14
   text.replace(cell, text.find(',', cell) - cell, "1.2.3");
   std::ofstream(dir + "/text.csv") << text;
 
@@ -168,6 +170,6 @@ TEST(PlotCli, TrainPlotWritesCurvesNextToTheMetrics) {
   ASSERT_EQ(r.code, 0) << r.out;
   const Image img = decode(dir + "/run/curves.png");
   EXPECT_EQ(img.w, 1680);
-  EXPECT_EQ(img.h, 676);
+  EXPECT_EQ(img.h, 996);
   EXPECT_GT(img.count(palette(0)), 500);  // three updates: short lines, still drawn
 }

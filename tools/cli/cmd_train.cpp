@@ -31,18 +31,20 @@ struct TrainOptions {
 };
 
 const char* kCsvHeader =
-    "update,env_steps,episodes,mean_reward,success_rate,r_trans,abs_r_col,r_free,actor_loss,critic_loss,"
+    "update,env_steps,episodes,mean_reward,success_rate,cf_success_rate,crash_rate,r_trans,abs_r_col,r_free,"
+    "actor_loss,critic_loss,"
     "pred_loss,entropy,approx_kl,clip_fraction,grad_norm,explained_variance,lr,seconds,seconds_sim,"
     "seconds_policy,seconds_forward,seconds_backward,seconds_optim,rollout_mu_gap";
 
 std::string csv_row(const ppo::UpdateStats& s) {
   std::ostringstream o;
   o << std::setprecision(9) << s.update << ',' << s.env_steps << ',' << s.episodes << ',' << s.mean_reward
-    << ',' << s.success_rate << ',' << s.r_trans << ',' << s.abs_r_col << ',' << s.r_free << ','
-    << s.actor_loss << ',' << s.critic_loss << ',' << s.pred_loss << ',' << s.entropy << ',' << s.approx_kl
-    << ',' << s.clip_fraction << ',' << s.grad_norm << ',' << s.explained_variance << ',' << s.lr << ','
-    << s.seconds_total << ',' << s.seconds_sim << ',' << s.seconds_policy << ',' << s.seconds_forward << ','
-    << s.seconds_backward << ',' << s.seconds_optim << ',' << s.rollout_mu_gap;
+    << ',' << s.success_rate << ',' << s.cf_success_rate << ',' << s.crash_rate << ',' << s.r_trans << ','
+    << s.abs_r_col << ',' << s.r_free << ',' << s.actor_loss << ',' << s.critic_loss << ',' << s.pred_loss
+    << ',' << s.entropy << ',' << s.approx_kl << ',' << s.clip_fraction << ',' << s.grad_norm << ','
+    << s.explained_variance << ',' << s.lr << ',' << s.seconds_total << ',' << s.seconds_sim << ','
+    << s.seconds_policy << ',' << s.seconds_forward << ',' << s.seconds_backward << ',' << s.seconds_optim
+    << ',' << s.rollout_mu_gap;
   return o.str();
 }
 
@@ -52,6 +54,8 @@ std::string json_row(const ppo::UpdateStats& s) {
                       {"episodes", s.episodes},
                       {"mean_reward", s.mean_reward},
                       {"success_rate", s.success_rate},
+                      {"cf_success_rate", s.cf_success_rate},
+                      {"crash_rate", s.crash_rate},
                       {"r_trans", s.r_trans},
                       {"abs_r_col", s.abs_r_col},
                       {"r_free", s.r_free},
@@ -153,12 +157,14 @@ int run_train(const TrainOptions& o) {
     jsonl << json_row(s) << "\n" << std::flush;
     const long done = s.update - start, left = stop_at - s.update;
     if (!o.quiet) {
-      std::fprintf(stderr,
-                   "update %ld/%ld  steps %ld  episodes %d  return %.3f  success %.1f%%  collisions %.2f  "
-                   "%.0f steps/s  ETA %.0fs\n",
-                   s.update, stop_at, s.env_steps, s.episodes, s.mean_reward, 100 * s.success_rate,
-                   s.abs_r_col, static_cast<double>(s.env_steps - steps_at_start) / elapsed,
-                   elapsed / static_cast<double>(done) * static_cast<double>(left));
+      std::fprintf(
+          stderr,
+          "update %ld/%ld  steps %ld  episodes %d  return %.3f  success %.1f%%  collision-free %.1f%%  "
+          "crashed %.1f%%  collisions %.2f  %.0f steps/s  ETA %.0fs\n",
+          s.update, stop_at, s.env_steps, s.episodes, s.mean_reward, 100 * s.success_rate,
+          100 * s.cf_success_rate, 100 * s.crash_rate, s.abs_r_col,
+          static_cast<double>(s.env_steps - steps_at_start) / elapsed,
+          elapsed / static_cast<double>(done) * static_cast<double>(left));
     }
     if (s.update % def.checkpoint_every == 0 || s.update == stop_at) trainer.save(ckpt);
   }

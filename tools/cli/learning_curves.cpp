@@ -181,6 +181,7 @@ const std::vector<CurvePanel>& learning_curve_panels() {
   constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
   static const std::vector<CurvePanel> panels = {
       {"mean_reward", "mean return", 1.0, kNaN, kNaN},
+      {"cf_success_rate", "collision-free success (%)", 100.0, 0.0, 100.0},
       {"success_rate", "success rate (%)", 100.0, 0.0, 100.0},
       {"abs_r_col", "collision penalty |r_col|", 1.0, kNaN, kNaN},
       {"r_trans", "transfer reward r_trans", 1.0, kNaN, kNaN},

@@ -33,6 +33,9 @@ sim::SimDef sim_def_from_config(const config::Config& cfg) {
   d.reward.free_reward = cfg.get_double("sim.reward.free_reward");
   d.reward.free_distance = cfg.get_double("sim.reward.free_distance");
   d.reward.goal_radius = cfg.get_double("sim.reward.goal_radius");
+  d.reward.contact_penalty = cfg.get_double("sim.reward.contact_penalty");
+  d.reward.proximity_penalty = cfg.get_double("sim.reward.proximity_penalty");
+  d.reward.proximity_distance = cfg.get_double("sim.reward.proximity_distance");
   d.episode.max_seconds = cfg.get_double("sim.episode.max_seconds");
   d.episode.random_starts = cfg.get_bool("sim.episode.random_starts");
   const std::string& resp = cfg.get_string("sim.collision.response");

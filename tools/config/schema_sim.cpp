@@ -38,6 +38,12 @@ void add_sim_keys(Schema& s) {
   s.add("sim.reward.free_distance", Type::Double, 0.3,
         "free space: nothing within this of the drone's surface (m)");
   s.add("sim.reward.goal_radius", Type::Double, 0.25, "success radius around the goal (m)");
+  s.add("sim.reward.contact_penalty", Type::Double, 0.0,
+        "shaping: subtracted from r on each new contact (0 = the paper's reward)");
+  s.add("sim.reward.proximity_penalty", Type::Double, 0.0,
+        "shaping: up to this subtracted per step near obstacles, arena faces and drones (0 = off)");
+  s.add("sim.reward.proximity_distance", Type::Double, 0.3,
+        "shaping: surface distance (m) below which the proximity penalty grows linearly to its maximum");
   s.add("sim.episode.max_seconds", Type::Double, 60.0, "episode time limit (s): truncation");
   s.add("sim.episode.random_starts", Type::Bool, false,
         "draw start/goal pairs from the map's slots each episode");

@@ -1,5 +1,6 @@
 #include "evaluate.h"
 
+#include <cmath>
 #include <fstream>
 #include <iomanip>
 #include <sstream>
@@ -22,6 +23,7 @@ std::vector<MapResult> evaluate(const EvalDef& def, const std::function<EvalPoli
       maps.push_back(m);
     }
   sim::BatchedEnv env(def.sim, maps, /*auto_reset=*/false);
+  env.set_stream_ids(std::vector<std::uint64_t>(maps.size(), 0));
   sim::ThreadPool pool(def.threads);
   EvalPolicy policy = make_policy(env.total_drones(), env.feature_dim());
   env.reset(&pool);
@@ -53,6 +55,10 @@ std::vector<MapResult> evaluate(const EvalDef& def, const std::function<EvalPoli
   auto act = [&](int b) {
     if (finished[static_cast<std::size_t>(b)]) return;
     const int o = env.drone_offset(b);
+    if (policy.act_env) {
+      policy.act_env(o, env.model(b), env.data(b), actions.data() + 4 * o);
+      return;
+    }
     policy.act(o, env.drones(b), env.features() + static_cast<std::size_t>(o) * F, actions.data() + 4 * o);
   };
   while (left > 0) {
@@ -73,8 +79,9 @@ std::vector<MapResult> evaluate(const EvalDef& def, const std::function<EvalPoli
     MapResult r;
     r.map = def.maps[i];
     r.episodes = def.episodes;
-    double ttg = 0;
-    int ttg_n = 0;
+    // Rates and times over drone flights (maps of one name all have the same drone count).
+    double ttg = 0, ttg_cf = 0;
+    int arrived = 0, cf = 0;
     for (int k = 0; k < def.episodes; ++k) {
       const auto& m = metrics[i * static_cast<std::size_t>(def.episodes) + static_cast<std::size_t>(k)];
       r.r_trans += m.mean_r_trans / def.episodes;
@@ -83,13 +90,18 @@ std::vector<MapResult> evaluate(const EvalDef& def, const std::function<EvalPoli
       r.reward += m.mean_reward / def.episodes;
       r.success_rate += m.success_rate / def.episodes;
       r.collision_free_success_rate += m.collision_free_success_rate / def.episodes;
+      r.crash_rate += m.crash_rate / def.episodes;
+      r.timeout_rate += m.timeout_rate / def.episodes;
       r.collision_steps += m.mean_collision_steps / def.episodes;
-      if (m.mean_time_to_goal >= 0) {
-        ttg += m.mean_time_to_goal;
-        ++ttg_n;
-      }
+      const int n_arrived = static_cast<int>(std::lround(m.success_rate * m.drones));
+      if (m.mean_time_to_goal >= 0) ttg += m.mean_time_to_goal * n_arrived;
+      arrived += n_arrived;
+      cf += m.collision_free_arrivals;
+      ttg_cf += m.sum_time_to_goal_cf;
+      r.flights += m.drones;
     }
-    r.time_to_goal = ttg_n > 0 ? ttg / ttg_n : -1;
+    r.time_to_goal = arrived > 0 ? ttg / arrived : -1;
+    r.time_to_goal_cf = cf > 0 ? ttg_cf / cf : -1;
     out.push_back(r);
   }
   return out;
@@ -101,12 +113,16 @@ struct Metric {
   const char* name;
   double (*get)(const MapResult&);
 };
+// Flight outcomes first (what a drone on hardware would do), then the paper's Table 1 rows.
 const Metric kMetrics[] = {
+    {"collision-free success rate", [](const MapResult& r) { return r.collision_free_success_rate; }},
+    {"crash rate", [](const MapResult& r) { return r.crash_rate; }},
+    {"timeout rate", [](const MapResult& r) { return r.timeout_rate; }},
+    {"time to goal, collision-free (s)", [](const MapResult& r) { return r.time_to_goal_cf; }},
     {"average transfer reward", [](const MapResult& r) { return r.r_trans; }},
     {"average collision penalty", [](const MapResult& r) { return r.abs_r_col; }},
     {"average free-space reward", [](const MapResult& r) { return r.r_free; }},
     {"success rate", [](const MapResult& r) { return r.success_rate; }},
-    {"collision-free success rate", [](const MapResult& r) { return r.collision_free_success_rate; }},
     {"time to goal (s)", [](const MapResult& r) { return r.time_to_goal; }},
 };
 

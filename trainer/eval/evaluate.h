@@ -4,8 +4,9 @@
 // success rate and time to goal). Episode k of a map class flies the layout
 // generated with seed (preset seed + 7919 k): k = 0 is the named preset itself,
 // so K episodes are K distinct unseen layouts of the same scene and density.
-// Every episode runs as its own env of one batch: the result is a fixed
-// function of the seeds, whatever the thread count.
+// Every episode runs as its own env of one batch, its start/goal draw keyed by
+// its layout's seed alone: a (method, map, episode) result is a fixed function
+// of its seeds, whatever the thread count or the other maps listed.
 #pragma once
 
 #include <cstdint>
@@ -13,8 +14,10 @@
 #include <string>
 #include <vector>
 
+#include "sim/env_data.h"
 #include "sim/map_def.h"
 #include "sim/sim_def.h"
+#include "sim/world_model.h"
 
 namespace dtppo::eval {
 
@@ -31,10 +34,16 @@ struct MapResult {
   std::string map;
   int episodes = 0;
   double r_trans = 0, abs_r_col = 0, r_free = 0, reward = 0;  // per drone per episode, averaged
-  double success_rate = 0;
-  double collision_free_success_rate = 0;  // arrived without any contact
-  double time_to_goal = -1;                // s, over drones that arrived; -1 when none did
+  // Flight outcomes (sim/episode_metrics.h), fractions of the map's drone flights that sum to 1.
+  double collision_free_success_rate = 0;  // arrived before any contact: the headline
+  double crash_rate = 0;                   // a contact before arrival
+  double timeout_rate = 0;                 // neither: deadlock, lost or too slow
+  double time_to_goal_cf = -1;             // s, mean over the collision-free arrivals; -1 when none
+  // The paper's rows.
+  double success_rate = 0;   // reached the goal radius, contacts or not
+  double time_to_goal = -1;  // s, over drones that arrived; -1 when none did
   double collision_steps = 0;
+  int flights = 0;  // drone flights behind the rates
 };
 
 // A policy under evaluation: called once per env at episode start (reset) and
@@ -44,6 +53,11 @@ struct EvalPolicy {
   std::function<void(int first_drone, int drones)> reset;
   // features: drones x feature_dim rows (sim/observation_layout.h); actions: drones x 4 out.
   std::function<void(int first_drone, int drones, const double* features, double* actions)> act;
+  // A privileged policy (the planner baseline) reads the env itself instead: its model (the map) and
+  // data (states, goals). When set, it is called in place of `act`.
+  std::function<void(int first_drone, const sim::WorldModel& model, const sim::EnvData& data,
+                     double* actions)>
+      act_env;
 };
 
 // `make_policy(total_drones)` builds the policy once the batch size is known.

@@ -203,7 +203,7 @@ UpdateStats PpoTrainer::run_update() {
   };
   std::vector<Bootstrap> boots;
   const float* log_std = model_->log_std();
-  double sum_reward = 0, sum_success = 0, sum_trans = 0, sum_col = 0, sum_free = 0;
+  double sum_reward = 0, sum_success = 0, sum_trans = 0, sum_col = 0, sum_free = 0, sum_cf = 0, sum_crash = 0;
 
   for (int t = 0; t < T; ++t) {
     t0 = Clock::now();
@@ -250,6 +250,8 @@ UpdateStats PpoTrainer::run_update() {
         ++st.episodes;
         sum_reward += m.mean_reward;
         sum_success += m.success_rate;
+        sum_cf += m.collision_free_success_rate;
+        sum_crash += m.crash_rate;
         sum_trans += m.mean_r_trans;
         sum_col += m.mean_abs_r_col;
         sum_free += m.mean_r_free;
@@ -539,6 +541,8 @@ UpdateStats PpoTrainer::run_update() {
   if (st.episodes > 0) {
     st.mean_reward = sum_reward / st.episodes;
     st.success_rate = sum_success / st.episodes;
+    st.cf_success_rate = sum_cf / st.episodes;
+    st.crash_rate = sum_crash / st.episodes;
     st.r_trans = sum_trans / st.episodes;
     st.abs_r_col = sum_col / st.episodes;
     st.r_free = sum_free / st.episodes;

@@ -35,6 +35,8 @@ struct UpdateStats {
   long env_steps = 0;  // drone decision steps so far
   int episodes = 0;    // env episodes that ended in this rollout
   double mean_reward = 0, success_rate = 0, r_trans = 0, abs_r_col = 0, r_free = 0;  // per drone, averaged
+  // Flight outcomes of the training flights (sim/episode_metrics.h): arrived before any contact, crashed.
+  double cf_success_rate = 0, crash_rate = 0;
   double actor_loss = 0, critic_loss = 0, pred_loss = 0, entropy = 0, approx_kl = 0, clip_fraction = 0;
   double grad_norm = 0, lr = 0, explained_variance = 0;
   // max |mu| difference between the runtime that chose the rollout's actions and the learner's forward
