@@ -405,14 +405,29 @@ Eigen::Vector3d follow_safe(const PlannerDef& def, const FlightDef& flight, cons
   static constexpr double kScales[] = {1.0, 0.7, 0.45, 0.2, 0.0};
   Eigen::Vector3d best = Eigen::Vector3d::Zero();
   double best_c = -std::numeric_limits<double>::infinity();
-  for (double k : kScales) {
-    const Eigen::Vector3d cmd = k * v0;
+  auto consider = [&](const Eigen::Vector3d& cmd) {
     const double m = predict(cmd);
-    if (m >= need) return cmd;
     if (m > best_c) {
       best_c = m;
       best = cmd;
     }
+    return m >= need;
+  };
+  for (double k : kScales)
+    if (consider(k * v0)) return best;
+  // Nothing keeps the margin: recover, back towards the path or up the clearance gradient, slowly.
+  const Eigen::Vector3d back = point_at(path, st.s) - s.pos;
+  const double h = 0.01, cap = need + 0.2;
+  Eigen::Vector3d grad;
+  for (int k = 0; k < 3; ++k) {
+    Eigen::Vector3d e = Eigen::Vector3d::Zero();
+    e[k] = h;
+    grad[k] = world.clearance(s.pos + e, cap) - world.clearance(s.pos - e, cap);
+  }
+  for (double speed : {0.3, 0.15}) {
+    const double sp = std::min(speed, vmax);
+    if (back.norm() > 1e-6 && consider(sp * back.normalized())) return best;
+    if (grad.norm() > 1e-9 && consider(sp * grad.normalized())) return best;
   }
   return best;
 }

@@ -8,3 +8,4 @@ dtppo_add_test(NAME test_sim_determinism SOURCES test_determinism.cpp LIBS dtppo
 dtppo_add_test(NAME test_sim_cli SOURCES test_sim_cli.cpp LIBS dtppo_sim LABELS sim)
 add_dependencies(test_sim_cli dtppo)
 dtppo_add_test(NAME test_sim_velocity_action SOURCES test_velocity_action.cpp LIBS dtppo_sim LABELS sim)
+dtppo_add_test(NAME test_sim_planner SOURCES test_planner.cpp LIBS dtppo_sim LABELS sim)

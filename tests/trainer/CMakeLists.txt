@@ -17,3 +17,9 @@ if(TARGET dtppo_config)
   dtppo_add_test(NAME test_trainer_model_config SOURCES test_model_config.cpp LIBS dtppo_model dtppo_config LABELS trainer)
   dtppo_eigen_target(test_trainer_model_config)
 endif()
+# The planner baseline (sim/planner.h) flown through eval::evaluate, and a debug tool that splits its
+# crashes by kind (not a test).
+dtppo_add_test(NAME test_planner_eval SOURCES test_planner_eval.cpp LIBS dtppo_eval LABELS trainer)
+add_executable(planner_breakdown planner_breakdown.cpp)
+target_link_libraries(planner_breakdown PRIVATE dtppo_eval)
+dtppo_warnings(planner_breakdown)

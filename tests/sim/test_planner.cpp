@@ -1,0 +1,155 @@
+// The planner baseline's library (sim/planner.h): routes, clearance, no-path detection, actions.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <stdexcept>
+
+#include "sim/map_generator.h"
+#include "sim/map_presets.h"
+#include "sim/planner.h"
+
+namespace dtppo::sim {
+namespace {
+
+Map empty_map() {
+  Map m;
+  m.def = DefaultMapDef();
+  return m;
+}
+
+// Lowest exact clearance along the polyline, sampled every millimetre.
+double min_clearance(const CollisionWorld& w, const std::vector<Eigen::Vector3d>& pts) {
+  double c = 1e9;
+  for (std::size_t k = 0; k + 1 < pts.size(); ++k) {
+    const Eigen::Vector3d d = pts[k + 1] - pts[k];
+    const int n = std::max(1, static_cast<int>(std::ceil(d.norm() / 0.001)));
+    for (int m = 0; m <= n; ++m) c = std::min(c, w.clearance(pts[k] + (double(m) / n) * d, 1.0));
+  }
+  return c;
+}
+
+TEST(simPlanner, StraightRouteOnAnEmptyMap) {
+  const Map m = empty_map();
+  const CollisionWorld w(m);
+  const Planner p(DefaultPlannerDef(), m, w);
+  const Eigen::Vector3d a(2, 2, 1), b(8, 7, 1.5);
+  const PlannedPath r = p.plan(a, b);
+  ASSERT_TRUE(r.found);
+  ASSERT_EQ(r.points.size(), 2u);  // the grid route shortcut to one segment
+  EXPECT_EQ(r.points.front(), a);
+  EXPECT_EQ(r.points.back(), b);
+  EXPECT_NEAR(r.length(), (b - a).norm(), 1e-12);
+  EXPECT_GT(r.grid_route.size(), 10u);
+}
+
+TEST(simPlanner, RoutesKeepTheInflatedClearanceOnGeneratedMaps) {
+  for (const char* name : {"I-50", "II-50", "III-50", "III-25-test"}) {
+    const Map m = generate_map(preset_map(name));
+    const CollisionWorld w(m);
+    const Planner p(DefaultPlannerDef(), m, w);
+    EXPECT_DOUBLE_EQ(p.inflated(), 0.10);
+    for (std::size_t i = 0; i < m.starts.size(); ++i) {
+      const PlannedPath r = p.plan(m.starts[i], m.goals[i]);
+      ASSERT_TRUE(r.found) << name << " drone " << i;
+      EXPECT_EQ(r.points.front(), m.starts[i]);
+      EXPECT_EQ(r.points.back(), m.goals[i]);
+      // Shortcut segments are sphere-traced at the inflated radius + half a step; grid edges join
+      // nodes that keep it. Exact clearance along the flown polyline, 1 mm samples:
+      EXPECT_GE(min_clearance(w, r.points), p.inflated() - 1e-9) << name << " drone " << i;
+      EXPECT_LE(r.length(), 1.6 * (m.goals[i] - m.starts[i]).norm() + 2.0) << name;
+    }
+  }
+}
+
+TEST(simPlanner, RoutesOfLaterDronesKeepAwayFromEarlierRoutes) {
+  // Two crossing flights at the same altitude in an empty arena: the second route leaves the first
+  // one's avoid_radius where they cross (it climbs or descends).
+  const Map m = empty_map();
+  const CollisionWorld w(m);
+  const PlannerDef def = DefaultPlannerDef();
+  const Planner p(def, m, w);
+  const PlannedPath r0 = p.plan({2, 5, 1.5}, {8, 5, 1.5});
+  Planner::Avoid avoid;
+  avoid.routes.push_back(&r0.points);
+  const PlannedPath r1 = p.plan({5, 2, 1.5}, {5, 8, 1.5}, avoid);
+  ASSERT_TRUE(r0.found && r1.found);
+  double closest = 1e9;
+  for (std::size_t k = 0; k + 1 < r1.points.size(); ++k)
+    for (int s = 0; s <= 1000; ++s) {
+      const Eigen::Vector3d q = r1.points[k] + (s / 1000.0) * (r1.points[k + 1] - r1.points[k]);
+      closest = std::min(closest, std::hypot(q[1] - 5.0, q[2] - 1.5));  // distance to the line of r0
+    }
+  EXPECT_GE(closest, def.avoid_radius - 0.06);  // grid resolution
+}
+
+TEST(simPlanner, NoRouteThroughAWall) {
+  Map m = empty_map();
+  Obstacle wall;
+  wall.kind = ShapeKind::Box;
+  wall.center = {5, 5, 1.5};
+  wall.half = {0.1, 5, 1.5};  // floor to ceiling, wall to wall
+  m.obstacles.push_back(wall);
+  const CollisionWorld w(m);
+  const Planner p(DefaultPlannerDef(), m, w);
+  EXPECT_FALSE(p.plan({2, 5, 1.5}, {8, 5, 1.5}).found);
+  EXPECT_TRUE(p.plan({2, 2, 1.5}, {2, 8, 1.0}).found);  // same side
+  // A start inside the wall, or outside the arena: no route either.
+  EXPECT_FALSE(p.plan({5, 5, 1.5}, {2, 2, 1.5}).found);
+  EXPECT_FALSE(p.plan({-1, 5, 1.5}, {2, 2, 1.5}).found);
+  // A gap narrower than the inflated diameter does not count.
+  Map g = empty_map();
+  for (double y : {2.5 - 0.09, 7.5 + 0.09}) {  // two halves leaving an 0.18 m slot at y = 5
+    Obstacle o = wall;
+    o.half = {0.1, 2.5, 1.5};
+    o.center = {5, y, 1.5};
+    g.obstacles.push_back(o);
+  }
+  const CollisionWorld gw(g);
+  EXPECT_FALSE(Planner(DefaultPlannerDef(), g, gw).plan({2, 5, 1.5}, {8, 5, 1.5}).found);
+  PlannerDef thin = DefaultPlannerDef();
+  thin.margin = 0.02;  // inflated 0.08 < 0.09: the slot is passable
+  EXPECT_TRUE(Planner(thin, g, gw).plan({2, 5, 1.5}, {8, 5, 1.5}).found);
+}
+
+TEST(simPlanner, ActionsFlyTheCommandedVelocityUnderBothMappings) {
+  for (ActionMapping mp : {ActionMapping::PerAxis, ActionMapping::VelocityAviary})
+    for (const Eigen::Vector3d& v :
+         {Eigen::Vector3d(0.3, -0.4, 0.1), Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(0.6, 0.8, 0)}) {
+      double a[4];
+      velocity_to_action(v, 1.0, mp, a);
+      for (double x : a) EXPECT_LE(std::fabs(x), 1.0);
+      EXPECT_LT((target_velocity(a, 1.0, mp) - v).norm(), 1e-12);
+    }
+}
+
+TEST(simPlanner, FollowerStaysUnderTheSpeedLimitAndStopsForADroneItYieldsTo) {
+  const Map m = empty_map();
+  const CollisionWorld w(m);
+  const PlannerDef def = DefaultPlannerDef();
+  const PlannedPath r = Planner(def, m, w).plan({2, 5, 1.5}, {8, 5, 1.5});
+  FollowState st;
+  const Eigen::Vector3d v = follow(def, w, r, st, {2.5, 5.02, 1.5}, nullptr, 0, 1.0, 1.0 / 6);
+  EXPECT_LE(v.norm(), 1.0 + 1e-12);
+  EXPECT_GT(v[0], 0.5);
+  EXPECT_LT(v[1], 0);  // pulled back onto the path
+  OtherDrone blocker;
+  blocker.pos = {2.7, 5, 1.5};
+  blocker.yield_to = true;
+  st = {};
+  EXPECT_LT(follow(def, w, r, st, {2.5, 5, 1.5}, &blocker, 1, 1.0, 1.0 / 6).norm(), 1e-12);
+  blocker.yield_to = false;  // lower priority: ignored
+  st = {};
+  EXPECT_GT(follow(def, w, r, st, {2.5, 5, 1.5}, &blocker, 1, 1.0, 1.0 / 6).norm(), 0.5);
+}
+
+TEST(simPlanner, BadDefinitionIsAnError) {
+  PlannerDef d = DefaultPlannerDef();
+  d.voxel = 0;
+  EXPECT_THROW(validate(d), std::invalid_argument);
+  const Map m = empty_map();
+  const CollisionWorld w(m);
+  EXPECT_THROW(Planner(d, m, w), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace dtppo::sim
