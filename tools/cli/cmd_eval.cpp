@@ -2,9 +2,12 @@
 // evaluation through the runtime (the blob that would fly), the paper's Table 1
 // as Markdown (stdout) and CSV. A method is a checkpoint (flown as its f32 blob)
 // or a blob from `dtppo convert` (f32 or fixed point, flown as it is).
-// Baselines: --baseline random (uniform actions) or straight (full speed at the
-// goal, blind). The sim settings come from the first checkpoint's stored config
-// (then --config/--set), so a policy is flown as it was trained.
+// Baselines: --baseline random (uniform actions), straight (full speed at the
+// goal, blind) or planner (privileged: knows the map, sim/planner.h; the upper
+// bound). --crash flies with crash semantics (a contact ends the drone's flight,
+// as on hardware); the table's first rows are the flight outcomes. The sim
+// settings come from the first checkpoint's stored config (then --config/--set),
+// so a policy is flown as it was trained.
 // --record-calib FILE records the first method's decision inputs (the first
 // drone of every episode) as a calibration file for `convert --dtype fixed`.
 #include <filesystem>
@@ -16,9 +19,11 @@
 #include "command.h"
 #include "convert.h"
 #include "eval/evaluate.h"
+#include "eval/planner_policy.h"
 #include "model/checkpoint.h"
 #include "policy/blob_export.h"
 #include "policy/runtime_policy.h"
+#include "sim/map_presets.h"
 #include "sim/observation_layout.h"
 #include "sim_config.h"
 
@@ -29,12 +34,13 @@ struct EvalOptions {
   ConfigOptions cfg;
   std::vector<std::string> checkpoints;
   std::vector<std::string> names;      // method names, one per checkpoint
-  std::vector<std::string> baselines;  // random, straight
+  std::vector<std::string> baselines;  // random, straight, planner
   std::string maps = "unseen";
   int episodes = 4;
   std::string csv;
   std::string trace;
   std::string record_calib;
+  bool crash = false;  // crash semantics: the first contact ends that drone's flight
 };
 
 bool is_blob_path(const std::string& p) {
@@ -194,11 +200,28 @@ eval::EvalPolicy straight_policy(int feature_dim) {
   return p;
 }
 
+// The privileged planner (sim/planner.h); a drone without a route is a usage error naming the map.
+std::vector<eval::MapResult> planner_results(const eval::EvalDef& def) {
+  std::vector<eval::PlannerNoPath> no_path;
+  auto r = eval::evaluate_planner(def, sim::DefaultPlannerDef(), &no_path);
+  if (no_path.empty()) return r;
+  const eval::PlannerNoPath& f = no_path.front();
+  std::string where = "layout seed " + std::to_string(f.map_seed);
+  for (const auto& name : def.maps)
+    for (int k = 0; k < def.episodes; ++k)
+      if (sim::preset_map(name, def.map_base).seed + 7919u * static_cast<std::uint64_t>(k) == f.map_seed)
+        where = name + " (episode " + std::to_string(k) + ")";
+  throw UsageError("eval: planner: no path for drone " + std::to_string(f.drone) + " on map " + where);
+}
+
 int run_eval(const EvalOptions& o) {
   if (o.checkpoints.empty() && o.baselines.empty()) throw UsageError("eval: give a checkpoint or --baseline");
   if (!o.names.empty() && o.names.size() != o.checkpoints.size())
     throw UsageError("eval: --names needs one name per checkpoint");
   if (o.episodes <= 0) throw UsageError("eval: --episodes must be positive");
+  for (const auto& b : o.baselines)  // before any method flies
+    if (b != "random" && b != "straight" && b != "planner")
+      throw UsageError("eval: --baseline must be random, straight or planner, got '" + b + "'");
   // Methods: checkpoints (their f32 blob) or blobs as they are.
   std::vector<std::vector<std::uint8_t>> blobs;
   const trainer::Checkpoint* first_ckpt = nullptr;
@@ -222,6 +245,14 @@ int run_eval(const EvalOptions& o) {
     cfg.merge_yaml(first_ckpt->meta.config_json, "checkpoint");
   for (const auto& f : o.cfg.files) cfg.merge_file(f);
   for (const auto& s : o.cfg.overrides) cfg.set(s);
+  if (o.crash) {
+    // A response the user set by hand (not one inherited from the checkpoint) must agree with --crash.
+    const std::string& src = cfg.source_of("sim.collision.response");
+    if (src != "default" && src != "checkpoint" && cfg.get_string("sim.collision.response") != "terminate")
+      throw UsageError("eval: --crash conflicts with sim.collision.response=" +
+                       cfg.get_string("sim.collision.response") + " from " + src);
+    cfg.set("sim.collision.response=terminate");
+  }
   if (o.cfg.print) {
     std::cout << cfg.to_yaml();
     return kExitOk;
@@ -277,8 +308,10 @@ int run_eval(const EvalOptions& o) {
                          })});
     else if (b == "straight")
       methods.push_back({"straight", eval::evaluate(def, [&](int, int fd) { return straight_policy(fd); })});
+    else if (b == "planner")
+      methods.push_back({"planner", planner_results(def)});
     else
-      throw UsageError("eval: --baseline must be random or straight, got '" + b + "'");
+      throw UsageError("eval: --baseline must be random, straight or planner, got '" + b + "'");
   }
   std::cout << eval::table_markdown(methods);
   if (!o.csv.empty()) {
@@ -300,13 +333,18 @@ void add_eval_command(CLI::App& app, Runner& run) {
                   "checkpoints (.safetensors) or blobs (.blob), one method each");
   cmd->add_option("--names", o->names, "method names, one per checkpoint (default: the run directory)")
       ->delimiter(',');
-  cmd->add_option("--baseline", o->baselines, "also evaluate a baseline: random | straight")->delimiter(',');
+  cmd->add_option("--baseline", o->baselines,
+                  "also evaluate a baseline: random | straight | planner (privileged A*, sim/planner.h)")
+      ->delimiter(',');
   cmd->add_option("--maps", o->maps, "unseen | seen | comma-separated preset names")->capture_default_str();
   cmd->add_option("--episodes", o->episodes, "episodes (distinct layouts) per map")->capture_default_str();
   cmd->add_option("--csv", o->csv, "also write the table as CSV");
   cmd->add_option(
       "--record-calib", o->record_calib,
       "record the first method's decision inputs as a calibration file (convert --dtype fixed --calib)");
+  cmd->add_flag(
+      "--crash", o->crash,
+      "crash semantics: the first contact ends that drone's flight (sim.collision.response=terminate)");
   cmd->add_option("--trace", o->trace,
                   "write the first checkpoint's paths on the first map (for sim render)");
   cmd->callback([&run, o] { run = [o] { return run_eval(*o); }; });

@@ -70,22 +70,40 @@ int run_trace(const SimOptions& o, const config::Config& cfg) {
   return kExitOk;
 }
 
-std::vector<std::vector<Eigen::Vector3d>> read_paths(const std::string& path) {
-  std::vector<std::vector<Eigen::Vector3d>> paths;
+// A trace CSV: `dtppo eval --trace` (drone,t,x,y,z,goal_x,goal_y,goal_z[,contact]), `sim run --trace`
+// (drone,step,x,y,z) or a single-drone `sim trace` (x,y,z).
+std::vector<DronePath> read_paths(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw UsageError("sim render: cannot open trace '" + path + "'");
   std::string header;
   std::getline(in, header);
   in.seekg(0);
-  const bool multi = ("," + header + ",").find(",drone,") != std::string::npos;
-  const auto rows = multi ? sim::read_csv_columns(in, {"drone", "x", "y", "z"}, path)
-                          : sim::read_csv_columns(in, {"x", "y", "z"}, path);
-  std::map<int, std::vector<Eigen::Vector3d>> by_drone;
+  const auto has = [&](const char* col) {
+    return ("," + header + ",").find(std::string(",") + col + ",") != std::string::npos;
+  };
+  const bool multi = has("drone"), goal = has("goal_x"), contact = has("contact");
+  std::vector<std::string> cols;
+  if (multi) cols.push_back("drone");
+  cols.insert(cols.end(), {"x", "y", "z"});
+  if (goal) cols.insert(cols.end(), {"goal_x", "goal_y", "goal_z"});
+  if (contact) cols.push_back("contact");
+  const auto rows = sim::read_csv_columns(in, cols, path);
+  std::map<int, DronePath> by_drone;
   for (const auto& r : rows) {
     const int k = multi ? static_cast<int>(r[0]) : 0;
-    const size_t b = multi ? 1 : 0;
-    by_drone[k].emplace_back(r[b], r[b + 1], r[b + 2]);
+    size_t c = multi ? 1 : 0;
+    DronePath& p = by_drone[k];
+    p.drone = k;
+    p.pos.emplace_back(r[c], r[c + 1], r[c + 2]);
+    c += 3;
+    if (goal) {
+      p.has_goal = true;
+      p.goal = Eigen::Vector3d(r[c], r[c + 1], r[c + 2]);
+      c += 3;
+    }
+    if (contact) p.contact.push_back(r[c] != 0.0);
   }
+  std::vector<DronePath> paths;
   for (auto& [k, p] : by_drone) paths.push_back(std::move(p));
   return paths;
 }
@@ -94,7 +112,7 @@ int run_render(const SimOptions& o, const config::Config& cfg) {
   sim::MapDef md = map_from_config(cfg, o.map);
   if (o.drones != kFromConfig) md.drones = o.drones;
   const sim::Map m = sim::generate_map(md);
-  const auto paths = o.trace.empty() ? std::vector<std::vector<Eigen::Vector3d>>{} : read_paths(o.trace);
+  const auto paths = o.trace.empty() ? std::vector<DronePath>{} : read_paths(o.trace);
   render_map_png(m, paths, o.out);
   std::cerr << "sim render: " << o.map << " (" << m.obstacles.size() << " obstacles, density " << std::fixed
             << std::setprecision(2) << 100 * m.density << "%) -> " << o.out << "\n";

@@ -38,17 +38,20 @@ std::vector<MapResult> evaluate(const EvalDef& def, const std::function<EvalPoli
   if (!def.trace_csv.empty()) {
     trace.open(def.trace_csv);
     if (!trace) throw std::runtime_error("eval: cannot write " + def.trace_csv);
-    trace << "drone,t,x,y,z,goal_x,goal_y,goal_z\n" << std::setprecision(9);
+    trace << "drone,t,x,y,z,goal_x,goal_y,goal_z,contact\n" << std::setprecision(9);
   }
   int step = 0;
   auto record = [&] {
     if (!trace.is_open() || finished[0]) return;
     const auto& d = env.data(0);
     for (std::size_t i = 0; i < d.drones.size(); ++i) {
+      // A drone whose flight ended (crash semantics) stays where it stopped: its path ends there.
+      if (step > 0 && !d.drones[i].active && !d.terminated[i]) continue;
       const auto& p = d.drones[i].state.pos;
       const auto& g = d.goals[i];
       trace << i << ',' << step / static_cast<double>(def.sim.flight.rates.decision_hz) << ',' << p[0] << ','
-            << p[1] << ',' << p[2] << ',' << g[0] << ',' << g[1] << ',' << g[2] << '\n';
+            << p[1] << ',' << p[2] << ',' << g[0] << ',' << g[1] << ',' << g[2] << ','
+            << (step > 0 ? static_cast<int>(d.collided[i]) : 0) << '\n';
     }
   };
   record();
