@@ -34,7 +34,9 @@ const char* kCsvHeader =
     "update,env_steps,episodes,mean_reward,success_rate,cf_success_rate,crash_rate,r_trans,abs_r_col,r_free,"
     "actor_loss,critic_loss,"
     "pred_loss,entropy,approx_kl,clip_fraction,grad_norm,explained_variance,lr,seconds,seconds_sim,"
-    "seconds_policy,seconds_forward,seconds_backward,seconds_optim,rollout_mu_gap";
+    "seconds_policy,seconds_forward,seconds_backward,seconds_optim,rollout_mu_gap,imitation_coef,imitation_"
+    "loss,"
+    "seconds_teacher";
 
 std::string csv_row(const ppo::UpdateStats& s) {
   std::ostringstream o;
@@ -44,7 +46,8 @@ std::string csv_row(const ppo::UpdateStats& s) {
     << ',' << s.entropy << ',' << s.approx_kl << ',' << s.clip_fraction << ',' << s.grad_norm << ','
     << s.explained_variance << ',' << s.lr << ',' << s.seconds_total << ',' << s.seconds_sim << ','
     << s.seconds_policy << ',' << s.seconds_forward << ',' << s.seconds_backward << ',' << s.seconds_optim
-    << ',' << s.rollout_mu_gap;
+    << ',' << s.rollout_mu_gap << ',' << s.imitation_coef << ',' << s.imitation_loss << ','
+    << s.seconds_teacher;
   return o.str();
 }
 
@@ -69,6 +72,10 @@ std::string json_row(const ppo::UpdateStats& s) {
                       {"explained_variance", s.explained_variance},
                       {"lr", s.lr},
                       {"rollout_mu_gap", s.rollout_mu_gap},
+                      {"imitation_coef", s.imitation_coef},
+                      {"imitation_loss", s.imitation_loss},
+                      {"imitation_labelled", s.imitation_labelled},
+                      {"teacher_speed", s.teacher_speed},
                       {"seconds", s.seconds_total}};
   return j.dump();
 }

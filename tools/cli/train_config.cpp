@@ -84,6 +84,9 @@ ppo::TrainDef train_def_from_config(const config::Config& cfg) {
   p.init_log_std = cfg.get_double("ppo.init_log_std");
   p.policy_head_gain = cfg.get_double("ppo.policy_head_gain");
   p.init_speed_action = cfg.get_double("ppo.init_speed_action");
+  p.imitation_coef = cfg.get_double("ppo.imitation_coef");
+  p.imitation_until = cfg.get_double("ppo.imitation_until");
+  p.crash_from = cfg.get_double("ppo.crash_from");
   d.total_updates = positive_int(cfg, "train.updates");
   d.checkpoint_every = positive_int(cfg, "train.checkpoint_every");
   d.threads = positive_int(cfg, "threads");

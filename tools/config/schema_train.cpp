@@ -34,6 +34,12 @@ void add_train_keys(Schema& s) {
         "initial mean of the speed action a[3] (actor output bias; |a[3]| scales the speed)");
   s.add("ppo.policy_head_gain", Type::Double, 0.01,
         "orthogonal-init gain of the actor's output layer (CleanRL 0.01)");
+  s.add("ppo.imitation_coef", Type::Double, 0.0,
+        "weight of the imitation term towards the privileged planner's actions (0 = pure PPO, the paper)");
+  s.add("ppo.crash_from", Type::Double, 1.0,
+        "fraction of train.updates from which the training envs fly with crash semantics (1 = never)");
+  s.add("ppo.imitation_until", Type::Double, 0.5,
+        "fraction of train.updates over which the imitation weight falls linearly to 0");
 }
 
 }  // namespace dtppo::config

@@ -13,6 +13,7 @@
 #include "policy/blob_export.h"
 #include "policy/runtime_policy.h"
 #include "ppo/gae.h"
+#include "ppo/planner_teacher.h"
 #include "ppo/ppo_loss.h"
 #include "ppo/rollout_storage.h"
 #include "sim/batched_env.h"
@@ -91,6 +92,12 @@ void validate(const TrainDef& d) {
   if (!(p.max_grad_norm > 0)) throw std::invalid_argument("ppo.max_grad_norm must be positive");
   if (!(std::fabs(p.init_speed_action) <= 1))
     throw std::invalid_argument("ppo.init_speed_action must be in [-1, 1]");
+  if (!(p.imitation_coef >= 0 && std::isfinite(p.imitation_coef)))
+    throw std::invalid_argument("ppo.imitation_coef must be finite and >= 0");
+  if (!(p.imitation_until > 0 && p.imitation_until <= 1))
+    throw std::invalid_argument("ppo.imitation_until must be in (0, 1]");
+  if (!(p.crash_from >= 0 && p.crash_from <= 1))
+    throw std::invalid_argument("ppo.crash_from must be in [0, 1]");
   if (!(p.policy_head_gain > 0 && p.policy_head_gain < 100))
     throw std::invalid_argument("ppo.policy_head_gain must be in (0, 100)");
   if (d.total_updates <= 0) throw std::invalid_argument("train.updates must be positive");
@@ -105,6 +112,15 @@ void validate(const TrainDef& d) {
     throw std::invalid_argument("model.n_neighbors must be " + std::to_string(sim::kNeighbours));
 }
 
+namespace {
+
+sim::SimDef sim_def(sim::SimDef d, bool crash_semantics) {
+  if (crash_semantics) d.episode.response = sim::CollisionResponse::Terminate;
+  return d;
+}
+
+}  // namespace
+
 struct PpoTrainer::Impl {
   sim::ThreadPool pool;
   sim::BatchedEnv env;
@@ -113,12 +129,18 @@ struct PpoTrainer::Impl {
   trainer::Workspace<float> ws;
   trainer::Batch<float> batch;
   trainer::Outputs<float> out;
-  std::vector<int> ep_step;  // per drone
+  std::vector<int> ep_step;                 // per drone
+  std::unique_ptr<PlannerTeacher> teacher;  // with ppo.imitation_coef > 0
+  bool crash = false;                       // the envs fly with crash semantics (ppo.crash_from)
 
-  Impl(const TrainDef& d, const std::vector<sim::MapDef>& maps)
-      : pool(d.threads), env(d.sim, maps, /*auto_reset=*/true), ws(d.threads) {
+  Impl(const TrainDef& d, const std::vector<sim::MapDef>& maps, bool crash_semantics)
+      : pool(d.threads),
+        env(sim_def(d.sim, crash_semantics), maps, /*auto_reset=*/true),
+        ws(d.threads),
+        crash(crash_semantics) {
     layout.obs_dim = env.obs_dim();
     layout.n_agents = 1 + sim::kNeighbours;
+    if (d.ppo.imitation_coef > 0) teacher = std::make_unique<PlannerTeacher>(sim::DefaultPlannerDef(), env);
   }
 };
 
@@ -151,7 +173,7 @@ PpoTrainer::PpoTrainer(TrainDef def)
       w2[k] = static_cast<float>(w2[k] * (def_.ppo.policy_head_gain / 0.01));
   }
   opt_.reset(model_->params.size());
-  impl_ = std::make_unique<Impl>(def_, make_maps(def_));
+  impl_ = std::make_unique<Impl>(def_, make_maps(def_), /*crash_semantics=*/false);
 }
 
 PpoTrainer::~PpoTrainer() = default;
@@ -162,6 +184,12 @@ int PpoTrainer::drones() const {
 
 UpdateStats PpoTrainer::run_update() {
   const auto t_start = Clock::now();
+  // The crash curriculum switches the envs once; every rollout starts from a reset, so nothing else of
+  // the envs carries over.
+  const bool crash =
+      static_cast<double>(update_) >= def_.ppo.crash_from * static_cast<double>(def_.total_updates) &&
+      def_.ppo.crash_from < 1;
+  if (crash != impl_->crash) impl_ = std::make_unique<Impl>(def_, make_maps(def_), crash);
   Impl& I = *impl_;
   sim::BatchedEnv& env = I.env;
   const PpoDef& P = def_.ppo;
@@ -187,6 +215,11 @@ UpdateStats PpoTrainer::run_update() {
   I.ep_step.assign(static_cast<std::size_t>(E), 0);
   auto t0 = Clock::now();
   env.reset(&I.pool);
+  if (I.teacher)
+    for (int b = 0; b < env.num_envs(); ++b) I.teacher->reset(b);
+  std::vector<double> teacher_act(I.teacher ? static_cast<std::size_t>(E) * 4 : 0);
+  std::vector<unsigned char> teacher_has(I.teacher ? static_cast<std::size_t>(E) : 0);
+  long active_steps = 0;
   st.seconds_sim += seconds_since(t0);
   for (int e = 0; e < E; ++e) pol.reset(e);
 
@@ -225,6 +258,31 @@ UpdateStats PpoTrainer::run_update() {
     };
     I.pool.parallel_for(env.num_envs(), policy_task);
     st.seconds_policy += seconds_since(t0);
+    if (I.teacher) {
+      t0 = Clock::now();
+      auto label_task = [&](int b) {
+        const int o = env.drone_offset(b);
+        I.teacher->label(b, env.model(b), env.data(b), teacher_act.data() + 4 * o, teacher_has.data() + o);
+      };
+      I.pool.parallel_for(env.num_envs(), label_task);
+      for (int e = 0; e < E; ++e) {
+        S.has_teacher[S.at(t, e)] = teacher_has[static_cast<std::size_t>(e)];
+        for (int j = 0; j < 4; ++j)
+          S.teacher[S.at(t, e) * 4 + static_cast<std::size_t>(j)] =
+              static_cast<float>(teacher_act[static_cast<std::size_t>(4 * e + j)]);
+      }
+      for (int e = 0; e < E; ++e)
+        if (S.active[S.at(t, e)]) {
+          st.imitation_labelled += teacher_has[static_cast<std::size_t>(e)];
+          st.teacher_speed += teacher_has[static_cast<std::size_t>(e)]
+                                  ? std::sqrt(teacher_act[4 * e] * teacher_act[4 * e] +
+                                              teacher_act[4 * e + 1] * teacher_act[4 * e + 1] +
+                                              teacher_act[4 * e + 2] * teacher_act[4 * e + 2])
+                                  : 0.0;
+          ++active_steps;
+        }
+      st.seconds_teacher += seconds_since(t0);
+    }
     for (int e = 0; e < E; ++e)
       for (int j = 0; j < A; ++j) {
         const double a = mu[static_cast<std::size_t>(4 * e + j)] +
@@ -273,6 +331,7 @@ UpdateStats PpoTrainer::run_update() {
         if (ended) {
           es = 0;
           pol.reset(e);
+          if (I.teacher && i == 0) I.teacher->reset(b);
         } else {
           ++es;
         }
@@ -280,6 +339,8 @@ UpdateStats PpoTrainer::run_update() {
     }
   }
   env_steps_ += static_cast<long>(T) * E;
+  if (st.imitation_labelled > 0) st.teacher_speed /= st.imitation_labelled;
+  if (active_steps > 0) st.imitation_labelled /= static_cast<double>(active_steps);
 
   // Units of a batch: (drone, chunk) pairs; one chunk per drone (the whole rollout) unless
   // ppo.chunk_steps. The values pass and the epochs use the same units, so rollout_mu_gap also checks
@@ -369,6 +430,13 @@ UpdateStats PpoTrainer::run_update() {
   // ---- PPO epochs ------------------------------------------------------------------------------------
   const double lr = P.anneal_lr ? annealed_lr(P.lr, update_, def_.total_updates, P.anneal_from) : P.lr;
   st.lr = lr;
+  // The imitation weight falls linearly from imitation_coef to 0 at imitation_until of the run.
+  const double imit =
+      I.teacher ? P.imitation_coef *
+                      std::max(0.0, 1.0 - static_cast<double>(update_) /
+                                              (P.imitation_until * static_cast<double>(def_.total_updates)))
+                : 0.0;
+  st.imitation_coef = imit;
   std::vector<int> order(static_cast<std::size_t>(U));
   int n_mb = 0;
   trainer::OutputGrads<float> d;
@@ -429,6 +497,22 @@ UpdateStats PpoTrainer::run_update() {
       trainer::layers::gaussian_log_prob_backward(d.dmu.data(), d.dlog_std.data(), dlogp.data(),
                                                   I.out.mu.data(), model_->log_std(), a.data(), n, A, flown);
       trainer::layers::gaussian_entropy_backward(d.dlog_std.data(), static_cast<float>(-P.ent_coef), flown);
+      double imit_loss = 0;
+      if (imit > 0) {
+        // 0.5 mean over the labelled samples of |mu - a_teacher|^2 on the flown components.
+        int labelled = 0;
+        for (std::size_t i = 0; i < idx.size(); ++i) labelled += S.has_teacher[idx[i]];
+        for (std::size_t i = 0; i < idx.size() && labelled > 0; ++i) {
+          if (!S.has_teacher[idx[i]]) continue;
+          for (int j = 0; j < flown; ++j) {
+            const std::size_t k = i * static_cast<std::size_t>(A) + static_cast<std::size_t>(j);
+            const double diff =
+                static_cast<double>(I.out.mu[k]) - S.teacher[idx[i] * 4 + static_cast<std::size_t>(j)];
+            imit_loss += 0.5 * diff * diff / labelled;
+            d.dmu[k] += static_cast<float>(imit * diff / labelled);
+          }
+        }
+      }
 
       t0 = Clock::now();
       model_->zero_grad();
@@ -451,6 +535,7 @@ UpdateStats PpoTrainer::run_update() {
       st.approx_kl += L.approx_kl;
       st.clip_fraction += L.clip_fraction;
       st.grad_norm += norm;
+      st.imitation_loss += imit_loss;
     }
   }
   if (!all_finite(model_->params))
@@ -463,6 +548,7 @@ UpdateStats PpoTrainer::run_update() {
     st.approx_kl /= n_mb;
     st.clip_fraction /= n_mb;
     st.grad_norm /= n_mb;
+    st.imitation_loss /= n_mb;
   }
 
   // Explained variance of the rollout's values (a critic health check).

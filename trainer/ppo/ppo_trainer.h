@@ -38,6 +38,11 @@ struct UpdateStats {
   // Flight outcomes of the training flights (sim/episode_metrics.h): arrived before any contact, crashed.
   double cf_success_rate = 0, crash_rate = 0;
   double actor_loss = 0, critic_loss = 0, pred_loss = 0, entropy = 0, approx_kl = 0, clip_fraction = 0;
+  // Imitation term (ppo.imitation_coef): its weight this update and 0.5 mean |mu - a_teacher|^2.
+  double imitation_coef = 0, imitation_loss = 0;
+  double imitation_labelled = 0;  // fraction of the rollout's flying steps the teacher labelled
+  double teacher_speed = 0;       // mean |a_teacher[0:3]| over the labels
+  double seconds_teacher = 0;  // labelling the rollout's states
   double grad_norm = 0, lr = 0, explained_variance = 0;
   // max |mu| difference between the runtime that chose the rollout's actions and the learner's forward
   // over the same histories: ~1e-6 (float rounding); anything larger means the two disagree.

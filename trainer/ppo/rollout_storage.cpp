@@ -36,6 +36,8 @@ void RolloutStorage::resize(int t, int e) {
   terminated.assign(n, 0);
   truncated.assign(n, 0);
   active.assign(n, 0);
+  teacher.assign(n * 4, 0.0f);
+  has_teacher.assign(n, 0);
 }
 
 namespace {

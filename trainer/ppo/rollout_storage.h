@@ -44,6 +44,9 @@ struct RolloutStorage {
   std::vector<double> logp, values, next_values, rewards;
   std::vector<std::uint8_t> terminated, truncated;
   std::vector<std::uint8_t> active;  // the drone was flying at the start of the step (a valid sample)
+  // With imitation (ppo.imitation_coef): the teacher's action for the step's state and whether it has one.
+  std::vector<float> teacher;  // [T][E][4]
+  std::vector<std::uint8_t> has_teacher;
 
   void resize(int t, int e);
   std::size_t at(int t, int e) const {

@@ -25,7 +25,7 @@ struct PpoDef {
   double lr = 5e-4;  // paper
   bool anneal_lr = true;
   double anneal_from = 0.0;  // fraction of the updates run at the full lr before the linear annealing starts
-  double gamma = 0.99;  // paper
+  double gamma = 0.99;       // paper
   double gae_lambda = 0.95;
   double clip = 0.2;                                                              // paper
   double actor_coef = 1.0, critic_coef = 1.0, pred_coef = 0.01, ent_coef = 0.01;  // paper's loss weights
@@ -44,6 +44,16 @@ struct PpoDef {
   // policy sits at a saddle (flying slowly, whatever it learns about direction). A positive start breaks
   // the symmetry: the policy starts at that fraction of the speed limit and learns where to slow down.
   double init_speed_action = 0.0;
+  // Imitation of the privileged planner (ppo/planner_teacher.h, DAgger-style: the policy flies, the
+  // planner labels the states it visits). Adds imitation_coef * 0.5 * mean |mu - a_teacher|^2 (over the
+  // flown action components) to the loss, its weight falling linearly to 0 at imitation_until (a fraction
+  // of train.updates); PPO's own objective runs throughout. 0 = pure PPO (the paper).
+  double imitation_coef = 0.0;
+  double imitation_until = 0.5;
+  // Crash curriculum: from this fraction of train.updates on, the training envs fly with crash semantics
+  // (sim.collision.response = terminate: a contact ends that drone's flight) whatever the sim config
+  // says; before it, with the config's response. 1 = never switch.
+  double crash_from = 1.0;
 };
 
 inline PpoDef DefaultPpoDef() {

@@ -1,0 +1,54 @@
+// The privileged teacher of PPO's imitation term (ppo.imitation_coef): the planner of sim/planner.h
+// labels every state the learning policy visits with the velocity action the planner would fly there.
+// The policy flies the rollout and the teacher only labels it (DAgger), so the labels cover the states
+// the policy's own mistakes lead to. The teacher knows the map; the policy never sees the labels at
+// flight time, only its own sensors.
+// One planner grid per training map, built once. A drone's route from its start is planned against the
+// static map alone and cached per (start, goal) pair (episodes draw them from the map's slots, and
+// early in training, episodes last a few decisions); at run time the follower yields to other drones
+// as the planner baseline does. A route is and planned again from where it is when it strays more than
+// replan_distance from the route (a bounce, a detour), at most once every replan_every decisions (a plan
+// costs milliseconds; between plans the follower steers back to the route). Labels of different envs may run
+// in parallel.
+#pragma once
+
+#include <array>
+#include <map>
+#include <vector>
+
+#include "sim/batched_env.h"
+#include "sim/planner.h"
+
+namespace dtppo::ppo {
+
+class PlannerTeacher {
+ public:
+  PlannerTeacher(const sim::PlannerDef& def, const sim::BatchedEnv& env, double replan_distance = 0.5,
+                 int replan_every = 12);
+
+  // Env b starts a new episode: its routes are planned again at the next label.
+  void reset(int b);
+  // Teacher actions for env b's drones in its current state: 4 per drone into `out` (zeros for drones
+  // that are not flying or have no route). Sets `has_label[i]` to whether drone i got a label.
+  void label(int b, const sim::WorldModel& m, const sim::EnvData& d, double* out, unsigned char* has_label);
+
+  long replans() const;  // routes planned again after a stray, over all envs
+
+ private:
+  struct Env {
+    std::vector<sim::PlannedPath> paths;
+    std::vector<sim::FollowState> follow;
+    std::vector<sim::OtherDrone> others;
+    std::vector<bool> planned;
+    std::vector<int> since_plan;                                     // decisions since the drone's last plan
+    std::map<std::array<double, 6>, sim::PlannedPath> start_routes;  // (start, goal) -> route
+    long replans = 0;
+  };
+  sim::PlannerDef def_;
+  double replan_distance_;
+  int replan_every_;
+  std::vector<sim::Planner> planners_;  // one per env (its map)
+  std::vector<Env> envs_;
+};
+
+}  // namespace dtppo::ppo
