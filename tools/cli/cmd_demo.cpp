@@ -1,8 +1,8 @@
 // `dtppo demo`: the main job, end to end, each stage a `dtppo` subcommand so a
 // user can rerun any of them by hand: train `quick` -> convert (blob + C array
 // for firmware) -> fly the unseen maps through the HIL link (each drone's policy
-// in its own firmware process) -> the paper-style metrics table -> a PNG of the
-// flown paths.
+// in its own firmware process) -> the metrics table under crash semantics
+// (beside the privileged planner) -> a PNG of the flown paths and their contacts.
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -20,7 +20,7 @@ struct DemoOptions {
   std::string config = "configs/quick.yaml";
   std::string out = "runs/demo";
   long updates = 0;  // 0: the config's train.updates
-  int episodes = 2;
+  int episodes = 4;
   std::string hil_map = "I-10-test";
 };
 
@@ -90,11 +90,13 @@ int run_demo(const DemoOptions& o) {
   if (hil != 0) std::cerr << "demo: the HIL flight did not complete (exit " << hil << "); continuing\n";
 
   stage(4,
-        "zero-shot evaluation on the 6 unseen maps (the paper's Table 1): the fixed-point policy that flies, "
-        "its f32 checkpoint, and a random policy");
-  must(run_self({"eval", fixed, ckpt, "--config", o.out + "/config.yaml", "--names",
+        "zero-shot evaluation on the 6 unseen maps with crash semantics (a contact ends the drone's flight, as "
+        "on hardware): collision-free success, crash and timeout rates first, then the paper's Table 1; the "
+        "fixed-point policy that flies, its f32 checkpoint, the privileged planner (the upper bound) and a "
+        "random policy");
+  must(run_self({"eval", fixed, ckpt, "--config", o.out + "/config.yaml", "--crash", "--names",
                  "DTPPO-quick-fixed,DTPPO-quick-f32", "--maps", "unseen", "--episodes",
-                 std::to_string(o.episodes), "--baseline", "random", "--csv", o.out + "/table1.csv",
+                 std::to_string(o.episodes), "--baseline", "planner,random", "--csv", o.out + "/table1.csv",
                  "--trace", o.out + "/paths.csv"}),
        "eval");
 
