@@ -80,6 +80,13 @@ void BatchedEnv::set_stream_ids(std::vector<std::uint64_t> ids) {
   std::fill(episodes_.begin(), episodes_.end(), 0);
 }
 
+void BatchedEnv::set_episode_counters(const std::vector<std::uint64_t>& counters) {
+  if (counters.size() != episodes_.size())
+    throw std::invalid_argument("BatchedEnv: " + std::to_string(counters.size()) + " episode counters for " +
+                                std::to_string(episodes_.size()) + " envs");
+  episodes_ = counters;
+}
+
 void BatchedEnv::gather(int b, bool final_only) {
   const EnvData& d = datas_[static_cast<size_t>(b)];
   const size_t off = static_cast<size_t>(offsets_[static_cast<size_t>(b)]);

@@ -39,6 +39,12 @@ class BatchedEnv {
   // own map seed alone, not on its place in the batch. Takes effect from the next reset.
   void set_stream_ids(std::vector<std::uint64_t> ids);
 
+  // Per env: how many episodes it has started (the counter in the random-start seeds). State that shapes
+  // every later episode, so the trainer's checkpoint saves and restores it. The setter takes one counter
+  // per env (throws std::invalid_argument otherwise); it takes effect from the next reset.
+  const std::vector<std::uint64_t>& episode_counters() const { return episodes_; }
+  void set_episode_counters(const std::vector<std::uint64_t>& counters);
+
   void reset(ThreadPool* pool = nullptr);
   // actions: total_drones() x 4, in [-1, 1] (clipped). Allocation-free.
   void step(const double* actions, ThreadPool* pool = nullptr);

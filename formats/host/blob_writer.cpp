@@ -269,21 +269,5 @@ AlignedBlob read_blob_file(const std::string& path) {
   return aligned_copy(bytes.data(), bytes.size());
 }
 
-void write_file_atomic(const std::string& path, const std::uint8_t* bytes, std::size_t size) {
-  const std::string tmp = path + ".tmp";
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  if (fd < 0) throw std::runtime_error(path + ": cannot write");
-  std::size_t done = 0;
-  while (done < size) {
-    const ssize_t w = ::write(fd, bytes + done, size - done);
-    if (w <= 0) {
-      ::close(fd);
-      throw std::runtime_error(path + ": write failed");
-    }
-    done += static_cast<std::size_t>(w);
-  }
-  if (::fsync(fd) != 0 || ::close(fd) != 0) throw std::runtime_error(path + ": fsync failed");
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) throw std::runtime_error(path + ": rename failed");
-}
 
 }  // namespace dtppo::formats

@@ -1,9 +1,15 @@
 #include "safetensors.h"
 
+#include "dtppo/formats/blob.h"
+#include "dtppo/formats/host/atomic_file.h"
+
 #include <fcntl.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <string_view>
 #include <cstring>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -17,6 +23,18 @@ constexpr std::uint64_t kMaxHeaderBytes = 64u << 20;
 
 [[noreturn]] void fail(const std::string& source, const std::string& what) {
   throw std::runtime_error(source + ": " + what);
+}
+
+// Where the 8 hex digits of the checksum start in the header text: right after `"dtppo_crc32":"`. That
+// pattern (with unescaped quotes) cannot occur inside another JSON string, and a tensor entry's value is
+// an object, so there is at most one; npos if absent or ambiguous.
+std::size_t checksum_position(const std::uint8_t* text, std::size_t n) {
+  const std::string pattern = std::string("\"") + kChecksumKey + "\":\"";
+  const std::string_view h(reinterpret_cast<const char*>(text), n);
+  const std::size_t k = h.find(pattern);
+  if (k == std::string_view::npos || h.find(pattern, k + 1) != std::string_view::npos) return std::string::npos;
+  if (k + pattern.size() + 9 > n || h[k + pattern.size() + 8] != '"') return std::string::npos;
+  return k + pattern.size();
 }
 
 bool dtype_from_name(const std::string& s, StDtype& d) {
@@ -96,7 +114,8 @@ const char* dtype_name(StDtype d) {
 
 std::vector<std::uint8_t> serialize_safetensors(const Safetensors& file) {
   nlohmann::json header = nlohmann::json::object();
-  if (!file.metadata.empty()) header["__metadata__"] = file.metadata;
+  header["__metadata__"] = file.metadata;
+  header["__metadata__"][kChecksumKey] = std::string(8, '0');  // placeholder, patched below
   std::uint64_t offset = 0;
   for (const auto& t : file.tensors) {
     if (t.data.size() != static_cast<std::size_t>(t.numel()) * dtype_size(t.dtype))
@@ -121,42 +140,18 @@ std::vector<std::uint8_t> serialize_safetensors(const Safetensors& file) {
     if (!t.data.empty()) std::memcpy(out.data() + pos, t.data.data(), t.data.size());
     pos += t.data.size();
   }
+  // The checksum: CRC-32 of every byte of the file with its own 8 hex digits read as "00000000".
+  const std::size_t at = checksum_position(out.data() + 8, text.size());
+  if (at == std::string::npos) throw std::runtime_error("safetensors: checksum placeholder not found");
+  const std::uint32_t crc = dtppo_crc32(0, out.data(), out.size());
+  static const char* const kHex = "0123456789abcdef";
+  for (int i = 0; i < 8; ++i) out[8 + at + static_cast<std::size_t>(i)] = static_cast<std::uint8_t>(kHex[(crc >> (28 - 4 * i)) & 0xFu]);
   return out;
 }
 
 void write_safetensors(const std::string& path, const Safetensors& file) {
   const auto bytes = serialize_safetensors(file);
-  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  if (fd < 0) fail(path, std::string("cannot create ") + tmp + ": " + std::strerror(errno));
-  std::size_t done = 0;
-  while (done < bytes.size()) {
-    const ssize_t w = ::write(fd, bytes.data() + done, bytes.size() - done);
-    if (w < 0) {
-      const std::string err = std::strerror(errno);
-      ::close(fd);
-      ::unlink(tmp.c_str());
-      fail(path, "write failed: " + err);
-    }
-    done += static_cast<std::size_t>(w);
-  }
-  if (::fsync(fd) != 0 || ::close(fd) != 0) {
-    ::unlink(tmp.c_str());
-    fail(path, "fsync/close failed");
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    const std::string err = std::strerror(errno);
-    ::unlink(tmp.c_str());
-    fail(path, "rename failed: " + err);
-  }
-  // Make the rename itself durable.
-  const auto slash = path.find_last_of('/');
-  const std::string dir = slash == std::string::npos ? "." : path.substr(0, slash == 0 ? 1 : slash);
-  const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY);
-  if (dfd >= 0) {
-    ::fsync(dfd);
-    ::close(dfd);
-  }
+  write_file_atomic(path, bytes.data(), bytes.size());  // its errors start with the path
 }
 
 Safetensors parse_safetensors(const std::uint8_t* bytes, std::size_t size, const std::string& source) {
@@ -178,6 +173,7 @@ Safetensors parse_safetensors(const std::uint8_t* bytes, std::size_t size, const
   const std::uint64_t data_size = size - 8 - n;
   const std::uint8_t* data = bytes + 8 + n;
   Safetensors out;
+  std::string checksum_text;
   std::vector<std::pair<std::uint64_t, std::uint64_t>> ranges;
   try {
     for (const auto& [name, entry] : header.items()) {
@@ -185,7 +181,12 @@ Safetensors parse_safetensors(const std::uint8_t* bytes, std::size_t size, const
         if (!entry.is_object()) fail(source, "__metadata__ is not an object");
         for (const auto& [k, v] : entry.items()) {
           if (!v.is_string()) fail(source, "metadata '" + k + "' is not a string");
-          out.metadata[k] = v.get<std::string>();
+          if (k == kChecksumKey) {
+            out.has_checksum = true;
+            checksum_text = v.get<std::string>();
+          } else {
+            out.metadata[k] = v.get<std::string>();
+          }
         }
         continue;
       }
@@ -225,6 +226,24 @@ Safetensors parse_safetensors(const std::uint8_t* bytes, std::size_t size, const
   std::sort(ranges.begin(), ranges.end());
   for (std::size_t i = 1; i < ranges.size(); ++i)
     if (ranges[i].first < ranges[i - 1].second) fail(source, "tensors overlap in the data buffer");
+  if (out.has_checksum) {
+    const std::size_t at = checksum_position(bytes + 8, static_cast<std::size_t>(n));
+    char* end = nullptr;
+    const unsigned long stored = std::strtoul(checksum_text.c_str(), &end, 16);
+    if (at == std::string::npos || checksum_text.size() != 8 || end != checksum_text.c_str() + 8)
+      fail(source, "malformed dtppo_crc32 checksum entry");
+    const char zeros[8] = {'0', '0', '0', '0', '0', '0', '0', '0'};
+    std::uint32_t crc = dtppo_crc32(0, bytes, 8 + at);
+    crc = dtppo_crc32(crc, zeros, 8);
+    crc = dtppo_crc32(crc, bytes + 8 + at + 8, size - (8 + at + 8));
+    if (crc != static_cast<std::uint32_t>(stored)) {
+      char msg[160];
+      std::snprintf(msg, sizeof msg,
+                    "checksum mismatch (stored crc32 %08lx, computed %08x): the file is corrupt or was edited",
+                    stored, static_cast<unsigned>(crc));
+      fail(source, msg);
+    }
+  }
   return out;
 }
 

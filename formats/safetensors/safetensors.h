@@ -25,8 +25,14 @@ struct StTensor {
   std::int64_t numel() const;
 };
 
+// Every file this writer makes carries metadata "dtppo_crc32": 8 lowercase hex digits, the CRC-32 of the
+// whole file with those 8 digits read as "00000000" (header, padding and data: one flipped bit anywhere
+// fails). The reader verifies it when present and leaves it out of `metadata`.
+constexpr const char* kChecksumKey = "dtppo_crc32";
+
 struct Safetensors {
   std::map<std::string, std::string> metadata;
+  bool has_checksum = false;  // read: the file carried a dtppo_crc32 checksum (and it matched)
   std::vector<StTensor> tensors;  // written in this order
 
   const StTensor* find(const std::string& name) const;

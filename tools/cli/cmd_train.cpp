@@ -1,7 +1,8 @@
 // `dtppo train`: PPO co-training (trainer/ppo). Progress on stderr, metrics to
 // <run>/metrics.csv and <run>/metrics.jsonl every update, the checkpoint to
 // <run>/checkpoint.safetensors every train.checkpoint_every updates (atomic).
-// `--resume RUN_DIR` continues from the checkpoint with the config stored in it.
+// `--resume RUN_DIR` continues from the checkpoint with the config stored in it. A fresh run refuses a
+// non-empty run.dir unless --overwrite; one process at a time writes a run directory (RUN_DIR/.lock).
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -10,10 +11,13 @@
 #include <iomanip>
 #include <iostream>
 #include <memory>
+#include <set>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "command.h"
+#include "dtppo/formats/host/atomic_file.h"
+#include "file_guard.h"
 #include "learning_curves.h"
 #include "model/checkpoint.h"
 #include "ppo/ppo_trainer.h"
@@ -28,6 +32,7 @@ struct TrainOptions {
   long updates = 0;    // 0: train.updates
   bool quiet = false;
   bool plot = false;  // <run>/curves.png after the run
+  bool overwrite = false;  // a fresh run may replace the run files of a non-empty run.dir
 };
 
 const char* kCsvHeader =
@@ -73,29 +78,94 @@ std::string json_row(const ppo::UpdateStats& s) {
   return j.dump();
 }
 
-// The config a run was started with: from its checkpoint on --resume.
-config::Config resume_config(const TrainOptions& o) {
+// Keys a resumed run may change: how long it runs and how often it saves, and how many threads it uses
+// (results are bit-identical to an uninterrupted run only at the same thread count). Everything else
+// shapes what is learned, so a change would make the run a different experiment under the same name.
+const std::set<std::string>& resumable_keys() {
+  static const std::set<std::string> kKeys = {"train.updates", "train.checkpoint_every", "threads"};
+  return kKeys;
+}
+
+struct ConfigChange {
+  std::string key, before, after, source;
+};
+
+// The config a run was started with (from its checkpoint), then -c files and --set overrides; a change
+// to a key outside resumable_keys() is refused naming the key.
+config::Config resume_config(const TrainOptions& o, std::vector<ConfigChange>& changes) {
   const auto ckpt = o.resume + "/checkpoint.safetensors";
   if (!std::filesystem::exists(ckpt)) throw UsageError("--resume: no checkpoint at " + ckpt);
-  const auto c = trainer::load_checkpoint(ckpt);
+  const trainer::Checkpoint c = [&] {
+    try {
+      return trainer::load_checkpoint(ckpt);
+    } catch (const std::runtime_error& e) {
+      throw UsageError(std::string("--resume: ") + e.what());
+    }
+  }();
+  if (!c.checksummed) std::cerr << "train: warning: " << ckpt << " has no checksum (an older checkpoint): not verified\n";
   if (c.meta.config_json.empty()) throw UsageError(ckpt + ": holds no training config");
-  config::Config cfg(config::toolkit_schema());
-  cfg.merge_yaml(c.meta.config_json, ckpt);  // JSON is YAML; the keys are dotted
+  config::Config stored(config::toolkit_schema());
+  stored.merge_yaml(c.meta.config_json, ckpt);  // JSON is YAML; the keys are dotted
+  config::Config cfg = stored;
+  for (const auto& f : o.cfg.files) cfg.merge_file(f);
   for (const auto& s : o.cfg.overrides) cfg.set(s);
+  const auto a = nlohmann::json::parse(stored.to_json()), b = nlohmann::json::parse(cfg.to_json());
+  for (const auto& [key, def] : cfg.schema().keys()) {
+    if (key == "run.dir") continue;  // always the directory resumed
+    const auto& va = a.at(key);
+    const auto& vb = b.at(key);
+    if (va == vb) continue;
+    if (resumable_keys().count(key) == 0)
+      throw UsageError("--resume: " + key + " cannot change on resume (the run has " + va.dump() + ", " +
+                       cfg.source_of(key) + " gives " + vb.dump() +
+                       "); only train.updates, train.checkpoint_every and threads may; start a new run for the rest");
+    changes.push_back({key, va.dump(), vb.dump(), cfg.source_of(key)});
+  }
+  cfg.set("run.dir=" + o.resume);
   return cfg;
 }
 
+// A fresh run refuses a directory that already holds something, unless --overwrite (which removes the
+// run files of run_files() and leaves anything else alone).
+void check_fresh_run_dir(const std::string& dir, bool overwrite) {
+  const auto entries = run_dir_entries(dir);
+  if (entries.empty() || overwrite) return;
+  std::string list;
+  for (std::size_t i = 0; i < entries.size() && i < 3; ++i) list += (i ? ", " : "") + entries[i];
+  if (entries.size() > 3) list += ", ...";
+  throw UsageError("run.dir " + dir + " is not empty (" + list + "); continue that run with --resume " + dir +
+                   ", replace it with --overwrite, or choose another run.dir");
+}
+
+void write_text_atomic(const std::filesystem::path& p, const std::string& text) {
+  formats::write_file_atomic(p.string(), reinterpret_cast<const std::uint8_t*>(text.data()), text.size());
+}
+
 int run_train(const TrainOptions& o) {
+  if (o.updates < 0) throw UsageError("--updates must be >= 0 (0: train.updates), got " + std::to_string(o.updates));
+  if (!o.resume.empty() && o.overwrite) throw UsageError("--overwrite: not with --resume (it would remove the run resumed)");
   bool printed = false;
-  config::Config cfg = o.resume.empty() ? load_config(o.cfg, &printed) : resume_config(o);
+  std::vector<ConfigChange> changes;
+  config::Config cfg = o.resume.empty() ? load_config(o.cfg, &printed) : resume_config(o, changes);
   if (printed) return kExitOk;
-  if (!o.resume.empty()) cfg.set("run.dir=" + o.resume);
   ppo::TrainDef def = train_def_from_config(cfg);
   // --updates stops early; the learning-rate schedule still spans train.updates, so a run
   // stopped and resumed follows the same schedule as one that never stopped.
   const long stop_at = o.updates > 0 ? std::min(o.updates, def.total_updates) : def.total_updates;
   const std::filesystem::path dir = def.run_dir;
-  std::filesystem::create_directories(dir);
+  if (o.resume.empty()) check_fresh_run_dir(dir.string(), o.overwrite);
+  {
+    std::error_code ec;
+    std::filesystem::create_directories(dir, ec);
+    if (ec || !std::filesystem::is_directory(dir))
+      throw UsageError("run.dir " + dir.string() + ": cannot create the directory" + (ec ? ": " + ec.message() : ""));
+  }
+  RunLock lock(dir.string());  // one writer per run directory
+  if (o.resume.empty()) {
+    check_fresh_run_dir(dir.string(), o.overwrite);  // again, under the lock
+    if (o.overwrite)
+      for (const auto& f : run_files()) std::filesystem::remove(dir / f);
+  }
   const std::string ckpt = (dir / "checkpoint.safetensors").string();
 
   std::cerr << "train: building " << def.maps.size() << " maps x " << def.map_base.drones << " drones, model "
@@ -103,10 +173,23 @@ int run_train(const TrainOptions& o) {
             << trainer::to_string(def.model.temporal_mode) << ")\n";
   ppo::PpoTrainer trainer(def);
   if (!o.resume.empty()) {
-    trainer.load(ckpt);
+    try {
+      trainer.load(ckpt);
+    } catch (const std::runtime_error& e) {
+      throw UsageError(std::string("--resume: ") + e.what());
+    }
     std::cerr << "train: resumed " << ckpt << " at update " << trainer.updates_done() << "\n";
+    // What changed goes on record: the run's config.yaml shows the config in force, resume.log says when.
+    std::string line = "update " + std::to_string(trainer.updates_done()) + ": resumed";
+    if (changes.empty()) line += ", config unchanged";
+    for (const auto& ch : changes) {
+      line += "; " + ch.key + " " + ch.before + " -> " + ch.after + " (" + ch.source + ")";
+      std::cerr << "train: resume changes " << ch.key << " from " << ch.before << " to " << ch.after << "\n";
+    }
+    if (!changes.empty()) write_text_atomic(dir / "config.yaml", cfg.to_yaml());
+    std::ofstream(dir / "resume.log", std::ios::app) << line << "\n";
   } else {
-    std::ofstream(dir / "config.yaml") << cfg.to_yaml();
+    write_text_atomic(dir / "config.yaml", cfg.to_yaml());
   }
   if (trainer.updates_done() >= stop_at) {
     std::cerr << "train: already at update " << trainer.updates_done() << " of " << stop_at << "\n";
@@ -186,10 +269,15 @@ void add_train_command(CLI::App& app, Runner& run) {
       app.add_subcommand("train", "train a policy with PPO on the co-training maps (configs/<name>.yaml)");
   auto o = std::make_shared<TrainOptions>();
   add_config_options(cmd, o->cfg);
-  cmd->add_option("--resume", o->resume, "continue the run in this directory from its checkpoint");
+  cmd->add_option("--resume", o->resume,
+                  "continue the run in this directory from its checkpoint (with -c/--set only train.updates, "
+                  "train.checkpoint_every and threads may change)");
   cmd->add_option("--updates", o->updates,
                   "stop after this many updates in total (the schedule still spans train.updates)");
   cmd->add_flag("--quiet", o->quiet, "no per-update progress line");
+  cmd->add_flag("--overwrite", o->overwrite,
+                "start afresh in a run.dir that already holds a run: removes its checkpoint.safetensors, "
+                "config.yaml, metrics.csv, metrics.jsonl, resume.log and curves.png (other files stay)");
   cmd->add_flag("--plot", o->plot, "after the run, draw its learning curves to <run>/curves.png");
   cmd->callback([&run, o] { run = [o] { return run_train(*o); }; });
 }

@@ -3,6 +3,8 @@
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
+#include <filesystem>
+#include <set>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -125,6 +127,8 @@ Config::Config(Schema schema) : schema_(std::move(schema)) {
 }
 
 void Config::merge_file(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) throw ConfigError(path + ": is a directory, not a config file");
   std::ifstream in(path);
   if (!in) throw ConfigError(path + ": cannot open config file");
   std::stringstream ss;
@@ -142,10 +146,14 @@ void Config::merge_yaml(const std::string& text, const std::string& source) {
   if (root.IsNull()) return;
   if (!root.IsMap()) throw ConfigError(source + ": a config file must be a map of keys");
 
-  // Walk nested maps; a map below a leaf key, or a leaf nobody declared, is an error.
+  // Walk nested maps; a map below a leaf key, or a leaf nobody declared, is an error. So is a key given
+  // twice in one source (yaml-cpp keeps both; `a: {b: 1}` and `a.b: 2` are the same key too).
+  std::set<std::string> seen;
   auto walk = [&](auto&& self, const YAML::Node& node, const std::string& prefix) -> void {
     for (const auto& kv : node) {
+      if (!kv.first.IsScalar()) throw ConfigError(source + ": a key under '" + prefix + "' is not a name");
       const std::string key = prefix.empty() ? kv.first.Scalar() : prefix + "." + kv.first.Scalar();
+      if (!seen.insert(key).second) throw ConfigError(source + ": duplicate key '" + key + "'");
       const KeyDef* def = schema_.find(key);
       if (def == nullptr && kv.second.IsMap()) {
         self(self, kv.second, key);

@@ -82,7 +82,7 @@ Checkpoint load_checkpoint(const std::string& path) {
   }
   if (md("obs_layout_version") != "1")
     fail("obs_layout_version " + md("obs_layout_version") + " (this build reads 1)");
-  Checkpoint ck{Model<float>(cfg), false, {}, {}, {}};
+  Checkpoint ck{Model<float>(cfg), false, {}, {}, {}, f.has_checksum};
   try {
     ck.meta.decision_hz = std::stod(md("decision_hz"));
     ck.meta.speed_limit = std::stod(md("speed_limit"));

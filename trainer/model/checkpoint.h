@@ -33,6 +33,9 @@ struct Checkpoint {
   AdamState<float> opt;
   AdamConfig opt_cfg;
   CheckpointMeta meta;
+  // The file carried a checksum (formats/safetensors: dtppo_crc32) and it matched. Checkpoints written
+  // before checksums existed load with this false; a mismatch is an error, never a false here.
+  bool checksummed = false;
 };
 
 // Throws std::runtime_error naming the path: missing / extra / mis-shaped tensors, bad metadata.

@@ -565,7 +565,9 @@ void PpoTrainer::save(const std::string& path) const {
                           {"rng_state", std::to_string(rng_state_)},
                           {"norm_count", norm_stats_.count()},
                           {"norm_mean", norm_stats_.mean()},
-                          {"norm_var", norm_stats_.var()}};
+                          {"norm_var", norm_stats_.var()},
+                          // Per env: episodes started, the counter in the random-start seeds.
+                          {"env_episodes", impl_->env.episode_counters()}};
   meta.extra["trainer_state"] = state.dump();
   const auto cfg = adam_config(def_.ppo);
   trainer::save_checkpoint(path, *model_, &opt_, &cfg, meta);
@@ -581,6 +583,7 @@ void PpoTrainer::load(const std::string& path) {
   if (it == c.meta.extra.end()) throw std::runtime_error(path + ": holds no trainer state");
   long update = 0, env_steps = 0;
   std::uint64_t rng = 0;
+  std::vector<std::uint64_t> env_episodes;
   RunningStats stats(def_.model.feat_dim());
   try {
     const auto state = nlohmann::json::parse(it->second);
@@ -589,9 +592,14 @@ void PpoTrainer::load(const std::string& path) {
     rng = std::stoull(state.at("rng_state").get<std::string>());
     stats.restore(state.at("norm_mean").get<std::vector<double>>(),
                   state.at("norm_var").get<std::vector<double>>(), state.at("norm_count").get<double>());
+    env_episodes = state.at("env_episodes").get<std::vector<std::uint64_t>>();
   } catch (const std::exception& e) {
     throw std::runtime_error(path + ": bad trainer state: " + e.what());
   }
+  if (env_episodes.size() != impl_->env.episode_counters().size())
+    throw std::runtime_error(path + ": its trainer state has " + std::to_string(env_episodes.size()) +
+                             " env episode counters, the run has " +
+                             std::to_string(impl_->env.episode_counters().size()) + " envs");
   // Everything read and checked: only now replace the live state.
   model_->params = c.model.params;
   model_->norm_mean = c.model.norm_mean;
@@ -601,6 +609,7 @@ void PpoTrainer::load(const std::string& path) {
   update_ = update;
   env_steps_ = env_steps;
   rng_state_ = rng;
+  impl_->env.set_episode_counters(env_episodes);
 }
 
 std::uint64_t PpoTrainer::state_hash() const {
@@ -611,6 +620,8 @@ std::uint64_t PpoTrainer::state_hash() const {
   h = fnv(h, model_->norm_mean.data(), model_->norm_mean.size() * sizeof(float));
   h = fnv(h, model_->norm_var.data(), model_->norm_var.size() * sizeof(float));
   h = fnv(h, &rng_state_, sizeof rng_state_);
+  const auto& ep = impl_->env.episode_counters();
+  h = fnv(h, ep.data(), ep.size() * sizeof(std::uint64_t));
   return h;
 }
 

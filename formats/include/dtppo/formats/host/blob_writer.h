@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "dtppo/formats/blob.h"
+#include "dtppo/formats/host/atomic_file.h"
 #include "dtppo/formats/model_config.h"
 
 namespace dtppo::formats {
@@ -53,6 +54,5 @@ struct AlignedBlob {
 };
 AlignedBlob aligned_copy(const std::uint8_t* bytes, std::size_t size);
 AlignedBlob read_blob_file(const std::string& path);  // throws on I/O errors only
-void write_file_atomic(const std::string& path, const std::uint8_t* bytes, std::size_t size);
 
 }  // namespace dtppo::formats
