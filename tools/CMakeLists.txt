@@ -16,7 +16,8 @@ add_executable(dtppo
   cli/main.cpp cli/config_options.cpp
   cli/cmd_train.cpp cli/cmd_eval.cpp cli/cmd_convert.cpp cli/cmd_inspect.cpp cli/cmd_sim.cpp
   cli/cmd_hil.cpp cli/cmd_tune.cpp cli/cmd_bench.cpp cli/cmd_demo.cpp cli/cmd_plot.cpp
-  cli/sim_config.cpp cli/sim_render.cpp cli/train_config.cpp cli/file_guard.cpp)
+  cli/sim_config.cpp cli/sim_render.cpp cli/train_config.cpp cli/file_guard.cpp
+  cli/policy_contract.cpp)
 target_include_directories(dtppo PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli)
 target_link_libraries(dtppo PRIVATE dtppo_config CLI11::CLI11 dtppo_tune dtppo_ppo dtppo_eval)
 target_link_libraries(dtppo PRIVATE dtppo_sim dtppo_plot)  # dtppo sim render, dtppo plot (PNG)

@@ -441,11 +441,48 @@ std::vector<std::uint8_t> with_int8_rounding(const BlobContents& bc, const Tenso
   return write_blob(c);
 }
 
+// Calibration inputs must be able to describe real flights: finite, of plausible magnitude (the sim's
+// arena is at most tens of metres, actions are in [-1, 1], a step's reward is a few units), 0/1 flags,
+// and not one observation repeated (the fixed-point ranges would then describe nothing that flies).
+void validate_calib(const CalibData& d) {
+  auto check = [](const std::vector<float>& v, const char* name, double bound) {
+    for (std::size_t i = 0; i < v.size(); ++i) {
+      if (!std::isfinite(v[i]))
+        throw std::runtime_error(std::string("calibration data: ") + name + " has a non-finite value at " +
+                                 std::to_string(i));
+      if (std::fabs(static_cast<double>(v[i])) > bound)
+        throw std::runtime_error(std::string("calibration data: ") + name + " has " + std::to_string(v[i]) +
+                                 " at " + std::to_string(i) +
+                                 ", beyond any flight (|x| <= " + std::to_string(bound) + ")");
+    }
+  };
+  check(d.obs, "obs", 1e4);
+  check(d.rel, "rel", 1e4);
+  check(d.prev_action, "prev_action", 10.0);
+  check(d.prev_reward, "prev_reward", 1e3);
+  for (float x : d.exists)
+    if (x != 0.0f && x != 1.0f) throw std::runtime_error("calibration data: exists must be 0 or 1");
+  for (float x : d.episode_start)
+    if (x != 0.0f && x != 1.0f) throw std::runtime_error("calibration data: episode_start must be 0 or 1");
+  const std::size_t row = static_cast<std::size_t>(d.agents) * d.obs_dim;
+  bool varies = false;
+  for (std::size_t t = 1; t < d.n && !varies; ++t)
+    varies = !std::equal(d.obs.begin(), d.obs.begin() + static_cast<std::ptrdiff_t>(row),
+                         d.obs.begin() + static_cast<std::ptrdiff_t>(t * row));
+  if (!varies)
+    throw std::runtime_error(
+        "calibration data: all " + std::to_string(d.n) +
+        " decisions have the same observation; record real flights (dtppo eval --record-calib)");
+}
+
 ConvertResult convert_fixed(const ConvertResult& f32, const BlobContents& bc, const CalibData& calib,
                             const ConvertOptions& opt) {
   const ModelConfig& cfg = f32.config;
   if (calib.agents != n_agents(cfg) || calib.obs_dim != cfg.obs_dim)
     throw std::runtime_error("calibration data: agents/obs_dim do not match the model");
+  if (calib.obs.size() != static_cast<std::size_t>(calib.n) * calib.agents * calib.obs_dim)
+    throw std::runtime_error("calibration data: obs does not hold n x agents x obs_dim values");
+  validate_calib(calib);
   // 1. ranges of every activation site on the float32 runtime
   std::vector<double> maxabs(kFxSites, 0.0);
   {
@@ -568,6 +605,24 @@ ConvertResult convert_fixed(const ConvertResult& f32, const BlobContents& bc, co
   }
   r.action_max_err = amax;
   r.action_mean_err = amean;
+  // The blob must meet its stated budget and have finite statistics, unless the caller accepts it.
+  bool finite = std::isfinite(amax) && std::isfinite(amean);
+  for (const auto& le : r.layers)
+    finite =
+        finite && std::isfinite(le.max_err) && std::isfinite(le.mean_err) && std::isfinite(le.max_abs_ref);
+  if (!finite && !opt.allow_over_budget)
+    throw std::runtime_error(
+        "fixed point: the measured errors are not finite (no blob written; "
+        "--allow-over-budget writes it anyway)");
+  if (amax > opt.weight_budget && !opt.allow_over_budget) {
+    char msg[240];
+    std::snprintf(
+        msg, sizeof msg,
+        "fixed point: the measured max action error %.4g exceeds the budget %.4g (weights %s; no blob "
+        "written; --weights i16, a larger --budget or --allow-over-budget)",
+        amax, opt.weight_budget, opt.weights.c_str());
+    throw std::runtime_error(msg);
+  }
   std::snprintf(line, sizeof line, "  %-12s %5s %4s %12s %12.4g %12.4g\n", "action", "", "", "", amax, amean);
   rep << line;
   if (!w16.empty()) {

@@ -21,7 +21,10 @@ struct ConvertOptions {
   // unless the calibration action error exceeds weight_budget, then int16 for
   // the matrices whose int8 rounding moves the actions most until it does not.
   std::string weights = "auto";
-  double weight_budget = 0.01;
+  double weight_budget = 0.01;  // --budget: the max action error a fixed-point blob may have
+  // --allow-over-budget: write a fixed-point blob whose measured max action error exceeds weight_budget
+  // or whose error statistics are not finite (otherwise convert_checkpoint throws and writes nothing).
+  bool allow_over_budget = false;
 };
 
 // Recorded decision inputs (the --calib file: a safetensors file with these

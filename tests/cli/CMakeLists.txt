@@ -5,3 +5,6 @@ find_package(PNG REQUIRED)
 dtppo_add_test(NAME test_learning_curves SOURCES test_learning_curves.cpp LIBS dtppo_plot)
 dtppo_add_test(NAME test_plot_cli SOURCES test_plot_cli.cpp LIBS dtppo_plot PNG::PNG)
 add_dependencies(test_plot_cli dtppo)
+# Issue 20: run directories, resume, checkpoint integrity, outputs over inputs, the policy's contract.
+dtppo_add_test(NAME test_no_lost_work SOURCES test_no_lost_work.cpp LIBS dtppo_model dtppo_convert)
+add_dependencies(test_no_lost_work dtppo fw_host)

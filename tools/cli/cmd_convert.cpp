@@ -1,4 +1,5 @@
 // `dtppo convert`: turn a checkpoint into a runtime blob (f32) or a C array for firmware
+#include <cmath>
 #include <fstream>
 #include <iostream>
 #include <memory>
@@ -6,6 +7,7 @@
 #include "command.h"
 #include "convert.h"
 #include "dtppo/formats/host/blob_writer.h"
+#include "file_guard.h"
 
 namespace dtppo::cli {
 
@@ -14,7 +16,18 @@ namespace {
 struct ConvertArgs {
   std::string input, output, dtype = "f32", calib, emit = "blob", name = "dtppo_policy_blob",
                              weights = "auto";
+  double budget = 0.01;
+  bool allow_over_budget = false;
 };
+
+// The C header written next to the .c file of --emit c.
+std::string header_path(const std::string& out) {
+  const auto dot = out.find_last_of('.');
+  const auto slash = out.find_last_of('/');
+  return (dot == std::string::npos || (slash != std::string::npos && dot < slash + 1) ? out
+                                                                                      : out.substr(0, dot)) +
+         ".h";
+}
 
 std::string base_name(const std::string& p) {
   const auto s = p.find_last_of('/');
@@ -22,17 +35,29 @@ std::string base_name(const std::string& p) {
 }
 
 int run_convert(const ConvertArgs& a) {
+  if (!(std::isfinite(a.budget) && a.budget > 0 && a.budget <= 2))
+    throw UsageError("--budget must be a max action error in (0, 2], got " + std::to_string(a.budget));
+  if (a.dtype == "f32" && a.allow_over_budget)
+    throw UsageError("--allow-over-budget is only used with --dtype fixed");
+  refuse_overwriting_input("--output", a.output, {a.input, a.calib});
+  if (a.emit == "c")
+    refuse_overwriting_input("--output (its header)", header_path(a.output), {a.input, a.calib});
   formats::Safetensors ck;
   try {
     ck = formats::read_safetensors(a.input);
   } catch (const std::runtime_error& e) {
     throw UsageError(e.what());
   }
+  if (!ck.has_checksum)
+    std::cerr << "dtppo convert: warning: " << a.input
+              << " has no checksum (an older checkpoint): not verified\n";
   if (a.dtype == "f32" && !a.calib.empty()) throw UsageError("--calib is only used with --dtype fixed");
   formats::ConvertOptions opt;
   opt.dtype = a.dtype;
   opt.calib_path = a.calib;
   opt.weights = a.weights;
+  opt.weight_budget = a.budget;
+  opt.allow_over_budget = a.allow_over_budget;
   formats::ConvertResult r;
   try {
     r = formats::convert_checkpoint(ck, opt);
@@ -42,11 +67,7 @@ int run_convert(const ConvertArgs& a) {
   if (a.emit == "blob") {
     formats::write_file_atomic(a.output, r.blob.data(), r.blob.size());
   } else {
-    std::string header = a.output;
-    const auto dot = header.find_last_of('.');
-    header =
-        (dot == std::string::npos || dot < header.find_last_of('/') + 1 ? header : header.substr(0, dot)) +
-        ".h";
+    const std::string header = header_path(a.output);
     const auto arr =
         formats::emit_c_array(r.blob, a.name, base_name(header), formats::load_u32(r.blob.data() + 32));
     formats::write_file_atomic(a.output, reinterpret_cast<const std::uint8_t*>(arr.source.data()),
@@ -88,6 +109,14 @@ void add_convert_command(CLI::App& app, Runner& run) {
   cmd->add_option("--calib", a->calib,
                   "recorded decision inputs for fixed-point calibration (safetensors: obs, rel, prev_action, "
                   "prev_reward, exists, episode_start; docs/RUNTIME.md)");
+  cmd->add_option(
+         "--budget", a->budget,
+         "fixed point: the max action error (on the calibration inputs, against float32) the blob may "
+         "have; a blob beyond it is not written")
+      ->capture_default_str();
+  cmd->add_flag("--allow-over-budget", a->allow_over_budget,
+                "fixed point: write the blob even when its measured action error exceeds --budget or its "
+                "error statistics are not finite");
   cmd->add_option("--emit", a->emit, "blob | c (an alignas(16) C array + header next to it)")
       ->check(CLI::IsMember({"blob", "c"}));
   cmd->add_option("--name", a->name, "C symbol of the array (--emit c)");

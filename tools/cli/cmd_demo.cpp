@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "command.h"
+#include "file_guard.h"
 
 namespace dtppo::cli {
 namespace {
@@ -22,6 +23,7 @@ struct DemoOptions {
   long updates = 0;  // 0: the config's train.updates
   int episodes = 2;
   std::string hil_map = "I-10-test";
+  bool overwrite = false;  // replace the files of an earlier demo in --out
 };
 
 int run_self(std::vector<std::string> args) {
@@ -48,6 +50,12 @@ void stage(int i, const char* what) {
 }
 
 int run_demo(const DemoOptions& o) {
+  if (o.updates < 0)
+    throw UsageError("--updates must be >= 0 (0: the config's), got " + std::to_string(o.updates));
+  if (o.episodes <= 0) throw UsageError("--episodes must be positive, got " + std::to_string(o.episodes));
+  if (!o.overwrite && !run_dir_entries(o.out).empty())
+    throw UsageError("--out " + o.out +
+                     " is not empty (an earlier demo?); pass --overwrite to replace its files");
   std::string config = o.config;
   if (!std::filesystem::exists(config)) {
     // Run from elsewhere: the configs next to the build (build/<preset>/bin/dtppo).
@@ -64,6 +72,7 @@ int run_demo(const DemoOptions& o) {
   stage(1, "train the quick policy with PPO on the 9 training maps");
   std::vector<std::string> train = {"train", "--config", config, "--set", "run.dir=" + o.out};
   if (o.updates > 0) train.insert(train.end(), {"--updates", std::to_string(o.updates)});
+  if (o.overwrite) train.push_back("--overwrite");
   must(run_self(train), "training");
 
   stage(
@@ -121,6 +130,7 @@ void add_demo_command(CLI::App& app, Runner& run) {
   cmd->add_option("--updates", o->updates, "PPO updates (default: the config's)");
   cmd->add_option("--episodes", o->episodes, "evaluation episodes per unseen map")->capture_default_str();
   cmd->add_option("--hil-map", o->hil_map, "map flown through the HIL link")->capture_default_str();
+  cmd->add_flag("--overwrite", o->overwrite, "replace the files of an earlier demo in --out");
   cmd->callback([&run, o] { run = [o] { return run_demo(*o); }; });
 }
 

@@ -16,9 +16,11 @@
 #include "command.h"
 #include "convert.h"
 #include "eval/evaluate.h"
+#include "file_guard.h"
 #include "model/checkpoint.h"
 #include "policy/blob_export.h"
 #include "policy/runtime_policy.h"
+#include "policy_contract.h"
 #include "sim/observation_layout.h"
 #include "sim_config.h"
 
@@ -199,6 +201,15 @@ int run_eval(const EvalOptions& o) {
   if (!o.names.empty() && o.names.size() != o.checkpoints.size())
     throw UsageError("eval: --names needs one name per checkpoint");
   if (o.episodes <= 0) throw UsageError("eval: --episodes must be positive");
+  {  // no output over an input (a checkpoint, a blob, a config file), nor over another output
+    std::vector<std::string> inputs = o.checkpoints;
+    inputs.insert(inputs.end(), o.cfg.files.begin(), o.cfg.files.end());
+    refuse_overwriting_input("--csv", o.csv, inputs);
+    refuse_overwriting_input("--record-calib", o.record_calib, inputs);
+    refuse_overwriting_input("--trace", o.trace, inputs);
+    refuse_overwriting_input("--csv", o.csv, {o.record_calib, o.trace});
+    refuse_overwriting_input("--trace", o.trace, {o.record_calib});
+  }
   // Methods: checkpoints (their f32 blob) or blobs as they are.
   std::vector<std::vector<std::uint8_t>> blobs;
   const trainer::Checkpoint* first_ckpt = nullptr;
@@ -210,7 +221,13 @@ int run_eval(const EvalOptions& o) {
       std::ifstream in(path, std::ios::binary);
       blobs.emplace_back(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
     } else {
-      ckpts.push_back(trainer::load_checkpoint(path));
+      try {
+        ckpts.push_back(trainer::load_checkpoint(path));
+      } catch (const std::runtime_error& e) {
+        throw UsageError(std::string("eval: ") + e.what());
+      }
+      if (!ckpts.back().checksummed)
+        std::cerr << "eval: warning: " << path << " has no checksum (an older checkpoint): not verified\n";
       if (!first_ckpt) first_ckpt = &ckpts.back();
       blobs.push_back(checkpoint_blob(ckpts.back()));
     }
@@ -236,6 +253,13 @@ int run_eval(const EvalOptions& o) {
   def.threads = static_cast<int>(cfg.get_int("threads"));
   const int obs_dim = sim::kObsRangeScan + def.sim.sensing.rays();
   const double hz = def.sim.flight.rates.decision_hz;
+  // The policy's contract (policy_contract.h): every method is flown with the sim settings it was trained
+  // for, or refused naming the key. The action mapping is taken from the blob's bundle (below).
+  for (std::size_t i = 0, k = 0; i < blobs.size(); ++i) {
+    check_blob_contract(blobs[i], def.sim, "eval: " + o.checkpoints[i], /*check_mapping=*/false);
+    if (!is_blob_path(o.checkpoints[i]))
+      check_training_config(ckpts[k++].meta.config_json, cfg, "eval: " + o.checkpoints[i]);
+  }
 
   std::vector<eval::MethodResults> methods;
   std::shared_ptr<CalibRecorder> rec;

@@ -7,9 +7,11 @@
 // the runtime stepped in process on the same inputs.
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <deque>
 #include <fstream>
@@ -28,6 +30,7 @@
 #include "dtppo/fw/runtime_policy.h"
 #include "firmware_process.h"
 #include "policy/blob_export.h"
+#include "policy_contract.h"
 #include "sim/env_step.h"
 #include "sim/map_generator.h"
 #include "sim/map_presets.h"
@@ -187,13 +190,41 @@ void frames_of(const sim::WorldModel& m, const sim::EnvData& d, int i, uint32_t 
   }
 }
 
+// Whether `exe` names an executable file (a bare name is looked up on PATH).
+bool executable_exists(const std::string& exe) {
+  if (exe.find('/') != std::string::npos) return ::access(exe.c_str(), X_OK) == 0;
+  const char* path = std::getenv("PATH");
+  std::string dirs = path != nullptr ? path : "";
+  for (std::size_t b = 0; b <= dirs.size();) {
+    const std::size_t e = std::min(dirs.find(':', b), dirs.size());
+    const std::string dir = e > b ? dirs.substr(b, e - b) : ".";
+    if (::access((dir + "/" + exe).c_str(), X_OK) == 0) return true;
+    b = e + 1;
+  }
+  return false;
+}
+
 int run_hil(const HilOptions& o, const config::Config& cfg) {
-  if (o.drop < 0 || o.drop > 1 || o.corrupt < 0 || o.corrupt > 1)
-    throw UsageError("hil: --drop and --corrupt are probabilities in [0, 1]");
+  if (!(o.drop >= 0 && o.drop <= 1))
+    throw UsageError("hil: --drop is a probability in [0, 1], got " + std::to_string(o.drop));
+  if (!(o.corrupt >= 0 && o.corrupt <= 1))
+    throw UsageError("hil: --corrupt is a probability in [0, 1], got " + std::to_string(o.corrupt));
   if (o.delay_steps < 0) throw UsageError("hil: --delay-steps must be >= 0");
+  if (o.episodes <= 0)
+    throw UsageError("hil: --episodes must be positive, got " + std::to_string(o.episodes));
+  if (o.max_steps < 0) throw UsageError("hil: --max-steps must be >= 0 (0: until done)");
+  if (!(o.timeout_s > 0 && o.timeout_s <= 3600))
+    throw UsageError("hil: --timeout-s must be in (0, 3600] seconds, got " + std::to_string(o.timeout_s));
+  if (!(std::isfinite(o.tol) && o.tol <= 1))
+    throw UsageError("hil: --tol must be a finite tolerance <= 1 (or < 0: the default)");
+  if (o.drones == 0 || o.drones < -1 || o.drones > 1024)
+    throw UsageError("hil: --drones must be in [1, 1024], got " + std::to_string(o.drones));
   int kill_k = -1, kill_t = -1;
-  if (!o.kill.empty() && std::sscanf(o.kill.c_str(), "%d@%d", &kill_k, &kill_t) != 2)
-    throw UsageError("hil: --kill-drone must be K@T (drone index @ decision step)");
+  char tail = 0;
+  if (!o.kill.empty() &&
+      (std::sscanf(o.kill.c_str(), "%d@%d%c", &kill_k, &kill_t, &tail) != 2 || kill_k < 0 || kill_t < 0))
+    throw UsageError("hil: --kill-drone must be K@T (drone index >= 0 @ decision step >= 0), got '" + o.kill +
+                     "'");
   const bool faults = o.drop > 0 || o.corrupt > 0 || o.delay_steps > 0 || kill_k >= 0;
   if (o.compare && o.blob.empty()) throw UsageError("hil: --compare needs --blob");
 
@@ -201,18 +232,18 @@ int run_hil(const HilOptions& o, const config::Config& cfg) {
   const std::string map_name = o.map.empty() ? sim::test_map_names().front() : o.map;
   sim::MapDef md = map_from_config(cfg, map_name);
   if (o.drones > 0) md.drones = o.drones;
+  if (kill_k >= md.drones)
+    throw UsageError("hil: --kill-drone " + o.kill + ": drone " + std::to_string(kill_k) +
+                     " does not exist (the map has " + std::to_string(md.drones) + " drones)");
   if (!o.blob.empty()) {
     // The firmware sends the raw action; the sim turns it into a velocity, so it must do so the way the
-    // policy was trained (formats/SPEC.md, bundle).
+    // policy was trained, at the rate it was trained for, with the observation it was trained on
+    // (the policy's contract, policy_contract.h).
     std::ifstream in(o.blob, std::ios::binary);
     if (!in) throw UsageError("hil: cannot read --blob '" + o.blob + "'");
     const std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(in)),
                                           std::istreambuf_iterator<char>());
-    const auto mapping = static_cast<sim::ActionMapping>(policy::read_blob_bundle(bytes).action_mapping);
-    if (mapping != def.flight.action_mapping)
-      throw UsageError(std::string("hil: the blob's action mapping is ") + sim::action_mapping_name(mapping) +
-                       ", the sim config's is " + sim::action_mapping_name(def.flight.action_mapping) +
-                       " (set sim.action_mapping)");
+    check_blob_contract(bytes, def, "hil: --blob " + o.blob);
   }
   const sim::WorldModel model(def, sim::generate_map(md));
   if (model.obs_dim() != fw::kObsDim)
@@ -229,6 +260,12 @@ int run_hil(const HilOptions& o, const config::Config& cfg) {
   std::cerr << "dtppo hil: map " << map_name << ", " << n << " drones, firmware " << o.fw << " x " << n
             << (faults ? ", faults on" : "") << "\n";
   const auto cmd = firmware_command(o);
+  if (!executable_exists(cmd.front()))
+    throw UsageError("hil: the firmware executable " + cmd.front() + " is missing or not executable" +
+                     (o.fw == "host" ? std::string(" (build fw_host, or give --fw-host)")
+                                     : std::string(" (install qemu-system-arm)")));
+  if (o.fw != "host" && ::access(o.elf.c_str(), R_OK) != 0)
+    throw UsageError("hil: --elf " + o.elf + " is missing");
   std::vector<DroneLink> links(static_cast<size_t>(n));
   for (int i = 0; i < n; ++i) {
     auto& l = links[static_cast<size_t>(i)];
@@ -237,7 +274,8 @@ int run_hil(const HilOptions& o, const config::Config& cfg) {
   }
   for (int i = 0; i < n; ++i)
     if (!links[static_cast<size_t>(i)].fw->wait_heartbeat(60))
-      throw std::runtime_error("hil: firmware of drone " + std::to_string(i) + " did not boot");
+      throw std::runtime_error("hil: the firmware of drone " + std::to_string(i) + " (" + cmd.front() +
+                               ") sent no heartbeat within 60 s (it did not boot)");
   std::cerr << "dtppo hil: " << n << " firmware instances up\n";
 
   auto damage = [&](std::vector<uint8_t>& w, DroneLink& l) -> bool {
@@ -372,6 +410,11 @@ int run_hil(const HilOptions& o, const config::Config& cfg) {
 
   // Counters from every firmware; every damaged frame must have been rejected and counted.
   bool ok = true;
+  std::vector<std::string> failed;  // which checks failed, for the verdict line
+  auto fail_check = [&](const std::string& why) {
+    ok = false;
+    failed.push_back(why);
+  };
   std::cout << "drone  sent  dropped  corrupted  fw_rejected  fw_lost  ok  holds  errors  no_answer  "
                "acted_on_bad\n";
   for (int i = 0; i < n; ++i) {
@@ -385,23 +428,39 @@ int run_hil(const HilOptions& o, const config::Config& cfg) {
               << std::setw(9) << (have ? std::to_string(st.link.lost) : "-") << std::setw(4) << l.ok
               << std::setw(7) << l.holds << std::setw(8) << l.errors << std::setw(11) << l.no_answer
               << std::setw(14) << l.acted_on_bad << (l.killed ? "  (killed)" : "") << "\n";
-    if (l.acted_on_bad != 0) ok = false;
+    if (l.acted_on_bad != 0)
+      fail_check("drone " + std::to_string(i) + " acted on " + std::to_string(l.acted_on_bad) +
+                 " damaged inputs");
     if (!l.killed) {
       // Stale rejections can add to the count (a damaged sensor frame leaves its neighbours unused but
       // valid).
       const uint32_t link_level = have ? rej - st.link.rejected[static_cast<int>(fw::Reject::kStale)] -
                                              st.link.rejected[static_cast<int>(fw::Reject::kDuplicate)]
                                        : 0;
-      if (!have || link_level != l.corrupted || code != 0) ok = false;
+      if (!have)
+        fail_check("drone " + std::to_string(i) + " sent no status at shutdown");
+      else if (link_level != l.corrupted)
+        fail_check("drone " + std::to_string(i) + " rejected " + std::to_string(link_level) + " frames, " +
+                   std::to_string(l.corrupted) + " were corrupted");
+      if (code != 0) fail_check("drone " + std::to_string(i) + " firmware exit code " + std::to_string(code));
     }
   }
   if (o.compare) {
     std::cout << "compare: " << compared << " setpoints checked against the in-process runtime, "
               << mismatches << " differ (tolerance " << tol << "), max |diff| " << std::scientific
               << std::setprecision(3) << max_diff << "\n";
-    if (mismatches != 0 || compared == 0) ok = false;
+    if (mismatches != 0)
+      fail_check(std::to_string(mismatches) + " setpoints differ from the in-process runtime");
+    if (compared == 0) fail_check("--compare checked no setpoint");
   }
-  std::cout << (ok ? "hil: OK" : "hil: FAILED (see the table)") << "\n";
+  if (ok) {
+    std::cout << "hil: OK\n";
+  } else {
+    std::string why;
+    for (std::size_t k = 0; k < failed.size() && k < 4; ++k) why += (k ? "; " : "") + failed[k];
+    if (failed.size() > 4) why += "; and " + std::to_string(failed.size() - 4) + " more";
+    std::cout << "hil: FAILED: " << why << "\n";
+  }
   return ok ? kExitOk : kExitFailure;
 }
 

@@ -4,6 +4,7 @@
 #include <memory>
 
 #include "command.h"
+#include "file_guard.h"
 #include "learning_curves.h"
 
 namespace dtppo::cli {
@@ -16,6 +17,7 @@ struct PlotOptions {
 };
 
 int run_plot(const PlotOptions& o) {
+  refuse_overwriting_input("plot --output", o.out, o.files);
   if (!o.labels.empty() && o.labels.size() != o.files.size())
     throw UsageError("--label given " + std::to_string(o.labels.size()) + " times for " +
                      std::to_string(o.files.size()) + " metrics files (give one per file, or none)");

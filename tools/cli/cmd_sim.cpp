@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "command.h"
+#include "file_guard.h"
 #include "sim/env_step.h"
 #include "sim/flight_trace.h"
 #include "sim/map_generator.h"
@@ -52,6 +53,7 @@ Eigen::Vector3d parse_xyz(const std::string& s) {
 }
 
 int run_trace(const SimOptions& o, const config::Config& cfg) {
+  refuse_overwriting_input("sim trace --out", o.out, {o.actions});
   sim::FlightDef f = sim::DefaultFlightDef();
   f.rates.physics_hz = static_cast<int>(cfg.get_int("sim.physics_hz"));
   f.rates.ctrl_hz = o.ctrl_hz > 0 ? o.ctrl_hz : static_cast<int>(cfg.get_int("sim.ctrl_hz"));
@@ -91,6 +93,7 @@ std::vector<std::vector<Eigen::Vector3d>> read_paths(const std::string& path) {
 }
 
 int run_render(const SimOptions& o, const config::Config& cfg) {
+  refuse_overwriting_input("sim render --out", o.out, {o.trace});
   sim::MapDef md = map_from_config(cfg, o.map);
   if (o.drones != kFromConfig) md.drones = o.drones;
   const sim::Map m = sim::generate_map(md);

@@ -11,8 +11,8 @@
 #include <iomanip>
 #include <iostream>
 #include <memory>
-#include <set>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <sstream>
 
 #include "command.h"
@@ -31,7 +31,7 @@ struct TrainOptions {
   std::string resume;  // run directory
   long updates = 0;    // 0: train.updates
   bool quiet = false;
-  bool plot = false;  // <run>/curves.png after the run
+  bool plot = false;       // <run>/curves.png after the run
   bool overwrite = false;  // a fresh run may replace the run files of a non-empty run.dir
 };
 
@@ -102,7 +102,8 @@ config::Config resume_config(const TrainOptions& o, std::vector<ConfigChange>& c
       throw UsageError(std::string("--resume: ") + e.what());
     }
   }();
-  if (!c.checksummed) std::cerr << "train: warning: " << ckpt << " has no checksum (an older checkpoint): not verified\n";
+  if (!c.checksummed)
+    std::cerr << "train: warning: " << ckpt << " has no checksum (an older checkpoint): not verified\n";
   if (c.meta.config_json.empty()) throw UsageError(ckpt + ": holds no training config");
   config::Config stored(config::toolkit_schema());
   stored.merge_yaml(c.meta.config_json, ckpt);  // JSON is YAML; the keys are dotted
@@ -116,9 +117,10 @@ config::Config resume_config(const TrainOptions& o, std::vector<ConfigChange>& c
     const auto& vb = b.at(key);
     if (va == vb) continue;
     if (resumable_keys().count(key) == 0)
-      throw UsageError("--resume: " + key + " cannot change on resume (the run has " + va.dump() + ", " +
-                       cfg.source_of(key) + " gives " + vb.dump() +
-                       "); only train.updates, train.checkpoint_every and threads may; start a new run for the rest");
+      throw UsageError(
+          "--resume: " + key + " cannot change on resume (the run has " + va.dump() + ", " +
+          cfg.source_of(key) + " gives " + vb.dump() +
+          "); only train.updates, train.checkpoint_every and threads may; start a new run for the rest");
     changes.push_back({key, va.dump(), vb.dump(), cfg.source_of(key)});
   }
   cfg.set("run.dir=" + o.resume);
@@ -142,8 +144,10 @@ void write_text_atomic(const std::filesystem::path& p, const std::string& text) 
 }
 
 int run_train(const TrainOptions& o) {
-  if (o.updates < 0) throw UsageError("--updates must be >= 0 (0: train.updates), got " + std::to_string(o.updates));
-  if (!o.resume.empty() && o.overwrite) throw UsageError("--overwrite: not with --resume (it would remove the run resumed)");
+  if (o.updates < 0)
+    throw UsageError("--updates must be >= 0 (0: train.updates), got " + std::to_string(o.updates));
+  if (!o.resume.empty() && o.overwrite)
+    throw UsageError("--overwrite: not with --resume (it would remove the run resumed)");
   bool printed = false;
   std::vector<ConfigChange> changes;
   config::Config cfg = o.resume.empty() ? load_config(o.cfg, &printed) : resume_config(o, changes);
@@ -158,7 +162,8 @@ int run_train(const TrainOptions& o) {
     std::error_code ec;
     std::filesystem::create_directories(dir, ec);
     if (ec || !std::filesystem::is_directory(dir))
-      throw UsageError("run.dir " + dir.string() + ": cannot create the directory" + (ec ? ": " + ec.message() : ""));
+      throw UsageError("run.dir " + dir.string() + ": cannot create the directory" +
+                       (ec ? ": " + ec.message() : ""));
   }
   RunLock lock(dir.string());  // one writer per run directory
   if (o.resume.empty()) {
@@ -186,7 +191,10 @@ int run_train(const TrainOptions& o) {
       line += "; " + ch.key + " " + ch.before + " -> " + ch.after + " (" + ch.source + ")";
       std::cerr << "train: resume changes " << ch.key << " from " << ch.before << " to " << ch.after << "\n";
     }
-    if (!changes.empty()) write_text_atomic(dir / "config.yaml", cfg.to_yaml());
+    if (!changes.empty()) {  // the checkpoint and config.yaml carry the config in force from now on
+      trainer.save(ckpt);
+      write_text_atomic(dir / "config.yaml", cfg.to_yaml());
+    }
     std::ofstream(dir / "resume.log", std::ios::app) << line << "\n";
   } else {
     write_text_atomic(dir / "config.yaml", cfg.to_yaml());

@@ -14,6 +14,7 @@
 
 #include "command.h"
 #include "eval/evaluate.h"
+#include "file_guard.h"
 #include "policy/blob_export.h"
 #include "policy/runtime_policy.h"
 #include "ppo/ppo_trainer.h"
@@ -40,6 +41,7 @@ struct SysidOptions {
 };
 
 int run_sysid(const SysidOptions& o) {
+  refuse_overwriting_input("tune sysid --out", o.out, {o.log});
   std::ifstream in(o.log);
   if (!in) throw UsageError("tune sysid: cannot open log '" + o.log + "'");
   std::vector<sim::TraceRow> log;
@@ -141,6 +143,7 @@ void update_table_file(const std::string& path, const std::string& rows) {
 }
 
 int run_tune_map(const MapOptions& o) {
+  refuse_overwriting_input("tune map --out", o.out, o.cfg.files);
   bool printed = false;
   const config::Config cfg = load_config(o.cfg, &printed);
   if (printed) return kExitOk;

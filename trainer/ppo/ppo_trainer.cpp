@@ -101,6 +101,17 @@ void validate(const TrainDef& d) {
                                 ") does not match the sim's observation (" +
                                 std::to_string(sim::obs_dim(d.sim.sensing.rays())) + " with " +
                                 std::to_string(d.sim.sensing.rays()) + " rays)");
+  if (d.map_base.drones <= 0 || d.map_base.drones > 4096)
+    throw std::invalid_argument("sim.drones must be in [1, 4096], got " + std::to_string(d.map_base.drones));
+  {  // minibatches are groups of (drone, chunk) units: more groups than units would silently be fewer
+    const long T = p.rollout_steps > 0 ? p.rollout_steps : d.sim.max_decision_steps();
+    const long chunk = p.chunk_steps > 0 ? std::min<long>(p.chunk_steps, T) : T;
+    const long units = static_cast<long>(d.maps.size()) * d.map_base.drones * ((T + chunk - 1) / chunk);
+    if (p.minibatches > units)
+      throw std::invalid_argument("ppo.minibatches (" + std::to_string(p.minibatches) + ") exceeds the " +
+                                  std::to_string(units) +
+                                  " trajectories of a rollout (sim.map.train maps x sim.drones x chunks)");
+  }
   if (d.model.n_neighbors != sim::kNeighbours)
     throw std::invalid_argument("model.n_neighbors must be " + std::to_string(sim::kNeighbours));
 }

@@ -1,0 +1,83 @@
+#include "policy_contract.h"
+
+#include <cmath>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "command.h"
+#include "dtppo/formats/blob.h"
+#include "dtppo/formats/host/blob_writer.h"
+#include "sim/observation_layout.h"
+
+namespace dtppo::cli {
+
+namespace {
+
+std::string num(double v) {
+  std::ostringstream o;
+  o.precision(9);
+  o << v;
+  return o.str();
+}
+
+[[noreturn]] void mismatch(const std::string& what, const std::string& key, const std::string& here,
+                           const std::string& trained) {
+  throw UsageError(what + ": " + key + " is " + here + " here, the policy was trained with " + trained +
+                   " (fly it with the settings it was trained for: the run's config.yaml)");
+}
+
+}  // namespace
+
+void check_blob_contract(const std::vector<std::uint8_t>& blob, const sim::SimDef& sim,
+                         const std::string& what, bool check_mapping) {
+  const formats::AlignedBlob a = formats::aligned_copy(blob.data(), blob.size());
+  formats::BlobView v;
+  if (const int rc = v.open(a.data(), a.size); rc != DTPPO_FMT_OK)
+    throw UsageError(what + ": not a valid policy blob: " + dtppo_fmt_strerror(rc));
+  const formats::BlobBundle& b = v.bundle();
+  if (b.obs_layout_version != 1)
+    throw UsageError(what + ": its observation layout is version " + std::to_string(b.obs_layout_version) +
+                     ", the sim feeds version 1");
+  const double hz = sim.flight.rates.decision_hz;
+  if (static_cast<std::uint32_t>(std::lround(hz * 1000.0)) != b.decision_mhz)
+    mismatch(what, "sim.decision_hz", num(hz), num(b.decision_mhz / 1000.0));
+  // The bundle stores the speed limit as a float: compare at float precision.
+  if (static_cast<float>(sim.flight.speed_limit) != b.speed_limit)
+    mismatch(what, "sim.speed_limit", num(sim.flight.speed_limit), num(b.speed_limit));
+  if (check_mapping && b.action_mapping != static_cast<std::uint32_t>(sim.flight.action_mapping))
+    mismatch(what, "sim.action_mapping", sim::action_mapping_name(sim.flight.action_mapping),
+             sim::action_mapping_name(static_cast<sim::ActionMapping>(b.action_mapping)));
+  const int od = sim::obs_dim(sim.sensing.rays());
+  if (static_cast<int>(v.config().obs_dim) != od)
+    mismatch(what, "sim.sensing (rays)",
+             std::to_string(sim.sensing.rays()) + " rays (obs_dim " + std::to_string(od) + ")",
+             "obs_dim " + std::to_string(v.config().obs_dim));
+}
+
+const std::vector<std::string>& contract_keys() {
+  static const std::vector<std::string> kKeys = {"sim.decision_hz",
+                                                 "sim.speed_limit",
+                                                 "sim.action_mapping",
+                                                 "sim.sensing.horizontal_rays",
+                                                 "sim.sensing.vertical_rays",
+                                                 "sim.sensing.ray_range",
+                                                 "sim.sensing.neighbour_range",
+                                                 "sim.arena.size",
+                                                 "sim.physics_hz",
+                                                 "sim.ctrl_hz"};
+  return kKeys;
+}
+
+void check_training_config(const std::string& training_config_json, const config::Config& flight,
+                           const std::string& what) {
+  if (training_config_json.empty()) return;
+  config::Config trained(config::toolkit_schema());
+  trained.merge_yaml(training_config_json, what);
+  const auto a = nlohmann::json::parse(trained.to_json()), b = nlohmann::json::parse(flight.to_json());
+  for (const auto& key : contract_keys()) {
+    if (!a.contains(key) || !b.contains(key) || a.at(key) == b.at(key)) continue;
+    mismatch(what, key, b.at(key).dump(), a.at(key).dump());
+  }
+}
+
+}  // namespace dtppo::cli
