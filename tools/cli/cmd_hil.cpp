@@ -257,8 +257,6 @@ int run_hil(const HilOptions& o, const config::Config& cfg) {
   // The policy is the same for every drone (the tolerance for --compare: bit for bit on the host).
   const double tol = o.tol >= 0 ? o.tol : (o.fw == "host" ? 0.0 : 1e-5);
 
-  std::cerr << "dtppo hil: map " << map_name << ", " << n << " drones, firmware " << o.fw << " x " << n
-            << (faults ? ", faults on" : "") << "\n";
   const auto cmd = firmware_command(o);
   if (!executable_exists(cmd.front()))
     throw UsageError("hil: the firmware executable " + cmd.front() + " is missing or not executable" +
@@ -266,6 +264,8 @@ int run_hil(const HilOptions& o, const config::Config& cfg) {
                                      : std::string(" (install qemu-system-arm)")));
   if (o.fw != "host" && ::access(o.elf.c_str(), R_OK) != 0)
     throw UsageError("hil: --elf " + o.elf + " is missing");
+  std::cerr << "dtppo hil: map " << map_name << ", " << n << " drones, firmware " << o.fw << " x " << n
+            << (faults ? ", faults on" : "") << "\n";
   std::vector<DroneLink> links(static_cast<size_t>(n));
   for (int i = 0; i < n; ++i) {
     auto& l = links[static_cast<size_t>(i)];
