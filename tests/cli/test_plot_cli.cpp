@@ -165,7 +165,7 @@ TEST(PlotCli, TrainPlotWritesCurvesNextToTheMetrics) {
       << "threads: 1\nseed: 3\nmodel: {preset: mcu}\n"
          "sim:\n  decision_hz: 12\n  speed_limit: 1.0\n  drones: 2\n  arena: {size: [6.0, 6.0, 3.0]}\n"
          "  episode: {max_seconds: 1.0}\n  map: {train: [I-10]}\n"
-         "train: {updates: 3, checkpoint_every: 3}\n";
+         "train: {updates: 3, checkpoint_every: 3}\nppo: {minibatches: 2}\n";
   const auto r = run("train --config " + dir + "/tiny.yaml --set run.dir=" + dir + "/run --quiet --plot");
   ASSERT_EQ(r.code, 0) << r.out;
   const Image img = decode(dir + "/run/curves.png");

@@ -155,8 +155,10 @@ TEST(Fixed, TrainedLikeWeightsWithinTwoHundredthsOfFloat) {
   o.dtype = "fixed";
   o.calib = &cd;
   o.weights = "i8";
+  o.allow_over_budget = true;  // measured for the printout only: int8 alone exceeds the 0.01 budget
   const ConvertResult r8 = convert_checkpoint(checkpoint(cfg, w), o);
   o.weights = "auto";
+  o.allow_over_budget = false;
   const ConvertResult r = convert_checkpoint(checkpoint(cfg, w), o);
   std::printf("int8 weights: max abs action error %.4g (mean %.4g)\n== default (auto)\n%s", r8.action_max_err,
               r8.action_mean_err, r.report.c_str());
