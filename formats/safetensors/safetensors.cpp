@@ -1,19 +1,20 @@
 #include "safetensors.h"
 
-#include "dtppo/formats/blob.h"
-#include "dtppo/formats/host/atomic_file.h"
-
 #include <fcntl.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
-#include <string_view>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
+#include <string_view>
+
+#include "dtppo/formats/blob.h"
+#include "dtppo/formats/host/atomic_file.h"
 
 namespace dtppo::formats {
 namespace {
@@ -32,7 +33,8 @@ std::size_t checksum_position(const std::uint8_t* text, std::size_t n) {
   const std::string pattern = std::string("\"") + kChecksumKey + "\":\"";
   const std::string_view h(reinterpret_cast<const char*>(text), n);
   const std::size_t k = h.find(pattern);
-  if (k == std::string_view::npos || h.find(pattern, k + 1) != std::string_view::npos) return std::string::npos;
+  if (k == std::string_view::npos || h.find(pattern, k + 1) != std::string_view::npos)
+    return std::string::npos;
   if (k + pattern.size() + 9 > n || h[k + pattern.size() + 8] != '"') return std::string::npos;
   return k + pattern.size();
 }
@@ -145,7 +147,8 @@ std::vector<std::uint8_t> serialize_safetensors(const Safetensors& file) {
   if (at == std::string::npos) throw std::runtime_error("safetensors: checksum placeholder not found");
   const std::uint32_t crc = dtppo_crc32(0, out.data(), out.size());
   static const char* const kHex = "0123456789abcdef";
-  for (int i = 0; i < 8; ++i) out[8 + at + static_cast<std::size_t>(i)] = static_cast<std::uint8_t>(kHex[(crc >> (28 - 4 * i)) & 0xFu]);
+  for (int i = 0; i < 8; ++i)
+    out[8 + at + static_cast<std::size_t>(i)] = static_cast<std::uint8_t>(kHex[(crc >> (28 - 4 * i)) & 0xFu]);
   return out;
 }
 
@@ -238,9 +241,10 @@ Safetensors parse_safetensors(const std::uint8_t* bytes, std::size_t size, const
     crc = dtppo_crc32(crc, bytes + 8 + at + 8, size - (8 + at + 8));
     if (crc != static_cast<std::uint32_t>(stored)) {
       char msg[160];
-      std::snprintf(msg, sizeof msg,
-                    "checksum mismatch (stored crc32 %08lx, computed %08x): the file is corrupt or was edited",
-                    stored, static_cast<unsigned>(crc));
+      std::snprintf(
+          msg, sizeof msg,
+          "checksum mismatch (stored crc32 %08lx, computed %08x): the file is corrupt or was edited", stored,
+          static_cast<unsigned>(crc));
       fail(source, msg);
     }
   }
@@ -248,6 +252,8 @@ Safetensors parse_safetensors(const std::uint8_t* bytes, std::size_t size, const
 }
 
 Safetensors read_safetensors(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) fail(path, "is a directory, not a safetensors file");
   std::ifstream in(path, std::ios::binary);
   if (!in) fail(path, "cannot open");
   std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());

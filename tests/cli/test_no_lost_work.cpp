@@ -296,6 +296,17 @@ TEST_F(NoLostWork, OptionsAndConfigValuesAreValidated) {
                  "--kill-drone");
   expect_refusal(run("eval " + ckpt(full) + " --episodes -3"), "--episodes");
   expect_refusal(run("demo --updates -1 --out " + dir + "/demo"), "--updates");
+  expect_refusal(run("train " + quick(dir + "/r") + " --set seed=-1"), "seed");
+  expect_refusal(run("train " + quick(dir + "/r") + " --set 'sim.arena.size=[1, -1, 3]'"), "sim.arena.size");
+  expect_refusal(run("eval " + ckpt(full) + " --maps I-10 --episodes 1 --set threads=0"), "threads");
+  expect_refusal(run("eval " + full + " --maps I-10 --episodes 1"), "is a directory");
+  expect_refusal(run("sim run --map I-10 --seed -5"), "--seed");
+  expect_refusal(run("hil --seed -4 --fw host --blob x.blob"), "--seed");
+  expect_refusal(run("bench --suite sim --min-time nan"), "--min-time");
+  expect_refusal(run("tune sysid --log " + full + "/metrics.csv --mass nan"), "--mass");
+  expect_refusal(run("convert " + ckpt(full) + " -o " + dir + "/p.c --emit c --name 1bad"), "--name");
+  EXPECT_FALSE(fs::exists(dir + "/p.c"));
+  EXPECT_FALSE(fs::exists(dir + "/r"));
   EXPECT_FALSE(fs::exists(dir + "/demo"));
 }
 

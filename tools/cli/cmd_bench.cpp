@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -103,6 +104,8 @@ int run_suite(const std::string& suite, const BenchOptions& o) {
   }
   std::vector<std::string> args{exe.string()};
   if (!o.filter.empty()) args.push_back("--benchmark_filter=" + o.filter);
+  if (!(std::isfinite(o.min_time) && o.min_time >= 0 && o.min_time <= 3600))
+    throw UsageError("bench: --min-time must be in [0, 3600] seconds, got " + std::to_string(o.min_time));
   if (o.min_time > 0) args.push_back("--benchmark_min_time=" + std::to_string(o.min_time));
   if (!o.out_json.empty()) {
     args.push_back("--benchmark_out=" + o.out_json + "." + suite + ".json");

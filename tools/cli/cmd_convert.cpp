@@ -68,8 +68,14 @@ int run_convert(const ConvertArgs& a) {
     formats::write_file_atomic(a.output, r.blob.data(), r.blob.size());
   } else {
     const std::string header = header_path(a.output);
-    const auto arr =
-        formats::emit_c_array(r.blob, a.name, base_name(header), formats::load_u32(r.blob.data() + 32));
+    const auto arr = [&] {
+      try {
+        return formats::emit_c_array(r.blob, a.name, base_name(header),
+                                     formats::load_u32(r.blob.data() + 32));
+      } catch (const std::runtime_error& e) {
+        throw UsageError(e.what());
+      }
+    }();
     formats::write_file_atomic(a.output, reinterpret_cast<const std::uint8_t*>(arr.source.data()),
                                arr.source.size());
     formats::write_file_atomic(header, reinterpret_cast<const std::uint8_t*>(arr.header.data()),

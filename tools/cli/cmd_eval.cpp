@@ -201,6 +201,7 @@ int run_eval(const EvalOptions& o) {
   if (!o.names.empty() && o.names.size() != o.checkpoints.size())
     throw UsageError("eval: --names needs one name per checkpoint");
   if (o.episodes <= 0) throw UsageError("eval: --episodes must be positive");
+  if (o.episodes > 100000) throw UsageError("eval: --episodes must be at most 100000");
   {  // no output over an input (a checkpoint, a blob, a config file), nor over another output
     std::vector<std::string> inputs = o.checkpoints;
     inputs.insert(inputs.end(), o.cfg.files.begin(), o.cfg.files.end());
@@ -251,6 +252,8 @@ int run_eval(const EvalOptions& o) {
   def.maps = map_list(cfg, o.maps);
   def.episodes = o.episodes;
   def.threads = static_cast<int>(cfg.get_int("threads"));
+  if (cfg.get_int("threads") <= 0 || cfg.get_int("threads") > 1024)
+    throw UsageError("threads must be in [1, 1024], got " + std::to_string(cfg.get_int("threads")));
   const int obs_dim = sim::kObsRangeScan + def.sim.sensing.rays();
   const double hz = def.sim.flight.rates.decision_hz;
   // The policy's contract (policy_contract.h): every method is flown with the sim settings it was trained

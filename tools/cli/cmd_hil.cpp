@@ -484,7 +484,8 @@ void add_hil_command(CLI::App& app, Runner& run) {
   cmd->add_option("--corrupt", h->corrupt, "probability of flipping one bit of each frame to the firmware");
   cmd->add_option("--delay-steps", h->delay_steps, "apply each setpoint this many decisions late");
   cmd->add_option("--kill-drone", h->kill, "K@T: kill drone K's firmware at decision step T");
-  cmd->add_option("--seed", h->seed, "episode seed (default: the config's)");
+  cmd->add_option("--seed", h->seed, "episode seed (default: the config's)")
+      ->check(CLI::Range(0LL, 1000000000000000000LL));
   cmd->add_flag("--compare", h->compare, "check every setpoint against the runtime in process (no faults)");
   cmd->add_option("--tol", h->tol, "--compare tolerance (default 0 = bit for bit on host, 1e-5 on qemu)");
   cmd->add_option("--timeout-s", h->timeout_s, "wall-clock wait for one setpoint");

@@ -241,7 +241,8 @@ void add_sim_command(CLI::App& app, Runner& run) {
   runc->add_option("--drones", o->drones, "drones (default sim.drones)");
   runc->add_option("--episodes", o->episodes, "episodes (default 1)");
   runc->add_option("--policy", o->policy, "straight (to the goal at full speed) | random (uniform actions)");
-  runc->add_option("--seed", o->seed, "seed of the random policy (default: config seed)");
+  runc->add_option("--seed", o->seed, "seed of the random policy (default: config seed)")
+      ->check(CLI::Range(0LL, 1000000000000000000LL));
   runc->add_option("--trace-out", o->trace_out, "write the first episode's drone positions (CSV) for render");
 
   auto select = [&run, o](int (*fn)(const SimOptions&, const config::Config&)) {

@@ -158,6 +158,8 @@ int run_train(const TrainOptions& o) {
   const long stop_at = o.updates > 0 ? std::min(o.updates, def.total_updates) : def.total_updates;
   const std::filesystem::path dir = def.run_dir;
   if (o.resume.empty()) check_fresh_run_dir(dir.string(), o.overwrite);
+  // The maps and the model first: a definition they refuse (exit 2) leaves nothing behind.
+  ppo::PpoTrainer trainer(def);
   {
     std::error_code ec;
     std::filesystem::create_directories(dir, ec);
@@ -172,11 +174,10 @@ int run_train(const TrainOptions& o) {
       for (const auto& f : run_files()) std::filesystem::remove(dir / f);
   }
   const std::string ckpt = (dir / "checkpoint.safetensors").string();
-
-  std::cerr << "train: building " << def.maps.size() << " maps x " << def.map_base.drones << " drones, model "
+  std::cerr << "train: " << def.maps.size() << " maps x " << def.map_base.drones << " drones, model "
             << cfg.get_string("model.preset") << " (" << trainer::to_string(def.model.encoder) << ", "
             << trainer::to_string(def.model.temporal_mode) << ")\n";
-  ppo::PpoTrainer trainer(def);
+
   if (!o.resume.empty()) {
     try {
       trainer.load(ckpt);

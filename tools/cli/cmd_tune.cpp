@@ -42,6 +42,13 @@ struct SysidOptions {
 
 int run_sysid(const SysidOptions& o) {
   refuse_overwriting_input("tune sysid --out", o.out, {o.log});
+  if (!(std::isfinite(o.mass) && o.mass >= 0 && o.mass < 100))
+    throw UsageError("tune sysid: --mass must be in [0, 100) kg (0: the CF2X nominal mass), got " +
+                     std::to_string(o.mass));
+  if (o.ctrl_hz <= 0 || o.physics_hz <= 0)
+    throw UsageError("tune sysid: --ctrl-hz and --physics-hz must be positive");
+  if (o.iterations <= 0)
+    throw UsageError("tune sysid: --iterations must be positive, got " + std::to_string(o.iterations));
   std::ifstream in(o.log);
   if (!in) throw UsageError("tune sysid: cannot open log '" + o.log + "'");
   std::vector<sim::TraceRow> log;

@@ -87,6 +87,8 @@ ppo::TrainDef train_def_from_config(const config::Config& cfg) {
   d.total_updates = positive_int(cfg, "train.updates");
   d.checkpoint_every = positive_int(cfg, "train.checkpoint_every");
   d.threads = positive_int(cfg, "threads");
+  if (cfg.get_int("seed") < 0)
+    throw UsageError("seed must be >= 0, got " + std::to_string(cfg.get_int("seed")));
   d.seed = static_cast<std::uint64_t>(cfg.get_int("seed"));
   d.run_dir = cfg.get_string("run.dir");
   d.config_text = cfg.to_json();
