@@ -18,3 +18,10 @@ sim:
 train:
   updates: 2000
   checkpoint_every: 10
+# The learner's memory is bounded: a rollout is 72 drones x 5760 decisions = 414,720 samples, and its 4
+# default minibatches of 103,680 samples would need ~95 GiB for the forward cache. Chunks of 480 steps
+# (10 s) in batches of at most 4,800 samples (~5 GiB; `dtppo train` prints its estimate) give 87
+# minibatches per epoch instead of 4 (docs/RUNS.md, "Bounded memory").
+ppo:
+  chunk_steps: 480
+  minibatch_samples: 4800

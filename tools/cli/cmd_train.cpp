@@ -139,6 +139,38 @@ void check_fresh_run_dir(const std::string& dir, bool overwrite) {
                    ", replace it with --overwrite, or choose another run.dir");
 }
 
+// A field of /proc/meminfo in bytes (0 when unreadable).
+double meminfo_bytes(const std::string& field) {
+  std::ifstream in("/proc/meminfo");
+  std::string key;
+  double kb = 0;
+  std::string unit;
+  while (in >> key >> kb) {
+    std::getline(in, unit);
+    if (key == field + ":") return kb * 1024.0;
+  }
+  return 0;
+}
+
+std::string gib(double bytes) {
+  std::ostringstream o;
+  o << std::fixed << std::setprecision(2) << bytes / (1024.0 * 1024.0 * 1024.0) << " GiB";
+  return o.str();
+}
+
+// The trainer's estimated peak memory against what the machine has free: refused before anything is built.
+ppo::MemoryEstimate check_memory(const ppo::TrainDef& def) {
+  const ppo::MemoryEstimate m = ppo::estimate_memory(def);
+  const double avail = meminfo_bytes("MemAvailable");
+  if (avail > 0 && m.total() > avail)
+    throw UsageError("train: estimated peak memory " + gib(m.total()) + " (learner batches of " +
+                     std::to_string(m.batch_samples) + " samples: " + gib(m.learner_bytes) + "; rollout " +
+                     gib(m.rollout_bytes) + ") exceeds the " + gib(avail) +
+                     " available; bound it with ppo.minibatch_samples (and ppo.chunk_steps), or lower "
+                     "ppo.rollout_steps / sim.episode.max_seconds, sim.drones or sim.map.train");
+  return m;
+}
+
 void write_text_atomic(const std::filesystem::path& p, const std::string& text) {
   formats::write_file_atomic(p.string(), reinterpret_cast<const std::uint8_t*>(text.data()), text.size());
 }
@@ -158,6 +190,7 @@ int run_train(const TrainOptions& o) {
   const long stop_at = o.updates > 0 ? std::min(o.updates, def.total_updates) : def.total_updates;
   const std::filesystem::path dir = def.run_dir;
   if (o.resume.empty()) check_fresh_run_dir(dir.string(), o.overwrite);
+  const ppo::MemoryEstimate mem = check_memory(def);
   // The maps and the model first: a definition they refuse (exit 2) leaves nothing behind.
   ppo::PpoTrainer trainer(def);
   {
@@ -176,7 +209,8 @@ int run_train(const TrainOptions& o) {
   const std::string ckpt = (dir / "checkpoint.safetensors").string();
   std::cerr << "train: " << def.maps.size() << " maps x " << def.map_base.drones << " drones, model "
             << cfg.get_string("model.preset") << " (" << trainer::to_string(def.model.encoder) << ", "
-            << trainer::to_string(def.model.temporal_mode) << ")\n";
+            << trainer::to_string(def.model.temporal_mode) << "), estimated peak memory " << gib(mem.total())
+            << " (learner batches of " << mem.batch_samples << " samples)\n";
 
   if (!o.resume.empty()) {
     try {

@@ -67,6 +67,9 @@ ppo::TrainDef train_def_from_config(const config::Config& cfg) {
   p.epochs = positive_int(cfg, "ppo.epochs");
   p.minibatches = positive_int(cfg, "ppo.minibatches");
   p.chunk_steps = static_cast<int>(cfg.get_int("ppo.chunk_steps"));
+  if (cfg.get_int("ppo.minibatch_samples") < 0 || cfg.get_int("ppo.minibatch_samples") > 1'000'000'000)
+    throw UsageError("ppo.minibatch_samples must be in [0, 1e9] (0: ppo.minibatches)");
+  p.minibatch_samples = static_cast<int>(cfg.get_int("ppo.minibatch_samples"));
   p.lr = cfg.get_double("ppo.lr");
   p.anneal_lr = cfg.get_bool("ppo.anneal_lr");
   p.anneal_from = cfg.get_double("ppo.anneal_from");

@@ -14,6 +14,9 @@ void add_train_keys(Schema& s) {
         "minibatches per epoch (groups of drone trajectories, or of chunks with ppo.chunk_steps)");
   s.add("ppo.chunk_steps", Type::Int, std::int64_t{0},
         "epoch minibatches from chunks of this many steps of one drone (0: whole rollouts)");
+  s.add("ppo.minibatch_samples", Type::Int, std::int64_t{0},
+        "at most this many samples per learner batch (bounds the learner's memory; the minibatch count "
+        "then follows from the rollout); 0: ppo.minibatches");
   s.add("ppo.lr", Type::Double, 5e-4, "Adam learning rate (paper: 5e-4)");
   s.add("ppo.anneal_lr", Type::Bool, true, "anneal the learning rate linearly to 0");
   s.add("ppo.anneal_from", Type::Double, 0.0,

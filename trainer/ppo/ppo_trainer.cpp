@@ -10,6 +10,7 @@
 #include "model/checkpoint.h"
 #include "model/layers.h"
 #include "model/optimizer.h"
+#include "model/param_table.h"
 #include "policy/blob_export.h"
 #include "policy/runtime_policy.h"
 #include "ppo/gae.h"
@@ -103,17 +104,110 @@ void validate(const TrainDef& d) {
                                 std::to_string(d.sim.sensing.rays()) + " rays)");
   if (d.map_base.drones <= 0 || d.map_base.drones > 4096)
     throw std::invalid_argument("sim.drones must be in [1, 4096], got " + std::to_string(d.map_base.drones));
+  if (p.minibatch_samples < 0)
+    throw std::invalid_argument("ppo.minibatch_samples must be >= 0 (0: ppo.minibatches)");
   {  // minibatches are groups of (drone, chunk) units: more groups than units would silently be fewer
     const long T = p.rollout_steps > 0 ? p.rollout_steps : d.sim.max_decision_steps();
     const long chunk = p.chunk_steps > 0 ? std::min<long>(p.chunk_steps, T) : T;
     const long units = static_cast<long>(d.maps.size()) * d.map_base.drones * ((T + chunk - 1) / chunk);
-    if (p.minibatches > units)
+    if (units > 2'000'000'000L)
+      throw std::invalid_argument("ppo: a rollout of " + std::to_string(units) + " units is absurd");
+    if (p.minibatch_samples == 0 && p.minibatches > units)
       throw std::invalid_argument("ppo.minibatches (" + std::to_string(p.minibatches) + ") exceeds the " +
                                   std::to_string(units) +
                                   " trajectories of a rollout (sim.map.train maps x sim.drones x chunks)");
+    if (p.minibatch_samples > 0 && p.minibatch_samples < chunk)
+      throw std::invalid_argument("ppo.minibatch_samples (" + std::to_string(p.minibatch_samples) +
+                                  ") is smaller than one unit of " + std::to_string(chunk) +
+                                  " steps of one drone: set ppo.chunk_steps to at most " +
+                                  std::to_string(p.minibatch_samples));
   }
   if (d.model.n_neighbors != sim::kNeighbours)
     throw std::invalid_argument("model.n_neighbors must be " + std::to_string(sim::kNeighbours));
+}
+
+BatchGeometry batch_geometry(const TrainDef& d) {
+  const PpoDef& P = d.ppo;
+  BatchGeometry g;
+  g.T = P.rollout_steps > 0 ? P.rollout_steps : d.sim.max_decision_steps();
+  g.E = static_cast<int>(d.maps.size()) * d.map_base.drones;
+  g.chunk = P.chunk_steps > 0 ? std::min(P.chunk_steps, g.T) : g.T;
+  g.n_chunks = (g.T + g.chunk - 1) / g.chunk;
+  g.units = g.E * g.n_chunks;
+  if (P.minibatch_samples > 0) {
+    const int per = std::max(1, P.minibatch_samples / g.chunk);
+    g.groups = (g.units + per - 1) / per;
+  } else {
+    g.groups = std::min(P.minibatches, g.units);
+  }
+  g.groups = std::max(1, g.groups);
+  g.units_per_group = (g.units + g.groups - 1) / g.groups;
+  return g;
+}
+
+MemoryEstimate estimate_memory(const TrainDef& d) {
+  const BatchGeometry g = batch_geometry(d);
+  const trainer::ModelConfig& m = d.model;
+  const double f = sizeof(float);
+  MemoryEstimate e;
+  // Rollout: one StepRow per drone-step (features, previous actions and rewards, exists flags, four heap
+  // blocks), the per-step arrays, and the normaliser's merge copy of every present agent's row (doubles).
+  const double steps = static_cast<double>(g.T) * g.E;
+  const int na = m.n_agents(), fd = m.feat_dim();
+  e.rollout_bytes = steps * (f * (na * (fd + m.act_dim + 2)) + 4 * 32.0 + 16 * 8.0) + steps * na * fd * 8.0;
+  // Model: parameters, gradients, two Adam moments, plus the rollout policy's blob and one runtime arena
+  // per drone (small).
+  const double n_params = static_cast<double>(trainer::ParamTable(m).total());
+  e.model_bytes = 4 * n_params * f + 2 * n_params * f + 64.0 * 1024 * 1024;  // + the process itself
+  // Learner: the largest batch. Rows of a block: x, ln1, xm, ln2 (width w), qkv (3 inner), ao (inner),
+  // attention probabilities (heads x keys), the MLP's pre-activation and activation (hidden), plus the
+  // backward scratch of the widest block (hidden + 2 w + 4 inner per row, shared by the layers).
+  // A block of `rows` input rows (x, ln1, qkv) computing `out` output rows (probabilities, attention
+  // output, xm, ln2, the MLP): the last block of each transformer computes only the rows read after it.
+  auto block = [&](double rows, int w, int keys, double out = -1) {
+    const double inner = m.inner(), hid = static_cast<double>(m.mlp_ratio) * w;
+    const double r = out < 0 ? rows : out;
+    return rows * (2.0 * w + 3.0 * inner) + r * (2.0 * w + inner + m.n_heads * keys + 2.0 * hid);
+  };
+  auto scratch = [&](double rows, int w) {
+    return rows * (static_cast<double>(m.mlp_ratio) * w + 2.0 * w + 4.0 * m.inner());
+  };
+  const int context =
+      m.temporal_mode == trainer::TemporalMode::Causal ? m.n_temporal_layers * (m.window - 1) : m.window - 1;
+  const double units = g.units_per_group;
+  const double step_rows = units * (g.chunk + (g.n_chunks > 1 ? context : 0));  // with the context rows
+  const double samples = units * g.chunk;
+  e.batch_samples = static_cast<long>(samples);
+  double floats = 0, widest = 0;
+  if (m.has_spatial()) {
+    const double rows = step_rows * m.n_tokens();
+    floats += (m.n_spatial_layers - 1) * block(rows, m.d_model, m.n_tokens()) +
+              block(rows, m.d_model, m.n_tokens(), step_rows);  // the last: decision rows only
+    widest = std::max(widest, scratch(rows, m.d_model));
+  }
+  if (m.has_temporal_transformer()) {
+    // Window mode: the first block reads the shared step rows and forms one window of L rows per sample,
+    // the later blocks run those windows (the last one only its output row); causal mode: one row per step.
+    const bool window = m.temporal_mode == trainer::TemporalMode::Window;
+    for (int l = 0; l < m.n_temporal_layers; ++l) {
+      const bool last = l + 1 == m.n_temporal_layers;
+      const double in = !window ? step_rows : (l == 0 ? step_rows : samples * m.window);
+      const double out = last ? samples : (!window ? step_rows : samples * m.window);
+      floats += block(in, m.d_temporal, m.window, out);
+      widest = std::max(widest, scratch(std::max(in, out), m.d_temporal));
+    }
+  } else {
+    if (m.encoder == trainer::Encoder::GruTemporal)
+      floats += samples * m.window * 9.0 * m.d_temporal;  // gates and states per window slot and sample
+    else
+      floats += step_rows * 4.0 * m.d_model;  // the MLP encoder's hidden layers
+  }
+  // Heads (actor, critic, predictor), the token inputs and their gradients: a few rows of width d per step.
+  floats += step_rows * (m.n_tokens() * 3.0 * m.d_model + 8.0 * m.head_hidden + 4.0 * m.d_temporal);
+  // 1.05: allocator slack and the buffers not counted above (measured on configs/quick.yaml: 1.04 GiB peak
+  // at 4,320 samples per batch, 2.04 GiB at 8,640).
+  e.learner_bytes = 1.05 * (floats + widest) * f;
+  return e;
 }
 
 struct PpoTrainer::Impl {
@@ -295,9 +389,10 @@ UpdateStats PpoTrainer::run_update() {
   // Units of a batch: (drone, chunk) pairs; one chunk per drone (the whole rollout) unless
   // ppo.chunk_steps. The values pass and the epochs use the same units, so rollout_mu_gap also checks
   // that a chunk's context rows reproduce the runtime's full history.
-  const int chunk = P.chunk_steps > 0 ? std::min(P.chunk_steps, T) : T;
-  const int n_chunks = (T + chunk - 1) / chunk, U = E * n_chunks;
-  const int groups = std::min(P.minibatches, U);
+  const BatchGeometry geo = batch_geometry(def_);
+  const int chunk = geo.chunk;
+  const int n_chunks = geo.n_chunks, U = E * n_chunks;
+  const int groups = std::min(geo.groups, U);
   const int context = def_.model.temporal_mode == trainer::TemporalMode::Causal
                           ? def_.model.n_temporal_layers * (def_.model.window - 1)
                           : def_.model.window - 1;

@@ -22,10 +22,14 @@ struct PpoDef {
   // it needs before it), not of whole rollouts; 0 = whole rollouts. More, smaller minibatches = more Adam
   // steps per update at the price of recomputing the context rows.
   int chunk_steps = 0;
+  // Bounds the learner's memory: when > 0, each minibatch (and each batch of the values pass) holds at
+  // most this many samples (whole units of one drone's chunk), and the number of minibatches per epoch
+  // follows from the rollout (ceil(units / units per batch)) instead of `minibatches`. 0: `minibatches`.
+  int minibatch_samples = 0;
   double lr = 5e-4;  // paper
   bool anneal_lr = true;
   double anneal_from = 0.0;  // fraction of the updates run at the full lr before the linear annealing starts
-  double gamma = 0.99;  // paper
+  double gamma = 0.99;       // paper
   double gae_lambda = 0.95;
   double clip = 0.2;                                                              // paper
   double actor_coef = 1.0, critic_coef = 1.0, pred_coef = 0.01, ent_coef = 0.01;  // paper's loss weights
@@ -66,5 +70,24 @@ struct TrainDef {
 
 // Throws std::invalid_argument naming the first bad field.
 void validate(const TrainDef& d);
+
+// How one update's rollout is cut for the learner: T steps per drone, E drones, units of `chunk` steps of
+// one drone (U = E x ceil(T / chunk)), `groups` minibatches per epoch of at most `units_per_group` units.
+struct BatchGeometry {
+  int T = 0, E = 0, chunk = 0, n_chunks = 0, units = 0, groups = 0, units_per_group = 0;
+  long max_batch_samples() const { return static_cast<long>(units_per_group) * chunk; }
+};
+BatchGeometry batch_geometry(const TrainDef& d);
+
+// The trainer's peak memory, estimated from the definition before anything is built (bytes): the
+// rollout's storage and the learner's largest batch (forward cache and backward scratch of every block),
+// the model with its gradients and Adam moments. An estimate: within ~30% of the measured peak on the
+// configs in configs/ (docs/RUNS.md).
+struct MemoryEstimate {
+  double rollout_bytes = 0, learner_bytes = 0, model_bytes = 0;
+  long batch_samples = 0;  // samples in the largest learner batch
+  double total() const { return rollout_bytes + learner_bytes + model_bytes; }
+};
+MemoryEstimate estimate_memory(const TrainDef& d);
 
 }  // namespace dtppo::ppo
