@@ -274,6 +274,19 @@ TEST_F(NoLostWork, FixedPointBudgetAndCalibrationData) {
   EXPECT_TRUE(fs::exists(dir + "/f.blob"));
 }
 
+// A run whose estimated peak memory exceeds the machine's is refused before anything is built or written,
+// naming the keys that bound it; configs/paper.yaml as checked in passes the check.
+TEST_F(NoLostWork, MemoryEstimateRefusesARunThatCannotFit) {
+  const std::string dir = base + "/mem";
+  const auto r = run("train --config " DTPPO_SOURCE_DIR
+                     "/configs/paper.yaml --set sim.episode.max_seconds=36000 "
+                     "--set ppo.minibatch_samples=0 --set ppo.chunk_steps=0 --set run.dir=" +
+                     dir);
+  expect_refusal(r, "ppo.minibatch_samples");
+  EXPECT_NE(r.out.find("estimated peak memory"), std::string::npos);
+  EXPECT_FALSE(fs::exists(dir));
+}
+
 // Options and config values out of range are one-line errors naming the option, exit 2.
 TEST_F(NoLostWork, OptionsAndConfigValuesAreValidated) {
   const std::string dir = base + "/opts";

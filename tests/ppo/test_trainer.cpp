@@ -131,6 +131,43 @@ TEST(PpoTrainer, ChunkedMinibatches) {
   EXPECT_THROW(ppo::PpoTrainer{bad}, std::invalid_argument);
 }
 
+// ppo.minibatch_samples bounds every learner batch: the batches it makes are the ppo.minibatches ones
+// when the counts agree (bit for bit), the minibatch count follows from the rollout otherwise, a unit
+// larger than the bound is refused, and the memory estimate grows with the batch, not with the rollout.
+TEST(PpoTrainer, MinibatchSamplesBoundTheLearnerBatch) {
+  auto by_count = tiny_def();  // 4 drones x 18 steps, 2 minibatches of 2 drones = 36 samples
+  auto by_samples = by_count;
+  by_samples.ppo.minibatches = 1;  // ignored
+  by_samples.ppo.minibatch_samples = 36;
+  EXPECT_EQ(ppo::batch_geometry(by_samples).groups, 2);
+  ppo::PpoTrainer a(by_count), b(by_samples);
+  a.run_update();
+  b.run_update();
+  EXPECT_EQ(a.state_hash(), b.state_hash());
+  auto small = by_count;
+  small.ppo.chunk_steps = 6;
+  small.ppo.minibatch_samples = 12;  // 12 units of 6 steps, 2 per batch
+  const auto g = ppo::batch_geometry(small);
+  EXPECT_EQ(g.units, 12);
+  EXPECT_EQ(g.groups, 6);
+  EXPECT_LE(g.max_batch_samples(), 12);
+  ppo::PpoTrainer c(small);
+  EXPECT_LT(c.run_update().rollout_mu_gap, 1e-5);
+  auto bad = by_count;
+  bad.ppo.minibatch_samples = 10;  // one unit is 18 steps
+  EXPECT_THROW(ppo::PpoTrainer{bad}, std::invalid_argument);
+  // Estimate: twice the rollout at the same bound, the same learner bytes; twice the batch, about twice.
+  auto longer = small;
+  longer.sim.episode.max_seconds = 3.0;
+  EXPECT_DOUBLE_EQ(ppo::estimate_memory(longer).learner_bytes, ppo::estimate_memory(small).learner_bytes);
+  EXPECT_GT(ppo::estimate_memory(longer).rollout_bytes, ppo::estimate_memory(small).rollout_bytes);
+  auto wider = small;
+  wider.ppo.minibatch_samples = 24;
+  const double r = ppo::estimate_memory(wider).learner_bytes / ppo::estimate_memory(small).learner_bytes;
+  EXPECT_GT(r, 1.5);
+  EXPECT_LT(r, 2.5);
+}
+
 // per_axis does not fly a[3]: it must not be trained (no gradient into its mean or log-std), and the
 // flown components still are. Adam leaves a parameter with an all-zero gradient exactly unchanged.
 TEST(PpoTrainer, PerAxisDoesNotTrainTheUnflownComponent) {
