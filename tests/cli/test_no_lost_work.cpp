@@ -173,6 +173,15 @@ TEST_F(NoLostWork, CheckpointChecksumCatchesAFlippedBitAndAnEditedHeader) {
   spit(dir + "/run/checkpoint.safetensors", edited);
   expect_refusal(run("train --resume " + dir + "/run"), "checksum");
   EXPECT_EQ(slurp(dir + "/run/checkpoint.safetensors"), edited);
+  // A checkpoint from before checksums (no dtppo_crc32 entry) still loads, with a warning.
+  std::string old = good;
+  const auto c = old.find("\"dtppo_crc32\"");
+  ASSERT_NE(c, std::string::npos);
+  old[c + 11] = 'X';  // "dtppo_crc3X": an unknown metadata entry, no checksum
+  spit(dir + "/old.safetensors", old);
+  const auto r = run("convert " + dir + "/old.safetensors -o " + dir + "/old.blob");
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("no checksum"), std::string::npos) << r.out;
 }
 
 // No command writes over its own input.
