@@ -56,13 +56,15 @@ class NoLostWork : public ::testing::Test {
   static std::string base, full;  // full: an uninterrupted 4-update run
 
   static void SetUpTestSuite() {
-    base = (fs::temp_directory_path() / "dtppo_no_lost_work").string();
+    // One directory per process: ctest runs each test in its own process, in parallel.
+    base = (fs::temp_directory_path() / ("dtppo_no_lost_work." + std::to_string(::getpid()))).string();
     fs::remove_all(base);
     fs::create_directories(base);
     full = base + "/full";
     const auto r = run("train " + quick(full));
     ASSERT_EQ(r.code, 0) << r.out;
   }
+  static void TearDownTestSuite() { fs::remove_all(base); }
   static std::string ckpt(const std::string& dir) { return dir + "/checkpoint.safetensors"; }
 };
 std::string NoLostWork::base, NoLostWork::full;
@@ -140,6 +142,7 @@ TEST_F(NoLostWork, ResumeRefusesConfigChangesOutsideTheAllowedKeys) {
   const std::string before = slurp(ckpt(dir)), cfg_before = slurp(dir + "/config.yaml");
   expect_refusal(run("train --resume " + dir + " --set ppo.lr=0.1"), "ppo.lr");
   expect_refusal(run("train --resume " + dir + " --set sim.speed_limit=0.25"), "sim.speed_limit");
+  expect_refusal(run("train --resume " + dir + " --set run.dir=" + base + "/elsewhere"), "run.dir");
   EXPECT_EQ(slurp(ckpt(dir)), before);
   EXPECT_EQ(slurp(dir + "/config.yaml"), cfg_before);
   EXPECT_FALSE(fs::exists(dir + "/resume.log"));

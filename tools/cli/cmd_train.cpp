@@ -111,6 +111,9 @@ config::Config resume_config(const TrainOptions& o, std::vector<ConfigChange>& c
   for (const auto& f : o.cfg.files) cfg.merge_file(f);
   for (const auto& s : o.cfg.overrides) cfg.set(s);
   const auto a = nlohmann::json::parse(stored.to_json()), b = nlohmann::json::parse(cfg.to_json());
+  if (cfg.source_of("run.dir") == "--set" && cfg.get_string("run.dir") != o.resume)
+    throw UsageError("--resume: run.dir is the directory resumed (" + o.resume + "), not " +
+                     cfg.get_string("run.dir") + "; drop --set run.dir");
   for (const auto& [key, def] : cfg.schema().keys()) {
     if (key == "run.dir") continue;  // always the directory resumed
     const auto& va = a.at(key);
@@ -184,6 +187,10 @@ int run_train(const TrainOptions& o) {
   std::vector<ConfigChange> changes;
   config::Config cfg = o.resume.empty() ? load_config(o.cfg, &printed) : resume_config(o, changes);
   if (printed) return kExitOk;
+  if (!o.resume.empty() && o.cfg.print) {  // the config the resumed run would use
+    std::cout << cfg.to_yaml();
+    return kExitOk;
+  }
   ppo::TrainDef def = train_def_from_config(cfg);
   // --updates stops early; the learning-rate schedule still spans train.updates, so a run
   // stopped and resumed follows the same schedule as one that never stopped.
