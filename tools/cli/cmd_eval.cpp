@@ -20,9 +20,11 @@
 #include "convert.h"
 #include "eval/evaluate.h"
 #include "eval/planner_policy.h"
+#include "file_guard.h"
 #include "model/checkpoint.h"
 #include "policy/blob_export.h"
 #include "policy/runtime_policy.h"
+#include "policy_contract.h"
 #include "sim/map_presets.h"
 #include "sim/observation_layout.h"
 #include "sim_config.h"
@@ -222,6 +224,16 @@ int run_eval(const EvalOptions& o) {
   for (const auto& b : o.baselines)  // before any method flies
     if (b != "random" && b != "straight" && b != "planner")
       throw UsageError("eval: --baseline must be random, straight or planner, got '" + b + "'");
+  if (o.episodes > 100000) throw UsageError("eval: --episodes must be at most 100000");
+  {  // no output over an input (a checkpoint, a blob, a config file), nor over another output
+    std::vector<std::string> inputs = o.checkpoints;
+    inputs.insert(inputs.end(), o.cfg.files.begin(), o.cfg.files.end());
+    refuse_overwriting_input("--csv", o.csv, inputs);
+    refuse_overwriting_input("--record-calib", o.record_calib, inputs);
+    refuse_overwriting_input("--trace", o.trace, inputs);
+    refuse_overwriting_input("--csv", o.csv, {o.record_calib, o.trace});
+    refuse_overwriting_input("--trace", o.trace, {o.record_calib});
+  }
   // Methods: checkpoints (their f32 blob) or blobs as they are.
   std::vector<std::vector<std::uint8_t>> blobs;
   const trainer::Checkpoint* first_ckpt = nullptr;
@@ -233,7 +245,13 @@ int run_eval(const EvalOptions& o) {
       std::ifstream in(path, std::ios::binary);
       blobs.emplace_back(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
     } else {
-      ckpts.push_back(trainer::load_checkpoint(path));
+      try {
+        ckpts.push_back(trainer::load_checkpoint(path));
+      } catch (const std::runtime_error& e) {
+        throw UsageError(std::string("eval: ") + e.what());
+      }
+      if (!ckpts.back().checksummed)
+        std::cerr << "eval: warning: " << path << " has no checksum (an older checkpoint): not verified\n";
       if (!first_ckpt) first_ckpt = &ckpts.back();
       blobs.push_back(checkpoint_blob(ckpts.back()));
     }
@@ -265,8 +283,17 @@ int run_eval(const EvalOptions& o) {
   def.maps = map_list(cfg, o.maps);
   def.episodes = o.episodes;
   def.threads = static_cast<int>(cfg.get_int("threads"));
+  if (cfg.get_int("threads") <= 0 || cfg.get_int("threads") > 1024)
+    throw UsageError("threads must be in [1, 1024], got " + std::to_string(cfg.get_int("threads")));
   const int obs_dim = sim::kObsRangeScan + def.sim.sensing.rays();
   const double hz = def.sim.flight.rates.decision_hz;
+  // The policy's contract (policy_contract.h): every method is flown with the sim settings it was trained
+  // for, or refused naming the key. The action mapping is taken from the blob's bundle (below).
+  for (std::size_t i = 0, k = 0; i < blobs.size(); ++i) {
+    check_blob_contract(blobs[i], def.sim, "eval: " + o.checkpoints[i], /*check_mapping=*/false);
+    if (!is_blob_path(o.checkpoints[i]))
+      check_training_config(ckpts[k++].meta.config_json, cfg, "eval: " + o.checkpoints[i]);
+  }
 
   std::vector<eval::MethodResults> methods;
   std::shared_ptr<CalibRecorder> rec;

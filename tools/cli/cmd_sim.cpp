@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "command.h"
+#include "file_guard.h"
 #include "sim/env_step.h"
 #include "sim/flight_trace.h"
 #include "sim/map_generator.h"
@@ -52,6 +53,7 @@ Eigen::Vector3d parse_xyz(const std::string& s) {
 }
 
 int run_trace(const SimOptions& o, const config::Config& cfg) {
+  refuse_overwriting_input("sim trace --out", o.out, {o.actions});
   sim::FlightDef f = sim::DefaultFlightDef();
   f.rates.physics_hz = static_cast<int>(cfg.get_int("sim.physics_hz"));
   f.rates.ctrl_hz = o.ctrl_hz > 0 ? o.ctrl_hz : static_cast<int>(cfg.get_int("sim.ctrl_hz"));
@@ -109,6 +111,7 @@ std::vector<DronePath> read_paths(const std::string& path) {
 }
 
 int run_render(const SimOptions& o, const config::Config& cfg) {
+  refuse_overwriting_input("sim render --out", o.out, {o.trace});
   sim::MapDef md = map_from_config(cfg, o.map);
   if (o.drones != kFromConfig) md.drones = o.drones;
   const sim::Map m = sim::generate_map(md);
@@ -256,7 +259,8 @@ void add_sim_command(CLI::App& app, Runner& run) {
   runc->add_option("--drones", o->drones, "drones (default sim.drones)");
   runc->add_option("--episodes", o->episodes, "episodes (default 1)");
   runc->add_option("--policy", o->policy, "straight (to the goal at full speed) | random (uniform actions)");
-  runc->add_option("--seed", o->seed, "seed of the random policy (default: config seed)");
+  runc->add_option("--seed", o->seed, "seed of the random policy (default: config seed)")
+      ->check(CLI::Range(0LL, 1000000000000000000LL));
   runc->add_option("--trace-out", o->trace_out, "write the first episode's drone positions (CSV) for render");
 
   auto select = [&run, o](int (*fn)(const SimOptions&, const config::Config&)) {
