@@ -8,3 +8,6 @@ add_dependencies(test_plot_cli dtppo)
 # Issue 20: run directories, resume, checkpoint integrity, outputs over inputs, the policy's contract.
 dtppo_add_test(NAME test_no_lost_work SOURCES test_no_lost_work.cpp LIBS dtppo_model dtppo_convert)
 add_dependencies(test_no_lost_work dtppo fw_host)
+# dtppo eval's flight outcomes, crash semantics and map independence (runs the binary).
+dtppo_add_test(NAME test_eval_outcomes SOURCES test_eval_outcomes.cpp LIBS)
+add_dependencies(test_eval_outcomes dtppo)

@@ -264,11 +264,14 @@ int run_eval(const EvalOptions& o) {
   for (const auto& f : o.cfg.files) cfg.merge_file(f);
   for (const auto& s : o.cfg.overrides) cfg.set(s);
   if (o.crash) {
-    // A response the user set by hand (not one inherited from the checkpoint) must agree with --crash.
+    // A response asked for on the command line must agree with --crash; one read from a config file
+    // (a run's config.yaml lists every key) is overridden, and said so.
     const std::string& src = cfg.source_of("sim.collision.response");
-    if (src != "default" && src != "checkpoint" && cfg.get_string("sim.collision.response") != "terminate")
-      throw UsageError("eval: --crash conflicts with sim.collision.response=" +
-                       cfg.get_string("sim.collision.response") + " from " + src);
+    const std::string& resp = cfg.get_string("sim.collision.response");
+    if (resp != "terminate" && src == "--set")
+      throw UsageError("eval: --crash conflicts with --set sim.collision.response=" + resp);
+    if (resp != "terminate" && src != "default" && src != "checkpoint")
+      std::cerr << "eval: --crash overrides sim.collision.response=" << resp << " from " << src << "\n";
     cfg.set("sim.collision.response=terminate");
   }
   if (o.cfg.print) {

@@ -121,7 +121,7 @@ const Metric kMetrics[] = {
     {"collision-free success rate", [](const MapResult& r) { return r.collision_free_success_rate; }},
     {"crash rate", [](const MapResult& r) { return r.crash_rate; }},
     {"timeout rate", [](const MapResult& r) { return r.timeout_rate; }},
-    {"time to goal, collision-free (s)", [](const MapResult& r) { return r.time_to_goal_cf; }},
+    {"collision-free time to goal (s)", [](const MapResult& r) { return r.time_to_goal_cf; }},
     {"average transfer reward", [](const MapResult& r) { return r.r_trans; }},
     {"average collision penalty", [](const MapResult& r) { return r.abs_r_col; }},
     {"average free-space reward", [](const MapResult& r) { return r.r_free; }},
