@@ -1,0 +1,63 @@
+// Learning is tested: a small fixed-seed training run through the CLI (the `quick` recipe on one 10%
+// map, the MLP encoder so it fits in about a minute on 2 cores) must fly that map's unseen layouts with
+// crash semantics to a stated collision-free success, well above blind straight flight on the same
+// flights. A change that breaks learning (reward, PPO, the sim, the runtime that flies the rollouts)
+// fails here.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include "../support/run_dtppo.h"
+
+namespace fs = std::filesystem;
+using dtppo_test::run;
+
+namespace {
+
+// Measured with this recipe (one run, seed 1, 300 updates on six copies of I-10, about a minute on 2
+// cores): collision-free success 0.55 on the 64 unseen I-10-test flights, straight flight 0.17; a policy
+// that learned nothing scores at most straight's. The thresholds leave room for float-rounding changes.
+constexpr int kUpdates = 300;
+constexpr double kMinCollisionFree = 0.35;
+constexpr double kMinAboveStraight = 0.25;
+
+// The value of `metric` for `method` in the first map column of an eval CSV.
+double csv_value(const std::string& path, const std::string& metric, const std::string& method) {
+  std::ifstream in(path);
+  std::string line;
+  while (std::getline(in, line)) {
+    const std::string prefix = metric + "," + method + ",";
+    if (line.rfind(prefix, 0) == 0) return std::stod(line.substr(prefix.size()));
+  }
+  ADD_FAILURE() << path << ": no row '" << metric << "' for " << method;
+  return -1;
+}
+
+TEST(Learning, QuickRecipeLearnsCollisionFreeFlightOnOneMap) {
+  const fs::path dir = fs::temp_directory_path() / "dtppo_learning";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string cfg = DTPPO_SOURCE_DIR "/configs/quick.yaml";
+  const auto train = run("train --config " + cfg +
+                         " --config " DTPPO_SOURCE_DIR "/configs/ablations/mappo_quick.yaml --set run.dir=" +
+                         (dir / "run").string() +
+                         " --set sim.map.train=[I-10,I-10,I-10,I-10,I-10,I-10] --set train.updates=" +
+                         std::to_string(kUpdates) + " --quiet");
+  ASSERT_EQ(train.code, 0) << train.out;
+  const std::string csv = (dir / "eval.csv").string();
+  const auto eval =
+      run("eval " + (dir / "run" / "checkpoint.safetensors").string() +
+          " --names policy --crash --maps I-10-test --episodes 16 --baseline straight --csv " + csv);
+  ASSERT_EQ(eval.code, 0) << eval.out;
+  const double cf = csv_value(csv, "collision-free success rate", "policy");
+  const double straight = csv_value(csv, "collision-free success rate", "straight");
+  std::cout << "collision-free success over 64 unseen flights: policy " << cf << ", straight " << straight
+            << "\n";
+  EXPECT_GE(cf, kMinCollisionFree) << eval.out;
+  EXPECT_GE(cf - straight, kMinAboveStraight) << eval.out;
+}
+
+}  // namespace
