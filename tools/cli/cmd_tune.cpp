@@ -340,6 +340,9 @@ int run_tune_reward(const RewardOptions& o) {
       o.dir.empty() ? (log_dir.empty() ? "." : log_dir) : std::filesystem::path(o.dir);
   std::filesystem::create_directories(dir);
   if (!log_dir.empty()) std::filesystem::create_directories(log_dir);
+  // One search per directory: its trial_NNN run directories and the log have one writer (a second
+  // search into the same place is refused; the kernel drops the lock however this process ends).
+  RunLock lock(dir.string());
 
   const tune::TrialFn trial = [&](const tune::RewardParams& p, int index) {
     config::Config cfg = base;

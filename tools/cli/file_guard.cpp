@@ -27,7 +27,7 @@ RunLock::RunLock(const std::string& dir) {
     fd_ = -1;
     std::string holder = n > 0 ? std::string(buf, static_cast<std::size_t>(n)) : std::string("?");
     while (!holder.empty() && (holder.back() == '\n' || holder.back() == ' ')) holder.pop_back();
-    throw UsageError("run.dir " + dir + " is in use by another dtppo train (pid " + holder +
+    throw UsageError("run.dir " + dir + " is in use by another dtppo process (pid " + holder +
                      "); one writer per run directory");
   }
   const std::string pid = std::to_string(::getpid()) + "\n";
