@@ -21,6 +21,14 @@
 #   first 60% (ppo.anneal_from) and annealed linearly to 0 after: annealing from the first update had
 #   DTPPO's success take off ~100 updates later, a constant rate to the end left the last policies
 #   oscillating (docs/TRAINING.md).
+# - obstacle avoidance (docs/TRAINING.md, "Obstacle avoidance"): crash semantics in training (a contact ends
+#   that drone's flight, as in `dtppo eval --crash`), and imitation of the privileged planner for the whole
+#   run (DAgger-style: the policy flies, the planner labels the states it visits; ppo.imitation_coef),
+#   with less exploration noise (log-std -1) and a unit-gain actor head so the imitation fits in the
+#   budget. Measured against the paper's reward and `bounce` at 400 updates, seed 1, 64 flights per unseen
+#   map with crash semantics: collision-free success 0.81 / 0.83 / 0.61 on the 10% maps (0.61 / 0.59 /
+#   0.41 before), 0.09 / 0.11 / 0.02 on the 50% maps (0.05 / 0.08 / 0.06). The paper's setting is
+#   configs/paper.yaml.
 seed: 1
 threads: 2
 run:
@@ -39,6 +47,8 @@ sim:
   episode:
     max_seconds: 20.0
     random_starts: true
+  collision:
+    response: terminate
 train:
   updates: 400
   checkpoint_every: 5
@@ -47,3 +57,7 @@ ppo:
   epochs: 2
   minibatches: 12
   anneal_from: 0.6
+  imitation_coef: 5.0
+  imitation_until: 1.0
+  init_log_std: -1.0
+  policy_head_gain: 1.0

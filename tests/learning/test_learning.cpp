@@ -1,5 +1,5 @@
 // Learning is tested: a small fixed-seed training run through the CLI (the `quick` recipe on one 10%
-// map, the MLP encoder so it fits in about a minute on 2 cores) must fly that map's unseen layouts with
+// map, the MLP encoder so it fits in under two minutes on 2 cores) must fly that map's unseen layouts with
 // crash semantics to a stated collision-free success, well above blind straight flight on the same
 // flights. A change that breaks learning (reward, PPO, the sim, the runtime that flies the rollouts)
 // fails here.
@@ -17,8 +17,8 @@ using dtppo_test::run;
 
 namespace {
 
-// Measured with this recipe (one run, seed 1, 300 updates on six copies of I-10, about a minute on 2
-// cores): collision-free success 0.55 on the 64 unseen I-10-test flights, straight flight 0.17; a policy
+// Measured with this recipe (one run, seed 1, 300 updates on six copies of I-10, about 85 s on 2 idle
+// cores): collision-free success 0.61 on the 64 unseen I-10-test flights, straight flight 0.17; a policy
 // that learned nothing scores at most straight's. The thresholds leave room for float-rounding changes.
 constexpr int kUpdates = 300;
 constexpr double kMinCollisionFree = 0.35;
