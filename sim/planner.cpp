@@ -432,6 +432,31 @@ Eigen::Vector3d follow_safe(const PlannerDef& def, const FlightDef& flight, cons
   return best;
 }
 
+int other_drones(const EnvData& d, int self, bool yield_by_priority, OtherDrone* out) {
+  int k = 0;
+  for (int j = 0; j < static_cast<int>(d.drones.size()); ++j) {
+    const DroneData& o = d.drones[static_cast<std::size_t>(j)];
+    if (j == self || !o.active) continue;
+    out[k].pos = o.state.pos;
+    out[k].yield_to = o.stats.success || (yield_by_priority && j < self);
+    ++k;
+  }
+  return k;
+}
+
+double distance_to_path(const PlannedPath& path, const Eigen::Vector3d& pos) {
+  const auto& P = path.points;
+  if (!path.found || P.empty()) return std::numeric_limits<double>::infinity();
+  double best = (P[0] - pos).norm();
+  for (std::size_t k = 1; k < P.size(); ++k) {
+    const Eigen::Vector3d ab = P[k] - P[k - 1];
+    const double len2 = ab.squaredNorm();
+    const double t = len2 > 0 ? std::clamp((pos - P[k - 1]).dot(ab) / len2, 0.0, 1.0) : 0.0;
+    best = std::min(best, (P[k - 1] + t * ab - pos).norm());
+  }
+  return best;
+}
+
 void velocity_to_action(const Eigen::Vector3d& v, double speed_limit, ActionMapping mapping,
                         double action[4]) {
   const double n = v.norm();

@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "sim/collision_world.h"
+#include "sim/env_data.h"
 #include "sim/map_def.h"
 #include "sim/occupancy_grid.h"
 #include "sim/quad_flight.h"
@@ -112,6 +113,14 @@ struct OtherDrone {
   Eigen::Vector3d pos = Eigen::Vector3d::Zero();
   bool yield_to = false;  // higher priority and en route, or hovering at its goal
 };
+
+// The other active drones of env data `d` as drone `self` sees them, into out (room for every drone);
+// returns how many. yield_by_priority: drones of lower index en route are yielded to (the planner
+// baseline's rule); drones hovering at their goals always are.
+int other_drones(const EnvData& d, int self, bool yield_by_priority, OtherDrone* out);
+
+// Distance from pos to the path's polyline (infinity without a route).
+double distance_to_path(const PlannedPath& path, const Eigen::Vector3d& pos);
 
 // Per-drone follower state: progress along its path.
 struct FollowState {

@@ -63,15 +63,8 @@ void PlannerBaseline::act(int first, const sim::WorldModel& model, const sim::En
       a[0] = a[1] = a[2] = a[3] = 0;
       continue;
     }
-    int k = 0;
-    for (int j = 0; j < n; ++j) {
-      const sim::DroneData& o = data.drones[static_cast<std::size_t>(j)];
-      if (j == i || !o.active) continue;
-      sim::OtherDrone& od = e.others[static_cast<std::size_t>(k++)];
-      od.pos = o.state.pos;
-      // Yield to higher-priority drones en route and to drones hovering at their goals.
-      od.yield_to = o.stats.success || j < i;
-    }
+    // Yield to higher-priority drones en route and to drones hovering at their goals.
+    const int k = sim::other_drones(data, i, /*yield_by_priority=*/true, e.others.data());
     const Eigen::Vector3d v =
         sim::follow_safe(def_, f, model.world(), e.paths[static_cast<std::size_t>(i)],
                          e.follow[static_cast<std::size_t>(i)], dr.state, dr.ctrl, e.others.data(), k);

@@ -1,25 +1,8 @@
 #include "ppo/planner_teacher.h"
 
 #include <algorithm>
-#include <cmath>
 
 namespace dtppo::ppo {
-namespace {
-
-// Distance from p to the polyline.
-double distance_to_path(const std::vector<Eigen::Vector3d>& pts, const Eigen::Vector3d& p) {
-  if (pts.empty()) return INFINITY;
-  double best = (pts[0] - p).norm();
-  for (std::size_t k = 1; k < pts.size(); ++k) {
-    const Eigen::Vector3d ab = pts[k] - pts[k - 1];
-    const double len2 = ab.squaredNorm();
-    const double t = len2 > 0 ? std::clamp((p - pts[k - 1]).dot(ab) / len2, 0.0, 1.0) : 0.0;
-    best = std::min(best, (pts[k - 1] + t * ab - p).norm());
-  }
-  return best;
-}
-
-}  // namespace
 
 PlannerTeacher::PlannerTeacher(const sim::PlannerDef& def, const sim::BatchedEnv& env, double replan_distance,
                                int replan_every)
@@ -60,7 +43,7 @@ void PlannerTeacher::label(int b, const sim::WorldModel& m, const sim::EnvData& 
     ++e.since_plan[u];
     const bool due = e.since_plan[u] >= replan_every_;
     const bool strayed = e.planned[u] && due && e.paths[u].found &&
-                         distance_to_path(e.paths[u].points, dr.state.pos) > replan_distance_;
+                         sim::distance_to_path(e.paths[u], dr.state.pos) > replan_distance_;
     const bool retry = e.planned[u] && due && !e.paths[u].found;
     if (!e.planned[u]) {
       const Eigen::Vector3d& p = dr.state.pos;
@@ -77,30 +60,16 @@ void PlannerTeacher::label(int b, const sim::WorldModel& m, const sim::EnvData& 
       e.follow[u] = sim::FollowState{};
       e.planned[u] = true;  // no route from here (inside the margin): try again when due
       e.since_plan[u] = 0;
-      ++e.replans;
     }
     if (!e.paths[u].found) continue;  // e.g. pushed inside the inflated margin: no label this step
-    int k = 0;
-    for (int j = 0; j < n; ++j) {
-      const sim::DroneData& o = d.drones[static_cast<std::size_t>(j)];
-      if (j == i || !o.active) continue;
-      sim::OtherDrone& od = e.others[static_cast<std::size_t>(k++)];
-      od.pos = o.state.pos;
-      // Yield only to drones hovering at their goals: a priority by drone index (the baseline's rule)
-      // would give labels a decentralised policy cannot reproduce, since it does not know its index.
-      od.yield_to = o.stats.success;
-    }
+    // Yield only to drones hovering at their goals: a priority by drone index (the baseline's rule)
+    // would give labels a decentralised policy cannot reproduce, since it does not know its index.
+    const int k = sim::other_drones(d, i, /*yield_by_priority=*/false, e.others.data());
     const Eigen::Vector3d v =
         sim::follow_safe(def_, f, m.world(), e.paths[u], e.follow[u], dr.state, dr.ctrl, e.others.data(), k);
     sim::velocity_to_action(v, f.speed_limit, f.action_mapping, a);
     has_label[i] = 1;
   }
-}
-
-long PlannerTeacher::replans() const {
-  long r = 0;
-  for (const auto& e : envs_) r += e.replans;
-  return r;
 }
 
 }  // namespace dtppo::ppo

@@ -32,8 +32,6 @@ class PlannerTeacher {
   // that are not flying or have no route). Sets `has_label[i]` to whether drone i got a label.
   void label(int b, const sim::WorldModel& m, const sim::EnvData& d, double* out, unsigned char* has_label);
 
-  long replans() const;  // routes planned again after a stray, over all envs
-
  private:
   struct Env {
     std::vector<sim::PlannedPath> paths;
@@ -42,7 +40,6 @@ class PlannerTeacher {
     std::vector<bool> planned;
     std::vector<int> since_plan;                                     // decisions since the drone's last plan
     std::map<std::array<double, 6>, sim::PlannedPath> start_routes;  // (start, goal) -> route
-    long replans = 0;
   };
   sim::PlannerDef def_;
   double replan_distance_;
