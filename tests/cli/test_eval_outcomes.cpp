@@ -7,6 +7,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <map>
 #include <sstream>
 #include <string>
@@ -77,10 +78,16 @@ TEST(EvalOutcomes, RatesSumToOneAndAMapIsItsOwnQuestion) {
     EXPECT_NEAR(cf + crash + timeout, 1.0, 1e-9) << map;
     EXPECT_GT(crash, 0.5) << map << ": blind straight flight through pillars must mostly crash";
   }
-  // Under crash semantics nobody slides to the goal: success equals collision-free success for a
-  // policy that flies on after arriving only if it never touches anything before.
-  EXPECT_LE(b.at("collision-free success rate").at("straight").at("I-50-test"),
-            b.at("success rate").at("straight").at("I-50-test") + 1e-12);
+  // Under `bounce` the same blind flights slide along pillars to their goals: success counts them,
+  // collision-free success does not (the reason the outcomes lead the table).
+  const auto slide =
+      run("eval" + kConfig +
+          "--set sim.collision.response=bounce --baseline straight --maps I-10-test --episodes 3 --csv " + d +
+          "/bounce.csv");
+  ASSERT_EQ(slide.code, 0) << slide.out;
+  const Table c = read_table(d + "/bounce.csv");  // measured: success 0.83, collision-free 0.08
+  EXPECT_GT(c.at("success rate").at("straight").at("I-10-test"),
+            c.at("collision-free success rate").at("straight").at("I-10-test") + 0.3);
 }
 
 TEST(EvalOutcomes, BadRequestsAreOneLineAndWriteNothing) {
@@ -108,20 +115,29 @@ TEST(EvalOutcomes, RenderMarksTheContactsOfATrace) {
   const std::string d = dir();
   // A trace needs a method: the straight baseline has none, so write one by hand in eval's format, with
   // one contact on drone 1.
-  const std::string trace = d + "/paths.csv";
-  {
-    std::ofstream t(trace);
+  // Two traces in eval's format that differ only in one contact on drone 1: the crosses must show.
+  auto write_trace = [&](const std::string& path, bool contact) {
+    std::ofstream t(path);
     t << "drone,t,x,y,z,goal_x,goal_y,goal_z,contact\n";
     for (int k = 0; k < 10; ++k) {
       t << "0," << k / 6.0 << "," << 1 + 0.5 * k << ",1,1,6,1,1,0\n";
-      t << "1," << k / 6.0 << ",1," << 1 + 0.5 * k << ",1,1,6,1," << (k == 5) << "\n";
+      t << "1," << k / 6.0 << ",1," << 1 + 0.5 * k << ",1,1,6,1," << (contact && k == 5) << "\n";
     }
+  };
+  write_trace(d + "/with.csv", true);
+  write_trace(d + "/without.csv", false);
+  for (const char* name : {"with", "without"}) {
+    const auto r = run("sim render" + kConfig + "--map I-10-test --trace " + d + "/" + name + ".csv -o " + d +
+                       "/" + name + ".png");
+    ASSERT_EQ(r.code, 0) << r.out;
   }
-  const std::string png = d + "/paths.png";
-  const auto r = run("sim render" + kConfig + "--map I-10-test --trace " + trace + " -o " + png);
-  ASSERT_EQ(r.code, 0) << r.out;
-  ASSERT_TRUE(fs::exists(png));
-  EXPECT_GT(fs::file_size(png), 1000u);
+  auto slurp = [](const std::string& p) {
+    std::ifstream in(p, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  };
+  const std::string with = slurp(d + "/with.png"), without = slurp(d + "/without.png");
+  EXPECT_GT(with.size(), 1000u);
+  EXPECT_NE(with, without) << "a contact must be drawn";
 }
 
 }  // namespace
