@@ -38,6 +38,7 @@ struct EnvData {
   std::vector<std::uint8_t> terminated;        // this step: arrived, or collided in terminate mode
   std::vector<std::uint8_t> truncated;         // this step: time limit while still flying
   std::vector<std::uint8_t> collided;          // this step: any contact
+  std::vector<std::uint8_t> drone_contact;     // this step: a contact with another drone (a subset)
   std::vector<Eigen::Vector3d> starts, goals;  // this episode's, one per drone
   int step = 0;
   bool done = false;       // every drone terminated or truncated

@@ -144,6 +144,7 @@ void resolve_collisions(const WorldModel& m, EnvData& d) {
       }
       const double dist2 = delta.squaredNorm();
       d.collided[static_cast<size_t>(i)] = d.collided[static_cast<size_t>(j)] = 1;
+      d.drone_contact[static_cast<size_t>(i)] = d.drone_contact[static_cast<size_t>(j)] = 1;
       if (terminate) continue;
       const double dist = std::sqrt(dist2);
       const Eigen::Vector3d nrm = dist > 1e-12 ? Eigen::Vector3d(delta / dist) : Eigen::Vector3d::UnitX();
@@ -197,6 +198,7 @@ void finish_metrics(const WorldModel& m, EnvData& d) {
     }
     if (dr.stats.crashed) {
       e.crash_rate += 1;
+      e.crash_drone_rate += dr.stats.crashed_into_drone ? 1 : 0;
     } else if (dr.stats.success) {
       ++e.collision_free_arrivals;
       e.sum_time_to_goal_cf += dr.stats.time_to_goal;
@@ -213,6 +215,7 @@ void finish_metrics(const WorldModel& m, EnvData& d) {
   e.success_rate = arrived / n;
   e.collision_free_success_rate = e.collision_free_arrivals / n;
   e.crash_rate /= n;
+  e.crash_drone_rate /= n;
   e.timeout_rate /= n;
   e.mean_time_to_goal = arrived > 0 ? ttg / arrived : -1;
   for (auto t : d.truncated) e.truncated = e.truncated || t;
@@ -260,6 +263,7 @@ EnvData make_env_data(const WorldModel& m) {
   d.terminated.assign(n, 0);
   d.truncated.assign(n, 0);
   d.collided.assign(n, 0);
+  d.drone_contact.assign(n, 0);
   d.contacts.resize(kMaxContacts);
   d.step_start.resize(n);
   d.neighbour_idx.resize(n);
@@ -288,6 +292,7 @@ void env_reset(const WorldModel& m, EnvData& d, std::uint64_t episode_seed) {
   std::fill(d.terminated.begin(), d.terminated.end(), 0);
   std::fill(d.truncated.begin(), d.truncated.end(), 0);
   std::fill(d.collided.begin(), d.collided.end(), 0);
+  std::fill(d.drone_contact.begin(), d.drone_contact.end(), 0);
   d.step = 0;
   d.done = false;
   d.metrics = EpisodeMetrics{};
@@ -304,7 +309,7 @@ void env_step(const WorldModel& m, EnvData& d, const double* actions) {
   // Which drones act this step (active at its start); reuse `truncated` later.
   for (int i = 0; i < n; ++i) {
     const auto u = static_cast<size_t>(i);
-    d.collided[u] = d.terminated[u] = d.truncated[u] = 0;
+    d.collided[u] = d.drone_contact[u] = d.terminated[u] = d.truncated[u] = 0;
     d.reward[u] = d.r_trans[u] = d.r_col[u] = d.r_free[u] = 0;
     if (!d.drones[u].active) continue;
     for (int k = 0; k < 4; ++k) d.drones[u].prev_action[k] = clip1(actions[4 * i + k]);
@@ -363,7 +368,10 @@ void env_step(const WorldModel& m, EnvData& d, const double* actions) {
     dr.stats.sum_reward += r;
     dr.stats.collision_steps += d.collided[u];
     // A contact in the step that would have arrived counts as a crash: the contact may have come first.
-    if (d.collided[u] && !dr.stats.success) dr.stats.crashed = true;
+    if (d.collided[u] && !dr.stats.success && !dr.stats.crashed) {
+      dr.stats.crashed = true;
+      dr.stats.crashed_into_drone = d.drone_contact[u] != 0;
+    }
     dr.prev_dist = dist;
     dr.prev_reward = r;
     if (dr.active && !dr.stats.success && (dr.in_goal || dist <= rw.goal_radius)) {

@@ -14,6 +14,7 @@ struct DroneEpisodeStats {
   // A contact (obstacle, arena or drone) in a decision step that ended before the drone had arrived: on
   // hardware the flight is over. Contacts after arrival do not count (the flight's task is done).
   bool crashed = false;
+  bool crashed_into_drone = false;  // the crashing step's contacts included another drone
 };
 
 struct EpisodeMetrics {
@@ -32,6 +33,9 @@ struct EpisodeMetrics {
   // Under `terminate` a crash ends the flight; under `bounce` the drone flies on, but the flight counts as
   // crashed even if it later arrives. collision_free_success_rate is the first of the three.
   double crash_rate = 0, timeout_rate = 0;
+  // The part of crash_rate whose crashing step touched another drone (the rest hit only obstacles or the
+  // arena): tells a policy that cannot see the pillars from one that cannot share the sky.
+  double crash_drone_rate = 0;
   int collision_free_arrivals = 0;  // drones
   double sum_time_to_goal_cf = 0;   // s, summed over the collision-free arrivals
 };

@@ -199,6 +199,30 @@ TEST(simEnv, TerminateResponseEndsTheDroneOnContact) {
   EXPECT_TRUE(d.done);
 }
 
+// The crash metrics say what was hit: a drone that touches the floor crashed into the arena, two drones
+// flown into each other crashed into a drone, and a drone flying on in open air did not crash.
+TEST(simEnv, CrashCauseSplitsObstacleFromDrone) {
+  SimDef def = DefaultSimDef();
+  def.episode.response = CollisionResponse::Terminate;
+  const WorldModel m(def, open_map(3));
+  EnvData d = make_env_data(m);
+  const Eigen::Vector3d mid(5.0, 5.0, 1.5);
+  d.drones[0].state.pos = mid + Eigen::Vector3d(-0.05, 0, 0);
+  d.drones[1].state.pos = mid + Eigen::Vector3d(0.05, 0, 0);  // 0.1 m apart: the 0.06 m spheres overlap
+  d.drones[2].state.pos[2] = 0.05;                            // touching the floor
+  std::vector<double> a(12, 0.0);
+  env_step(m, d, a.data());
+  EXPECT_EQ(d.drone_contact[0], 1);
+  EXPECT_EQ(d.drone_contact[1], 1);
+  EXPECT_EQ(d.drone_contact[2], 0);
+  EXPECT_EQ(d.collided[2], 1);
+  ASSERT_TRUE(d.done);
+  EXPECT_TRUE(d.drones[0].stats.crashed_into_drone);
+  EXPECT_FALSE(d.drones[2].stats.crashed_into_drone);
+  EXPECT_DOUBLE_EQ(d.metrics.crash_rate, 1.0);
+  EXPECT_DOUBLE_EQ(d.metrics.crash_drone_rate, 2.0 / 3.0);
+}
+
 TEST(simEnv, BadSimDefinitionsAreClearErrors) {
   SimDef def = DefaultSimDef();
   def.flight.rates.ctrl_hz = 100;  // does not divide 240

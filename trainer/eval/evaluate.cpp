@@ -94,6 +94,7 @@ std::vector<MapResult> evaluate(const EvalDef& def, const std::function<EvalPoli
       r.success_rate += m.success_rate / def.episodes;
       r.collision_free_success_rate += m.collision_free_success_rate / def.episodes;
       r.crash_rate += m.crash_rate / def.episodes;
+      r.crash_drone_rate += m.crash_drone_rate / def.episodes;
       r.timeout_rate += m.timeout_rate / def.episodes;
       r.collision_steps += m.mean_collision_steps / def.episodes;
       const int n_arrived = static_cast<int>(std::lround(m.success_rate * m.drones));
@@ -120,6 +121,7 @@ struct Metric {
 const Metric kMetrics[] = {
     {"collision-free success rate", [](const MapResult& r) { return r.collision_free_success_rate; }},
     {"crash rate", [](const MapResult& r) { return r.crash_rate; }},
+    {"crash rate (drone-drone)", [](const MapResult& r) { return r.crash_drone_rate; }},
     {"timeout rate", [](const MapResult& r) { return r.timeout_rate; }},
     {"collision-free time to goal (s)", [](const MapResult& r) { return r.time_to_goal_cf; }},
     {"average transfer reward", [](const MapResult& r) { return r.r_trans; }},

@@ -37,6 +37,7 @@ struct MapResult {
   // Flight outcomes (sim/episode_metrics.h), fractions of the map's drone flights that sum to 1.
   double collision_free_success_rate = 0;  // arrived before any contact: the headline
   double crash_rate = 0;                   // a contact before arrival
+  double crash_drone_rate = 0;             // the part of crash_rate whose crashing step touched a drone
   double timeout_rate = 0;                 // neither: deadlock, lost or too slow
   double time_to_goal_cf = -1;             // s, mean over the collision-free arrivals; -1 when none
   // The paper's rows.
