@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <limits>
 #include <queue>
 #include <stdexcept>
@@ -57,6 +58,8 @@ void validate(const PlannerDef& d) {
   require(d.safety_horizon >= 0 && d.safety_horizon <= 10, "safety_horizon", "must be in [0, 10]");
   require(d.yield_clearance >= 0, "yield_clearance", "must be >= 0");
   require(d.yield_stop >= 0, "yield_stop", "must be >= 0");
+  require(d.drone_horizon >= 0 && d.drone_horizon <= 10, "drone_horizon", "must be in [0, 10] s");
+  require(d.drone_margin >= 0, "drone_margin", "must be >= 0");
 }
 
 Planner::Planner(const PlannerDef& def, const Map& map, const CollisionWorld& world)
@@ -402,11 +405,28 @@ Eigen::Vector3d follow_safe(const PlannerDef& def, const FlightDef& flight, cons
     }
     return minc;
   };
+  // Closest approach to another drone within drone_horizon, as a clearance comparable with `need`
+  // (>= need: the centres stay 2 radius + drone_margin apart). Every drone dodges every other, the one
+  // of priority too: measured with the teacher, that crashed fewer flights than leaving it to the
+  // drones that yield.
+  const bool dodge = def.drone_horizon > 0;
+  const double drone_offset = flight.drone.collision_radius + def.drone_margin - def.safety_margin;
+  auto drone_clearance = [&](const Eigen::Vector3d& cmd) {
+    double m = std::numeric_limits<double>::infinity();
+    if (!dodge) return m;
+    for (int n = 0; n < n_others; ++n) {
+      const Eigen::Vector3d dp = others[n].pos - s.pos, dv = others[n].vel - cmd;
+      const double dv2 = dv.squaredNorm();
+      const double t = dv2 > 1e-12 ? std::clamp(-dp.dot(dv) / dv2, 0.0, def.drone_horizon) : 0.0;
+      m = std::min(m, (dp + t * dv).norm() - drone_offset);
+    }
+    return m;
+  };
   static constexpr double kScales[] = {1.0, 0.7, 0.45, 0.2, 0.0};
   Eigen::Vector3d best = Eigen::Vector3d::Zero();
   double best_c = -std::numeric_limits<double>::infinity();
   auto consider = [&](const Eigen::Vector3d& cmd) {
-    const double m = predict(cmd);
+    const double m = std::min(drone_clearance(cmd), predict(cmd));
     if (m > best_c) {
       best_c = m;
       best = cmd;
@@ -415,6 +435,32 @@ Eigen::Vector3d follow_safe(const PlannerDef& def, const FlightDef& flight, cons
   };
   for (double k : kScales)
     if (consider(k * v0)) return best;
+  if (dodge) {
+    // Sidesteps: the path direction (or, when stopped, the direction away from the nearest drone)
+    // turned in the horizontal plane, then straight up and down.
+    Eigen::Vector3d dir = v0;
+    if (dir.head<2>().norm() < 1e-6) {
+      double nearest = std::numeric_limits<double>::infinity();
+      for (int n = 0; n < n_others; ++n)
+        if ((others[n].pos - s.pos).norm() < nearest) {
+          nearest = (others[n].pos - s.pos).norm();
+          dir = s.pos - others[n].pos;
+        }
+    }
+    dir[2] = 0;
+    if (dir.norm() > 1e-6) {
+      dir.normalize();
+      static constexpr double kTurns[] = {0.785, -0.785, 1.571, -1.571, 2.356, -2.356, 3.142};
+      for (double speed : {0.6, 0.3})
+        for (double a : kTurns) {
+          const Eigen::Vector3d side(std::cos(a) * dir[0] - std::sin(a) * dir[1],
+                                     std::sin(a) * dir[0] + std::cos(a) * dir[1], 0.0);
+          if (consider(std::min(speed, vmax) * side)) return best;
+        }
+    }
+    for (double up : {0.3, -0.3})
+      if (consider(Eigen::Vector3d(0, 0, std::min(up, vmax)))) return best;
+  }
   // Nothing keeps the margin: recover, back towards the path or up the clearance gradient, slowly.
   const Eigen::Vector3d back = point_at(path, st.s) - s.pos;
   const double h = 0.01, cap = need + 0.2;
@@ -432,13 +478,24 @@ Eigen::Vector3d follow_safe(const PlannerDef& def, const FlightDef& flight, cons
   return best;
 }
 
-int other_drones(const EnvData& d, int self, bool yield_by_priority, OtherDrone* out) {
+int other_drones(const EnvData& d, int self, YieldRule rule, OtherDrone* out) {
+  const auto togo = [&d](int j) {
+    return (d.goals[static_cast<std::size_t>(j)] - d.drones[static_cast<std::size_t>(j)].state.pos).norm();
+  };
+  const double mine = togo(self);
   int k = 0;
   for (int j = 0; j < static_cast<int>(d.drones.size()); ++j) {
     const DroneData& o = d.drones[static_cast<std::size_t>(j)];
     if (j == self || !o.active) continue;
     out[k].pos = o.state.pos;
-    out[k].yield_to = o.stats.success || (yield_by_priority && j < self);
+    out[k].vel = o.state.vel;
+    bool yield = o.stats.success;
+    if (rule == YieldRule::ByIndex) yield = yield || j < self;
+    if (rule == YieldRule::NearerGoal) {
+      const double theirs = togo(j);
+      yield = yield || theirs < mine || (theirs == mine && j < self);
+    }
+    out[k].yield_to = yield;
     ++k;
   }
   return k;

@@ -63,6 +63,14 @@ struct PlannerDef {
   int safety_horizon = 2;         // decisions
   double yield_clearance = 0.25;  // m, a drone this close to the path ahead blocks it
   double yield_stop = 0.3;        // m, how far before the blocked point the yielding drone stops
+  // Getting out of the way (0 = off, the baseline's setting: its routes are kept apart when planned,
+  // and it yields by priority). When > 0 (PPO's imitation teacher, which has no centralised priorities),
+  // the safety filter also refuses a command that would bring the drone within 2 radius + drone_margin
+  // of any other drone within drone_horizon seconds (both flying straight at their velocities, the
+  // other's measured, its own commanded), and when slowing down does not help, it tries sidesteps (the
+  // path direction turned by 45-180 degrees, then up and down).
+  double drone_horizon = 0;    // s
+  double drone_margin = 0.08;  // m
 };
 
 inline PlannerDef DefaultPlannerDef() {
@@ -111,13 +119,23 @@ class Planner {
 // What a drone following a path sees of another drone.
 struct OtherDrone {
   Eigen::Vector3d pos = Eigen::Vector3d::Zero();
+  Eigen::Vector3d vel = Eigen::Vector3d::Zero();
   bool yield_to = false;  // higher priority and en route, or hovering at its goal
 };
 
+// Whom a drone en route yields to (drones hovering at their goals always are).
+enum class YieldRule {
+  ArrivedOnly,  // nobody else
+  ByIndex,      // drones of lower index (the planner baseline: centralised priorities)
+  // Drones nearer their own goals: a priority a decentralised drone can evaluate from what it senses
+  // (its goal vector and each neighbour's, which the neighbour tokens carry). It is a total order, so
+  // two drones never both yield to each other.
+  NearerGoal,
+};
+
 // The other active drones of env data `d` as drone `self` sees them, into out (room for every drone);
-// returns how many. yield_by_priority: drones of lower index en route are yielded to (the planner
-// baseline's rule); drones hovering at their goals always are.
-int other_drones(const EnvData& d, int self, bool yield_by_priority, OtherDrone* out);
+// returns how many.
+int other_drones(const EnvData& d, int self, YieldRule rule, OtherDrone* out);
 
 // Distance from pos to the path's polyline (infinity without a route).
 double distance_to_path(const PlannedPath& path, const Eigen::Vector3d& pos);

@@ -42,7 +42,7 @@ TEST(PlannerTeacher, ItsLabelsFlownAsActionsReachTheGoalsCollisionFree) {
   base.drones = 4;
   for (const char* name : {"I-10", "II-25", "III-50"}) maps.push_back(dtppo::sim::preset_map(name, base));
   dtppo::sim::BatchedEnv env(quick_flight(), maps, /*auto_reset=*/false);
-  dtppo::ppo::PlannerTeacher teacher(dtppo::sim::DefaultPlannerDef(), env);
+  dtppo::ppo::PlannerTeacher teacher(dtppo::ppo::teacher_def(), env);
   double cf = 0, flights = 0;
   for (int episode = 0; episode < 4; ++episode) {
     env.reset();
@@ -64,11 +64,10 @@ TEST(PlannerTeacher, ItsLabelsFlownAsActionsReachTheGoalsCollisionFree) {
         }
     }
   }
-  // Measured: 36 of 48 flights (0.75); blind straight flight crashes most flights through these maps.
-  // The teacher does not yield by priority (a decentralised student cannot know its index), so its
-  // drones can meet; the planner baseline, which yields, flies 100% of these presets.
+  // Measured: 46 of 48 flights (0.96); without dodging other drones (yielding only to arrived ones)
+  // 36 of 48, nearly all the crashes drone-drone. Blind straight flight crashes most flights here.
   std::cout << "teacher: " << cf << " of " << flights << " flights collision-free\n";
-  EXPECT_GE(cf / flights, 0.6) << cf << " of " << flights;
+  EXPECT_GE(cf / flights, 0.85) << cf << " of " << flights;
 }
 
 std::string small(const std::string& run_dir) {

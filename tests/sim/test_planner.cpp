@@ -1,6 +1,7 @@
 // The planner baseline's library (sim/planner.h): routes, clearance, no-path detection, actions.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -140,6 +141,42 @@ TEST(simPlanner, FollowerStaysUnderTheSpeedLimitAndStopsForADroneItYieldsTo) {
   blocker.yield_to = false;  // lower priority: ignored
   st = {};
   EXPECT_GT(follow(def, w, r, st, {2.5, 5, 1.5}, &blocker, 1, 1.0, 1.0 / 6).norm(), 0.5);
+}
+
+// Two drones flying the same line towards each other: without dodging, the follower flies into the
+// other drone; with drone_horizon, the safety filter sidesteps (or stops) so the straight-line closest
+// approach over the horizon keeps 2 radius + drone_margin.
+TEST(simPlanner, SafetyFilterDodgesADroneComingHeadOn) {
+  const Map m = empty_map();
+  const CollisionWorld w(m);
+  FlightDef f = DefaultFlightDef();
+  f.rates = {240, 240, 6};
+  f.speed_limit = 1.0;
+  f.action_mapping = ActionMapping::PerAxis;
+  PlannerDef def = DefaultPlannerDef();
+  const PlannedPath r = Planner(def, m, w).plan({2, 5, 1.5}, {8, 5, 1.5});
+  QuadState s = state_at_rest({4.0, 5, 1.5});
+  s.vel = {1.0, 0, 0};
+  const DslPidState c{};
+  OtherDrone other;
+  other.pos = {4.8, 5, 1.5};
+  other.vel = {-1.0, 0, 0};
+  const double apart = 2 * f.drone.collision_radius + def.drone_margin;
+  auto closest = [&](const Eigen::Vector3d& cmd) {
+    const Eigen::Vector3d dp = other.pos - s.pos, dv = other.vel - cmd;
+    const double t = std::clamp(-dp.dot(dv) / dv.squaredNorm(), 0.0, 1.0);
+    return (dp + t * dv).norm();
+  };
+  FollowState st;
+  const Eigen::Vector3d straight = follow_safe(def, f, w, r, st, s, c, &other, 1);
+  EXPECT_LT(closest(straight), apart) << "without dodging the follower keeps to the path";
+  def.drone_horizon = 1.0;
+  st = {};
+  const Eigen::Vector3d dodge = follow_safe(def, f, w, r, st, s, c, &other, 1);
+  EXPECT_GE(closest(dodge), apart);
+  EXPECT_LE(dodge.norm(), f.speed_limit + 1e-12);
+  def.drone_horizon = -1;
+  EXPECT_THROW(validate(def), std::invalid_argument);
 }
 
 TEST(simPlanner, BadDefinitionIsAnError) {

@@ -21,5 +21,5 @@ endif()
 # crashes by kind (not a test).
 dtppo_add_test(NAME test_planner_eval SOURCES test_planner_eval.cpp LIBS dtppo_eval LABELS trainer)
 add_executable(planner_breakdown planner_breakdown.cpp)
-target_link_libraries(planner_breakdown PRIVATE dtppo_eval)
+target_link_libraries(planner_breakdown PRIVATE dtppo_eval dtppo_ppo)
 dtppo_warnings(planner_breakdown)

@@ -1,6 +1,8 @@
 // Debug tool (not a test): flies the planner baseline as `dtppo eval --config configs/quick.yaml --crash
 // --baseline planner` does (same layouts, seeds and start draws) and splits its crashes into obstacle or
 // arena contacts and drone-drone contacts (with a drone en route, or with one hovering at its goal).
+// With PLANNER_FLYER=teacher (or teacher-arrived) it flies PPO's imitation teacher instead
+// (trainer/ppo/planner_teacher.h, yielding to drones nearer their goals, or only to arrived ones).
 // Usage: planner_breakdown MAP[,MAP...] EPISODES [corridor_m]
 #include <algorithm>
 #include <cstdio>
@@ -10,6 +12,7 @@
 #include <vector>
 
 #include "eval/planner_policy.h"
+#include "ppo/planner_teacher.h"
 #include "sim/batched_env.h"
 #include "sim/map_presets.h"
 #include "sim/thread_pool.h"
@@ -52,8 +55,25 @@ int main(int argc, char** argv) {
     sim::ThreadPool pool(2);
     eval::PlannerBaseline pb;
     eval::EvalPolicy pol = pb.policy(env.total_drones());
+    const char* flyer = std::getenv("PLANNER_FLYER");
+    const std::string who = flyer ? flyer : "planner";
+    sim::PlannerDef tdef = ppo::teacher_def();
+    if (const char* h = std::getenv("DRONE_HORIZON")) tdef.drone_horizon = std::atof(h);
+    if (const char* h = std::getenv("DRONE_MARGIN")) tdef.drone_margin = std::atof(h);
+    ppo::PlannerTeacher teacher(
+        tdef, env, 0.5, 12,
+        who == "teacher-arrived" ? sim::YieldRule::ArrivedOnly : sim::YieldRule::NearerGoal);
+    std::vector<unsigned char> has(static_cast<std::size_t>(env.total_drones()));
+    if (who != "planner")
+      pol.act_env = [&](int first, const sim::WorldModel& m, const sim::EnvData& d, double* a) {
+        for (int b = 0; b < env.num_envs(); ++b)
+          if (env.drone_offset(b) == first) teacher.label(b, m, d, a, has.data() + first);
+      };
     env.reset(&pool);
-    for (int b = 0; b < env.num_envs(); ++b) pol.reset(env.drone_offset(b), env.drones(b));
+    for (int b = 0; b < env.num_envs(); ++b) {
+      pol.reset(env.drone_offset(b), env.drones(b));
+      teacher.reset(b);
+    }
     std::vector<double> act(static_cast<std::size_t>(env.total_drones()) * 4, 0.0);
     std::vector<char> fin(static_cast<std::size_t>(env.num_envs()), 0);
     int left = env.num_envs(), obst = 0, drone_route = 0, drone_hover = 0, flights = 0, cf = 0, timeout = 0;

@@ -64,7 +64,7 @@ void PlannerBaseline::act(int first, const sim::WorldModel& model, const sim::En
       continue;
     }
     // Yield to higher-priority drones en route and to drones hovering at their goals.
-    const int k = sim::other_drones(data, i, /*yield_by_priority=*/true, e.others.data());
+    const int k = sim::other_drones(data, i, sim::YieldRule::ByIndex, e.others.data());
     const Eigen::Vector3d v =
         sim::follow_safe(def_, f, model.world(), e.paths[static_cast<std::size_t>(i)],
                          e.follow[static_cast<std::size_t>(i)], dr.state, dr.ctrl, e.others.data(), k);

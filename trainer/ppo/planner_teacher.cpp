@@ -4,9 +4,15 @@
 
 namespace dtppo::ppo {
 
+sim::PlannerDef teacher_def() {
+  sim::PlannerDef d = sim::DefaultPlannerDef();
+  d.drone_horizon = 1.0;
+  return d;
+}
+
 PlannerTeacher::PlannerTeacher(const sim::PlannerDef& def, const sim::BatchedEnv& env, double replan_distance,
-                               int replan_every)
-    : def_(def), replan_distance_(replan_distance), replan_every_(replan_every) {
+                               int replan_every, sim::YieldRule yield)
+    : def_(def), replan_distance_(replan_distance), replan_every_(replan_every), yield_(yield) {
   sim::validate(def_);
   planners_.reserve(static_cast<std::size_t>(env.num_envs()));
   envs_.resize(static_cast<std::size_t>(env.num_envs()));
@@ -62,9 +68,9 @@ void PlannerTeacher::label(int b, const sim::WorldModel& m, const sim::EnvData& 
       e.since_plan[u] = 0;
     }
     if (!e.paths[u].found) continue;  // e.g. pushed inside the inflated margin: no label this step
-    // Yield only to drones hovering at their goals: a priority by drone index (the baseline's rule)
-    // would give labels a decentralised policy cannot reproduce, since it does not know its index.
-    const int k = sim::other_drones(d, i, /*yield_by_priority=*/false, e.others.data());
+    // A priority by drone index (the baseline's rule) would give labels a decentralised policy cannot
+    // reproduce, since it does not know its index; the drone nearer its goal goes first instead.
+    const int k = sim::other_drones(d, i, yield_, e.others.data());
     const Eigen::Vector3d v =
         sim::follow_safe(def_, f, m.world(), e.paths[u], e.follow[u], dr.state, dr.ctrl, e.others.data(), k);
     sim::velocity_to_action(v, f.speed_limit, f.action_mapping, a);

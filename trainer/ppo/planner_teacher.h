@@ -21,10 +21,17 @@
 
 namespace dtppo::ppo {
 
+// The teacher's planner settings: the baseline's, plus dodging other drones (sim/planner.h,
+// drone_horizon), since the teacher yields by a rule a decentralised drone can follow instead of the
+// baseline's centralised priorities. Measured flying the teacher itself on the 6 unseen maps (64 flights
+// each, tests/trainer/planner_breakdown): collision-free 0.88-0.97 against 0.64-0.78 yielding only to
+// arrived drones without dodging.
+sim::PlannerDef teacher_def();
+
 class PlannerTeacher {
  public:
   PlannerTeacher(const sim::PlannerDef& def, const sim::BatchedEnv& env, double replan_distance = 0.5,
-                 int replan_every = 12);
+                 int replan_every = 12, sim::YieldRule yield = sim::YieldRule::NearerGoal);
 
   // Env b starts a new episode: its routes are planned again at the next label.
   void reset(int b);
@@ -44,6 +51,7 @@ class PlannerTeacher {
   sim::PlannerDef def_;
   double replan_distance_;
   int replan_every_;
+  sim::YieldRule yield_;
   std::vector<sim::Planner> planners_;  // one per env (its map)
   std::vector<Env> envs_;
 };

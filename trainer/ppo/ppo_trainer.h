@@ -42,7 +42,7 @@ struct UpdateStats {
   double imitation_coef = 0, imitation_loss = 0;
   double imitation_labelled = 0;  // fraction of the rollout's flying steps the teacher labelled
   double teacher_speed = 0;       // mean |a_teacher[0:3]| over the labels
-  double seconds_teacher = 0;  // labelling the rollout's states
+  double seconds_teacher = 0;     // labelling the rollout's states
   double grad_norm = 0, lr = 0, explained_variance = 0;
   // max |mu| difference between the runtime that chose the rollout's actions and the learner's forward
   // over the same histories: ~1e-6 (float rounding); anything larger means the two disagree.
