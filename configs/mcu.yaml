@@ -1,7 +1,9 @@
 # mcu: the quick setting (configs/quick.yaml: 6 Hz decisions at up to 1 m/s, random start/goal pairs,
-# gamma 0.96) with the `mcu` model (width 32, 2 x 16 heads, 2 + 2 layers, MLP ratio 2), the policy that
-# fits an STM32F405 (1 MB flash, 192 KB RAM). per_axis actions and quick's schedule: 400 updates of 2
-# epochs, the learning rate held for 60% of them and then annealed to 0.
+# gamma 0.96, crash semantics in training and imitation of the privileged planner for the whole run)
+# with the `mcu` model (width 32, 2 x 16 heads, 2 + 2 layers, MLP ratio 2), the policy that fits an
+# STM32F405 (1 MB flash, 192 KB RAM). per_axis actions and quick's schedule: 400 updates of 2 epochs,
+# the learning rate held for 60% of them and then annealed to 0. Keep the keys below the model in step
+# with configs/quick.yaml, which explains each of them.
 seed: 1
 threads: 2
 run:
@@ -9,6 +11,8 @@ run:
 model:
   preset: mcu
 sim:
+  physics_hz: 240
+  ctrl_hz: 240
   decision_hz: 6
   speed_limit: 1.0
   action_mapping: per_axis
@@ -18,6 +22,8 @@ sim:
   episode:
     max_seconds: 20.0
     random_starts: true
+  collision:
+    response: terminate
 train:
   updates: 400
   checkpoint_every: 5
@@ -26,3 +32,7 @@ ppo:
   epochs: 2
   minibatches: 12
   anneal_from: 0.6
+  imitation_coef: 5.0
+  imitation_until: 1.0
+  init_log_std: -1.0
+  policy_head_gain: 1.0
