@@ -18,7 +18,7 @@ using dtppo_test::run;
 namespace {
 
 // Measured with this recipe (one run, seed 1, 300 updates on six copies of I-10, about 85 s on 2 idle
-// cores): collision-free success 0.61 on the 64 unseen I-10-test flights, straight flight 0.17; a policy
+// cores): collision-free success 0.55 on the 64 unseen I-10-test flights, straight flight 0.17; a policy
 // that learned nothing scores at most straight's. The thresholds leave room for float-rounding changes.
 constexpr int kUpdates = 300;
 constexpr double kMinCollisionFree = 0.35;
