@@ -34,5 +34,5 @@ ppo:
   anneal_from: 0.6
   imitation_coef: 5.0
   imitation_until: 1.0
-  init_log_std: -1.0
+  init_log_std: -2.0
   policy_head_gain: 1.0

@@ -23,12 +23,13 @@
 #   oscillating (docs/TRAINING.md).
 # - obstacle avoidance (docs/TRAINING.md, "Obstacle avoidance"): crash semantics in training (a contact ends
 #   that drone's flight, as in `dtppo eval --crash`), and imitation of the privileged planner for the whole
-#   run (DAgger-style: the policy flies, the planner labels the states it visits; ppo.imitation_coef),
-#   with less exploration noise (log-std -1) and a unit-gain actor head so the imitation fits in the
-#   budget. Measured against the paper's reward and `bounce` at 400 updates, seed 1, 64 flights per unseen
-#   map with crash semantics: collision-free success 0.81 / 0.83 / 0.61 on the 10% maps (0.61 / 0.59 /
-#   0.41 before), 0.09 / 0.11 / 0.02 on the 50% maps (0.05 / 0.08 / 0.06). The paper's setting is
-#   configs/paper.yaml.
+#   run (DAgger-style: the policy flies, the planner labels the states it visits; ppo.imitation_coef; the
+#   teacher yields to drones nearer their goals and dodges the others, docs/PLANNER.md), with little
+#   exploration noise (log-std -2) and a unit-gain actor head so the imitation fits in the budget.
+#   Measured against the paper's reward and `bounce` at 400 updates, seed 1, 64 flights per unseen map
+#   with crash semantics: collision-free success 0.78 / 0.81 / 0.59 on the 10% maps (0.61 / 0.59 / 0.41
+#   with the paper's reward), 0.14 / 0.20 / 0.06 on the 50% maps (0.05 / 0.08 / 0.06). The paper's
+#   setting is configs/paper.yaml.
 seed: 1
 threads: 2
 run:
@@ -59,5 +60,5 @@ ppo:
   anneal_from: 0.6
   imitation_coef: 5.0
   imitation_until: 1.0
-  init_log_std: -1.0
+  init_log_std: -2.0
   policy_head_gain: 1.0
