@@ -89,6 +89,7 @@ ppo::TrainDef train_def_from_config(const config::Config& cfg) {
   p.init_speed_action = cfg.get_double("ppo.init_speed_action");
   p.imitation_coef = cfg.get_double("ppo.imitation_coef");
   p.imitation_until = cfg.get_double("ppo.imitation_until");
+  p.teacher_dodge = cfg.get_bool("ppo.teacher_dodge");
   p.crash_from = cfg.get_double("ppo.crash_from");
   d.total_updates = positive_int(cfg, "train.updates");
   d.checkpoint_every = positive_int(cfg, "train.checkpoint_every");

@@ -43,6 +43,9 @@ void add_train_keys(Schema& s) {
         "fraction of train.updates from which the training envs fly with crash semantics (1 = never)");
   s.add("ppo.imitation_until", Type::Double, 0.5,
         "fraction of train.updates over which the imitation weight falls linearly to 0");
+  s.add("ppo.teacher_dodge", Type::Bool, true,
+        "the imitation teacher yields to drones nearer their goals and dodges the others (false: it yields "
+        "only to arrived drones)");
 }
 
 }  // namespace dtppo::config

@@ -245,7 +245,10 @@ struct PpoTrainer::Impl {
         crash(crash_semantics) {
     layout.obs_dim = env.obs_dim();
     layout.n_agents = 1 + sim::kNeighbours;
-    if (d.ppo.imitation_coef > 0) teacher = std::make_unique<PlannerTeacher>(teacher_def(), env);
+    if (d.ppo.imitation_coef > 0)
+      teacher = d.ppo.teacher_dodge ? std::make_unique<PlannerTeacher>(teacher_def(), env)
+                                    : std::make_unique<PlannerTeacher>(sim::DefaultPlannerDef(), env, 0.5, 12,
+                                                                       sim::YieldRule::ArrivedOnly);
   }
 };
 

@@ -54,6 +54,10 @@ struct PpoDef {
   // of train.updates); PPO's own objective runs throughout. 0 = pure PPO (the paper).
   double imitation_coef = 0.0;
   double imitation_until = 0.5;
+  // The teacher's way with other drones (docs/PLANNER.md): true = it yields to drones nearer their goals
+  // and dodges the others (ppo::teacher_def()); false = it yields only to drones hovering at their goals
+  // and never dodges.
+  bool teacher_dodge = true;
   // Crash curriculum: from this fraction of train.updates on, the training envs fly with crash semantics
   // (sim.collision.response = terminate: a contact ends that drone's flight) whatever the sim config
   // says; before it, with the config's response. 1 = never switch.
