@@ -51,4 +51,6 @@ if(NOT DTPPO_TARGET_ONLY)
   enable_testing()
   include(GoogleTest)
   add_subdirectory(tests)
+  # The Python module (pybind11-dev); skipped with a status message when pybind11 is missing.
+  add_subdirectory(python)
 endif()

@@ -12,14 +12,21 @@ target_include_directories(dtppo_plot PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})  # "cl
 target_link_libraries(dtppo_plot PUBLIC PNG::PNG)
 dtppo_warnings(dtppo_plot)
 
+# The config -> sim mapping, the policy contract and the output guards, shared by the CLI and the Python
+# module (python/), so both build the same SimDef and refuse the same input with the same messages.
+add_library(dtppo_cli_core cli/sim_config.cpp cli/policy_contract.cpp cli/file_guard.cpp)
+target_include_directories(dtppo_cli_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cli)
+target_link_libraries(dtppo_cli_core PUBLIC dtppo_config dtppo_sim CLI11::CLI11 PRIVATE dtppo_formats_host
+                                            nlohmann_json::nlohmann_json)
+dtppo_warnings(dtppo_cli_core)
+
 add_executable(dtppo
   cli/main.cpp cli/config_options.cpp
   cli/cmd_train.cpp cli/cmd_eval.cpp cli/cmd_convert.cpp cli/cmd_inspect.cpp cli/cmd_sim.cpp
   cli/cmd_hil.cpp cli/cmd_tune.cpp cli/cmd_bench.cpp cli/cmd_demo.cpp cli/cmd_plot.cpp
-  cli/sim_config.cpp cli/sim_render.cpp cli/train_config.cpp cli/file_guard.cpp
-  cli/policy_contract.cpp)
+  cli/sim_render.cpp cli/train_config.cpp)
 target_include_directories(dtppo PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli)
-target_link_libraries(dtppo PRIVATE dtppo_config CLI11::CLI11 dtppo_tune dtppo_ppo dtppo_eval)
+target_link_libraries(dtppo PRIVATE dtppo_cli_core dtppo_config CLI11::CLI11 dtppo_tune dtppo_ppo dtppo_eval)
 target_link_libraries(dtppo PRIVATE dtppo_sim dtppo_plot)  # dtppo sim render, dtppo plot (PNG)
 dtppo_warnings(dtppo)
 target_link_libraries(dtppo PRIVATE dtppo_convert)
