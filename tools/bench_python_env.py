@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Env steps/s from Python against the C++ BatchedEnv, in one run (docs/PYTHON.md, "Speed").
 
-    PYTHONPATH=build/release/python python3 python/bench_env.py [--bin build/release/bin] [--seconds 3]
+    PYTHONPATH=build/release/python python3 tools/bench_python_env.py [--bin build/release/bin] [--seconds 3]
 
 The C++ side is bench_sim (Google Benchmark, sim/bench): `sim_step` (one env, Scene III 50 %, 8 drones)
 and `sim_batched_step/1` (4 envs x 8 drones: I-50, II-50, III-50, III-50-test, one thread). The Python side
