@@ -4,6 +4,7 @@
 
 #include <fstream>
 #include <iterator>
+#include <mutex>
 
 #include "bindings.h"
 #include "dtppo/formats/blob.h"
@@ -57,6 +58,7 @@ class PyPolicy {
     py::array_t<float> out(shape);
     float* o = out.mutable_data();
     int bad = -1, rc_bad = DTPPO_RT_OK;
+    const auto lock = exclusive();
     {
       py::gil_scoped_release nogil;
       for (int d = 0; d < policy_->drones(); ++d) {
@@ -77,6 +79,7 @@ class PyPolicy {
     auto f = finite_rows(features, feature_dim(), "features", &rows);
     if (rows != 1) throw py::value_error("step_drone takes one feature row, got " + std::to_string(rows));
     py::array_t<float> out(sim::kActionDim);
+    const auto lock = exclusive();
     const int rc = policy_->step(drone, f.data(), out.mutable_data());
     if (rc != DTPPO_RT_OK)
       throw std::runtime_error("drone " + std::to_string(drone) + ": " + dtppo_rt_strerror(rc));
@@ -84,6 +87,7 @@ class PyPolicy {
   }
 
   void reset(const py::object& drones) {
+    const auto lock = exclusive();
     if (drones.is_none()) {
       for (int d = 0; d < policy_->drones(); ++d) policy_->reset(d);
       return;
@@ -120,6 +124,12 @@ class PyPolicy {
   std::size_t arena_bytes() const { return policy_->arena_bytes(); }
 
  private:
+  // Never waits (a waiting thread would hold the GIL the stepping thread needs back).
+  std::unique_lock<std::mutex> exclusive() {
+    std::unique_lock<std::mutex> lock(mu_, std::try_to_lock);
+    if (!lock.owns_lock()) throw std::runtime_error("the policy is being stepped by another thread");
+    return lock;
+  }
   void check_drone(int d) const {
     if (d < 0 || d >= policy_->drones())
       throw py::index_error("drone " + std::to_string(d) + " out of range [0, " +
@@ -130,6 +140,7 @@ class PyPolicy {
   formats::BlobBundle bundle_{};
   int obs_dim_ = 0, n_agents_ = 0;
   bool fixed_ = false;
+  std::mutex mu_;  // one step at a time (the GIL is released while the runtime steps)
 };
 
 }  // namespace

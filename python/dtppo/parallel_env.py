@@ -177,7 +177,7 @@ class ParallelEnv:
         ended = self._core.episode_ended
         final = self._core.final_features.reshape(-1, self.feature_dim) if ended.any() else None
         observations, rewards, terminations, truncations, infos = {}, {}, {}, {}, {}
-        next_agents = []
+        gone = set()
         for agent in live:
             k = self._index[agent]
             b = k // N
@@ -188,11 +188,23 @@ class ParallelEnv:
             if ended[b]:
                 info["episode"] = self._core.episode_metrics(b)
                 info["final_observation"] = final[k].copy()
-                if not self.auto_reset and not t:
+                if not t:
                     u = True  # the env's episode is over: every agent still in it ends
             terminations[agent], truncations[agent] = t, u
             infos[agent] = info
-            if self.auto_reset or not (t or u):
+            if t or u:
+                gone.add(agent)
+        # Without auto_reset the ended agents are gone until reset(); with it, every drone of an env that
+        # auto-reset starts its next episode (and appears in observations with its first one).
+        next_agents = []
+        for k, agent in enumerate(self.possible_agents):
+            b = k // N
+            if self.auto_reset and ended[b]:
+                next_agents.append(agent)
+                if agent not in observations:
+                    observations[agent] = feats[k]
+                    infos[agent] = {"env": b, "drone": k % N}
+            elif agent in live_set and agent not in gone:
                 next_agents.append(agent)
         self.agents = next_agents
         return observations, rewards, terminations, truncations, infos

@@ -104,3 +104,17 @@ def test_context_manager_closes():
     with dtppo.ParallelEnv(config=QUICK, overrides=SMALL) as env:
         env.reset()
     assert env.closed
+
+
+def test_dict_api_with_auto_reset_starts_the_next_episode():
+    env = dtppo.ParallelEnv(config=QUICK, overrides={**SMALL, "sim.episode.max_seconds": 1.0}, auto_reset=True)
+    env.reset(seed=0)
+    ended_at = []
+    for t in range(8):  # crosses the 6-decision time limit
+        obs, _, _, trunc, infos = env.step({a: np.zeros(4) for a in env.agents})
+        assert set(env.agents) <= set(obs)
+        if all(trunc.values()):
+            ended_at.append(t)
+            assert all("final_observation" in i for i in infos.values())
+            assert env.agents == env.possible_agents  # every drone flies the next episode
+    assert ended_at == [5]
