@@ -142,3 +142,29 @@ def test_convert_and_fly_fixed_point(tmp_path, small_env):
     assert np.max(np.abs(fx.step(obs) - f32.step(obs))) < 0.1
     with pytest.raises(ValueError, match="only used with --dtype fixed"):
         dtppo.convert(ck, tmp_path / "y.blob", calib=calib)
+
+
+def test_a_checkpoint_of_dtppo_train(tmp_path):
+    import subprocess
+
+    from conftest import tool
+
+    run = tmp_path / "run"
+    sets = ["train.updates=1", "sim.map.train=[I-10]", "sim.drones=2", "sim.episode.max_seconds=2",
+            "ppo.imitation_coef=0", "ppo.minibatches=2", f"run.dir={run}"]
+    cmd = [tool("dtppo"), "train", "--config", QUICK]
+    for s in sets:
+        cmd += ["--set", s]
+    subprocess.run(cmd, check=True, capture_output=True)
+    ck = dtppo.load_checkpoint(run / "checkpoint.safetensors")
+    assert ck["has_optimizer"] and ck["checksummed"] and "opt.step" in ck["tensors"]
+    assert ck["model"]["encoder"] == "dual_t" and ck["model"]["d_model"] == 64
+    assert ck["config"] is not None
+    assert ck["tensors"]["sp.pos"].shape == (16, 64) and ck["tensors"]["sp.pos"].dtype == np.float32
+    blob = tmp_path / "p.blob"
+    dtppo.convert(run / "checkpoint.safetensors", blob)
+    env = dtppo.ParallelEnv(config=QUICK, overrides={"sim.map.train": ["I-10"], "sim.drones": 2})
+    pol = dtppo.Policy(blob, env=env)
+    obs = env.reset_batch(seed=0)
+    for _ in range(3):
+        obs, *_ = env.step_batch(pol.step(obs).astype(np.float64))
