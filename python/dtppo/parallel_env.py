@@ -63,6 +63,8 @@ class ParallelEnv:
 
     def __init__(self, config=None, overrides=None, maps=None, threads=1, auto_reset=False):
         self._files, self._sets = config_args(config, overrides)
+        if isinstance(maps, str):
+            maps = [maps]
         self._core = _core.BatchedEnv(self._files, self._sets, list(maps or []), int(threads), bool(auto_reset))
         self.auto_reset = bool(auto_reset)
         self.num_envs = self._core.num_envs

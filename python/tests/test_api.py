@@ -96,7 +96,7 @@ def test_default_maps_are_the_training_maps():
     assert env.action_mapping == "per_axis"
     assert "decision_hz: 6" in env.config_yaml
     assert "decision_hz: 6" in dtppo.resolved_config(QUICK)
-    env2 = dtppo.ParallelEnv(overrides=["sim.drones=2"], maps=["II-25"])  # no file: the schema defaults
+    env2 = dtppo.ParallelEnv(overrides=["sim.drones=2"], maps="II-25")  # no file: the schema defaults
     assert env2.num_envs == 1 and env2.drones == 2 and env2.decision_hz == 48
 
 
