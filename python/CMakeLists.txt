@@ -4,6 +4,12 @@
 #
 # Debian's interpreter is the one with python3-numpy / python3-torch / python3-pytest: prefer it over
 # whatever `python3` comes first in PATH (pyenv, venvs); -DPython_EXECUTABLE=... picks another.
+
+# A sanitizer build's module could only be imported with the sanitizer runtime preloaded into Python.
+if(CMAKE_CXX_FLAGS MATCHES "-fsanitize")
+  message(STATUS "sanitizer flags: the dtppo Python module is not built in this preset")
+  return()
+endif()
 if(NOT DEFINED Python_EXECUTABLE AND EXISTS /usr/bin/python3)
   set(Python_EXECUTABLE /usr/bin/python3)
 endif()
@@ -21,7 +27,14 @@ set(dtppo_py_dir ${CMAKE_BINARY_DIR}/python)
 # The module's static libraries go into a shared object: position-independent code for them (and only them).
 set(dtppo_py_libs dtppo_sim dtppo_config dtppo_cli_core dtppo_policy dtppo_model dtppo_runtime dtppo_formats
                   dtppo_formats_host dtppo_convert dtppo_safetensors)
+# -fno-semantic-interposition keeps GCC's inlining what it is without -fPIC (these libraries are linked
+# statically everywhere, nothing interposes their symbols), so the CLI's code and numbers do not change.
 set_target_properties(${dtppo_py_libs} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  foreach(lib ${dtppo_py_libs})
+    target_compile_options(${lib} PRIVATE -fno-semantic-interposition)
+  endforeach()
+endif()
 
 pybind11_add_module(dtppo_python MODULE module.cpp config_glue.cpp env_binding.cpp policy_binding.cpp
                                         checkpoint_binding.cpp)
