@@ -1,6 +1,7 @@
 // py_env_trace: the C++ BatchedEnv on a config, stepped with a fixed action pattern, for the Python
 // determinism test (python/tests/test_determinism.py computes the same actions and compares).
-//   py_env_trace STEPS OUT.bin [--config FILE]... [--set KEY=VALUE]...
+//   py_env_trace STEPS OUT.bin [--seed S] [--config FILE]... [--set KEY=VALUE]...
+// --seed S gives env b the episode stream S * 1000003 + b, as dtppo.ParallelEnv.reset(seed=S) does.
 // Writes, per step (after reset, then after each step): obs, then features, as little-endian doubles.
 // Actions of drone k (global row), component j, step t: ((7k + 3j + 11t) mod 21 - 10) / 10.
 #include <cstdio>
@@ -14,17 +15,29 @@
 
 int main(int argc, char** argv) {
   if (argc < 3) {
-    std::cerr << "usage: py_env_trace STEPS OUT.bin [--config FILE]... [--set KEY=VALUE]...\n";
+    std::cerr << "usage: py_env_trace STEPS OUT.bin [--seed S] [--config FILE]... [--set KEY=VALUE]...\n";
     return 2;
   }
   try {
     const int steps = std::stoi(argv[1]);
     std::vector<std::string> files, sets;
-    for (int i = 3; i + 1 < argc; i += 2)
-      (std::string(argv[i]) == "--config" ? files : sets).push_back(argv[i + 1]);
+    long long seed = -1;
+    for (int i = 3; i + 1 < argc; i += 2) {
+      const std::string opt = argv[i];
+      if (opt == "--seed")
+        seed = std::stoll(argv[i + 1]);
+      else
+        (opt == "--config" ? files : sets).push_back(argv[i + 1]);
+    }
     const auto cfg = dtppo::python::resolve_config(files, sets);
     const auto defs = dtppo::python::env_defs_from_config(cfg, {});
     dtppo::sim::BatchedEnv env(defs.sim, defs.maps, /*auto_reset=*/true);
+    if (seed >= 0) {
+      std::vector<std::uint64_t> ids;
+      for (int b = 0; b < env.num_envs(); ++b)
+        ids.push_back(static_cast<std::uint64_t>(seed) * 1000003ull + static_cast<std::uint64_t>(b));
+      env.set_stream_ids(ids);
+    }
     env.reset();
     std::ofstream out(argv[2], std::ios::binary);
     const auto n = static_cast<size_t>(env.total_drones());

@@ -4,6 +4,7 @@ and actions as tests/env_trace.cpp (py_env_trace, the C++ BatchedEnv without Pyt
 import subprocess
 
 import numpy as np
+import pytest
 
 import dtppo
 from conftest import QUICK, tool
@@ -17,17 +18,20 @@ def pattern(t, n):
     return (((7 * k + 3 * j + 11 * t) % 21) - 10) / 10.0
 
 
-def test_identical_to_cpp_for_100_steps(tmp_path):
+@pytest.mark.parametrize("seed", [None, 3])
+def test_identical_to_cpp_for_100_steps(tmp_path, seed):
+    # quick.yaml draws random start/goal pairs, so the seed shapes every episode.
     sets = ["sim.map.train=[I-10, III-50, II-25]", "sim.drones=3", "sim.episode.max_seconds=8"]
     out = tmp_path / "trace.bin"
-    cmd = [tool("py_env_trace"), str(STEPS), str(out), "--config", QUICK]
+    cmd = [tool("py_env_trace"), str(STEPS), str(out)] + ([] if seed is None else ["--seed", str(seed)])
+    cmd += ["--config", QUICK]
     for s in sets:
         cmd += ["--set", s]
     subprocess.run(cmd, check=True)
     env = dtppo.ParallelEnv(config=QUICK, overrides=sets, auto_reset=True)
     n, od, fd = env.num_envs * env.drones, env.obs_dim, env.feature_dim
     ref = np.fromfile(out, dtype="<f8").reshape(STEPS + 1, n * (od + fd))
-    env.reset_batch()  # the C++ helper resets once after construction, as here (no seed: the same streams)
+    env.reset_batch(seed=seed)  # the C++ helper resets once after construction, as here
     ended = 0
     for t in range(STEPS + 1):
         if t > 0:
