@@ -282,4 +282,15 @@ unsigned dtppo_rt_abi_version(void) {
   return DTPPO_RT_ABI_VERSION;
 }
 
+uint32_t dtppo_rt_version(void) {
+  return DTPPO_RT_VERSION;
+}
+const char* dtppo_rt_version_string(void) {
+  return DTPPO_RT_VERSION_STRING;
+}
+void dtppo_rt_blob_versions(uint32_t* oldest, uint32_t* newest) {
+  if (oldest != nullptr) *oldest = DTPPO_RT_BLOB_VERSION_MIN;
+  if (newest != nullptr) *newest = DTPPO_RT_BLOB_VERSION_MAX;
+}
+
 }  // extern "C"

@@ -17,6 +17,19 @@ extern "C" {
 #endif
 
 #define DTPPO_RT_ABI_VERSION 3u
+/* The package version (the CMake project's; runtime/CMakeLists.txt checks that
+ * they agree). Compare with dtppo_rt_version() to catch a header/library mix. */
+#define DTPPO_RT_VERSION_MAJOR 0u
+#define DTPPO_RT_VERSION_MINOR 1u
+#define DTPPO_RT_VERSION_PATCH 0u
+#define DTPPO_RT_VERSION_STRING "0.1.0"
+#define DTPPO_RT_VERSION \
+  (DTPPO_RT_VERSION_MAJOR * 10000u + DTPPO_RT_VERSION_MINOR * 100u + DTPPO_RT_VERSION_PATCH)
+/* Blob format versions this runtime reads (formats/SPEC.md; version 2 only as
+ * float32). Newer: init fails with DTPPO_RT_E_BLOB and dtppo_rt_blob_error()
+ * is DTPPO_FMT_E_VERSION_NEWER. */
+#define DTPPO_RT_BLOB_VERSION_MIN 1u
+#define DTPPO_RT_BLOB_VERSION_MAX DTPPO_BLOB_VERSION
 #define DTPPO_RT_ACT_DIM 4u        /* the runtime serves 4-D velocity actions */
 #define DTPPO_RT_MAX_NEIGHBORS 16u /* formats limit; the blob says how many the model has */
 #define DTPPO_RT_ARENA_ALIGN 16u
@@ -128,6 +141,13 @@ const dtppo_model_config* dtppo_rt_config(const dtppo_rt_ctx* ctx);
 
 const char* dtppo_rt_strerror(int code); /* one line; "unknown error" for unknown codes */
 unsigned dtppo_rt_abi_version(void);
+/* Version of the linked library: DTPPO_RT_VERSION as it was compiled
+ * (major * 10000 + minor * 100 + patch), and as "major.minor.patch". */
+uint32_t dtppo_rt_version(void);
+const char* dtppo_rt_version_string(void);
+/* Oldest and newest blob format versions the linked library reads (either
+ * pointer may be null). */
+void dtppo_rt_blob_versions(uint32_t* oldest, uint32_t* newest);
 
 #ifdef __cplusplus
 }
