@@ -1,6 +1,8 @@
 # Project-wide helpers. Warnings are errors on our own code (not on the
 # Debian headers, which are included as SYSTEM by their imported targets).
 
+include(GNUInstallDirs)  # install layout (cmake/DtppoInstall.cmake) and INSTALL_INTERFACE paths
+
 function(dtppo_warnings target)
   if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
     target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wshadow
@@ -37,4 +39,27 @@ function(dtppo_add_benchmark)
   add_executable(${B_NAME} ${B_SOURCES})
   dtppo_warnings(${B_NAME})
   target_link_libraries(${B_NAME} PRIVATE ${B_LIBS} benchmark::benchmark)
+endfunction()
+
+# The -march= a host library gets from a DTPPO_*_MARCH option (auto | OFF | "" | an -march value):
+# auto/"" -> x86-64-v4 when this x86-64 build machine runs it (AVX-512 F/BW/DQ/VL) and the compiler
+# knows it, else "" (the preset's flags); OFF -> ""; anything else as given. Never for a cross build.
+function(dtppo_resolve_march out value)
+  set(_m "${value}")
+  if(_m STREQUAL "auto" OR _m STREQUAL "")
+    set(_m "")
+    if(NOT CMAKE_CROSSCOMPILING AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+      include(CheckCXXCompilerFlag)
+      include(CheckCXXSourceRuns)
+      check_cxx_compiler_flag(-march=x86-64-v4 DTPPO_CXX_HAS_MARCH_V4)
+      check_cxx_source_runs("int main() { __builtin_cpu_init(); return __builtin_cpu_supports(\"x86-64-v4\") ? 0 : 1; }"
+                            DTPPO_HOST_RUNS_X86_64_V4)
+      if(DTPPO_CXX_HAS_MARCH_V4 AND DTPPO_HOST_RUNS_X86_64_V4)
+        set(_m x86-64-v4)
+      endif()
+    endif()
+  elseif(_m STREQUAL "OFF")
+    set(_m "")
+  endif()
+  set(${out} "${_m}" PARENT_SCOPE)
 endfunction()

@@ -1,8 +1,12 @@
 # formats/: the weights format (SPEC.md). The reader is freestanding; the writer is host-only.
 # (formats/safetensors is added by the top-level CMakeLists, host only.)
 add_library(dtppo_formats STATIC src/blob_reader.cpp src/crc32.cpp src/model_config.cpp)
-target_include_directories(dtppo_formats PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_include_directories(dtppo_formats PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+                                                $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 dtppo_freestanding(dtppo_formats)
+# Installed and exported as dtppo::formats_reader (cmake/DtppoInstall.cmake).
+set_target_properties(dtppo_formats PROPERTIES EXPORT_NAME formats_reader)
+add_library(dtppo::formats_reader ALIAS dtppo_formats)
 
 if(NOT DTPPO_TARGET_ONLY)
   # (the top level finds its packages after this directory)

@@ -11,6 +11,8 @@
 // i16`, what the converter picks for trained checkpoints).
 //
 //   fw_make_test_blob PRESET SEED OUT_DIR    -> OUT_DIR/PRESET_{f32,fixed,fixed16}.{blob,c,h}
+//                                               and OUT_DIR/PRESET.safetensors (the checkpoint, for
+//                                               `dtppo convert` in the consumer examples' tests)
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
@@ -97,6 +99,7 @@ int main(int argc, char** argv) {
     });
     const auto blob = formats::write_blob(bc);
     const std::string dir = argv[3];
+    formats::write_safetensors(dir + "/" + argv[1] + ".safetensors", checkpoint(cfg, w));
     write_all(dir, std::string(argv[1]) + "_f32", blob, bc.arena_bytes);
     const formats::CalibData cd = calib(cfg, 500);
     formats::ConvertOptions o;
