@@ -1,9 +1,39 @@
 # runtime/: freestanding inference. Links only the formats reader (the dependency rule of DESIGN.md).
 add_library(dtppo_runtime STATIC src/c_api.cpp src/core.cpp src/kernels.cpp src/kernels_opt.cpp
                           src/fixed.cpp src/fixed_kernels.cpp src/fixed_kernels_opt.cpp)
-target_include_directories(dtppo_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+target_include_directories(dtppo_runtime PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+                                                $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
                                          PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(dtppo_runtime PUBLIC dtppo_formats)
+# Installed and exported as dtppo::runtime (cmake/DtppoInstall.cmake); the same name works in this tree.
+set_target_properties(dtppo_runtime PROPERTIES EXPORT_NAME runtime)
+add_library(dtppo::runtime ALIAS dtppo_runtime)
+# The header's version macros must be the project's (the package version a consumer asks for).
+file(STRINGS ${CMAKE_CURRENT_SOURCE_DIR}/include/dtppo/dtppo_rt.h _rt_version_lines
+     REGEX "^#define DTPPO_RT_VERSION_(MAJOR|MINOR|PATCH) ")
+string(REGEX REPLACE "[^;]*_(MAJOR|MINOR|PATCH) ([0-9]+)u" "\\2" _rt_version "${_rt_version_lines}")
+string(REPLACE ";" "." _rt_version "${_rt_version}")
+file(STRINGS ${CMAKE_CURRENT_SOURCE_DIR}/include/dtppo/dtppo_rt.h _rt_version_string
+     REGEX "^#define DTPPO_RT_VERSION_STRING ")
+if(NOT _rt_version STREQUAL PROJECT_VERSION OR NOT _rt_version_string MATCHES "\"${PROJECT_VERSION}\"")
+  message(FATAL_ERROR "dtppo_rt.h says version ${_rt_version}, the project ${PROJECT_VERSION}: update DTPPO_RT_VERSION_*")
+endif()
+# The host build's vector width: the f32 kernels use 16-lane tiles when the runtime is compiled
+# with AVX-512 (docs/RUNTIME.md, Kernel paths). DTPPO_RUNTIME_MARCH=auto (the default): x86-64-v4
+# when this machine runs it, else the preset's -march (x86-64-v3: AVX2 + FMA, 8 lanes); OFF: the
+# preset's (a portable build for AVX2-only machines and valgrind); another value: passed as -march=.
+# Cross builds ignore it (NEON on aarch64; Cortex-M runs the reference kernels).
+set(DTPPO_RUNTIME_MARCH "auto" CACHE STRING "-march= for the runtime's host build (auto | OFF | an -march value)")
+dtppo_resolve_march(_rt_march "${DTPPO_RUNTIME_MARCH}")
+if(_rt_march)
+  message(STATUS "dtppo_runtime: -march=${_rt_march}")
+  target_compile_options(dtppo_runtime PRIVATE -march=${_rt_march})
+else()
+  message(STATUS "dtppo_runtime: the preset's -march")
+endif()
+# (tests/runtime builds bench_runtime's Eigen roofline with the same flag, and a portable twin)
+set_property(TARGET dtppo_runtime PROPERTY DTPPO_MARCH "${_rt_march}")
+
 # sqrtf becomes one instruction (no errno); nothing else changes IEEE semantics.
 target_compile_options(dtppo_runtime PRIVATE -fno-math-errno)
 dtppo_freestanding(dtppo_runtime)
@@ -14,6 +44,10 @@ if(NOT CMAKE_SYSTEM_NAME STREQUAL "Generic")
   add_executable(fixed_replay tools/fixed_replay.cpp)
   target_link_libraries(fixed_replay PRIVATE dtppo_runtime)
   dtppo_warnings(fixed_replay)
+  # opt == ref for the f32 kernels without GoogleTest (the aarch64 build runs it under qemu).
+  add_executable(kernel_check tools/kernel_check.cpp)
+  target_link_libraries(kernel_check PRIVATE dtppo_runtime)
+  dtppo_warnings(kernel_check)
 endif()
 
 if(DTPPO_FUZZ)  # formats/fuzz_blob_reader also runs init/step: coverage and sanitizers here too

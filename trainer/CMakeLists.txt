@@ -29,25 +29,12 @@ dtppo_eigen_target(bench_trainer)
 # The model library (and its benchmark) is compiled for x86-64-v4 (AVX-512) when the build host runs it:
 # Eigen's GEMMs, half of a training step, then use 512-bit vectors (quick: 1.4x the AVX2 build,
 # docs/TRAINER_MODEL.md), as PyTorch with OpenBLAS does on such a machine (both pick AVX-512 kernels at run
-# time). Only this library: the rest of the project (the runtime and its Eigen roofline, the simulator)
-# keeps the preset's x86-64-v3. DTPPO_MODEL_MARCH=auto (the default; empty means the same): x86-64-v4 if
+# time). Only this library: the rest of the project (the simulator, the tools) keeps the preset's
+# x86-64-v3; the runtime has its own option of the same kind (DTPPO_RUNTIME_MARCH, runtime/CMakeLists.txt). DTPPO_MODEL_MARCH=auto (the default; empty means the same): x86-64-v4 if
 # this machine runs it, else the preset's flags; OFF: the preset's flags (binaries that must run on an
 # AVX2-only machine, or under valgrind, which has no AVX-512); any other value is passed as -march=.
 set(DTPPO_MODEL_MARCH "auto" CACHE STRING "-march= for dtppo_model and bench_trainer (auto | OFF | an -march value)")
-set(dtppo_model_march "${DTPPO_MODEL_MARCH}")
-if(dtppo_model_march STREQUAL "auto" OR dtppo_model_march STREQUAL "")
-  set(dtppo_model_march "")
-  if(NOT CMAKE_CROSSCOMPILING AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
-    include(CheckCXXCompilerFlag)
-    include(CheckCXXSourceRuns)
-    check_cxx_compiler_flag(-march=x86-64-v4 DTPPO_CXX_HAS_MARCH_V4)
-    check_cxx_source_runs("int main() { __builtin_cpu_init(); return __builtin_cpu_supports(\"x86-64-v4\") ? 0 : 1; }"
-                          DTPPO_HOST_RUNS_X86_64_V4)
-    if(DTPPO_CXX_HAS_MARCH_V4 AND DTPPO_HOST_RUNS_X86_64_V4)
-      set(dtppo_model_march x86-64-v4)
-    endif()
-  endif()
-endif()
+dtppo_resolve_march(dtppo_model_march "${DTPPO_MODEL_MARCH}")  # cmake/Dtppo.cmake
 if(dtppo_model_march AND NOT dtppo_model_march STREQUAL "OFF")
   message(STATUS "dtppo_model: -march=${dtppo_model_march}")
   target_compile_options(dtppo_model PRIVATE -march=${dtppo_model_march})

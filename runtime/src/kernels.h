@@ -53,6 +53,8 @@ void attention(const float* Q, size_t ldq, const float* K, const float* V, size_
                size_t ldo, float* scratch);
 void gelu_inplace(float* v, uint32_t n);
 void tanh_inplace(float* v, uint32_t n);
+// Lanes of the dot-product tiles of linear as built: 16 (AVX-512), 8 (AVX2, NEON), 1 (reference kernels).
+uint32_t linear_lanes();
 }  // namespace opt
 
 // Scratch floats attention() needs for up to nq queries and nkeys keys (both

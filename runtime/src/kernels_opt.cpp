@@ -47,6 +47,9 @@ void gelu_inplace(float* v, uint32_t n) {
 void tanh_inplace(float* v, uint32_t n) {
   ref::tanh_inplace(v, n);
 }
+uint32_t linear_lanes() {
+  return 1u;
+}
 
 #else
 
@@ -55,6 +58,40 @@ namespace {
 typedef float v8 __attribute__((vector_size(32)));
 typedef int32_t v8i __attribute__((vector_size(32)));
 typedef float v4 __attribute__((vector_size(16)));
+// The dot-product tiles of linear run at the target's full width: 16 lanes when
+// the build enables AVX-512 (DTPPO_RUNTIME_MARCH, runtime/CMakeLists.txt), else 8.
+typedef float v16 __attribute__((vector_size(64)));
+typedef int32_t v16i __attribute__((vector_size(64)));
+#if defined(__AVX512F__)
+constexpr bool kWide = true;
+#else
+constexpr bool kWide = false;
+#endif
+
+template <class V>
+struct Lanes;
+template <>
+struct Lanes<v8> {
+  typedef v8i I;
+  static constexpr uint32_t N = 8;
+  static v8 fold8(v8 v) { return v; }
+};
+template <>
+struct Lanes<v16> {
+  typedef v16i I;
+  static constexpr uint32_t N = 16;
+  // lane k + lane k + 8: the 8-lane reductions below finish the sum
+  static v8 fold8(v16 v) {
+    return __builtin_shufflevector(v, v, 0, 1, 2, 3, 4, 5, 6, 7) +
+           __builtin_shufflevector(v, v, 8, 9, 10, 11, 12, 13, 14, 15);
+  }
+};
+template <class V>
+inline V loadv(const float* p) {
+  V v;
+  __builtin_memcpy(&v, p, sizeof v);
+  return v;
+}
 
 inline v8 load(const float* p) {
   v8 v;
@@ -126,40 +163,46 @@ inline v8 reduce8(const v8* v) {
          __builtin_shufflevector(g0, g1, 4, 5, 6, 7, 12, 13, 14, 15);
 }
 
-// Geometry of the reduction dimension: full vectors [0, nfull), then (if
-// tail) one vector over [in - 8, in) whose lanes below nfull are masked off.
+// Geometry of the reduction dimension (in >= N lanes): full vectors [0, nfull),
+// then (if tail) one vector over [in - N, in) whose lanes below nfull are masked off.
+template <class V>
 struct Span {
+  static constexpr uint32_t N = Lanes<V>::N;
   uint32_t in, nfull;
   bool tail;
-  v8i keep;
-  explicit Span(uint32_t n) : in(n), nfull(n & ~7u), tail((n & 7u) != 0u) {
-    const uint32_t skip = nfull + 8u - n;  // lanes of the tail vector already summed
-    for (uint32_t k = 0; k < 8; ++k) keep[k] = k >= skip ? -1 : 0;
+  typename Lanes<V>::I keep;
+  explicit Span(uint32_t n) : in(n), nfull(n & ~(N - 1u)), tail((n & (N - 1u)) != 0u) {
+    const uint32_t skip = nfull + N - n;  // lanes of the tail vector already summed
+    for (uint32_t k = 0; k < N; ++k) keep[k] = k >= skip ? -1 : 0;
   }
 };
 
-// Dot products of O weight rows with R input rows, 8-wide partial sums.
-template <int O, int R>
-inline void tile(const float* const* w, const float* const* x, const Span& s, v8 (&acc)[O][R]) {
+// Dot products of O weight rows with R input rows, N-wide partial sums. The tail (the last `in % N`)
+// is the loop's last step, over [in - N, in) with the lanes already summed masked off; one loop and
+// a local accumulator array keep the accumulators in registers (a separate tail block after the loop
+// made GCC store them to the stack and reload them: 15 % slower at in = 149).
+template <class V, int O, int R>
+__attribute__((always_inline)) inline void tile(const float* const* w, const float* const* x,
+                                                const Span<V>& s, V (&acc)[O][R]) {
+  constexpr uint32_t N = Lanes<V>::N;
+  V a[O][R];
   for (int o = 0; o < O; ++o)
-    for (int r = 0; r < R; ++r) acc[o][r] = v8{};
-  for (uint32_t i = 0; i < s.nfull; i += 8) {
-    v8 xv[R];
-    for (int r = 0; r < R; ++r) xv[r] = load(x[r] + i);
+    for (int r = 0; r < R; ++r) a[o][r] = V{};
+  const uint32_t steps = (s.in + N - 1u) / N;
+  for (uint32_t k = 0; k < steps; ++k) {
+    const bool last = k + 1u == steps && s.tail;
+    const uint32_t i = last ? s.in - N : k * N;
+    V xv[R];
+    for (int r = 0; r < R; ++r) xv[r] = loadv<V>(x[r] + i);
+    if (last)
+      for (int r = 0; r < R; ++r) xv[r] = s.keep != 0 ? xv[r] : V{};
     for (int o = 0; o < O; ++o) {
-      const v8 wv = load(w[o] + i);
-      for (int r = 0; r < R; ++r) acc[o][r] += wv * xv[r];
+      const V wv = loadv<V>(w[o] + i);
+      for (int r = 0; r < R; ++r) a[o][r] += wv * xv[r];
     }
   }
-  if (s.tail) {
-    const uint32_t t0 = s.in - 8u;
-    v8 xv[R];
-    for (int r = 0; r < R; ++r) xv[r] = s.keep != 0 ? load(x[r] + t0) : v8{};
-    for (int o = 0; o < O; ++o) {
-      const v8 wv = load(w[o] + t0);
-      for (int r = 0; r < R; ++r) acc[o][r] += wv * xv[r];
-    }
-  }
+  for (int o = 0; o < O; ++o)
+    for (int r = 0; r < R; ++r) acc[o][r] = a[o][r];
 }
 
 // Lane o = the sum of the lanes of v[o], o < 4.
@@ -200,15 +243,18 @@ inline void finish8(v8 v, const float* b, uint32_t o0, uint32_t n, float* y) {
 }
 
 // 4 outputs x R rows from row r0 (R = 1, 2, 3).
-template <uint32_t E, int R>
-inline void rows_tile(const float* const* w, const float* X, size_t ldx, float* Y, size_t ldy, uint32_t r0,
-                      const Span& s, const float* b, uint32_t o0, uint32_t n) {
+template <class V, uint32_t E, int R>
+__attribute__((always_inline)) inline void rows_tile(const float* const* w, const float* X, size_t ldx,
+                                                     float* Y, size_t ldy, uint32_t r0, const Span<V>& s,
+                                                     const float* b, uint32_t o0, uint32_t n) {
   const float* x[R];
   for (int r = 0; r < R; ++r) x[r] = X + (r0 + r) * ldx;
-  v8 acc[4][R];
-  tile<4, R>(w, x, s, acc);
+  V acc[4][R];
+  tile<V, 4, R>(w, x, s, acc);
+  typedef Lanes<V> L;
   for (int r = 0; r < R; ++r)
-    finish4<E>(reduce4(acc[0][r], acc[1][r], acc[2][r], acc[3][r]), b, o0, n, Y + (r0 + r) * ldy);
+    finish4<E>(reduce4(L::fold8(acc[0][r]), L::fold8(acc[1][r]), L::fold8(acc[2][r]), L::fold8(acc[3][r])), b,
+               o0, n, Y + (r0 + r) * ldy);
 }
 
 // In place: v[j] lane l becomes v[l] lane j (an 8 x 8 transpose in 24 shuffles).
@@ -284,28 +330,57 @@ inline void lanes_block(const float* W, size_t ldw, const float* b, const float*
   }
 }
 
+// AVX-512 builds: the same rows-in-lanes layout for any `in` from 8 to kWideLanesMaxIn and 16 or more
+// rows, 16 rows in one 16-lane vector and 8 outputs per register tile (8 accumulators: 1 aligned load
+// and 8 broadcasts per 8 FMAs; the sum along `in` in the reference order). The blob's weight rows are
+// read as broadcasts, so their alignment does not matter: 16-lane loads of the unaligned [out, in]
+// rows split cache lines and made 16-lane dot tiles slower than 8-lane ones. Stack: 40 KB of panel
+// (host and companion-computer builds only; Cortex-M runs the reference kernels).
+constexpr uint32_t kWideLanesMaxIn = 640;
+
+template <uint32_t E>
+void lanes16_block(const float* W, size_t ldw, const float* b, const float* X, size_t ldx, float* Y,
+                   size_t ldy, uint32_t out, uint32_t in) {
+  alignas(64) float xt[kWideLanesMaxIn * 16];
+  const uint32_t nfull = in & ~7u;
+  for (int h = 0; h < 2; ++h) {
+    for (uint32_t i0 = 0; i0 < nfull; i0 += 8) {
+      v8 c[8];
+      for (int l = 0; l < 8; ++l) c[l] = load(X + static_cast<size_t>(8 * h + l) * ldx + i0);
+      transpose8(c);
+      for (int j = 0; j < 8; ++j) store(xt + (i0 + j) * 16 + 8 * h, c[j]);
+    }
+    for (uint32_t i = nfull; i < in; ++i)
+      for (int l = 0; l < 8; ++l) xt[i * 16 + 8 * h + l] = X[static_cast<size_t>(8 * h + l) * ldx + i];
+  }
+  alignas(64) float res[8][16];
+  for (uint32_t o = 0; o < out; o += 8) {
+    const float* w[8];
+    for (int k = 0; k < 8; ++k) w[k] = W + static_cast<size_t>(min_u(o + k, out - 1u)) * ldw;
+    v16 acc[8];
+    for (int k = 0; k < 8; ++k) acc[k] = v16{};
+    for (uint32_t i = 0; i < in; ++i) {
+      const v16 xv = loadv<v16>(xt + i * 16);
+      for (int k = 0; k < 8; ++k) acc[k] += (v16{} + w[k][i]) * xv;
+    }
+    for (int k = 0; k < 8; ++k) __builtin_memcpy(res[k], &acc[k], sizeof acc[k]);
+    const uint32_t no = min_u(8u, out - o);
+    for (int h = 0; h < 2; ++h) {
+      v8 c[8];
+      for (int k = 0; k < 8; ++k) c[k] = load(&res[k][8 * h]);
+      transpose8(c);
+      for (int l = 0; l < 8; ++l) finish8<E>(c[l], b, o, no, Y + static_cast<size_t>(8 * h + l) * ldy);
+    }
+  }
+}
+
 constexpr uint32_t kPrefetchRows = 8;  // weight rows ahead of the current panel
 
-// Y = X W^T + b (E: none or accumulate). Several rows: 4 weight rows at a
-// time against 3 input rows (12 accumulators: 7 loads for 12 FMAs, enough
-// independent chains to hide the FMA latency), leftovers by 2 or 1; one row: 8
-// weight rows at a time.
-template <uint32_t E>
-void linear_t(const float* W, size_t ldw, const float* b, const float* X, size_t ldx, float* Y, size_t ldy,
+// The dot-product tiles over all rows, V-wide along `in` (in >= the lanes of V).
+template <class V, uint32_t E>
+void dot_rows(const float* W, size_t ldw, const float* b, const float* X, size_t ldx, float* Y, size_t ldy,
               uint32_t rows, uint32_t out, uint32_t in) {
-  if (in <= kLanesMaxIn && rows >= 8) {
-    uint32_t r = 0;
-    for (; r + 16 <= rows; r += 16) lanes_block<E, 2>(W, ldw, b, X + r * ldx, ldx, Y + r * ldy, ldy, out, in);
-    if (rows - r >= 8) {
-      lanes_block<E, 1>(W, ldw, b, X + r * ldx, ldx, Y + r * ldy, ldy, out, in);
-      r += 8;
-    }
-    if (r == rows) return;
-    X += r * ldx;
-    Y += r * ldy;
-    rows -= r;
-  }
-  const Span s(in);
+  const Span<V> s(in);
   if (rows >= 2) {
     for (uint32_t o = 0; o < out; o += 4) {
       const float* w[4];
@@ -320,9 +395,9 @@ void linear_t(const float* W, size_t ldw, const float* b, const float* X, size_t
         for (const float* p = p0; p < p1; p += 16) __builtin_prefetch(p);
       }
       uint32_t r = 0;
-      for (; r + 3 <= rows; r += 3) rows_tile<E, 3>(w, X, ldx, Y, ldy, r, s, b, o, n);
-      if (rows - r == 2u) rows_tile<E, 2>(w, X, ldx, Y, ldy, r, s, b, o, n);
-      if (rows - r == 1u) rows_tile<E, 1>(w, X, ldx, Y, ldy, r, s, b, o, n);
+      for (; r + 3 <= rows; r += 3) rows_tile<V, E, 3>(w, X, ldx, Y, ldy, r, s, b, o, n);
+      if (rows - r == 2u) rows_tile<V, E, 2>(w, X, ldx, Y, ldy, r, s, b, o, n);
+      if (rows - r == 1u) rows_tile<V, E, 1>(w, X, ldx, Y, ldy, r, s, b, o, n);
     }
     return;
   }
@@ -330,11 +405,54 @@ void linear_t(const float* W, size_t ldw, const float* b, const float* X, size_t
   for (uint32_t o = 0; o < out; o += 8) {
     const float* w[8];
     for (uint32_t k = 0; k < 8; ++k) w[k] = W + static_cast<size_t>(min_u(o + k, out - 1u)) * ldw;
-    v8 acc[8][1];
-    tile<8, 1>(w, x, s, acc);
-    const v8 v[8] = {acc[0][0], acc[1][0], acc[2][0], acc[3][0], acc[4][0], acc[5][0], acc[6][0], acc[7][0]};
+    V acc[8][1];
+    tile<V, 8, 1>(w, x, s, acc);
+    typedef Lanes<V> L;
+    const v8 v[8] = {L::fold8(acc[0][0]), L::fold8(acc[1][0]), L::fold8(acc[2][0]), L::fold8(acc[3][0]),
+                     L::fold8(acc[4][0]), L::fold8(acc[5][0]), L::fold8(acc[6][0]), L::fold8(acc[7][0])};
     finish8<E>(reduce8(v), b, o, min_u(8u, out - o), Y);
   }
+}
+
+// Y = X W^T + b (E: none or accumulate). Several rows: 4 weight rows at a
+// time against 3 input rows (12 accumulators: 7 loads for 12 FMAs, enough
+// independent chains to hide the FMA latency), leftovers by 2 or 1; one row: 8
+// weight rows at a time.
+template <uint32_t E>
+void linear_t(const float* W, size_t ldw, const float* b, const float* X, size_t ldx, float* Y, size_t ldy,
+              uint32_t rows, uint32_t out, uint32_t in) {
+  if constexpr (kWide) {
+    if (in >= 8u && in <= kWideLanesMaxIn && rows >= 16) {
+      uint32_t r = 0;
+      for (; r + 16 <= rows; r += 16)
+        lanes16_block<E>(W, ldw, b, X + r * ldx, ldx, Y + r * ldy, ldy, out, in);
+      if (r == rows) return;
+      X += r * ldx;
+      Y += r * ldy;
+      rows -= r;
+    }
+  }
+  if (in <= kLanesMaxIn && rows >= 8) {
+    uint32_t r = 0;
+    for (; r + 16 <= rows; r += 16) lanes_block<E, 2>(W, ldw, b, X + r * ldx, ldx, Y + r * ldy, ldy, out, in);
+    if (rows - r >= 8) {
+      lanes_block<E, 1>(W, ldw, b, X + r * ldx, ldx, Y + r * ldy, ldy, out, in);
+      r += 8;
+    }
+    if (r == rows) return;
+    X += r * ldx;
+    Y += r * ldy;
+    rows -= r;
+  }
+  // (16-lane dot tiles only for one row: with several rows they load the blob's unaligned weight rows
+  // as 16 lanes, each load splitting two cache lines, and measured slower than 8 lanes)
+  if constexpr (kWide) {
+    if (rows == 1u && in >= 16u) {
+      dot_rows<v16, E>(W, ldw, b, X, ldx, Y, ldy, rows, out, in);
+      return;
+    }
+  }
+  dot_rows<v8, E>(W, ldw, b, X, ldx, Y, ldy, rows, out, in);
 }
 
 // in < 8: scalar dot products in the reference order, no per-element switch.
@@ -527,6 +645,10 @@ void tanh_inplace(float* v, uint32_t n) {
     t = tanh_v(t);
     for (uint32_t k = 0; i + k < n; ++k) v[i + k] = t[k];
   }
+}
+
+uint32_t linear_lanes() {
+  return kWide ? 16u : 8u;
 }
 
 #endif

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <random>
 #include <vector>
 
@@ -12,13 +13,41 @@
 namespace dtppo::rt {
 namespace {
 
+// The build's tile width (DTPPO_RUNTIME_MARCH: 16 lanes with AVX-512, else 8), as CMake expects it.
+TEST(Kernels, LinearLanesAsBuilt) {
+  std::printf("opt::linear lanes: %u\n", opt::linear_lanes());
+#ifdef DTPPO_EXPECT_LANES
+  EXPECT_EQ(opt::linear_lanes(), static_cast<std::uint32_t>(DTPPO_EXPECT_LANES));
+#endif
+}
+
 TEST(Kernels, OptimizedLinearEqualsReference) {
   std::mt19937 rng(1);
   std::uniform_real_distribution<float> u(-1, 1);
-  const std::uint32_t shapes[][3] = {{1, 1, 1},     {1, 4, 149},  {16, 150, 149}, {20, 596, 149},
-                                     {3, 149, 596}, {5, 7, 9},    {4, 2, 8},      {7, 33, 17},
-                                     {1, 4, 32},    {21, 64, 64}, {16, 32, 97},   {2, 3, 1},
-                                     {20, 96, 32},  {9, 7, 64},   {32, 64, 65},   {8, 8, 8}};
+  const std::uint32_t shapes[][3] = {{1, 1, 1},
+                                     {1, 4, 149},
+                                     {16, 150, 149},
+                                     {20, 596, 149},
+                                     {3, 149, 596},
+                                     {5, 7, 9},
+                                     {4, 2, 8},
+                                     {7, 33, 17},
+                                     {1, 4, 32},
+                                     {21, 64, 64},
+                                     {16, 32, 97},
+                                     {2, 3, 1},
+                                     {20, 96, 32},
+                                     {9, 7, 64},
+                                     {32, 64, 65},
+                                     {8, 8, 8},
+                                     // 16-lane tiles (AVX-512 builds): in below, at and just past 16 lanes
+                                     {3, 12, 16},
+                                     {1, 9, 31},
+                                     {6, 11, 15},
+                                     {2, 40, 48},
+                                     {7, 13, 47},
+                                     {1, 17, 16},
+                                     {4, 5, 161}};
   for (const auto& s : shapes) {
     const std::uint32_t rows = s[0], out = s[1], in = s[2];
     const std::size_t ldx = in + 3, ldy = out + 5;
