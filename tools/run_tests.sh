@@ -13,6 +13,10 @@ for preset in cortex-m7 cortex-m4 aarch64; do
   if ! { cmake --preset "$preset" >/dev/null && cmake --build --preset "$preset"; }; then
     echo "run_tests: cross build $preset FAILED" >&2
     status=1
+  # ... and installs as a package like the host build (docs/RUNTIME.md, Install and consume)
+  elif ! cmake --install "build/$preset" --prefix "build/$preset/install" --component runtime >/dev/null; then
+    echo "run_tests: cross install $preset FAILED" >&2
+    status=1
   fi
 done
 
