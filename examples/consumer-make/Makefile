@@ -22,7 +22,8 @@ CPU := -mcpu=cortex-m4 -mfpu=fpv4-sp-d16 -mfloat-abi=hard -mthumb
 CFLAGS := $(CPU) -std=c11 -Os -Wall -Wextra -Werror -ffunction-sections -fdata-sections \
           -I$(DTPPO_PREFIX)/include -I$(dir $(POLICY_C))
 LDFLAGS := $(CPU) -nostartfiles -T stm32f405.ld -Wl,--gc-sections -Wl,-Map=$(O)/consumer.map
-LDLIBS := -L$(DTPPO_PREFIX)/lib -ldtppo_runtime -ldtppo_formats -lm -lc -lgcc
+# libc for memcpy/memset, libgcc for 64-bit division; the runtime needs no libm and no libstdc++.
+LDLIBS := -L$(DTPPO_PREFIX)/lib -ldtppo_runtime -ldtppo_formats -lc -lgcc
 
 # The libraries must be the cortex-m4 build (the package says what it was built for).
 PKG_TARGET := $(shell sed -n 's/^target=//p' $(DTPPO_PREFIX)/lib/pkgconfig/dtppo.pc 2>/dev/null)

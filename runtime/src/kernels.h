@@ -74,7 +74,11 @@ inline float exp_f(float x) {
   // (written so that NaN, which fails every comparison, becomes the upper bound)
   x = x < 88.3f ? x : 88.3f;
   x = x > -87.3f ? x : -87.3f;
-  const float n = __builtin_floorf(x * 1.44269504088896341f + 0.5f);
+  // floor by truncation and a correction (exact here: |t| < 128), so no floorf from libm is linked
+  // (GCC calls it on x86-64 and Cortex-M); the same value as floorf, as in the vector exp_v.
+  const float t = x * 1.44269504088896341f + 0.5f;
+  float n = static_cast<float>(static_cast<int32_t>(t));
+  n = n > t ? n - 1.0f : n;
   float r = x - n * 0.693359375f;
   r = r - n * -2.12194440e-4f;
   float p = 1.9875691500e-4f;

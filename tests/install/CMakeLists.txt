@@ -22,7 +22,7 @@ add_test(NAME install.unwritable_prefix_fails
 
 set(_cm ${_it}/consumer-cmake)
 add_test(NAME install.consumer_cmake_builds
-  COMMAND bash -c "set -e; rm -rf ${_cm}; cmake -S ${_src}/examples/consumer-cmake -B ${_cm} -G Ninja -DCMAKE_PREFIX_PATH=${_host} | grep 'dtppo '; cmake --build ${_cm} | tail -1")
+  COMMAND bash -c "set -eo pipefail; rm -rf ${_cm}; cmake -S ${_src}/examples/consumer-cmake -B ${_cm} -G Ninja -DCMAKE_PREFIX_PATH=${_host} | grep 'dtppo '; cmake --build ${_cm} | tail -1")
 set_tests_properties(install.consumer_cmake_builds PROPERTIES FIXTURES_REQUIRED dtppo_install
                      FIXTURES_SETUP dtppo_consumer_cmake)
 foreach(_mode f32 fixed)
@@ -39,13 +39,13 @@ set_tests_properties(install.consumer_refuses_newer_blob PROPERTIES FIXTURES_REQ
 
 # Asking for a newer package version than installed: CMake's own error.
 add_test(NAME install.consumer_refuses_newer_package
-  COMMAND bash -c "d=${_it}/consumer-newer; rm -rf $d; if cmake -S ${_src}/examples/consumer-cmake -B $d -G Ninja -DCMAKE_PREFIX_PATH=${_host} -DDTPPO_REQUIRED_VERSION=0.2 > $d.log 2>&1; then echo 'configured'; exit 1; fi; grep -A3 'compatible with requested version' $d.log")
+  COMMAND bash -c "d=${_it}/consumer-newer; rm -rf $d; if cmake -S ${_src}/examples/consumer-cmake -B $d -G Ninja -DCMAKE_PREFIX_PATH=${_host} -DDTPPO_REQUIRED_VERSION=0.2 > $d.log 2>&1; then echo 'configured'; exit 1; fi; grep -A6 'Could not find a configuration file for package' $d.log")
 set_tests_properties(install.consumer_refuses_newer_package PROPERTIES FIXTURES_REQUIRED dtppo_install
                      PASS_REGULAR_EXPRESSION "requested version \"0.2\"")
 
-# pkg-config: the same program with cc and the flags dtppo.pc gives.
+# pkg-config: the same program with cc and the flags dtppo.pc gives (and nothing else: no libm, no libstdc++).
 add_test(NAME install.consumer_pkgconfig
-  COMMAND bash -c "set -e; export PKG_CONFIG_PATH=${_host}/lib/pkgconfig; echo \"dtppo $(pkg-config --modversion dtppo), blob versions $(pkg-config --variable=blob_version_min dtppo)..$(pkg-config --variable=blob_version_max dtppo)\"; cc -std=c11 -Wall -Wextra -Werror ${_src}/examples/consumer-cmake/main.c $(pkg-config --cflags --libs dtppo) -lm -o ${_it}/consumer-pc; ${_it}/consumer-pc ${_blobs}/mcu_f32.blob 5")
+  COMMAND bash -c "set -e; export PKG_CONFIG_PATH=${_host}/lib/pkgconfig; echo \"dtppo $(pkg-config --modversion dtppo), blob versions $(pkg-config --variable=blob_version_min dtppo)..$(pkg-config --variable=blob_version_max dtppo)\"; cc -std=c11 -Wall -Wextra -Werror ${_src}/examples/consumer-cmake/main.c $(pkg-config --cflags --libs dtppo) -o ${_it}/consumer-pc; ${_it}/consumer-pc ${_blobs}/mcu_f32.blob 5")
 set_tests_properties(install.consumer_pkgconfig PROPERTIES FIXTURES_REQUIRED "dtppo_install;fw_model"
                      PASS_REGULAR_EXPRESSION "5 decisions ok")
 
@@ -53,7 +53,7 @@ set_tests_properties(install.consumer_pkgconfig PROPERTIES FIXTURES_REQUIRED "dt
 # `dtppo convert --emit c`, a plain Makefile with arm-none-eabi-gcc, the image under qemu.
 set(_m4 ${_it}/cortex-m4)
 add_test(NAME install.consumer_make_cortex_m4
-  COMMAND bash -c "set -e; rm -rf ${_m4}; cmake --install build/fw-cortex-m4 --prefix ${_m4}/prefix --component runtime >/dev/null; mkdir -p ${_m4}/policy; ${_bin}/dtppo convert ${_blobs}/mcu.safetensors --emit c -o ${_m4}/policy/dtppo_policy.c 2>&1 | tail -1; make -s -C examples/consumer-make DTPPO_PREFIX=${_m4}/prefix POLICY_C=${_m4}/policy/dtppo_policy.c O=${_m4}/out all run"
+  COMMAND bash -c "set -eo pipefail; rm -rf ${_m4}; cmake --install build/fw-cortex-m4 --prefix ${_m4}/prefix --component runtime >/dev/null; mkdir -p ${_m4}/policy; ${_bin}/dtppo convert ${_blobs}/mcu.safetensors --emit c -o ${_m4}/policy/dtppo_policy.c 2>&1 | tail -1; make -s -C examples/consumer-make DTPPO_PREFIX=${_m4}/prefix POLICY_C=${_m4}/policy/dtppo_policy.c O=${_m4}/out all run"
   WORKING_DIRECTORY ${_src})
 set_tests_properties(install.consumer_make_cortex_m4 PROPERTIES FIXTURES_REQUIRED "fw_model;fw_cortex-m4"
                      LABELS cross TIMEOUT 300 PASS_REGULAR_EXPRESSION "decisions ok: 20")
