@@ -117,32 +117,36 @@ inline uint32_t min_u(uint32_t a, uint32_t b) {
 }
 
 // exp_f of kernels.h, lane by lane (same constants, same operation order; floor
-// by truncation and a correction, exact for the clamped range).
-inline v8 exp_v(v8 x) {
-  x = x < 88.3f ? x : splat(88.3f);  // NaN fails the comparison: upper bound, like exp_f
-  x = x > -87.3f ? x : splat(-87.3f);
-  const v8 t = x * 1.44269504088896341f + 0.5f;
-  v8 n = __builtin_convertvector(__builtin_convertvector(t, v8i), v8);
+// by truncation and a correction, exact for the clamped range), 8 or 16 lanes.
+template <class V>
+inline V exp_v(V x) {
+  typedef typename Lanes<V>::I I;
+  x = x < 88.3f ? x : V{} + 88.3f;  // NaN fails the comparison: upper bound, like exp_f
+  x = x > -87.3f ? x : V{} + -87.3f;
+  const V t = x * 1.44269504088896341f + 0.5f;
+  V n = __builtin_convertvector(__builtin_convertvector(t, I), V);
   n = n > t ? n - 1.0f : n;
-  v8 r = x - n * 0.693359375f;
+  V r = x - n * 0.693359375f;
   r = r - n * -2.12194440e-4f;
-  v8 p = splat(1.9875691500e-4f);
+  V p = V{} + 1.9875691500e-4f;
   p = p * r + 1.3981999507e-3f;
   p = p * r + 8.3334519073e-3f;
   p = p * r + 4.1665795894e-2f;
   p = p * r + 1.6666665459e-1f;
   p = p * r + 5.0000001201e-1f;
   p = p * r * r + r + 1.0f;
-  const v8i bits = (__builtin_convertvector(n, v8i) + 127) << 23;
-  v8 scale;
+  const I bits = (__builtin_convertvector(n, I) + 127) << 23;
+  V scale;
   __builtin_memcpy(&scale, &bits, sizeof scale);
   return p * scale;
 }
-inline v8 gelu_v(v8 x) {
-  const v8 u = 0.7978845608028654f * (x + 0.044715f * x * x * x);
+template <class V>
+inline V gelu_v(V x) {
+  const V u = 0.7978845608028654f * (x + 0.044715f * x * x * x);
   return x / (1.0f + exp_v(-2.0f * u));
 }
-inline v8 tanh_v(v8 x) {
+template <class V>
+inline V tanh_v(V x) {
   return 2.0f / (1.0f + exp_v(-2.0f * x)) - 1.0f;
 }
 
@@ -625,26 +629,34 @@ void attention(const float* Q, size_t ldq, const float* K, const float* V, size_
   }
 }
 
-void gelu_inplace(float* v, uint32_t n) {
+namespace {
+
+// f over v[0, n): 16 lanes at a time in AVX-512 builds, then 8, the rest in one padded vector.
+template <class F>
+inline void map_inplace(float* v, uint32_t n, F f) {
   uint32_t i = 0;
-  for (; i + 8 <= n; i += 8) store(v + i, gelu_v(load(v + i)));
+  if constexpr (kWide)
+    for (; i + 16 <= n; i += 16) {
+      const v16 y = f(loadv<v16>(v + i));
+      __builtin_memcpy(v + i, &y, sizeof y);
+    }
+  for (; i + 8 <= n; i += 8) store(v + i, f(load(v + i)));
   if (i < n) {
     v8 t{};
     for (uint32_t k = 0; i + k < n; ++k) t[k] = v[i + k];
-    t = gelu_v(t);
+    t = f(t);
     for (uint32_t k = 0; i + k < n; ++k) v[i + k] = t[k];
   }
 }
 
+}  // namespace
+
+void gelu_inplace(float* v, uint32_t n) {
+  map_inplace(v, n, [](auto x) { return gelu_v(x); });
+}
+
 void tanh_inplace(float* v, uint32_t n) {
-  uint32_t i = 0;
-  for (; i + 8 <= n; i += 8) store(v + i, tanh_v(load(v + i)));
-  if (i < n) {
-    v8 t{};
-    for (uint32_t k = 0; i + k < n; ++k) t[k] = v[i + k];
-    t = tanh_v(t);
-    for (uint32_t k = 0; i + k < n; ++k) v[i + k] = t[k];
-  }
+  map_inplace(v, n, [](auto x) { return tanh_v(x); });
 }
 
 uint32_t linear_lanes() {

@@ -36,6 +36,12 @@ if(_rt_march)
   target_link_libraries(dtppo_runtime_portable PUBLIC dtppo_formats)
   target_compile_options(dtppo_runtime_portable PRIVATE -fno-math-errno)
   dtppo_freestanding(dtppo_runtime_portable)
+  # The same bench over the portable runtime, its Eigen at the preset's -march too (AVX2 against
+  # AVX-512, each with its own roofline; docs/RUNTIME.md, Speed). Listed first, so its runtime objects
+  # are the ones linked (dtppo_convert brings the default build's as well).
+  dtppo_add_benchmark(NAME bench_runtime_portable SOURCES bench_runtime.cpp
+                      LIBS dtppo_runtime_portable dtppo_convert dtppo_reference_model Eigen3::Eigen)
+  target_compile_options(bench_runtime_portable PRIVATE -Wno-maybe-uninitialized)
   # (ctest names: portable.Kernels.*, portable.Parity.*)
   foreach(_t kernels parity)
     add_executable(test_runtime_${_t}_portable test_${_t}.cpp)
