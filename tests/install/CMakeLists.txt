@@ -56,4 +56,11 @@ add_test(NAME install.consumer_make_cortex_m4
   COMMAND bash -c "set -eo pipefail; rm -rf ${_m4}; cmake --install build/fw-cortex-m4 --prefix ${_m4}/prefix --component runtime >/dev/null; mkdir -p ${_m4}/policy; ${_bin}/dtppo convert ${_blobs}/mcu.safetensors --emit c -o ${_m4}/policy/dtppo_policy.c 2>&1 | tail -1; make -s -C examples/consumer-make DTPPO_PREFIX=${_m4}/prefix POLICY_C=${_m4}/policy/dtppo_policy.c O=${_m4}/out all run"
   WORKING_DIRECTORY ${_src})
 set_tests_properties(install.consumer_make_cortex_m4 PROPERTIES FIXTURES_REQUIRED "fw_model;fw_cortex-m4"
-                     LABELS cross TIMEOUT 300 PASS_REGULAR_EXPRESSION "decisions ok: 20")
+                     FIXTURES_SETUP dtppo_m4_consumer LABELS cross TIMEOUT 300 PASS_REGULAR_EXPRESSION "decisions ok: 20")
+# ... and the same image with the array's version word set to 99: the runtime's error on the target.
+add_test(NAME install.consumer_make_refuses_newer_blob
+  COMMAND bash -c "set -o pipefail; d=${_m4}/newer; rm -rf $d; mkdir -p $d; sed '0,/0x44,0x54,0x50,0x42,0x0[0-9a-f]/s//0x44,0x54,0x50,0x42,0x63/' ${_m4}/policy/dtppo_policy.c > $d/dtppo_policy.c; cp ${_m4}/policy/dtppo_policy.h $d/; if make -s -C examples/consumer-make DTPPO_PREFIX=${_m4}/prefix POLICY_C=$d/dtppo_policy.c O=$d/out all run 2>&1; then echo 'accepted'; exit 1; fi"
+  WORKING_DIRECTORY ${_src})
+set_tests_properties(install.consumer_make_refuses_newer_blob PROPERTIES
+                     FIXTURES_REQUIRED "fw_model;fw_cortex-m4;dtppo_m4_consumer" LABELS cross TIMEOUT 300
+                     PASS_REGULAR_EXPRESSION "blob failed validation.*\n.*newer format version")
