@@ -109,8 +109,13 @@ inline v4 load4(const float* p) {
 inline void store4(float* p, v4 v) {
   __builtin_memcpy(p, &v, sizeof v);
 }
+// (an initializer list, not v8{} + s: the addition of +0 must be kept for s = -0, so GCC emitted an add
+// and a register broadcast instead of one broadcast load, or a broadcast operand of the FMA)
 inline v8 splat(float s) {
-  return v8{} + s;
+  return v8{s, s, s, s, s, s, s, s};
+}
+inline v16 splat16(float s) {
+  return v16{s, s, s, s, s, s, s, s, s, s, s, s, s, s, s, s};
 }
 inline uint32_t min_u(uint32_t a, uint32_t b) {
   return a < b ? a : b;
@@ -365,7 +370,7 @@ void lanes16_block(const float* W, size_t ldw, const float* b, const float* X, s
     for (int k = 0; k < 8; ++k) acc[k] = v16{};
     for (uint32_t i = 0; i < in; ++i) {
       const v16 xv = loadv<v16>(xt + i * 16);
-      for (int k = 0; k < 8; ++k) acc[k] += (v16{} + w[k][i]) * xv;
+      for (int k = 0; k < 8; ++k) acc[k] += splat16(w[k][i]) * xv;
     }
     for (int k = 0; k < 8; ++k) __builtin_memcpy(res[k], &acc[k], sizeof acc[k]);
     const uint32_t no = min_u(8u, out - o);
