@@ -599,6 +599,26 @@ inline void pv_block(const float* P, uint32_t np, const float* V, size_t ldk, ui
   }
 }
 
+// AVX-512 builds: the same for 16-wide value chunks, QB queries x NC chunks (8 accumulators).
+template <int QB, int NC>
+inline void pv_block16(const float* P, uint32_t np, const float* V, size_t ldk, uint32_t nkeys,
+                       const uint32_t* c, float* O, size_t ldo) {
+  v16 acc[QB][NC];
+  for (int q = 0; q < QB; ++q)
+    for (int k = 0; k < NC; ++k) acc[q][k] = v16{};
+  for (uint32_t j = 0; j < nkeys; ++j) {
+    const float* vj = V + j * ldk;
+    v16 vv[NC];
+    for (int k = 0; k < NC; ++k) vv[k] = loadv<v16>(vj + c[k]);
+    for (int q = 0; q < QB; ++q) {
+      const v16 pj = splat16(P[q * np + j]);
+      for (int k = 0; k < NC; ++k) acc[q][k] += pj * vv[k];
+    }
+  }
+  for (int q = 0; q < QB; ++q)
+    for (int k = 0; k < NC; ++k) __builtin_memcpy(O + q * ldo + c[k], &acc[q][k], sizeof acc[q][k]);
+}
+
 }  // namespace
 
 void attention(const float* Q, size_t ldq, const float* K, const float* V, size_t ldk, uint32_t nq,
@@ -625,6 +645,28 @@ void attention(const float* Q, size_t ldq, const float* K, const float* V, size_
       softmax_row(p, keep, np, scale);
     }
     const float* Vh = V + h0;
+    if constexpr (kWide) {
+      if (hd >= 16u) {  // 16-wide chunks, the last one overlapping as below
+        const uint32_t n16 = (hd + 15u) / 16u;
+        auto off16 = [hd](uint32_t c) { return 16u * c + 16u <= hd ? 16u * c : hd - 16u; };
+        uint32_t c = 0;
+        for (; c + 2 <= n16; c += 2) {
+          const uint32_t cc[2] = {off16(c), off16(c + 1)};
+          uint32_t q = 0;
+          for (; q + 4 <= nq; q += 4)
+            pv_block16<4, 2>(S + q * np, np, Vh, ldk, nkeys, cc, O + q * ldo + h0, ldo);
+          for (; q < nq; ++q) pv_block16<1, 2>(S + q * np, np, Vh, ldk, nkeys, cc, O + q * ldo + h0, ldo);
+        }
+        if (c < n16) {
+          const uint32_t cc[1] = {off16(c)};
+          uint32_t q = 0;
+          for (; q + 8 <= nq; q += 8)
+            pv_block16<8, 1>(S + q * np, np, Vh, ldk, nkeys, cc, O + q * ldo + h0, ldo);
+          for (; q < nq; ++q) pv_block16<1, 1>(S + q * np, np, Vh, ldk, nkeys, cc, O + q * ldo + h0, ldo);
+        }
+        continue;
+      }
+    }
     for (uint32_t c = 0; c < nchunks; c += 2) {
       const uint32_t c0 = off(c), c1 = off(c + 1 < nchunks ? c + 1 : c);
       uint32_t q = 0;
