@@ -26,8 +26,11 @@ endif()
 set(DTPPO_RUNTIME_MARCH "auto" CACHE STRING "-march= for the runtime's host build (auto | OFF | an -march value)")
 dtppo_resolve_march(_rt_march "${DTPPO_RUNTIME_MARCH}")
 if(_rt_march)
-  message(STATUS "dtppo_runtime: -march=${_rt_march}")
-  target_compile_options(dtppo_runtime PRIVATE -march=${_rt_march})
+  message(STATUS "dtppo_runtime: -march=${_rt_march} for the float32 path")
+  # Only the float32 path: the fixed-point sources keep the preset's flags (built for x86-64-v4 the
+  # fixed-point mcu decision measured 7 % slower).
+  set_source_files_properties(src/kernels_opt.cpp src/kernels.cpp src/core.cpp TARGET_DIRECTORY dtppo_runtime
+                              PROPERTIES COMPILE_OPTIONS -march=${_rt_march})
 else()
   message(STATUS "dtppo_runtime: the preset's -march")
 endif()
