@@ -16,6 +16,10 @@
 // rows in lanes instead (lanes_block), which needs no horizontal reductions.
 #include "kernels.h"
 
+#if defined(__AVX512F__)
+#include <immintrin.h>  // one broadcast intrinsic (bcast4); everything else is the vector extension
+#endif
+
 // The 8-wide helpers are internal (anonymous namespace, inlined): the ABI note
 // compilers give for wide vectors passed without AVX enabled does not apply.
 #pragma GCC diagnostic ignored "-Wpsabi"
@@ -383,6 +387,67 @@ void lanes16_block(const float* W, size_t ldw, const float* b, const float* X, s
   }
 }
 
+// AVX-512 builds, 4 rows (what is left of 20 temporal tokens after a 16-row block): lane 4 r + j
+// holds row r at input i + j, so one 16-lane FMA covers 4 rows x 4 inputs; each weight row's 4
+// inputs are one 16-byte broadcast (no cache-line split to speak of), the input rows a zero-padded
+// stack panel. 8 outputs per register tile; the 4 partial sums of a lane group are added at the end.
+// [a b c d] four times (vbroadcastf32x4; a shufflevector from 4 to 16 lanes went through the stack).
+inline v16 bcast4(v4 q) {
+#if defined(__AVX512F__)
+  return reinterpret_cast<v16>(
+      _mm512_maskz_broadcast_f32x4(0xFFFF, reinterpret_cast<__m128>(q)));  // (the unmasked
+  // form trips GCC 12's -Wmaybe-uninitialized inside avx512fintrin.h)
+#else
+  return __builtin_shufflevector(q, q, 0, 1, 2, 3, 0, 1, 2, 3, 0, 1, 2, 3, 0, 1, 2, 3);
+#endif
+}
+
+template <uint32_t E>
+void quad4_block(const float* W, size_t ldw, const float* b, const float* X, size_t ldx, float* Y, size_t ldy,
+                 uint32_t nrows, uint32_t out, uint32_t in) {
+  alignas(64) float xp[kWideLanesMaxIn * 4];  // in/4 blocks of 16
+  const uint32_t nb = (in + 3u) / 4u, nfb = in / 4u;
+  for (uint32_t k = 0; k < nb; ++k)
+    for (uint32_t r = 0; r < 4; ++r)
+      for (uint32_t j = 0; j < 4; ++j) {
+        const uint32_t i = 4u * k + j;
+        xp[16u * k + 4u * r + j] = r < nrows && i < in ? X[r * ldx + i] : 0.0f;
+      }
+  alignas(64) float res[8][16];
+  for (uint32_t o = 0; o < out; o += 8) {
+    const float* w[8];
+    for (int k = 0; k < 8; ++k) w[k] = W + static_cast<size_t>(min_u(o + k, out - 1u)) * ldw;
+    v16 acc[8];
+    for (int k = 0; k < 8; ++k) acc[k] = v16{};
+    for (uint32_t q = 0; q < nfb; ++q) {
+      const v16 xv = loadv<v16>(xp + 16u * q);
+      for (int k = 0; k < 8; ++k) {
+        acc[k] += bcast4(load4(w[k] + 4u * q)) * xv;
+      }
+    }
+    if (nfb < nb) {  // the last in % 4 inputs (the padded lanes of the panel are 0)
+      const v16 xv = loadv<v16>(xp + 16u * nfb);
+      for (int k = 0; k < 8; ++k) {
+        v4 w4{};
+        for (uint32_t j = 0; 4u * nfb + j < in; ++j) w4[j] = w[k][4u * nfb + j];
+        acc[k] += bcast4(w4) * xv;
+      }
+    }
+    for (int k = 0; k < 8; ++k) {
+      v16 t = acc[k] +
+              __builtin_shufflevector(acc[k], acc[k], 2, 3, 0, 1, 6, 7, 4, 5, 10, 11, 8, 9, 14, 15, 12, 13);
+      t += __builtin_shufflevector(t, t, 1, 0, 3, 2, 5, 4, 7, 6, 9, 8, 11, 10, 13, 12, 15, 14);
+      __builtin_memcpy(res[k], &t, sizeof t);
+    }
+    const uint32_t no = min_u(8u, out - o);
+    for (uint32_t r = 0; r < nrows; ++r) {
+      const v8 y = {res[0][4 * r], res[1][4 * r], res[2][4 * r], res[3][4 * r],
+                    res[4][4 * r], res[5][4 * r], res[6][4 * r], res[7][4 * r]};
+      finish8<E>(y, b, o, no, Y + r * ldy);
+    }
+  }
+}
+
 constexpr uint32_t kPrefetchRows = 8;  // weight rows ahead of the current panel
 
 // The dot-product tiles over all rows, V-wide along `in` (in >= the lanes of V).
@@ -452,6 +517,15 @@ void linear_t(const float* W, size_t ldw, const float* b, const float* X, size_t
     X += r * ldx;
     Y += r * ldy;
     rows -= r;
+  }
+  if constexpr (kWide) {
+    // (only 4 rows, and weight rows on 16-byte boundaries: the 16-byte broadcasts of rows shifted by
+    // 20 bytes, in = 149, split cache lines often enough to lose against the dot tiles)
+    if (rows == 4u && in >= 16u && in <= kWideLanesMaxIn && (ldw & 3u) == 0u &&
+        (reinterpret_cast<uintptr_t>(W) & 15u) == 0u) {
+      quad4_block<E>(W, ldw, b, X, ldx, Y, ldy, rows, out, in);
+      return;
+    }
   }
   // (16-lane dot tiles only for one row: with several rows they load the blob's unaligned weight rows
   // as 16 lanes, each load splitting two cache lines, and measured slower than 8 lanes)

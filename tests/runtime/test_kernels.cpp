@@ -81,13 +81,44 @@ TEST(Kernels, OptimizedLinearEqualsReference) {
 TEST(Kernels, OptimizedLinearExEqualsReference) {
   std::mt19937 rng(2);
   std::uniform_real_distribution<float> u(-1, 1);
-  const std::uint32_t shapes[][3] = {{1, 149, 149}, {1, 20, 25},  {16, 16, 25}, {20, 596, 149},
-                                     {5, 32, 97},   {3, 9, 8},    {2, 5, 33},   {1, 3, 7},
-                                     {7, 64, 32},   {20, 20, 16}, {5, 32, 4},   {5, 32, 1},
-                                     {8, 33, 29},   {24, 96, 32}, {12, 20, 64}, {17, 5, 9}};
+  const std::uint32_t shapes[][3] = {
+      {1, 149, 149},
+      {1, 20, 25},
+      {16, 16, 25},
+      {20, 596, 149},
+      {5, 32, 97},
+      {3, 9, 8},
+      {2, 5, 33},
+      {1, 3, 7},
+      {7, 64, 32},
+      {20, 20, 16},
+      {5, 32, 4},
+      {5, 32, 1},
+      {8, 33, 29},
+      {24, 96, 32},
+      {12, 20, 64},
+      {17, 5, 9},
+      // AVX-512 builds: 16 rows in lanes (exact blocks, leftovers, in = 8, 640,
+      // 641), the 4-row block (aligned rows, in a multiple of 4 or not), 16 lanes
+      {32, 20, 100},
+      {17, 9, 65},
+      {19, 24, 8},
+      {16, 8, 640},
+      {16, 3, 641},
+      {4, 149, 596},
+      {20, 33, 64},
+      {4, 9, 16},
+      {4, 17, 148},
+      {4, 5, 149},
+      {3, 12, 16},
+      {1, 9, 31},
+      {6, 11, 15},
+      {2, 40, 48},
+      {4, 5, 161}};
   for (const auto& s : shapes) {
     const std::uint32_t rows = s[0], out = s[1], in = s[2];
-    const std::size_t ldw = in + 2, ldx = in + 3, ldy = out + 5;
+    // (ldw a multiple of 4 when in is: the 4-row AVX-512 block needs 16-byte aligned weight rows)
+    const std::size_t ldw = in % 4 == 0 ? in + 4 : in + 2, ldx = in + 3, ldy = out + 5;
     std::vector<float> W(static_cast<std::size_t>(out) * ldw), b(out), X(rows * ldx), Y0(rows * ldy);
     for (auto& v : W) v = u(rng);
     for (auto& v : b) v = u(rng);
