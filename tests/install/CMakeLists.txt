@@ -64,3 +64,14 @@ add_test(NAME install.consumer_make_refuses_newer_blob
 set_tests_properties(install.consumer_make_refuses_newer_blob PROPERTIES
                      FIXTURES_REQUIRED "fw_model;fw_cortex-m4;dtppo_m4_consumer" LABELS cross TIMEOUT 300
                      PASS_REGULAR_EXPRESSION "blob failed validation.*\n.*newer format version")
+
+# The aarch64 package with the same CMake consumer (the aarch64 toolchain file, find_package through the
+# prefix), run under qemu-aarch64: the same actions as the host consumer within 1e-5 (float32 rounds
+# differently per ISA).
+set(_a64 ${_it}/aarch64)
+add_test(NAME install.consumer_cmake_aarch64
+  COMMAND bash -c "set -eo pipefail; rm -rf ${_a64}; cmake --install build/fw-aarch64 --prefix ${_a64}/prefix --component runtime >/dev/null; cmake -S examples/consumer-cmake -B ${_a64}/build -G Ninja -DCMAKE_TOOLCHAIN_FILE=${_src}/cmake/toolchains/aarch64-linux-gnu.cmake -DCMAKE_PREFIX_PATH=${_a64}/prefix | grep 'dtppo '; cmake --build ${_a64}/build >/dev/null; a=$(qemu-aarch64 -L /usr/aarch64-linux-gnu ${_a64}/build/dtppo_consumer ${_blobs}/mcu_f32.blob 10 | grep 'step 9'); h=$(${_cm}/dtppo_consumer ${_blobs}/mcu_f32.blob 10 | grep 'step 9'); echo \"aarch64 $a\"; echo \"host    $h\"; paste <(echo $a | tr ' ' '\\n' | tail -4) <(echo $h | tr ' ' '\\n' | tail -4) | awk '{d = $1 - $2; if (d < 0) d = -d; if (d > 1e-5) bad = 1} END {if (bad) {print \"differ\"; exit 1} print \"same within 1e-5\"}'"
+  WORKING_DIRECTORY ${_src})
+set_tests_properties(install.consumer_cmake_aarch64 PROPERTIES
+                     FIXTURES_REQUIRED "fw_model;fw_aarch64;dtppo_consumer_cmake" LABELS cross TIMEOUT 300
+                     PASS_REGULAR_EXPRESSION "same within 1e-5")
