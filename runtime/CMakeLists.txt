@@ -27,8 +27,9 @@ set(DTPPO_RUNTIME_MARCH "auto" CACHE STRING "-march= for the runtime's host buil
 dtppo_resolve_march(_rt_march "${DTPPO_RUNTIME_MARCH}")
 if(_rt_march)
   message(STATUS "dtppo_runtime: -march=${_rt_march} for the float32 path")
-  # Only the float32 path: the fixed-point sources keep the preset's flags (built for x86-64-v4 the
-  # fixed-point mcu decision measured 7 % slower).
+  # Only the float32 path: the fixed-point sources keep the preset's flags, so the fixed-point path is
+  # the same code as in the portable build (built for x86-64-v4 it measured 7 % slower in one run; later
+  # side-by-side runs put such differences within the run-to-run spread).
   set_source_files_properties(src/kernels_opt.cpp src/kernels.cpp src/core.cpp TARGET_DIRECTORY dtppo_runtime
                               PROPERTIES COMPILE_OPTIONS -march=${_rt_march})
 else()
