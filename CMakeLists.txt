@@ -54,3 +54,4 @@ if(NOT DTPPO_TARGET_ONLY)
   # The Python module (pybind11-dev); skipped with a status message when pybind11 is missing.
   add_subdirectory(python)
 endif()
+include(DtppoInstall)  # cmake --install: the runtime package, host tools (component tools)

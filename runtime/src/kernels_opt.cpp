@@ -16,6 +16,10 @@
 // rows in lanes instead (lanes_block), which needs no horizontal reductions.
 #include "kernels.h"
 
+#if defined(__AVX512F__)
+#include <immintrin.h>  // one broadcast intrinsic (bcast4); everything else is the vector extension
+#endif
+
 // The 8-wide helpers are internal (anonymous namespace, inlined): the ABI note
 // compilers give for wide vectors passed without AVX enabled does not apply.
 #pragma GCC diagnostic ignored "-Wpsabi"
@@ -47,6 +51,9 @@ void gelu_inplace(float* v, uint32_t n) {
 void tanh_inplace(float* v, uint32_t n) {
   ref::tanh_inplace(v, n);
 }
+uint32_t linear_lanes() {
+  return 1u;
+}
 
 #else
 
@@ -55,6 +62,40 @@ namespace {
 typedef float v8 __attribute__((vector_size(32)));
 typedef int32_t v8i __attribute__((vector_size(32)));
 typedef float v4 __attribute__((vector_size(16)));
+// The dot-product tiles of linear run at the target's full width: 16 lanes when
+// the build enables AVX-512 (DTPPO_RUNTIME_MARCH, runtime/CMakeLists.txt), else 8.
+typedef float v16 __attribute__((vector_size(64)));
+typedef int32_t v16i __attribute__((vector_size(64)));
+#if defined(__AVX512F__)
+constexpr bool kWide = true;
+#else
+constexpr bool kWide = false;
+#endif
+
+template <class V>
+struct Lanes;
+template <>
+struct Lanes<v8> {
+  typedef v8i I;
+  static constexpr uint32_t N = 8;
+  static v8 fold8(v8 v) { return v; }
+};
+template <>
+struct Lanes<v16> {
+  typedef v16i I;
+  static constexpr uint32_t N = 16;
+  // lane k + lane k + 8: the 8-lane reductions below finish the sum
+  static v8 fold8(v16 v) {
+    return __builtin_shufflevector(v, v, 0, 1, 2, 3, 4, 5, 6, 7) +
+           __builtin_shufflevector(v, v, 8, 9, 10, 11, 12, 13, 14, 15);
+  }
+};
+template <class V>
+inline V loadv(const float* p) {
+  V v;
+  __builtin_memcpy(&v, p, sizeof v);
+  return v;
+}
 
 inline v8 load(const float* p) {
   v8 v;
@@ -72,40 +113,49 @@ inline v4 load4(const float* p) {
 inline void store4(float* p, v4 v) {
   __builtin_memcpy(p, &v, sizeof v);
 }
+// (an initializer list, not v8{} + s: the addition of +0 must be kept for s = -0, so GCC emitted an add
+// and a register broadcast instead of one broadcast load, or a broadcast operand of the FMA)
 inline v8 splat(float s) {
-  return v8{} + s;
+  return v8{s, s, s, s, s, s, s, s};
+}
+inline v16 splat16(float s) {
+  return v16{s, s, s, s, s, s, s, s, s, s, s, s, s, s, s, s};
 }
 inline uint32_t min_u(uint32_t a, uint32_t b) {
   return a < b ? a : b;
 }
 
 // exp_f of kernels.h, lane by lane (same constants, same operation order; floor
-// by truncation and a correction, exact for the clamped range).
-inline v8 exp_v(v8 x) {
-  x = x < 88.3f ? x : splat(88.3f);  // NaN fails the comparison: upper bound, like exp_f
-  x = x > -87.3f ? x : splat(-87.3f);
-  const v8 t = x * 1.44269504088896341f + 0.5f;
-  v8 n = __builtin_convertvector(__builtin_convertvector(t, v8i), v8);
+// by truncation and a correction, exact for the clamped range), 8 or 16 lanes.
+template <class V>
+inline V exp_v(V x) {
+  typedef typename Lanes<V>::I I;
+  x = x < 88.3f ? x : V{} + 88.3f;  // NaN fails the comparison: upper bound, like exp_f
+  x = x > -87.3f ? x : V{} + -87.3f;
+  const V t = x * 1.44269504088896341f + 0.5f;
+  V n = __builtin_convertvector(__builtin_convertvector(t, I), V);
   n = n > t ? n - 1.0f : n;
-  v8 r = x - n * 0.693359375f;
+  V r = x - n * 0.693359375f;
   r = r - n * -2.12194440e-4f;
-  v8 p = splat(1.9875691500e-4f);
+  V p = V{} + 1.9875691500e-4f;
   p = p * r + 1.3981999507e-3f;
   p = p * r + 8.3334519073e-3f;
   p = p * r + 4.1665795894e-2f;
   p = p * r + 1.6666665459e-1f;
   p = p * r + 5.0000001201e-1f;
   p = p * r * r + r + 1.0f;
-  const v8i bits = (__builtin_convertvector(n, v8i) + 127) << 23;
-  v8 scale;
+  const I bits = (__builtin_convertvector(n, I) + 127) << 23;
+  V scale;
   __builtin_memcpy(&scale, &bits, sizeof scale);
   return p * scale;
 }
-inline v8 gelu_v(v8 x) {
-  const v8 u = 0.7978845608028654f * (x + 0.044715f * x * x * x);
+template <class V>
+inline V gelu_v(V x) {
+  const V u = 0.7978845608028654f * (x + 0.044715f * x * x * x);
   return x / (1.0f + exp_v(-2.0f * u));
 }
-inline v8 tanh_v(v8 x) {
+template <class V>
+inline V tanh_v(V x) {
   return 2.0f / (1.0f + exp_v(-2.0f * x)) - 1.0f;
 }
 
@@ -126,40 +176,46 @@ inline v8 reduce8(const v8* v) {
          __builtin_shufflevector(g0, g1, 4, 5, 6, 7, 12, 13, 14, 15);
 }
 
-// Geometry of the reduction dimension: full vectors [0, nfull), then (if
-// tail) one vector over [in - 8, in) whose lanes below nfull are masked off.
+// Geometry of the reduction dimension (in >= N lanes): full vectors [0, nfull),
+// then (if tail) one vector over [in - N, in) whose lanes below nfull are masked off.
+template <class V>
 struct Span {
+  static constexpr uint32_t N = Lanes<V>::N;
   uint32_t in, nfull;
   bool tail;
-  v8i keep;
-  explicit Span(uint32_t n) : in(n), nfull(n & ~7u), tail((n & 7u) != 0u) {
-    const uint32_t skip = nfull + 8u - n;  // lanes of the tail vector already summed
-    for (uint32_t k = 0; k < 8; ++k) keep[k] = k >= skip ? -1 : 0;
+  typename Lanes<V>::I keep;
+  explicit Span(uint32_t n) : in(n), nfull(n & ~(N - 1u)), tail((n & (N - 1u)) != 0u) {
+    const uint32_t skip = nfull + N - n;  // lanes of the tail vector already summed
+    for (uint32_t k = 0; k < N; ++k) keep[k] = k >= skip ? -1 : 0;
   }
 };
 
-// Dot products of O weight rows with R input rows, 8-wide partial sums.
-template <int O, int R>
-inline void tile(const float* const* w, const float* const* x, const Span& s, v8 (&acc)[O][R]) {
+// Dot products of O weight rows with R input rows, N-wide partial sums. The tail (the last `in % N`)
+// is the loop's last step, over [in - N, in) with the lanes already summed masked off; one loop and
+// a local accumulator array keep the accumulators in registers (a separate tail block after the loop
+// made GCC store them to the stack and reload them: 15 % slower at in = 149).
+template <class V, int O, int R>
+__attribute__((always_inline)) inline void tile(const float* const* w, const float* const* x,
+                                                const Span<V>& s, V (&acc)[O][R]) {
+  constexpr uint32_t N = Lanes<V>::N;
+  V a[O][R];
   for (int o = 0; o < O; ++o)
-    for (int r = 0; r < R; ++r) acc[o][r] = v8{};
-  for (uint32_t i = 0; i < s.nfull; i += 8) {
-    v8 xv[R];
-    for (int r = 0; r < R; ++r) xv[r] = load(x[r] + i);
+    for (int r = 0; r < R; ++r) a[o][r] = V{};
+  const uint32_t steps = (s.in + N - 1u) / N;
+  for (uint32_t k = 0; k < steps; ++k) {
+    const bool last = k + 1u == steps && s.tail;
+    const uint32_t i = last ? s.in - N : k * N;
+    V xv[R];
+    for (int r = 0; r < R; ++r) xv[r] = loadv<V>(x[r] + i);
+    if (last)
+      for (int r = 0; r < R; ++r) xv[r] = s.keep != 0 ? xv[r] : V{};
     for (int o = 0; o < O; ++o) {
-      const v8 wv = load(w[o] + i);
-      for (int r = 0; r < R; ++r) acc[o][r] += wv * xv[r];
+      const V wv = loadv<V>(w[o] + i);
+      for (int r = 0; r < R; ++r) a[o][r] += wv * xv[r];
     }
   }
-  if (s.tail) {
-    const uint32_t t0 = s.in - 8u;
-    v8 xv[R];
-    for (int r = 0; r < R; ++r) xv[r] = s.keep != 0 ? load(x[r] + t0) : v8{};
-    for (int o = 0; o < O; ++o) {
-      const v8 wv = load(w[o] + t0);
-      for (int r = 0; r < R; ++r) acc[o][r] += wv * xv[r];
-    }
-  }
+  for (int o = 0; o < O; ++o)
+    for (int r = 0; r < R; ++r) acc[o][r] = a[o][r];
 }
 
 // Lane o = the sum of the lanes of v[o], o < 4.
@@ -200,15 +256,18 @@ inline void finish8(v8 v, const float* b, uint32_t o0, uint32_t n, float* y) {
 }
 
 // 4 outputs x R rows from row r0 (R = 1, 2, 3).
-template <uint32_t E, int R>
-inline void rows_tile(const float* const* w, const float* X, size_t ldx, float* Y, size_t ldy, uint32_t r0,
-                      const Span& s, const float* b, uint32_t o0, uint32_t n) {
+template <class V, uint32_t E, int R>
+__attribute__((always_inline)) inline void rows_tile(const float* const* w, const float* X, size_t ldx,
+                                                     float* Y, size_t ldy, uint32_t r0, const Span<V>& s,
+                                                     const float* b, uint32_t o0, uint32_t n) {
   const float* x[R];
   for (int r = 0; r < R; ++r) x[r] = X + (r0 + r) * ldx;
-  v8 acc[4][R];
-  tile<4, R>(w, x, s, acc);
+  V acc[4][R];
+  tile<V, 4, R>(w, x, s, acc);
+  typedef Lanes<V> L;
   for (int r = 0; r < R; ++r)
-    finish4<E>(reduce4(acc[0][r], acc[1][r], acc[2][r], acc[3][r]), b, o0, n, Y + (r0 + r) * ldy);
+    finish4<E>(reduce4(L::fold8(acc[0][r]), L::fold8(acc[1][r]), L::fold8(acc[2][r]), L::fold8(acc[3][r])), b,
+               o0, n, Y + (r0 + r) * ldy);
 }
 
 // In place: v[j] lane l becomes v[l] lane j (an 8 x 8 transpose in 24 shuffles).
@@ -284,28 +343,118 @@ inline void lanes_block(const float* W, size_t ldw, const float* b, const float*
   }
 }
 
+// AVX-512 builds: the same rows-in-lanes layout for any `in` from 8 to kWideLanesMaxIn and 16 or more
+// rows, 16 rows in one 16-lane vector and 8 outputs per register tile (8 accumulators: 1 aligned load
+// and 8 broadcasts per 8 FMAs; the sum along `in` in the reference order). The blob's weight rows are
+// read as broadcasts, so their alignment does not matter: 16-lane loads of the unaligned [out, in]
+// rows split cache lines and made 16-lane dot tiles slower than 8-lane ones. Stack: 40 KB of panel
+// (host and companion-computer builds only; Cortex-M runs the reference kernels).
+constexpr uint32_t kWideLanesMaxIn = 640;
+
+template <uint32_t E>
+void lanes16_block(const float* W, size_t ldw, const float* b, const float* X, size_t ldx, float* Y,
+                   size_t ldy, uint32_t out, uint32_t in) {
+  alignas(64) float xt[kWideLanesMaxIn * 16];
+  const uint32_t nfull = in & ~7u;
+  for (int h = 0; h < 2; ++h) {
+    for (uint32_t i0 = 0; i0 < nfull; i0 += 8) {
+      v8 c[8];
+      for (int l = 0; l < 8; ++l) c[l] = load(X + static_cast<size_t>(8 * h + l) * ldx + i0);
+      transpose8(c);
+      for (int j = 0; j < 8; ++j) store(xt + (i0 + j) * 16 + 8 * h, c[j]);
+    }
+    for (uint32_t i = nfull; i < in; ++i)
+      for (int l = 0; l < 8; ++l) xt[i * 16 + 8 * h + l] = X[static_cast<size_t>(8 * h + l) * ldx + i];
+  }
+  alignas(64) float res[8][16];
+  for (uint32_t o = 0; o < out; o += 8) {
+    const float* w[8];
+    for (int k = 0; k < 8; ++k) w[k] = W + static_cast<size_t>(min_u(o + k, out - 1u)) * ldw;
+    v16 acc[8];
+    for (int k = 0; k < 8; ++k) acc[k] = v16{};
+    for (uint32_t i = 0; i < in; ++i) {
+      const v16 xv = loadv<v16>(xt + i * 16);
+      for (int k = 0; k < 8; ++k) acc[k] += splat16(w[k][i]) * xv;
+    }
+    for (int k = 0; k < 8; ++k) __builtin_memcpy(res[k], &acc[k], sizeof acc[k]);
+    const uint32_t no = min_u(8u, out - o);
+    for (int h = 0; h < 2; ++h) {
+      v8 c[8];
+      for (int k = 0; k < 8; ++k) c[k] = load(&res[k][8 * h]);
+      transpose8(c);
+      for (int l = 0; l < 8; ++l) finish8<E>(c[l], b, o, no, Y + static_cast<size_t>(8 * h + l) * ldy);
+    }
+  }
+}
+
+// AVX-512 builds, 4 rows (what is left of 20 temporal tokens after a 16-row block): lane 4 r + j
+// holds row r at input i + j, so one 16-lane FMA covers 4 rows x 4 inputs; each weight row's 4
+// inputs are one 16-byte broadcast (no cache-line split to speak of), the input rows a zero-padded
+// stack panel. 8 outputs per register tile; the 4 partial sums of a lane group are added at the end.
+// [a b c d] four times (vbroadcastf32x4; a shufflevector from 4 to 16 lanes went through the stack).
+inline v16 bcast4(v4 q) {
+#if defined(__AVX512F__)
+  return reinterpret_cast<v16>(
+      _mm512_maskz_broadcast_f32x4(0xFFFF, reinterpret_cast<__m128>(q)));  // (the unmasked
+  // form trips GCC 12's -Wmaybe-uninitialized inside avx512fintrin.h)
+#else
+  return __builtin_shufflevector(q, q, 0, 1, 2, 3, 0, 1, 2, 3, 0, 1, 2, 3, 0, 1, 2, 3);
+#endif
+}
+
+template <uint32_t E>
+void quad4_block(const float* W, size_t ldw, const float* b, const float* X, size_t ldx, float* Y, size_t ldy,
+                 uint32_t nrows, uint32_t out, uint32_t in) {
+  alignas(64) float xp[kWideLanesMaxIn * 4];  // in/4 blocks of 16
+  const uint32_t nb = (in + 3u) / 4u, nfb = in / 4u;
+  for (uint32_t k = 0; k < nb; ++k)
+    for (uint32_t r = 0; r < 4; ++r)
+      for (uint32_t j = 0; j < 4; ++j) {
+        const uint32_t i = 4u * k + j;
+        xp[16u * k + 4u * r + j] = r < nrows && i < in ? X[r * ldx + i] : 0.0f;
+      }
+  alignas(64) float res[8][16];
+  for (uint32_t o = 0; o < out; o += 8) {
+    const float* w[8];
+    for (int k = 0; k < 8; ++k) w[k] = W + static_cast<size_t>(min_u(o + k, out - 1u)) * ldw;
+    v16 acc[8];
+    for (int k = 0; k < 8; ++k) acc[k] = v16{};
+    for (uint32_t q = 0; q < nfb; ++q) {
+      const v16 xv = loadv<v16>(xp + 16u * q);
+      for (int k = 0; k < 8; ++k) {
+        acc[k] += bcast4(load4(w[k] + 4u * q)) * xv;
+      }
+    }
+    if (nfb < nb) {  // the last in % 4 inputs (the padded lanes of the panel are 0)
+      const v16 xv = loadv<v16>(xp + 16u * nfb);
+      for (int k = 0; k < 8; ++k) {
+        v4 w4{};
+        for (uint32_t j = 0; 4u * nfb + j < in; ++j) w4[j] = w[k][4u * nfb + j];
+        acc[k] += bcast4(w4) * xv;
+      }
+    }
+    for (int k = 0; k < 8; ++k) {
+      v16 t = acc[k] +
+              __builtin_shufflevector(acc[k], acc[k], 2, 3, 0, 1, 6, 7, 4, 5, 10, 11, 8, 9, 14, 15, 12, 13);
+      t += __builtin_shufflevector(t, t, 1, 0, 3, 2, 5, 4, 7, 6, 9, 8, 11, 10, 13, 12, 15, 14);
+      __builtin_memcpy(res[k], &t, sizeof t);
+    }
+    const uint32_t no = min_u(8u, out - o);
+    for (uint32_t r = 0; r < nrows; ++r) {
+      const v8 y = {res[0][4 * r], res[1][4 * r], res[2][4 * r], res[3][4 * r],
+                    res[4][4 * r], res[5][4 * r], res[6][4 * r], res[7][4 * r]};
+      finish8<E>(y, b, o, no, Y + r * ldy);
+    }
+  }
+}
+
 constexpr uint32_t kPrefetchRows = 8;  // weight rows ahead of the current panel
 
-// Y = X W^T + b (E: none or accumulate). Several rows: 4 weight rows at a
-// time against 3 input rows (12 accumulators: 7 loads for 12 FMAs, enough
-// independent chains to hide the FMA latency), leftovers by 2 or 1; one row: 8
-// weight rows at a time.
-template <uint32_t E>
-void linear_t(const float* W, size_t ldw, const float* b, const float* X, size_t ldx, float* Y, size_t ldy,
+// The dot-product tiles over all rows, V-wide along `in` (in >= the lanes of V).
+template <class V, uint32_t E>
+void dot_rows(const float* W, size_t ldw, const float* b, const float* X, size_t ldx, float* Y, size_t ldy,
               uint32_t rows, uint32_t out, uint32_t in) {
-  if (in <= kLanesMaxIn && rows >= 8) {
-    uint32_t r = 0;
-    for (; r + 16 <= rows; r += 16) lanes_block<E, 2>(W, ldw, b, X + r * ldx, ldx, Y + r * ldy, ldy, out, in);
-    if (rows - r >= 8) {
-      lanes_block<E, 1>(W, ldw, b, X + r * ldx, ldx, Y + r * ldy, ldy, out, in);
-      r += 8;
-    }
-    if (r == rows) return;
-    X += r * ldx;
-    Y += r * ldy;
-    rows -= r;
-  }
-  const Span s(in);
+  const Span<V> s(in);
   if (rows >= 2) {
     for (uint32_t o = 0; o < out; o += 4) {
       const float* w[4];
@@ -320,9 +469,9 @@ void linear_t(const float* W, size_t ldw, const float* b, const float* X, size_t
         for (const float* p = p0; p < p1; p += 16) __builtin_prefetch(p);
       }
       uint32_t r = 0;
-      for (; r + 3 <= rows; r += 3) rows_tile<E, 3>(w, X, ldx, Y, ldy, r, s, b, o, n);
-      if (rows - r == 2u) rows_tile<E, 2>(w, X, ldx, Y, ldy, r, s, b, o, n);
-      if (rows - r == 1u) rows_tile<E, 1>(w, X, ldx, Y, ldy, r, s, b, o, n);
+      for (; r + 3 <= rows; r += 3) rows_tile<V, E, 3>(w, X, ldx, Y, ldy, r, s, b, o, n);
+      if (rows - r == 2u) rows_tile<V, E, 2>(w, X, ldx, Y, ldy, r, s, b, o, n);
+      if (rows - r == 1u) rows_tile<V, E, 1>(w, X, ldx, Y, ldy, r, s, b, o, n);
     }
     return;
   }
@@ -330,11 +479,63 @@ void linear_t(const float* W, size_t ldw, const float* b, const float* X, size_t
   for (uint32_t o = 0; o < out; o += 8) {
     const float* w[8];
     for (uint32_t k = 0; k < 8; ++k) w[k] = W + static_cast<size_t>(min_u(o + k, out - 1u)) * ldw;
-    v8 acc[8][1];
-    tile<8, 1>(w, x, s, acc);
-    const v8 v[8] = {acc[0][0], acc[1][0], acc[2][0], acc[3][0], acc[4][0], acc[5][0], acc[6][0], acc[7][0]};
+    V acc[8][1];
+    tile<V, 8, 1>(w, x, s, acc);
+    typedef Lanes<V> L;
+    const v8 v[8] = {L::fold8(acc[0][0]), L::fold8(acc[1][0]), L::fold8(acc[2][0]), L::fold8(acc[3][0]),
+                     L::fold8(acc[4][0]), L::fold8(acc[5][0]), L::fold8(acc[6][0]), L::fold8(acc[7][0])};
     finish8<E>(reduce8(v), b, o, min_u(8u, out - o), Y);
   }
+}
+
+// Y = X W^T + b (E: none or accumulate). Several rows: 4 weight rows at a
+// time against 3 input rows (12 accumulators: 7 loads for 12 FMAs, enough
+// independent chains to hide the FMA latency), leftovers by 2 or 1; one row: 8
+// weight rows at a time.
+template <uint32_t E>
+void linear_t(const float* W, size_t ldw, const float* b, const float* X, size_t ldx, float* Y, size_t ldy,
+              uint32_t rows, uint32_t out, uint32_t in) {
+  if constexpr (kWide) {
+    if (in >= 8u && in <= kWideLanesMaxIn && rows >= 16) {
+      uint32_t r = 0;
+      for (; r + 16 <= rows; r += 16)
+        lanes16_block<E>(W, ldw, b, X + r * ldx, ldx, Y + r * ldy, ldy, out, in);
+      if (r == rows) return;
+      X += r * ldx;
+      Y += r * ldy;
+      rows -= r;
+    }
+  }
+  if (in <= kLanesMaxIn && rows >= 8) {
+    uint32_t r = 0;
+    for (; r + 16 <= rows; r += 16) lanes_block<E, 2>(W, ldw, b, X + r * ldx, ldx, Y + r * ldy, ldy, out, in);
+    if (rows - r >= 8) {
+      lanes_block<E, 1>(W, ldw, b, X + r * ldx, ldx, Y + r * ldy, ldy, out, in);
+      r += 8;
+    }
+    if (r == rows) return;
+    X += r * ldx;
+    Y += r * ldy;
+    rows -= r;
+  }
+  if constexpr (kWide) {
+    // (only 4 rows, and weight rows on 16-byte boundaries: the 16-byte broadcasts of rows shifted by
+    // 20 bytes, in = 149, split cache lines often enough to lose against the dot tiles)
+    if (rows == 4u && in >= 16u && in <= kWideLanesMaxIn && (ldw & 3u) == 0u &&
+        (reinterpret_cast<uintptr_t>(W) & 15u) == 0u) {
+      quad4_block<E>(W, ldw, b, X, ldx, Y, ldy, rows, out, in);
+      return;
+    }
+  }
+  // (16-lane dot tiles only for one row: with several rows they load the blob's unaligned weight rows
+  // as 16 lanes, each load splitting two cache lines, and measured slower than 8 lanes)
+  if constexpr (kWide) {
+    if (rows == 1u && in >= 16u) {
+      dot_rows<v16, E>(W, ldw, b, X, ldx, Y, ldy, rows, out, in);
+      return;
+    }
+  }
+  dot_rows<v8, E>(W, ldw, b, X, ldx, Y, ldy, rows, out, in);
 }
 
 // in < 8: scalar dot products in the reference order, no per-element switch.
@@ -472,6 +673,26 @@ inline void pv_block(const float* P, uint32_t np, const float* V, size_t ldk, ui
   }
 }
 
+// AVX-512 builds: the same for 16-wide value chunks, QB queries x NC chunks (8 accumulators).
+template <int QB, int NC>
+inline void pv_block16(const float* P, uint32_t np, const float* V, size_t ldk, uint32_t nkeys,
+                       const uint32_t* c, float* O, size_t ldo) {
+  v16 acc[QB][NC];
+  for (int q = 0; q < QB; ++q)
+    for (int k = 0; k < NC; ++k) acc[q][k] = v16{};
+  for (uint32_t j = 0; j < nkeys; ++j) {
+    const float* vj = V + j * ldk;
+    v16 vv[NC];
+    for (int k = 0; k < NC; ++k) vv[k] = loadv<v16>(vj + c[k]);
+    for (int q = 0; q < QB; ++q) {
+      const v16 pj = splat16(P[q * np + j]);
+      for (int k = 0; k < NC; ++k) acc[q][k] += pj * vv[k];
+    }
+  }
+  for (int q = 0; q < QB; ++q)
+    for (int k = 0; k < NC; ++k) __builtin_memcpy(O + q * ldo + c[k], &acc[q][k], sizeof acc[q][k]);
+}
+
 }  // namespace
 
 void attention(const float* Q, size_t ldq, const float* K, const float* V, size_t ldk, uint32_t nq,
@@ -498,6 +719,28 @@ void attention(const float* Q, size_t ldq, const float* K, const float* V, size_
       softmax_row(p, keep, np, scale);
     }
     const float* Vh = V + h0;
+    if constexpr (kWide) {
+      if (hd >= 16u) {  // 16-wide chunks, the last one overlapping as below
+        const uint32_t n16 = (hd + 15u) / 16u;
+        auto off16 = [hd](uint32_t c) { return 16u * c + 16u <= hd ? 16u * c : hd - 16u; };
+        uint32_t c = 0;
+        for (; c + 2 <= n16; c += 2) {
+          const uint32_t cc[2] = {off16(c), off16(c + 1)};
+          uint32_t q = 0;
+          for (; q + 4 <= nq; q += 4)
+            pv_block16<4, 2>(S + q * np, np, Vh, ldk, nkeys, cc, O + q * ldo + h0, ldo);
+          for (; q < nq; ++q) pv_block16<1, 2>(S + q * np, np, Vh, ldk, nkeys, cc, O + q * ldo + h0, ldo);
+        }
+        if (c < n16) {
+          const uint32_t cc[1] = {off16(c)};
+          uint32_t q = 0;
+          for (; q + 8 <= nq; q += 8)
+            pv_block16<8, 1>(S + q * np, np, Vh, ldk, nkeys, cc, O + q * ldo + h0, ldo);
+          for (; q < nq; ++q) pv_block16<1, 1>(S + q * np, np, Vh, ldk, nkeys, cc, O + q * ldo + h0, ldo);
+        }
+        continue;
+      }
+    }
     for (uint32_t c = 0; c < nchunks; c += 2) {
       const uint32_t c0 = off(c), c1 = off(c + 1 < nchunks ? c + 1 : c);
       uint32_t q = 0;
@@ -507,26 +750,38 @@ void attention(const float* Q, size_t ldq, const float* K, const float* V, size_
   }
 }
 
-void gelu_inplace(float* v, uint32_t n) {
+namespace {
+
+// f over v[0, n): 16 lanes at a time in AVX-512 builds, then 8, the rest in one padded vector.
+template <class F>
+inline void map_inplace(float* v, uint32_t n, F f) {
   uint32_t i = 0;
-  for (; i + 8 <= n; i += 8) store(v + i, gelu_v(load(v + i)));
+  if constexpr (kWide)
+    for (; i + 16 <= n; i += 16) {
+      const v16 y = f(loadv<v16>(v + i));
+      __builtin_memcpy(v + i, &y, sizeof y);
+    }
+  for (; i + 8 <= n; i += 8) store(v + i, f(load(v + i)));
   if (i < n) {
     v8 t{};
     for (uint32_t k = 0; i + k < n; ++k) t[k] = v[i + k];
-    t = gelu_v(t);
+    t = f(t);
     for (uint32_t k = 0; i + k < n; ++k) v[i + k] = t[k];
   }
 }
 
+}  // namespace
+
+void gelu_inplace(float* v, uint32_t n) {
+  map_inplace(v, n, [](auto x) { return gelu_v(x); });
+}
+
 void tanh_inplace(float* v, uint32_t n) {
-  uint32_t i = 0;
-  for (; i + 8 <= n; i += 8) store(v + i, tanh_v(load(v + i)));
-  if (i < n) {
-    v8 t{};
-    for (uint32_t k = 0; i + k < n; ++k) t[k] = v[i + k];
-    t = tanh_v(t);
-    for (uint32_t k = 0; i + k < n; ++k) v[i + k] = t[k];
-  }
+  map_inplace(v, n, [](auto x) { return tanh_v(x); });
+}
+
+uint32_t linear_lanes() {
+  return kWide ? 16u : 8u;
 }
 
 #endif
