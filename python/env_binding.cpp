@@ -129,6 +129,7 @@ class PyBatchedEnv {
     d["success_rate"] = m.success_rate;
     d["collision_free_success_rate"] = m.collision_free_success_rate;
     d["crash_rate"] = m.crash_rate;
+    d["crash_drone_rate"] = m.crash_drone_rate;
     d["timeout_rate"] = m.timeout_rate;
     d["mean_time_to_goal"] = m.mean_time_to_goal;
     d["mean_collision_steps"] = m.mean_collision_steps;
