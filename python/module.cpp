@@ -7,6 +7,7 @@
 #include "bindings.h"
 #include "command.h"
 #include "config/config.h"
+#include "one_line.h"
 
 namespace dtppo::python {
 
@@ -40,13 +41,8 @@ py::array_t<double, py::array::c_style> finite_rows(const py::handle& obj, py::s
 
 namespace {
 
-// As the CLI prints them (tools/cli/main.cpp): one line.
-std::string one_line(std::string s) {
-  for (char& c : s)
-    if (c == '\n') c = ' ';
-  while (!s.empty() && s.back() == ' ') s.pop_back();
-  return s;
-}
+// As the CLI prints them: one line.
+using dtppo::cli::one_line;
 
 }  // namespace
 

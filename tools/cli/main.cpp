@@ -4,16 +4,11 @@
 #include <iostream>
 
 #include "command.h"
+#include "one_line.h"
 
 namespace {
 
-// CLI11's messages can span lines; the contract is one line per error.
-std::string one_line(std::string s) {
-  for (char& c : s)
-    if (c == '\n') c = ' ';
-  while (!s.empty() && s.back() == ' ') s.pop_back();
-  return s;
-}
+using dtppo::cli::one_line;
 
 bool is_command(const CLI::App& app, const std::string& word) {
   for (const auto* sub : app.get_subcommands([](const CLI::App*) { return true; }))
