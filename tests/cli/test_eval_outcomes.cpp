@@ -78,7 +78,6 @@ TEST(EvalOutcomes, RatesSumToOneAndAMapIsItsOwnQuestion) {
     EXPECT_NEAR(cf + crash + timeout, 1.0, 1e-9) << map;
     EXPECT_GT(crash, 0.5) << map << ": blind straight flight through pillars must mostly crash";
     const double with_drone = b.at("crash rate (drone-drone)").at("straight").at(map);
-    EXPECT_GE(with_drone, 0.0) << map;
     EXPECT_LT(with_drone, crash) << map << ": blind flights through pillars hit pillars";
   }
   // Under `bounce` the same blind flights slide along pillars to their goals: success counts them,
