@@ -24,7 +24,7 @@ add_executable(dtppo
   cli/main.cpp cli/config_options.cpp
   cli/cmd_train.cpp cli/cmd_eval.cpp cli/cmd_convert.cpp cli/cmd_inspect.cpp cli/cmd_sim.cpp
   cli/cmd_hil.cpp cli/cmd_tune.cpp cli/cmd_bench.cpp cli/cmd_demo.cpp cli/cmd_plot.cpp
-  cli/sim_render.cpp cli/train_config.cpp)
+  cli/sim_render.cpp cli/train_config.cpp cli/mpi_job.cpp)
 target_include_directories(dtppo PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli)
 target_link_libraries(dtppo PRIVATE dtppo_cli_core dtppo_config CLI11::CLI11 dtppo_tune dtppo_ppo dtppo_eval)
 target_link_libraries(dtppo PRIVATE dtppo_sim dtppo_plot)  # dtppo sim render, dtppo plot (PNG)
@@ -34,3 +34,8 @@ target_link_libraries(dtppo PRIVATE dtppo_convert)
 # checks them against the runtime adapter; `--fw host` spawns fw_host.
 target_link_libraries(dtppo PRIVATE dtppo_fw_peer dtppo_fw_runtime)
 add_dependencies(dtppo fw_host)
+# Distributed training (cli/mpi_job.cpp) when trainer/dist was built.
+if(TARGET dtppo_mpi)
+  target_link_libraries(dtppo PRIVATE dtppo_mpi)
+  target_compile_definitions(dtppo PRIVATE DTPPO_HAVE_MPI=1)
+endif()

@@ -93,3 +93,45 @@ TEST(PpoLoss, LearningRateHoldsThenAnnealsFromTheGivenFraction) {
 TEST(PpoLoss, RejectsAnEmptyMinibatch) {
   EXPECT_THROW(ppo_loss(PpoMinibatch{}, PpoLossParams{}), std::invalid_argument);
 }
+
+// A minibatch split over two ranks (each part with the whole minibatch's size and advantage statistics)
+// sums to the whole minibatch's loss and gradient: how a data-parallel update weights uneven shards.
+TEST(PpoLoss, PartsWithTheWholeStatisticsSumToTheWhole) {
+  const Batch b = random_batch(37, 11);
+  PpoLossParams p;
+  p.clip_value = true;
+  const auto whole = ppo_loss(b.view(), p);
+  double mean = 0, var = 0;
+  for (double a : b.adv) mean += a;
+  mean /= 37;
+  for (double a : b.adv) var += (a - mean) * (a - mean);
+  const double std = std::sqrt(var / 36);
+  const int cut = 10;  // uneven parts: 10 and 27 samples
+  PpoMinibatch first = b.view(), second = b.view();
+  first.size = cut;
+  second.size = 37 - cut;
+  for (PpoMinibatch* part : {&first, &second}) {
+    part->total_size = 37;
+    part->adv_mean = mean;
+    part->adv_std = std;
+  }
+  second.logp += cut;
+  second.logp_old += cut;
+  second.advantages += cut;
+  second.values += cut;
+  second.values_old += cut;
+  second.returns += cut;
+  const auto r1 = ppo_loss(first, p), r2 = ppo_loss(second, p);
+  EXPECT_NEAR(r1.total + r2.total, whole.total, 1e-12);
+  EXPECT_NEAR(r1.approx_kl + r2.approx_kl, whole.approx_kl, 1e-12);
+  EXPECT_NEAR(r1.clip_fraction + r2.clip_fraction, whole.clip_fraction, 1e-12);
+  for (int i = 0; i < 37; ++i) {
+    const auto& part = i < cut ? r1 : r2;
+    const auto k = static_cast<std::size_t>(i < cut ? i : i - cut);
+    EXPECT_NEAR(part.d_logp[k], whole.d_logp[static_cast<std::size_t>(i)], 1e-12) << i;
+    EXPECT_NEAR(part.d_value[k], whole.d_value[static_cast<std::size_t>(i)], 1e-12) << i;
+  }
+  PpoMinibatch bad = first;
+  bad.total_size = cut - 1;
+  EXPECT_THROW(ppo_loss(bad, p), std::invalid_argument);
+}

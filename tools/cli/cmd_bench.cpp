@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "command.h"
+#include "mpi_job.h"
 #include "ppo/ppo_trainer.h"
 #include "train_config.h"
 
@@ -40,16 +41,20 @@ double process_cpu_seconds() {
 
 // One warm-up update (first-touch allocations), then `train_updates` timed ones. Shares come from the
 // trainer's own phase clocks; "rollout policy" is the runtime inference that chooses the actions,
-// "forward" the learner's forward passes (values, log-probs, epochs), "other" GAE, batching, bookkeeping.
-int run_train_suite(const BenchOptions& o) {
+// "forward" the learner's forward passes (values, log-probs, epochs), "comm" the collectives of a
+// distributed run (`mpiexec -n N dtppo bench --suite train`; waiting for the slowest rank included),
+// "other" GAE, batching, bookkeeping. In a job every rank runs the updates; rank 0 reports the run's env
+// steps per second and its own shares.
+int run_train_suite(const BenchOptions& o, MpiJob& job) {
   if (o.train_configs.empty())
     throw UsageError("--suite train needs --train-config FILE (e.g. configs/quick.yaml)");
   if (o.train_updates < 1) throw UsageError("--train-updates must be at least 1");
   if (o.rollout_steps < 1) throw UsageError("--rollout-steps must be at least 1");
-  std::printf(
-      "| config | model | drones | rollout steps | env steps/s (wall) | env steps per CPU-s | sim | rollout "
-      "policy | forward | backward | optimizer | other "
-      "|\n|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  if (job.lead())
+    std::printf(
+        "| config | model | ranks x threads | drones | rollout steps | env steps/s (wall) | env steps per "
+        "CPU-s | sim | rollout policy | forward | backward | optimizer | comm | other "
+        "|\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (const auto& file : o.train_configs) {
     ConfigOptions co;
     co.files = {file};
@@ -58,8 +63,8 @@ int run_train_suite(const BenchOptions& o) {
     config::Config cfg = load_config(co, &printed);
     ppo::TrainDef def = train_def_from_config(cfg);
     def.total_updates = o.train_updates + 1;
-    std::cerr << "bench train: " << file << ": building " << def.maps.size() << " maps\n";
-    ppo::PpoTrainer trainer(def);
+    if (job.lead()) std::cerr << "bench train: " << file << ": building " << def.maps.size() << " maps\n";
+    ppo::PpoTrainer trainer(def, job.peers());
     trainer.run_update();  // warm-up
     ppo::UpdateStats sum;
     long steps = 0;
@@ -74,19 +79,25 @@ int run_train_suite(const BenchOptions& o) {
       sum.seconds_forward += s.seconds_forward;
       sum.seconds_backward += s.seconds_backward;
       sum.seconds_optim += s.seconds_optim;
+      sum.seconds_comm += s.seconds_comm;
       sum.seconds_total += s.seconds_total;
     }
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
-    const double cpu = process_cpu_seconds() - cpu0;
+    // CPU seconds of every rank: the run's steps per CPU-second.
+    double cpu = process_cpu_seconds() - cpu0;
+    if (job.peers()) job.peers()->sum(&cpu, 1);
     const double t = sum.seconds_total > 0 ? sum.seconds_total : 1;
     const double other = t - sum.seconds_sim - sum.seconds_policy - sum.seconds_forward -
-                         sum.seconds_backward - sum.seconds_optim;
+                         sum.seconds_backward - sum.seconds_optim - sum.seconds_comm;
     auto pct = [&](double x) { return 100.0 * x / t; };
-    std::printf("| %s | %s | %d | %d | %.0f | %.0f | %.1f%% | %.1f%% | %.1f%% | %.1f%% | %.1f%% | %.1f%% |\n",
-                file.c_str(), cfg.get_string("model.preset").c_str(), trainer.drones(), o.rollout_steps,
-                static_cast<double>(steps) / wall, static_cast<double>(steps) / cpu, pct(sum.seconds_sim),
-                pct(sum.seconds_policy), pct(sum.seconds_forward), pct(sum.seconds_backward),
-                pct(sum.seconds_optim), pct(other));
+    if (!job.lead()) continue;
+    std::printf(
+        "| %s | %s | %d x %d | %d | %d | %.0f | %.0f | %.1f%% | %.1f%% | %.1f%% | %.1f%% | %.1f%% | %.1f%% | "
+        "%.1f%% |\n",
+        file.c_str(), cfg.get_string("model.preset").c_str(), job.size(), def.threads, trainer.all_drones(),
+        o.rollout_steps, static_cast<double>(steps) / wall, static_cast<double>(steps) / cpu,
+        pct(sum.seconds_sim), pct(sum.seconds_policy), pct(sum.seconds_forward), pct(sum.seconds_backward),
+        pct(sum.seconds_optim), pct(sum.seconds_comm), pct(other));
     std::fflush(stdout);
   }
   return kExitOk;
@@ -148,9 +159,15 @@ void add_bench_command(CLI::App& app, Runner& run) {
   cmd->add_option("--json", o->out_json, "also write results to <prefix>.<suite>.json");
   cmd->callback([&run, o] {
     run = [o] {
+      MpiJob job;  // `mpiexec -n N dtppo bench --suite train`: a distributed run's updates
+      if (job.distributed())
+        for (const auto& s : o->suites)
+          if (s != "train")
+            throw UsageError("bench: under mpiexec only --suite train runs (the " + s +
+                             " suite is one process)");
       int rc = kExitOk;
       for (const auto& s : o->suites)
-        if ((s == "train" ? run_train_suite(*o) : run_suite(s, *o)) != kExitOk) rc = kExitFailure;
+        if ((s == "train" ? run_train_suite(*o, job) : run_suite(s, *o)) != kExitOk) rc = kExitFailure;
       return rc;
     };
   });

@@ -14,12 +14,16 @@
 #include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
+#include <tuple>
+#include <utility>
 
 #include "command.h"
 #include "dtppo/formats/host/atomic_file.h"
 #include "file_guard.h"
 #include "learning_curves.h"
 #include "model/checkpoint.h"
+#include "mpi_job.h"
+#include "one_line.h"
 #include "ppo/ppo_trainer.h"
 #include "train_config.h"
 
@@ -41,7 +45,7 @@ const char* kCsvHeader =
     "pred_loss,entropy,approx_kl,clip_fraction,grad_norm,explained_variance,lr,seconds,seconds_sim,"
     "seconds_policy,seconds_forward,seconds_backward,seconds_optim,rollout_mu_gap,imitation_coef,imitation_"
     "loss,"
-    "seconds_teacher";
+    "seconds_teacher,seconds_comm";
 
 std::string csv_row(const ppo::UpdateStats& s) {
   std::ostringstream o;
@@ -52,7 +56,7 @@ std::string csv_row(const ppo::UpdateStats& s) {
     << s.explained_variance << ',' << s.lr << ',' << s.seconds_total << ',' << s.seconds_sim << ','
     << s.seconds_policy << ',' << s.seconds_forward << ',' << s.seconds_backward << ',' << s.seconds_optim
     << ',' << s.rollout_mu_gap << ',' << s.imitation_coef << ',' << s.imitation_loss << ','
-    << s.seconds_teacher;
+    << s.seconds_teacher << ',' << s.seconds_comm;
   return o.str();
 }
 
@@ -81,7 +85,8 @@ std::string json_row(const ppo::UpdateStats& s) {
                       {"imitation_loss", s.imitation_loss},
                       {"imitation_labelled", s.imitation_labelled},
                       {"teacher_speed", s.teacher_speed},
-                      {"seconds", s.seconds_total}};
+                      {"seconds", s.seconds_total},
+                      {"seconds_comm", s.seconds_comm}};
   return j.dump();
 }
 
@@ -185,71 +190,162 @@ void write_text_atomic(const std::filesystem::path& p, const std::string& text) 
   formats::write_file_atomic(p.string(), reinterpret_cast<const std::uint8_t*>(text.data()), text.size());
 }
 
-int run_train(const TrainOptions& o) {
-  if (o.updates < 0)
-    throw UsageError("--updates must be >= 0 (0: train.updates), got " + std::to_string(o.updates));
-  if (!o.resume.empty() && o.overwrite)
-    throw UsageError("--overwrite: not with --resume (it would remove the run resumed)");
+// The error line main() would print for an exception, and its exit code.
+std::pair<int, std::string> describe(const std::exception_ptr& p) {
+  try {
+    std::rethrow_exception(p);
+  } catch (const config::ConfigError& e) {
+    return {kExitUsage, "dtppo: config error: " + one_line(e.what())};
+  } catch (const UsageError& e) {
+    return {kExitUsage, "dtppo: error: " + one_line(e.what())};
+  } catch (const std::invalid_argument& e) {
+    return {kExitUsage, "dtppo: error: " + one_line(e.what())};
+  } catch (const std::exception& e) {
+    return {kExitFailure, "dtppo: failed: " + one_line(e.what())};
+  }
+}
+
+// A step every rank of a job takes before training starts: when it fails on any rank, the lowest rank
+// that failed prints its one line, every rank ends with the worst exit code, and nothing more is done (no
+// rank is left blocked, nothing is written). A job of one runs it plainly (exceptions reach main()).
+template <class Step>
+void on_every_rank(MpiJob& job, Step&& step) {
+  if (!job.distributed()) {
+    step();
+    return;
+  }
+  int code = 0;
+  std::string line;
+  try {
+    step();
+  } catch (...) {
+    std::tie(code, line) = describe(std::current_exception());
+  }
+  const MpiJob::Verdict v = job.agree(code);
+  if (v.code == 0) return;
+  if (job.rank() == v.rank) std::cerr << line << "\n";
+  throw AgreedFailure{v.code};
+}
+
+// Every rank must train the same config with the same binary: each hashes its resolved config and its
+// executable; a rank that differs from rank 0 is refused by name.
+void check_same_run(MpiJob& job, const std::string& config_text) {
+  std::uint64_t h = 1469598103934665603ull;
+  for (unsigned char c : config_text) {
+    h ^= c;
+    h *= 1099511628211ull;
+  }
+  const auto configs = job.gather(h), binaries = job.gather(executable_hash());
+  on_every_rank(job, [&] {
+    std::string cfg_ranks, bin_ranks;
+    for (std::size_t r = 1; r < configs.size(); ++r) {
+      if (configs[r] != configs[0]) cfg_ranks += (cfg_ranks.empty() ? "" : ", ") + std::to_string(r);
+      if (binaries[r] != binaries[0]) bin_ranks += (bin_ranks.empty() ? "" : ", ") + std::to_string(r);
+    }
+    if (!cfg_ranks.empty())
+      throw UsageError("rank(s) " + cfg_ranks +
+                       " resolved a different config than rank 0: every rank of an " +
+                       "MPI job must get the same --config, --set and config files");
+    if (!bin_ranks.empty())
+      throw UsageError("rank(s) " + bin_ranks +
+                       " run a different dtppo executable than rank 0: every rank "
+                       "of an MPI job must run the same build");
+  });
+}
+
+int train(const TrainOptions& o, MpiJob& job) {
+  const bool lead = job.lead();  // rank 0 alone writes the run's files and prints progress
   bool printed = false;
   std::vector<ConfigChange> changes;
-  config::Config cfg = o.resume.empty() ? load_config(o.cfg, &printed) : resume_config(o, changes);
+  config::Config cfg(config::toolkit_schema());
+  ppo::TrainDef def;
+  long stop_at = 0;
+  ppo::MemoryEstimate mem;
+  std::unique_ptr<ppo::PpoTrainer> trainer_ptr;
+  // Before anything is written: the config, the maps and the model, the checkpoint resumed (every rank
+  // reads it). A definition they refuse (exit 2) leaves nothing behind.
+  on_every_rank(job, [&] {
+    if (o.updates < 0)
+      throw UsageError("--updates must be >= 0 (0: train.updates), got " + std::to_string(o.updates));
+    if (!o.resume.empty() && o.overwrite)
+      throw UsageError("--overwrite: not with --resume (it would remove the run resumed)");
+    if (job.distributed() && o.cfg.print) throw UsageError("--print-config: run it without mpiexec");
+    cfg = o.resume.empty() ? load_config(o.cfg, &printed) : resume_config(o, changes);
+    if (printed) return;
+    if (!o.resume.empty() && o.cfg.print) return;
+    def = train_def_from_config(cfg);
+    // --updates stops early; the learning-rate schedule still spans train.updates, so a run
+    // stopped and resumed follows the same schedule as one that never stopped.
+    stop_at = o.updates > 0 ? std::min(o.updates, def.total_updates) : def.total_updates;
+    if (lead && o.resume.empty()) check_fresh_run_dir(def.run_dir, o.overwrite);
+    // Each rank holds its shard's rollout; the learner's batches are the run's (an upper bound per rank).
+    mem = check_memory(def);
+    trainer_ptr = std::make_unique<ppo::PpoTrainer>(def, job.peers());
+    if (!o.resume.empty()) {
+      const std::string ckpt = (std::filesystem::path(def.run_dir) / "checkpoint.safetensors").string();
+      try {
+        trainer_ptr->load(ckpt);
+      } catch (const std::runtime_error& e) {
+        throw UsageError(std::string("--resume: ") + e.what());
+      }
+    }
+  });
   if (printed) return kExitOk;
   if (!o.resume.empty() && o.cfg.print) {  // the config the resumed run would use
     std::cout << cfg.to_yaml();
     return kExitOk;
   }
-  ppo::TrainDef def = train_def_from_config(cfg);
-  // --updates stops early; the learning-rate schedule still spans train.updates, so a run
-  // stopped and resumed follows the same schedule as one that never stopped.
-  const long stop_at = o.updates > 0 ? std::min(o.updates, def.total_updates) : def.total_updates;
+  if (job.distributed()) check_same_run(job, def.config_text);
+  ppo::PpoTrainer& trainer = *trainer_ptr;
   const std::filesystem::path dir = def.run_dir;
-  if (o.resume.empty()) check_fresh_run_dir(dir.string(), o.overwrite);
-  const ppo::MemoryEstimate mem = check_memory(def);
-  // The maps and the model first: a definition they refuse (exit 2) leaves nothing behind.
-  ppo::PpoTrainer trainer(def);
-  {
+  const std::string ckpt = (dir / "checkpoint.safetensors").string();
+  std::unique_ptr<RunLock> lock;  // one writer per run directory
+  on_every_rank(job, [&] {
+    if (!lead) return;
     std::error_code ec;
     std::filesystem::create_directories(dir, ec);
     if (ec || !std::filesystem::is_directory(dir))
       throw UsageError("run.dir " + dir.string() + ": cannot create the directory" +
                        (ec ? ": " + ec.message() : ""));
+    lock = std::make_unique<RunLock>(dir.string());
+    if (o.resume.empty()) {
+      check_fresh_run_dir(dir.string(), o.overwrite);  // again, under the lock
+      if (o.overwrite)
+        for (const auto& f : run_files()) std::filesystem::remove(dir / f);
+    }
+  });
+  if (lead) {
+    std::cerr << "train: " << def.maps.size() << " maps x " << def.map_base.drones << " drones, model "
+              << cfg.get_string("model.preset") << " (" << trainer::to_string(def.model.encoder) << ", "
+              << trainer::to_string(def.model.temporal_mode) << "), estimated peak memory "
+              << gib(mem.total()) << " (learner batches of " << mem.batch_samples << " samples)\n";
+    if (job.distributed())
+      std::cerr << "train: " << job.size() << " ranks, each with its maps' envs and " << def.threads
+                << " thread(s); rank 0 writes " << dir.string() << "\n";
   }
-  RunLock lock(dir.string());  // one writer per run directory
-  if (o.resume.empty()) {
-    check_fresh_run_dir(dir.string(), o.overwrite);  // again, under the lock
-    if (o.overwrite)
-      for (const auto& f : run_files()) std::filesystem::remove(dir / f);
-  }
-  const std::string ckpt = (dir / "checkpoint.safetensors").string();
-  std::cerr << "train: " << def.maps.size() << " maps x " << def.map_base.drones << " drones, model "
-            << cfg.get_string("model.preset") << " (" << trainer::to_string(def.model.encoder) << ", "
-            << trainer::to_string(def.model.temporal_mode) << "), estimated peak memory " << gib(mem.total())
-            << " (learner batches of " << mem.batch_samples << " samples)\n";
 
   if (!o.resume.empty()) {
-    try {
-      trainer.load(ckpt);
-    } catch (const std::runtime_error& e) {
-      throw UsageError(std::string("--resume: ") + e.what());
-    }
-    std::cerr << "train: resumed " << ckpt << " at update " << trainer.updates_done() << "\n";
+    if (lead) std::cerr << "train: resumed " << ckpt << " at update " << trainer.updates_done() << "\n";
     // What changed goes on record: the run's config.yaml shows the config in force, resume.log says when.
     std::string line = "update " + std::to_string(trainer.updates_done()) + ": resumed";
+    if (job.distributed()) line += " on " + std::to_string(job.size()) + " ranks";
     if (changes.empty()) line += ", config unchanged";
     for (const auto& ch : changes) {
       line += "; " + ch.key + " " + ch.before + " -> " + ch.after + " (" + ch.source + ")";
-      std::cerr << "train: resume changes " << ch.key << " from " << ch.before << " to " << ch.after << "\n";
+      if (lead)
+        std::cerr << "train: resume changes " << ch.key << " from " << ch.before << " to " << ch.after
+                  << "\n";
     }
     if (!changes.empty()) {  // the checkpoint and config.yaml carry the config in force from now on
-      trainer.save(ckpt);
-      write_text_atomic(dir / "config.yaml", cfg.to_yaml());
+      trainer.save(ckpt);    // every rank: it gathers the env counters
+      if (lead) write_text_atomic(dir / "config.yaml", cfg.to_yaml());
     }
-    std::ofstream(dir / "resume.log", std::ios::app) << line << "\n";
-  } else {
+    if (lead) std::ofstream(dir / "resume.log", std::ios::app) << line << "\n";
+  } else if (lead) {
     write_text_atomic(dir / "config.yaml", cfg.to_yaml());
   }
   if (trainer.updates_done() >= stop_at) {
-    std::cerr << "train: already at update " << trainer.updates_done() << " of " << stop_at << "\n";
+    if (lead) std::cerr << "train: already at update " << trainer.updates_done() << " of " << stop_at << "\n";
     return kExitOk;
   }
 
@@ -276,9 +372,13 @@ int run_train(const TrainOptions& o) {
     if (header) out << kCsvHeader << "\n";
     for (const auto& l : kept) out << l << "\n";
   };
-  keep_rows(csv_path, true);
-  keep_rows(jsonl_path, false);
-  std::ofstream csv(csv_path, std::ios::app), jsonl(jsonl_path, std::ios::app);
+  std::ofstream csv, jsonl;
+  if (lead) {
+    keep_rows(csv_path, true);
+    keep_rows(jsonl_path, false);
+    csv.open(csv_path, std::ios::app);
+    jsonl.open(jsonl_path, std::ios::app);
+  }
 
   const long start = trainer.updates_done();
   const long steps_at_start = trainer.env_steps();
@@ -290,13 +390,20 @@ int run_train(const TrainOptions& o) {
     } catch (const ppo::NonFiniteError& e) {
       std::cerr << "train: stopped: " << e.what() << "; the last good checkpoint is "
                 << (std::filesystem::exists(ckpt) ? ckpt : std::string("(none yet)")) << "\n";
-      return kExitFailure;
+      return kExitFailure;  // in a job, this rank alone may see it: run_train ends the job
+    } catch (const ppo::ReplicaMismatchError& e) {  // every rank throws it: a clean stop
+      if (lead)
+        std::cerr << "train: stopped: " << e.what() << "; the last good checkpoint is "
+                  << (std::filesystem::exists(ckpt) ? ckpt : std::string("(none yet)")) << "\n";
+      throw AgreedFailure{kExitFailure};
     }
     elapsed += s.seconds_total;
-    csv << csv_row(s) << "\n" << std::flush;
-    jsonl << json_row(s) << "\n" << std::flush;
+    if (lead) {
+      csv << csv_row(s) << "\n" << std::flush;
+      jsonl << json_row(s) << "\n" << std::flush;
+    }
     const long done = s.update - start, left = stop_at - s.update;
-    if (!o.quiet) {
+    if (!o.quiet && lead) {
       std::fprintf(
           stderr,
           "update %ld/%ld  steps %ld  episodes %d  return %.3f  success %.1f%%  collision-free %.1f%%  "
@@ -308,8 +415,8 @@ int run_train(const TrainOptions& o) {
     }
     if (s.update % def.checkpoint_every == 0 || s.update == stop_at) trainer.save(ckpt);
   }
-  std::cerr << "train: done, checkpoint " << ckpt << "\n";
-  if (o.plot) {
+  if (lead) std::cerr << "train: done, checkpoint " << ckpt << "\n";
+  if (o.plot && lead) {
     const auto png = (dir / "curves.png").string();
     plot_learning_curves(
         {read_metrics_csv(csv_path.string(), learning_curve_columns(), default_run_label(csv_path.string()))},
@@ -317,6 +424,30 @@ int run_train(const TrainOptions& o) {
     std::cerr << "train: learning curves " << png << "\n";
   }
   return kExitOk;
+}
+
+int run_train(const TrainOptions& o) {
+  std::unique_ptr<MpiJob> job;
+  try {
+    job = std::make_unique<MpiJob>();
+  } catch (const UsageError& e) {  // launched by mpiexec, built without MPI: rank 0 says so, all exit 2
+    if (launch_from_environment().rank == 0) std::cerr << "dtppo: error: " << one_line(e.what()) << "\n";
+    return kExitUsage;
+  }
+  if (!job->distributed()) return train(o, *job);
+  try {
+    const int code = train(o, *job);
+    if (code != kExitOk) job->abort(code);  // this rank alone failed (a non-finite loss on its shard)
+    return code;
+  } catch (const AgreedFailure& f) {
+    return f.code;
+  } catch (...) {
+    // Past the agreed start a rank that fails alone ends the job: its peers would wait for it forever.
+    const auto [code, line] = describe(std::current_exception());
+    std::cerr << "rank " << job->rank() << ": " << line << "\n";
+    job->abort(code);
+    return code;
+  }
 }
 
 }  // namespace

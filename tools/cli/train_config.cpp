@@ -93,6 +93,11 @@ ppo::TrainDef train_def_from_config(const config::Config& cfg) {
   p.crash_from = cfg.get_double("ppo.crash_from");
   d.total_updates = positive_int(cfg, "train.updates");
   d.checkpoint_every = positive_int(cfg, "train.checkpoint_every");
+  if (cfg.get_int("train.replica_check_every") < 0 ||
+      cfg.get_int("train.replica_check_every") > 1'000'000'000)
+    throw UsageError("train.replica_check_every must be in [0, 1e9] (0: never), got " +
+                     std::to_string(cfg.get_int("train.replica_check_every")));
+  d.replica_check_every = static_cast<int>(cfg.get_int("train.replica_check_every"));
   d.threads = positive_int(cfg, "threads");
   if (cfg.get_int("seed") < 0)
     throw UsageError("seed must be >= 0, got " + std::to_string(cfg.get_int("seed")));

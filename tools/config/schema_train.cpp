@@ -7,6 +7,9 @@ namespace dtppo::config {
 void add_train_keys(Schema& s) {
   s.add("train.updates", Type::Int, std::int64_t{50}, "PPO updates (one rollout + epochs each)");
   s.add("train.checkpoint_every", Type::Int, std::int64_t{5}, "write the checkpoint every N updates");
+  s.add("train.replica_check_every", Type::Int, std::int64_t{10},
+        "distributed runs (mpiexec): compare a hash of every rank's parameters every N updates and stop "
+        "on a mismatch (0: never)");
   s.add("ppo.rollout_steps", Type::Int, std::int64_t{0},
         "decision steps per drone per rollout (0: the episode time limit)");
   s.add("ppo.epochs", Type::Int, std::int64_t{4}, "epochs over each rollout");

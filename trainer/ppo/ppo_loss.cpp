@@ -8,12 +8,17 @@ namespace dtppo::ppo {
 
 PpoLossResult ppo_loss(const PpoMinibatch& mb, const PpoLossParams& p) {
   if (mb.size <= 0) throw std::invalid_argument("ppo_loss: empty minibatch");
+  if (mb.total_size != 0 && mb.total_size < mb.size)
+    throw std::invalid_argument("ppo_loss: total_size is smaller than the samples held");
   const auto n = static_cast<std::size_t>(mb.size);
-  const double inv_n = 1.0 / static_cast<double>(n);
+  const double inv_n = 1.0 / static_cast<double>(mb.total_size > 0 ? mb.total_size : mb.size);
 
   // Advantage normalisation (a constant of the loss: no gradient flows through it).
   std::vector<double> adv(mb.advantages, mb.advantages + n);
-  if (p.normalize_advantages && n > 1) {
+  if (mb.total_size > 0) {
+    if (p.normalize_advantages && mb.total_size > 1)
+      for (double& a : adv) a = (a - mb.adv_mean) / (mb.adv_std + 1e-8);
+  } else if (p.normalize_advantages && n > 1) {
     double mean = 0, var = 0;
     for (double a : adv) mean += a;
     mean *= inv_n;

@@ -27,6 +27,12 @@ struct PpoMinibatch {
   const double* values = nullptr;  // new V(s)
   const double* values_old = nullptr;
   const double* returns = nullptr;
+  // A data-parallel run: these `size` samples are this rank's part of a minibatch of `total_size`, so
+  // means divide by total_size and advantages are normalised with the whole minibatch's mean and
+  // unbiased std (adv_mean, adv_std); summing the results over ranks gives the whole minibatch's loss and
+  // gradient. 0: the minibatch is all here and supplies its own statistics.
+  int total_size = 0;
+  double adv_mean = 0, adv_std = 0;
 };
 
 struct PpoLossResult {

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <iterator>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
@@ -104,6 +105,8 @@ void validate(const TrainDef& d) {
   if (d.total_updates <= 0) throw std::invalid_argument("train.updates must be positive");
   if (d.threads <= 0) throw std::invalid_argument("threads must be positive");
   if (d.checkpoint_every <= 0) throw std::invalid_argument("train.checkpoint_every must be positive");
+  if (d.replica_check_every < 0)
+    throw std::invalid_argument("train.replica_check_every must be >= 0 (0: never)");
   if (d.model.obs_dim != sim::obs_dim(d.sim.sensing.rays()))
     throw std::invalid_argument("model.obs_dim (" + std::to_string(d.model.obs_dim) +
                                 ") does not match the sim's observation (" +
@@ -238,11 +241,16 @@ struct PpoTrainer::Impl {
   std::unique_ptr<PlannerTeacher> teacher;  // with ppo.imitation_coef > 0
   bool crash = false;                       // the envs fly with crash semantics (ppo.crash_from)
 
-  Impl(const TrainDef& d, const std::vector<sim::MapDef>& maps, bool crash_semantics)
+  // `maps`: this rank's shard, the first of which is map `first_map` of the run.
+  Impl(const TrainDef& d, const std::vector<sim::MapDef>& maps, int first_map, bool crash_semantics)
       : pool(d.threads),
         env(sim_def(d.sim, crash_semantics), maps, /*auto_reset=*/true),
         ws(d.threads),
         crash(crash_semantics) {
+    // Random starts are seeded by the map's place in the whole run, not in this rank's shard.
+    std::vector<std::uint64_t> streams;
+    for (int b = 0; b < env.num_envs(); ++b) streams.push_back(static_cast<std::uint64_t>(first_map + b));
+    env.set_stream_ids(std::move(streams));
     layout.obs_dim = env.obs_dim();
     layout.n_agents = 1 + sim::kNeighbours;
     if (d.ppo.imitation_coef > 0)
@@ -254,19 +262,22 @@ struct PpoTrainer::Impl {
 
 namespace {
 
-std::vector<sim::MapDef> make_maps(const TrainDef& d) {
+std::vector<sim::MapDef> make_maps(const TrainDef& d, const MapShard& shard) {
   std::vector<sim::MapDef> maps;
-  for (const auto& name : d.maps) maps.push_back(sim::preset_map(name, d.map_base));
+  for (int m = shard.begin; m < shard.end; ++m)
+    maps.push_back(sim::preset_map(d.maps[static_cast<std::size_t>(m)], d.map_base));
   return maps;
 }
 
 }  // namespace
 
-PpoTrainer::PpoTrainer(TrainDef def)
+PpoTrainer::PpoTrainer(TrainDef def, Collective* peers)
     : def_(std::move(def)),
+      peers_(peers ? peers : &solo_),
       norm_stats_(def_.model.feat_dim()),
       rng_state_(def_.seed * 0x2545F4914F6CDD1Dull + 1) {
   validate(def_);
+  shard_ = map_shard(static_cast<int>(def_.maps.size()), peers_->size(), peers_->rank());
   model_ = std::make_unique<trainer::Model<float>>(def_.model);
   model_->init(def_.seed);
   float* log_std = model_->param("actor.log_std");
@@ -281,7 +292,9 @@ PpoTrainer::PpoTrainer(TrainDef def)
       w2[k] = static_cast<float>(w2[k] * (def_.ppo.policy_head_gain / 0.01));
   }
   opt_.reset(model_->params.size());
-  impl_ = std::make_unique<Impl>(def_, make_maps(def_), /*crash_semantics=*/false);
+  impl_ = std::make_unique<Impl>(def_, make_maps(def_, shard_), shard_.begin, /*crash_semantics=*/false);
+  if (impl_->env.total_drones() != shard_.size() * def_.map_base.drones)
+    throw std::logic_error("PpoTrainer: a map of the shard does not have sim.drones drones");
 }
 
 PpoTrainer::~PpoTrainer() = default;
@@ -301,19 +314,28 @@ UpdateStats PpoTrainer::run_update() {
     // The episode counters seed the random starts: they carry over, so a run resumed after the switch
     // draws what the uninterrupted run draws.
     const auto counters = impl_->env.episode_counters();
-    impl_ = std::make_unique<Impl>(def_, make_maps(def_), crash);
+    impl_ = std::make_unique<Impl>(def_, make_maps(def_, shard_), shard_.begin, crash);
     impl_->env.set_episode_counters(counters);
   }
   Impl& I = *impl_;
   sim::BatchedEnv& env = I.env;
+  UpdateStats st;
   const PpoDef& P = def_.ppo;
   const int T = P.rollout_steps > 0 ? P.rollout_steps : def_.sim.max_decision_steps();
   const int E = env.total_drones(), A = def_.model.act_dim;
+  // This rank's drones are rows [e0, e0 + E) of the run's E_all (env-major over sim.map.train).
+  const int E_all = all_drones(), e0 = shard_.begin * def_.map_base.drones;
+  Collective& peers = *peers_;
+  // Every collective of the update goes through here, so its time is counted.
+  auto timed = [&](auto&& op) {
+    const auto tc = Clock::now();
+    op();
+    st.seconds_comm += seconds_since(tc);
+  };
   const int F = env.feature_dim();
   // The action components the drone flies: per_axis ignores a[3], so it is not part of the policy's
   // likelihood or entropy (otherwise its noise enters every PPO ratio and the entropy bonus inflates it).
   const int flown = def_.sim.flight.action_mapping == sim::ActionMapping::PerAxis ? 3 : A;
-  UpdateStats st;
 
   // ---- Rollout --------------------------------------------------------------------------------------
   policy::BundleDef bundle;
@@ -397,10 +419,15 @@ UpdateStats PpoTrainer::run_update() {
         }
       st.seconds_teacher += seconds_since(t0);
     }
-    for (int e = 0; e < E; ++e)
+    // The one stream draws the noise of every drone of the run in order and this rank keeps its own: a
+    // drone's noise does not depend on the split, and the stream stays the same on every rank.
+    for (int eg = 0; eg < E_all; ++eg)
       for (int j = 0; j < A; ++j) {
-        const double a = mu[static_cast<std::size_t>(4 * e + j)] +
-                         std::exp(static_cast<double>(log_std[j])) * next_normal(rng_state_);
+        const double z = next_normal(rng_state_);
+        const int e = eg - e0;
+        if (e < 0 || e >= E) continue;
+        const double a =
+            mu[static_cast<std::size_t>(4 * e + j)] + std::exp(static_cast<double>(log_std[j])) * z;
         S.actions[S.at(t, e) * 4 + static_cast<std::size_t>(j)] = static_cast<float>(a);
         mu_rollout[S.at(t, e) * 4 + static_cast<std::size_t>(j)] = mu[static_cast<std::size_t>(4 * e + j)];
         act[static_cast<std::size_t>(4 * e + j)] = std::clamp(a, -1.0, 1.0);
@@ -452,7 +479,32 @@ UpdateStats PpoTrainer::run_update() {
       }
     }
   }
-  env_steps_ += static_cast<long>(T) * E;
+  env_steps_ += static_cast<long>(T) * E_all;
+  {  // the rollout's episode metrics and teacher labels, over every rank
+    double r[] = {static_cast<double>(st.episodes),
+                  sum_reward,
+                  sum_success,
+                  sum_cf,
+                  sum_crash,
+                  sum_trans,
+                  sum_col,
+                  sum_free,
+                  st.imitation_labelled,
+                  st.teacher_speed,
+                  static_cast<double>(active_steps)};
+    timed([&] { peers.sum(r, std::size(r)); });
+    st.episodes = static_cast<int>(r[0]);
+    sum_reward = r[1];
+    sum_success = r[2];
+    sum_cf = r[3];
+    sum_crash = r[4];
+    sum_trans = r[5];
+    sum_col = r[6];
+    sum_free = r[7];
+    st.imitation_labelled = r[8];
+    st.teacher_speed = r[9];
+    active_steps = static_cast<long>(r[10]);
+  }
   if (st.imitation_labelled > 0) st.teacher_speed /= st.imitation_labelled;
   if (active_steps > 0) st.imitation_labelled /= static_cast<double>(active_steps);
 
@@ -461,8 +513,9 @@ UpdateStats PpoTrainer::run_update() {
   // that a chunk's context rows reproduce the runtime's full history.
   const BatchGeometry geo = batch_geometry(def_);
   const int chunk = geo.chunk;
-  const int n_chunks = geo.n_chunks, U = E * n_chunks;
-  const int groups = std::min(geo.groups, U);
+  // U: this rank's units; U_all: the run's (the epochs' minibatches are drawn over all of them).
+  const int n_chunks = geo.n_chunks, U = E * n_chunks, U_all = E_all * n_chunks;
+  const int groups = std::min(geo.groups, U_all);
   const int context = def_.model.temporal_mode == trainer::TemporalMode::Causal
                           ? def_.model.n_temporal_layers * (def_.model.window - 1)
                           : def_.model.window - 1;
@@ -552,87 +605,155 @@ UpdateStats PpoTrainer::run_update() {
                                               (P.imitation_until * static_cast<double>(def_.total_updates)))
                 : 0.0;
   st.imitation_coef = imit;
-  std::vector<int> order(static_cast<std::size_t>(U));
+  // Every epoch's order is drawn up front from the one stream (nothing else draws from it until the next
+  // rollout), so the ranks can agree on each minibatch's statistics before the first step: minibatch
+  // (epoch, g) is the units order[g], order[g + groups], ... of the run; each rank holds those of its drones.
+  std::vector<std::vector<int>> orders(static_cast<std::size_t>(P.epochs),
+                                       std::vector<int>(static_cast<std::size_t>(U_all)));
+  for (auto& order : orders) {
+    for (int e = 0; e < U_all; ++e) order[static_cast<std::size_t>(e)] = e;
+    for (int e = U_all - 1; e > 0; --e)  // Fisher-Yates with the trainer's stream
+      std::swap(order[static_cast<std::size_t>(e)],
+                order[next_u64(rng_state_) % static_cast<std::uint64_t>(e + 1)]);
+  }
+  auto local_units = [&](int epoch, int g) {
+    const auto& order = orders[static_cast<std::size_t>(epoch)];
+    std::vector<int> ds;
+    for (int k = g; k < U_all; k += groups) {
+      const int ug = order[static_cast<std::size_t>(k)], e = ug / n_chunks - e0;
+      if (e >= 0 && e < E) ds.push_back(e * n_chunks + ug % n_chunks);
+    }
+    std::sort(ds.begin(), ds.end());
+    return ds;
+  };
+  // Per minibatch, over all ranks: samples, sum of advantages, teacher labels, predictor pairs (the model
+  // pairs consecutive samples of a unit that do not start an episode); then the advantages' spread.
+  const int n_steps_total = P.epochs * groups;
+  std::vector<double> mb_stats(static_cast<std::size_t>(n_steps_total) * 4, 0.0),
+      mb_spread(static_cast<std::size_t>(n_steps_total), 0.0);
+  std::vector<long> mb_pairs(static_cast<std::size_t>(n_steps_total), 0);  // this rank's
+  auto unit_rows = [&](int u, auto&& visit) {
+    const int e = u / n_chunks, c0 = (u % n_chunks) * chunk, c1 = std::min(T, c0 + chunk);
+    for (int t = c0; t < c1; ++t)
+      if (S.active[S.at(t, e)]) visit(e, t);
+  };
+  for (int epoch = 0; epoch < P.epochs; ++epoch)
+    for (int g = 0; g < groups; ++g) {
+      const std::size_t q = static_cast<std::size_t>(epoch * groups + g);
+      double* m = mb_stats.data() + 4 * q;
+      for (int u : local_units(epoch, g))
+        unit_rows(u, [&](int e, int t) {
+          const std::size_t k = S.at(t, e);
+          m[0] += 1;
+          m[1] += adv[k];
+          m[2] += S.has_teacher.empty() ? 0 : S.has_teacher[k];
+          const int c0 = (u % n_chunks) * chunk;
+          if (t > c0 && S.active[S.at(t - 1, e)] &&
+              S.tracks[static_cast<std::size_t>(e)].rows[static_cast<std::size_t>(t)].ep_step != 0)
+            ++mb_pairs[q];
+        });
+      m[3] = static_cast<double>(mb_pairs[q]);
+    }
+  timed([&] { peers.sum(mb_stats.data(), mb_stats.size()); });
+  for (int epoch = 0; epoch < P.epochs; ++epoch)
+    for (int g = 0; g < groups; ++g) {
+      const std::size_t q = static_cast<std::size_t>(epoch * groups + g);
+      const double mean = mb_stats[4 * q + 1] * (1.0 / mb_stats[4 * q]);
+      for (int u : local_units(epoch, g))
+        unit_rows(u, [&](int e, int t) {
+          const double dev = adv[S.at(t, e)] - mean;
+          mb_spread[q] += dev * dev;
+        });
+    }
+  timed([&] { peers.sum(mb_spread.data(), mb_spread.size()); });
+
   int n_mb = 0;
   trainer::OutputGrads<float> d;
   for (int epoch = 0; epoch < P.epochs; ++epoch) {
-    for (int e = 0; e < U; ++e) order[static_cast<std::size_t>(e)] = e;
-    for (int e = U - 1; e > 0; --e)  // Fisher-Yates with the trainer's stream
-      std::swap(order[static_cast<std::size_t>(e)],
-                order[next_u64(rng_state_) % static_cast<std::uint64_t>(e + 1)]);
     for (int g = 0; g < groups; ++g) {
-      std::vector<int> ds;
-      for (int k = g; k < U; k += groups) ds.push_back(order[static_cast<std::size_t>(k)]);
-      std::sort(ds.begin(), ds.end());
-      build_unit_batch(ds, idx);
+      const std::size_t q = static_cast<std::size_t>(epoch * groups + g);
+      const double n_all = mb_stats[4 * q], labelled = mb_stats[4 * q + 2], pairs_all = mb_stats[4 * q + 3];
+      if (n_all == 0) continue;  // on every rank alike
+      build_unit_batch(local_units(epoch, g), idx);
       const int n = static_cast<int>(idx.size());
-      if (n == 0) continue;
-      t0 = Clock::now();
-      model_->forward(I.batch, I.ws, I.out);
-      st.seconds_forward += seconds_since(t0);
-
-      sample_logp(idx, model_->log_std());
-      std::vector<double> lpd(idx.size()), lpo(idx.size()), ad(idx.size()), vd(idx.size()), vo(idx.size()),
-          rd(idx.size());
-      for (std::size_t i = 0; i < idx.size(); ++i) {
-        lpd[i] = lp[i];
-        lpo[i] = S.logp[idx[i]];
-        ad[i] = adv[idx[i]];
-        vd[i] = I.out.value[i];
-        vo[i] = S.values[idx[i]];
-        rd[i] = ret[idx[i]];
-      }
-      PpoLossParams lp_params{P.clip, P.actor_coef, P.critic_coef, P.clip_value, P.norm_adv};
-      const PpoLossResult L =
-          ppo_loss({n, lpd.data(), lpo.data(), ad.data(), vd.data(), vo.data(), rd.data()}, lp_params);
       const double ent = trainer::layers::gaussian_entropy(model_->log_std(), flown);
-      double pred_loss = 0;
-      const int np = I.out.n_pairs(), dt = def_.model.d_temporal;
-      d.dpred.assign(static_cast<std::size_t>(np) * dt, 0.0f);
-      for (std::size_t k = 0; k < d.dpred.size(); ++k) {
-        const double diff = I.out.pred[k] - I.out.pred_target[k];
-        pred_loss += diff * diff;
-        d.dpred[k] = static_cast<float>(P.pred_coef * 2.0 * diff / (static_cast<double>(np) * dt));
-      }
-      if (np > 0) pred_loss /= static_cast<double>(np) * dt;
-      const double total = L.total + P.pred_coef * pred_loss - P.ent_coef * ent;
-      if (!std::isfinite(total))
-        throw NonFiniteError("loss is " + std::to_string(total) + " at update " +
-                             std::to_string(update_ + 1) + " (actor " + std::to_string(L.actor_loss) +
-                             ", critic " + std::to_string(L.critic_loss) + ")");
+      PpoLossResult L;
+      double pred_loss = 0, imit_loss = 0;
+      model_->zero_grad();
+      if (n > 0) {  // this rank's part of the minibatch (it may hold none of it)
+        t0 = Clock::now();
+        model_->forward(I.batch, I.ws, I.out);
+        st.seconds_forward += seconds_since(t0);
+        if (I.out.n_pairs() != mb_pairs[q])
+          throw std::logic_error("PpoTrainer: the model formed " + std::to_string(I.out.n_pairs()) +
+                                 " predictor pairs, the trainer counted " + std::to_string(mb_pairs[q]));
 
-      d.dmu.assign(static_cast<std::size_t>(n) * A, 0.0f);
-      d.dvalue.assign(static_cast<std::size_t>(n), 0.0f);
-      d.dlog_std.assign(static_cast<std::size_t>(A), 0.0f);
-      std::vector<float> dlogp(idx.size());
-      for (std::size_t i = 0; i < idx.size(); ++i) {
-        dlogp[i] = static_cast<float>(L.d_logp[i]);
-        d.dvalue[i] = static_cast<float>(L.d_value[i]);
-      }
-      trainer::layers::gaussian_log_prob_backward(d.dmu.data(), d.dlog_std.data(), dlogp.data(),
-                                                  I.out.mu.data(), model_->log_std(), a.data(), n, A, flown);
-      trainer::layers::gaussian_entropy_backward(d.dlog_std.data(), static_cast<float>(-P.ent_coef), flown);
-      double imit_loss = 0;
-      if (imit > 0) {
-        // 0.5 mean over the labelled samples of |mu - a_teacher|^2 on the flown components.
-        int labelled = 0;
-        for (std::size_t i = 0; i < idx.size(); ++i) labelled += S.has_teacher[idx[i]];
-        for (std::size_t i = 0; i < idx.size() && labelled > 0; ++i) {
-          if (!S.has_teacher[idx[i]]) continue;
-          for (int j = 0; j < flown; ++j) {
-            const std::size_t k = i * static_cast<std::size_t>(A) + static_cast<std::size_t>(j);
-            const double diff =
-                static_cast<double>(I.out.mu[k]) - S.teacher[idx[i] * 4 + static_cast<std::size_t>(j)];
-            imit_loss += 0.5 * diff * diff / labelled;
-            d.dmu[k] += static_cast<float>(imit * diff / labelled);
+        sample_logp(idx, model_->log_std());
+        std::vector<double> lpd(idx.size()), lpo(idx.size()), ad(idx.size()), vd(idx.size()), vo(idx.size()),
+            rd(idx.size());
+        for (std::size_t i = 0; i < idx.size(); ++i) {
+          lpd[i] = lp[i];
+          lpo[i] = S.logp[idx[i]];
+          ad[i] = adv[idx[i]];
+          vd[i] = I.out.value[i];
+          vo[i] = S.values[idx[i]];
+          rd[i] = ret[idx[i]];
+        }
+        PpoLossParams lp_params{P.clip, P.actor_coef, P.critic_coef, P.clip_value, P.norm_adv};
+        PpoMinibatch mb{n, lpd.data(), lpo.data(), ad.data(), vd.data(), vo.data(), rd.data()};
+        mb.total_size = static_cast<int>(n_all);
+        mb.adv_mean = mb_stats[4 * q + 1] * (1.0 / n_all);
+        mb.adv_std = n_all > 1 ? std::sqrt(mb_spread[q] / (n_all - 1)) : 0.0;  // torch .std(): unbiased
+        L = ppo_loss(mb, lp_params);
+        const int np = I.out.n_pairs(), dt = def_.model.d_temporal;
+        d.dpred.assign(static_cast<std::size_t>(np) * dt, 0.0f);
+        for (std::size_t k = 0; k < d.dpred.size(); ++k) {
+          const double diff = I.out.pred[k] - I.out.pred_target[k];
+          pred_loss += diff * diff;
+          d.dpred[k] = static_cast<float>(P.pred_coef * 2.0 * diff / (pairs_all * dt));
+        }
+        if (pairs_all > 0) pred_loss /= pairs_all * dt;
+        const double total = L.total + P.pred_coef * pred_loss - P.ent_coef * ent;
+        if (!std::isfinite(total))
+          throw NonFiniteError("loss is " + std::to_string(total) + " at update " +
+                               std::to_string(update_ + 1) + " (actor " + std::to_string(L.actor_loss) +
+                               ", critic " + std::to_string(L.critic_loss) + ")");
+
+        d.dmu.assign(static_cast<std::size_t>(n) * A, 0.0f);
+        d.dvalue.assign(static_cast<std::size_t>(n), 0.0f);
+        d.dlog_std.assign(static_cast<std::size_t>(A), 0.0f);
+        std::vector<float> dlogp(idx.size());
+        for (std::size_t i = 0; i < idx.size(); ++i) {
+          dlogp[i] = static_cast<float>(L.d_logp[i]);
+          d.dvalue[i] = static_cast<float>(L.d_value[i]);
+        }
+        trainer::layers::gaussian_log_prob_backward(d.dmu.data(), d.dlog_std.data(), dlogp.data(),
+                                                    I.out.mu.data(), model_->log_std(), a.data(), n, A,
+                                                    flown);
+        if (imit > 0 && labelled > 0) {
+          // 0.5 mean over the minibatch's labelled samples of |mu - a_teacher|^2 on the flown components.
+          for (std::size_t i = 0; i < idx.size(); ++i) {
+            if (!S.has_teacher[idx[i]]) continue;
+            for (int j = 0; j < flown; ++j) {
+              const std::size_t k = i * static_cast<std::size_t>(A) + static_cast<std::size_t>(j);
+              const double diff =
+                  static_cast<double>(I.out.mu[k]) - S.teacher[idx[i] * 4 + static_cast<std::size_t>(j)];
+              imit_loss += 0.5 * diff * diff / labelled;
+              d.dmu[k] += static_cast<float>(imit * diff / labelled);
+            }
           }
         }
+        t0 = Clock::now();
+        model_->backward(I.batch, I.ws, d);
+        st.seconds_backward += seconds_since(t0);
       }
-
-      t0 = Clock::now();
-      model_->zero_grad();
-      model_->backward(I.batch, I.ws, d);
-      st.seconds_backward += seconds_since(t0);
+      // The entropy bonus is a term of the whole minibatch, not of its samples: rank 0 adds it once.
+      if (peers.rank() == 0)
+        trainer::layers::gaussian_entropy_backward(model_->grad("actor.log_std"),
+                                                   static_cast<float>(-P.ent_coef), flown);
+      // The one allreduce of the step: the flat gradient buffer, summed (each rank's part is already
+      // divided by the whole minibatch's counts).
+      timed([&] { peers.sum(model_->grads.data(), model_->grads.size()); });
 
       t0 = Clock::now();
       const double norm =
@@ -643,7 +764,7 @@ UpdateStats PpoTrainer::run_update() {
       st.seconds_optim += seconds_since(t0);
 
       ++n_mb;
-      st.actor_loss += L.actor_loss;
+      st.actor_loss += L.actor_loss;  // this rank's share: the ranks' shares sum to the minibatch's
       st.critic_loss += L.critic_loss;
       st.pred_loss += pred_loss;
       st.entropy += ent;
@@ -652,6 +773,17 @@ UpdateStats PpoTrainer::run_update() {
       st.grad_norm += norm;
       st.imitation_loss += imit_loss;
     }
+  }
+  {  // the shares of the minibatch losses, over every rank
+    double r[] = {st.actor_loss, st.critic_loss,   st.pred_loss,
+                  st.approx_kl,  st.clip_fraction, st.imitation_loss};
+    timed([&] { peers.sum(r, std::size(r)); });
+    st.actor_loss = r[0];
+    st.critic_loss = r[1];
+    st.pred_loss = r[2];
+    st.approx_kl = r[3];
+    st.clip_fraction = r[4];
+    st.imitation_loss = r[5];
   }
   if (!all_finite(model_->params))
     throw NonFiniteError("parameters became non-finite at update " + std::to_string(update_ + 1));
@@ -668,23 +800,26 @@ UpdateStats PpoTrainer::run_update() {
 
   // Explained variance of the rollout's values (a critic health check).
   {
-    double mr = 0, n = 0;
+    double sums[] = {0, 0};  // returns, samples
     for (std::size_t k = 0; k < ret.size(); ++k)
       if (S.active[k]) {
-        mr += ret[k];
-        ++n;
+        sums[0] += ret[k];
+        ++sums[1];
       }
-    if (n > 1) {
-      mr /= n;
-      double vr = 0, ve = 0;
+    timed([&] { peers.sum(sums, 2); });
+    if (sums[1] > 1) {
+      const double mr = sums[0] / sums[1];
+      double var[] = {0, 0};  // of the returns, of the value errors
       for (std::size_t k = 0; k < ret.size(); ++k)
         if (S.active[k]) {
-          vr += (ret[k] - mr) * (ret[k] - mr);
-          ve += (ret[k] - S.values[k]) * (ret[k] - S.values[k]);
+          var[0] += (ret[k] - mr) * (ret[k] - mr);
+          var[1] += (ret[k] - S.values[k]) * (ret[k] - S.values[k]);
         }
-      st.explained_variance = vr > 0 ? 1.0 - ve / vr : 0.0;
+      timed([&] { peers.sum(var, 2); });
+      st.explained_variance = var[0] > 0 ? 1.0 - var[1] / var[0] : 0.0;
     }
   }
+  timed([&] { peers.max(&st.rollout_mu_gap, 1); });
 
   // ---- Observation normaliser: merge this rollout's present agents ----------------------------------
   if (P.obs_norm) {
@@ -714,6 +849,10 @@ UpdateStats PpoTrainer::run_update() {
         bm[static_cast<std::size_t>(j)] += x;
         bc[static_cast<std::size_t>(j)] += 1;
       }
+    timed([&] {  // sums and counts over every rank's rows
+      peers.sum(bm.data(), bm.size());
+      peers.sum(bc.data(), bc.size());
+    });
     for (int j = 0; j < fd; ++j)
       bm[static_cast<std::size_t>(j)] /= std::max(1.0, bc[static_cast<std::size_t>(j)]);
     for (std::size_t r = 0; r < n_rows; ++r)
@@ -723,6 +862,7 @@ UpdateStats PpoTrainer::run_update() {
         const double dx = x - bm[static_cast<std::size_t>(j)];
         bv[static_cast<std::size_t>(j)] += dx * dx;
       }
+    timed([&] { peers.sum(bv.data(), bv.size()); });
     for (int j = 0; j < fd; ++j)
       bv[static_cast<std::size_t>(j)] /= std::max(1.0, bc[static_cast<std::size_t>(j)]);
     // Columns see different counts (neighbour entries are rarer); merge with the obs count, which is
@@ -749,12 +889,28 @@ UpdateStats PpoTrainer::run_update() {
     st.r_free = sum_free / st.episodes;
   }
   st.seconds_total = seconds_since(t_start);
+  if (peers.size() > 1 && def_.replica_check_every > 0 && update_ % def_.replica_check_every == 0) {
+    const std::vector<std::uint64_t> hashes = peers.all_gather(replica_hash());
+    std::string differ;
+    for (std::size_t r = 1; r < hashes.size(); ++r)
+      if (hashes[r] != hashes[0]) differ += (differ.empty() ? "" : ", ") + std::to_string(r);
+    if (!differ.empty())
+      throw ReplicaMismatchError("after update " + std::to_string(update_) + " the parameters of rank(s) " +
+                                 differ + " differ from rank 0's (replica hash check): the ranks no longer " +
+                                 "run the same model; mismatched builds or a fault on those ranks");
+  }
   return st;
 }
 
 // ---- Checkpoints ----------------------------------------------------------------------------------------
 
 void PpoTrainer::save(const std::string& path) const {
+  // Per env of the run: episodes started. Each rank fills its shard's entries, the sum gathers them.
+  std::vector<std::uint64_t> env_episodes(def_.maps.size(), 0);
+  std::copy(impl_->env.episode_counters().begin(), impl_->env.episode_counters().end(),
+            env_episodes.begin() + shard_.begin);
+  peers_->sum(env_episodes.data(), env_episodes.size());
+  if (peers_->rank() != 0) return;
   trainer::CheckpointMeta meta;
   meta.decision_hz = def_.sim.flight.rates.decision_hz;
   meta.speed_limit = def_.sim.flight.speed_limit;
@@ -768,7 +924,7 @@ void PpoTrainer::save(const std::string& path) const {
                           {"norm_mean", norm_stats_.mean()},
                           {"norm_var", norm_stats_.var()},
                           // Per env: episodes started, the counter in the random-start seeds.
-                          {"env_episodes", impl_->env.episode_counters()}};
+                          {"env_episodes", env_episodes}};
   meta.extra["trainer_state"] = state.dump();
   const auto cfg = adam_config(def_.ppo);
   trainer::save_checkpoint(path, *model_, &opt_, &cfg, meta);
@@ -797,10 +953,10 @@ void PpoTrainer::load(const std::string& path) {
   } catch (const std::exception& e) {
     throw std::runtime_error(path + ": bad trainer state: " + e.what());
   }
-  if (env_episodes.size() != impl_->env.episode_counters().size())
+  if (env_episodes.size() != def_.maps.size())
     throw std::runtime_error(path + ": its trainer state has " + std::to_string(env_episodes.size()) +
-                             " env episode counters, the run has " +
-                             std::to_string(impl_->env.episode_counters().size()) + " envs");
+                             " env episode counters, the run has " + std::to_string(def_.maps.size()) +
+                             " envs");
   // Everything read and checked: only now replace the live state.
   model_->params = c.model.params;
   model_->norm_mean = c.model.norm_mean;
@@ -810,7 +966,8 @@ void PpoTrainer::load(const std::string& path) {
   update_ = update;
   env_steps_ = env_steps;
   rng_state_ = rng;
-  impl_->env.set_episode_counters(env_episodes);
+  impl_->env.set_episode_counters(
+      std::vector<std::uint64_t>(env_episodes.begin() + shard_.begin, env_episodes.begin() + shard_.end));
 }
 
 std::uint64_t PpoTrainer::state_hash() const {
@@ -823,6 +980,24 @@ std::uint64_t PpoTrainer::state_hash() const {
   h = fnv(h, &rng_state_, sizeof rng_state_);
   const auto& ep = impl_->env.episode_counters();
   h = fnv(h, ep.data(), ep.size() * sizeof(std::uint64_t));
+  return h;
+}
+
+std::uint64_t PpoTrainer::replica_hash() const {
+  std::uint64_t h = 1469598103934665603ull;
+  h = fnv(h, model_->params.data(), model_->params.size() * sizeof(float));
+  h = fnv(h, opt_.m.data(), opt_.m.size() * sizeof(float));
+  h = fnv(h, opt_.v.data(), opt_.v.size() * sizeof(float));
+  h = fnv(h, &opt_.step, sizeof opt_.step);
+  h = fnv(h, model_->norm_mean.data(), model_->norm_mean.size() * sizeof(float));
+  h = fnv(h, model_->norm_var.data(), model_->norm_var.size() * sizeof(float));
+  h = fnv(h, norm_stats_.mean().data(), norm_stats_.mean().size() * sizeof(double));
+  h = fnv(h, norm_stats_.var().data(), norm_stats_.var().size() * sizeof(double));
+  const double count = norm_stats_.count();
+  h = fnv(h, &count, sizeof count);
+  h = fnv(h, &rng_state_, sizeof rng_state_);
+  h = fnv(h, &update_, sizeof update_);
+  h = fnv(h, &env_steps_, sizeof env_steps_);
   return h;
 }
 

@@ -10,6 +10,11 @@
 // Because each rollout starts from a reset, a checkpoint taken between updates
 // holds the whole training state: resuming is bit-identical at a given thread
 // count (the test kills a run with SIGKILL and compares).
+// Data-parallel (DD-PPO style, docs/DISTRIBUTED.md): given a Collective of N ranks, each rank flies its
+// shard of the maps (ppo/shard.h) and the ranks reduce what a one-process update would compute over all
+// maps: one sum of the flat gradient buffer per minibatch step, plus small sums of the minibatch
+// statistics (advantage normalisation, sample counts), the normaliser's moments and the logged metrics.
+// The random stream is replicated: every rank draws the noise of every drone and keeps its own.
 #pragma once
 
 #include <cstdint>
@@ -19,13 +24,22 @@
 
 #include "model/model.h"
 #include "model/optimizer.h"
+#include "ppo/collective.h"
 #include "ppo/running_stats.h"
+#include "ppo/shard.h"
 #include "ppo/train_def.h"
 
 namespace dtppo::ppo {
 
 // A NaN or Inf in the loss or the parameters: training stops, nothing is saved.
 class NonFiniteError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// The ranks of a data-parallel run no longer hold the same parameters (TrainDef::replica_check_every);
+// the message names the ranks that differ from rank 0. Every rank throws it.
+class ReplicaMismatchError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
 };
@@ -48,12 +62,17 @@ struct UpdateStats {
   // over the same histories: ~1e-6 (float rounding); anything larger means the two disagree.
   double rollout_mu_gap = 0;
   double seconds_sim = 0, seconds_policy = 0, seconds_forward = 0, seconds_backward = 0, seconds_optim = 0;
+  // Time in the collectives (a data-parallel run), waiting for the slowest rank included.
+  double seconds_comm = 0;
   double seconds_total = 0;
 };
 
 class PpoTrainer {
  public:
-  explicit PpoTrainer(TrainDef def);
+  // `peers` (not owned, outlives the trainer): the ranks of a data-parallel run; null: this process alone.
+  // Every rank must construct its trainer with the same definition. Throws std::invalid_argument when the
+  // maps cannot be split across the ranks.
+  explicit PpoTrainer(TrainDef def, Collective* peers = nullptr);
   ~PpoTrainer();
   PpoTrainer(const PpoTrainer&) = delete;
   PpoTrainer& operator=(const PpoTrainer&) = delete;
@@ -61,23 +80,35 @@ class PpoTrainer {
   const TrainDef& def() const { return def_; }
   long updates_done() const { return update_; }
   long env_steps() const { return env_steps_; }
-  int drones() const;
+  int drones() const;  // this rank's drones
+  int all_drones() const { return static_cast<int>(def_.maps.size()) * def_.map_base.drones; }
+  const MapShard& shard() const { return shard_; }
+  int rank() const { return peers_->rank(); }
+  int ranks() const { return peers_->size(); }
   const trainer::Model<float>& model() const { return *model_; }
 
   UpdateStats run_update();
 
   // Checkpoint (safetensors): model, normaliser, optimizer moments, RNG and
-  // counters, the resolved config. Written atomically.
+  // counters, the resolved config. Written atomically. Collective: every rank calls it (the per-env
+  // episode counters are gathered), rank 0 alone writes. Nothing in it depends on the number of ranks.
   void save(const std::string& path) const;
-  // Restores a checkpoint of the same model config; throws std::runtime_error.
+  // Restores a checkpoint of the same model config; throws std::runtime_error. Every rank reads the file.
   void load(const std::string& path);
 
-  // FNV-1a of parameters, optimizer moments and normaliser (determinism tests).
+  // FNV-1a of parameters, optimizer moments and normaliser, and this rank's env counters (determinism
+  // tests).
   std::uint64_t state_hash() const;
+  // FNV-1a of what every rank must hold identically: parameters, optimizer moments, normaliser, random
+  // stream and counters.
+  std::uint64_t replica_hash() const;
 
  private:
   struct Impl;
   TrainDef def_;
+  SoloCollective solo_;
+  Collective* peers_;
+  MapShard shard_;
   std::unique_ptr<trainer::Model<float>> model_;
   trainer::AdamState<float> opt_;
   RunningStats norm_stats_;

@@ -79,7 +79,9 @@ struct TrainDef {
   std::uint64_t seed = 1;
   std::string run_dir = "runs/default";
   int checkpoint_every = 5;  // updates
-  std::string config_text;   // the resolved config (JSON), stored in checkpoints
+  // Data-parallel runs: every this many updates the ranks compare replica_hash() and stop on a mismatch.
+  int replica_check_every = 10;
+  std::string config_text;  // the resolved config (JSON), stored in checkpoints
 };
 
 // Throws std::invalid_argument naming the first bad field.
