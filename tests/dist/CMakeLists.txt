@@ -20,5 +20,8 @@ target_link_libraries(test_dist_cli PRIVATE dtppo_model GTest::gtest GTest::gtes
 target_compile_definitions(test_dist_cli PRIVATE DTPPO_BIN_DIR="${CMAKE_BINARY_DIR}/bin"
                                                  MPIEXEC="${MPIEXEC_EXECUTABLE}")
 add_dependencies(test_dist_cli dtppo)
-gtest_discover_tests(test_dist_cli DISCOVERY_TIMEOUT 60
-                     PROPERTIES ENVIRONMENT "${dtppo_mpi_test_env}" TIMEOUT 300 LABELS dist)
+# One ctest per test (gtest_discover_tests would mangle the environment list).
+foreach(t KilledRankEndsTheJobAndTheRunResumes BadInputIsOneLineExitTwoAndWritesNothing)
+  add_test(NAME DistCli.${t} COMMAND test_dist_cli --gtest_filter=DistCli.${t})
+  set_tests_properties(DistCli.${t} PROPERTIES ENVIRONMENT "${dtppo_mpi_test_env}" TIMEOUT 300 LABELS dist)
+endforeach()

@@ -125,6 +125,15 @@ pid_t find_rank(pid_t ancestor, int rank) {
   return -1;
 }
 
+// Alive and not a zombie (an orphan's zombie may wait for a reaper that never comes in a container).
+bool running(pid_t pid) {
+  std::ifstream stat("/proc/" + std::to_string(pid) + "/stat");
+  std::string s;
+  if (!std::getline(stat, s)) return false;
+  const auto close = s.rfind(')');
+  return close != std::string::npos && close + 2 < s.size() && s[close + 2] != 'Z' && s[close + 2] != 'X';
+}
+
 std::string setup_dir(const std::string& name) {
   const auto dir = fs::temp_directory_path() / name;
   fs::remove_all(dir);
@@ -163,7 +172,7 @@ TEST(DistCli, KilledRankEndsTheJobAndTheRunResumes) {
   EXPECT_NE(rc, 0);
   EXPECT_NE(rc, -1000) << "the job did not end within 30 s";
   EXPECT_LT(seconds, 10.0);
-  EXPECT_NE(kill(rank0, 0), 0) << "rank 0 outlived the job";
+  EXPECT_FALSE(running(rank0)) << "rank 0 outlived the job";
   // The checkpoint is whole (its checksum verifies) and behind the end of the run.
   const auto c = dtppo::trainer::load_checkpoint(ckpt);
   EXPECT_TRUE(c.checksummed);

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 
 #include "dist/mpi_collective.h"
@@ -84,7 +85,11 @@ TEST(DistTrainer, TwoRankUpdateEqualsOneRankUpdateOverTheSameMaps) {
   EXPECT_LT(std::fabs(a.rollout_mu_gap - b.rollout_mu_gap), 1e-5);
   const float moved = max_abs_diff(before, whole.model().params);
   EXPECT_GT(moved, 1e-4f);  // the update did something
-  EXPECT_LT(max_abs_diff(whole.model().params, part.model().params), 1e-6f) << "moved " << moved;
+  const float gap = max_abs_diff(whole.model().params, part.model().params);
+  EXPECT_LT(gap, 1e-6f) << "moved " << moved;
+  if (peers.rank() == 0)
+    std::printf("2 ranks vs 1: max |parameter difference| %.3g after one update (max step %.3g)\n", gap,
+                moved);
   // The normaliser's statistics: every rank's rows, merged.
   EXPECT_LT(max_abs_diff(whole.model().norm_mean, part.model().norm_mean),
             1e-5f * (1 + max_abs(whole.model().norm_mean)));
