@@ -28,7 +28,8 @@ struct BenchOptions {
   std::string filter;
   std::string out_json;
   double min_time = 0;
-  std::vector<std::string> train_configs;  // --suite train
+  std::vector<std::string> train_configs;    // --suite train
+  std::vector<std::string> train_overrides;  // --set, applied to every train config
   int train_updates = 2;
   int rollout_steps = 240;
 };
@@ -58,7 +59,8 @@ int run_train_suite(const BenchOptions& o, MpiJob& job) {
   for (const auto& file : o.train_configs) {
     ConfigOptions co;
     co.files = {file};
-    co.overrides = {"ppo.rollout_steps=" + std::to_string(o.rollout_steps)};
+    co.overrides = o.train_overrides;
+    co.overrides.push_back("ppo.rollout_steps=" + std::to_string(o.rollout_steps));
     bool printed = false;
     config::Config cfg = load_config(co, &printed);
     ppo::TrainDef def = train_def_from_config(cfg);
@@ -154,6 +156,8 @@ void add_bench_command(CLI::App& app, Runner& run) {
       ->capture_default_str();
   cmd->add_option("--rollout-steps", o->rollout_steps, "--suite train: decision steps per rollout")
       ->capture_default_str();
+  cmd->add_option("--set", o->train_overrides,
+                  "--suite train: KEY=VALUE applied to every train config (e.g. threads=1)");
   cmd->add_option("--filter", o->filter, "regex of benchmarks to run (--benchmark_filter)");
   cmd->add_option("--min-time", o->min_time, "minimum seconds per benchmark");
   cmd->add_option("--json", o->out_json, "also write results to <prefix>.<suite>.json");
