@@ -42,10 +42,10 @@ double process_cpu_seconds() {
 
 // One warm-up update (first-touch allocations), then `train_updates` timed ones. Shares come from the
 // trainer's own phase clocks; "rollout policy" is the runtime inference that chooses the actions,
-// "forward" the learner's forward passes (values, log-probs, epochs), "comm" the collectives of a
-// distributed run (`mpiexec -n N dtppo bench --suite train`; waiting for the slowest rank included),
-// "other" GAE, batching, bookkeeping. In a job every rank runs the updates; rank 0 reports the run's env
-// steps per second and its own shares.
+// "teacher" the planner labelling the rollout's states (ppo.imitation_coef), "forward" the learner's forward
+// passes (values, log-probs, epochs), "comm" the collectives of a distributed run (`mpiexec -n N dtppo bench
+// --suite train`; waiting for the slowest rank included), "other" GAE, batching, bookkeeping. In a job every
+// rank runs the updates; rank 0 reports the run's env steps per second and its own shares.
 int run_train_suite(const BenchOptions& o, MpiJob& job) {
   if (o.train_configs.empty())
     throw UsageError("--suite train needs --train-config FILE (e.g. configs/quick.yaml)");
@@ -54,8 +54,8 @@ int run_train_suite(const BenchOptions& o, MpiJob& job) {
   if (job.lead())
     std::printf(
         "| config | model | ranks x threads | drones | rollout steps | env steps/s (wall) | env steps per "
-        "CPU-s | sim | rollout policy | forward | backward | optimizer | comm | other "
-        "|\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+        "CPU-s | sim | rollout policy | teacher | forward | backward | optimizer | comm | other "
+        "|\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (const auto& file : o.train_configs) {
     ConfigOptions co;
     co.files = {file};
@@ -82,6 +82,7 @@ int run_train_suite(const BenchOptions& o, MpiJob& job) {
       sum.seconds_backward += s.seconds_backward;
       sum.seconds_optim += s.seconds_optim;
       sum.seconds_comm += s.seconds_comm;
+      sum.seconds_teacher += s.seconds_teacher;
       sum.seconds_total += s.seconds_total;
     }
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
@@ -90,16 +91,16 @@ int run_train_suite(const BenchOptions& o, MpiJob& job) {
     if (job.peers()) job.peers()->sum(&cpu, 1);
     const double t = sum.seconds_total > 0 ? sum.seconds_total : 1;
     const double other = t - sum.seconds_sim - sum.seconds_policy - sum.seconds_forward -
-                         sum.seconds_backward - sum.seconds_optim - sum.seconds_comm;
+                         sum.seconds_backward - sum.seconds_optim - sum.seconds_comm - sum.seconds_teacher;
     auto pct = [&](double x) { return 100.0 * x / t; };
     if (!job.lead()) continue;
     std::printf(
         "| %s | %s | %d x %d | %d | %d | %.0f | %.0f | %.1f%% | %.1f%% | %.1f%% | %.1f%% | %.1f%% | %.1f%% | "
-        "%.1f%% |\n",
+        "%.1f%% | %.1f%% |\n",
         file.c_str(), cfg.get_string("model.preset").c_str(), job.size(), def.threads, trainer.all_drones(),
         o.rollout_steps, static_cast<double>(steps) / wall, static_cast<double>(steps) / cpu,
-        pct(sum.seconds_sim), pct(sum.seconds_policy), pct(sum.seconds_forward), pct(sum.seconds_backward),
-        pct(sum.seconds_optim), pct(sum.seconds_comm), pct(other));
+        pct(sum.seconds_sim), pct(sum.seconds_policy), pct(sum.seconds_teacher), pct(sum.seconds_forward),
+        pct(sum.seconds_backward), pct(sum.seconds_optim), pct(sum.seconds_comm), pct(other));
     std::fflush(stdout);
   }
   return kExitOk;

@@ -90,11 +90,13 @@ std::string json_row(const ppo::UpdateStats& s) {
   return j.dump();
 }
 
-// Keys a resumed run may change: how long it runs and how often it saves, and how many threads it uses
-// (results are bit-identical to an uninterrupted run only at the same thread count). Everything else
+// Keys a resumed run may change: how long it runs, how often it saves and checks the ranks' replicas, and
+// how many threads it uses (results are bit-identical to an uninterrupted run only at the same thread
+// count). Everything else
 // shapes what is learned, so a change would make the run a different experiment under the same name.
 const std::set<std::string>& resumable_keys() {
-  static const std::set<std::string> kKeys = {"train.updates", "train.checkpoint_every", "threads"};
+  static const std::set<std::string> kKeys = {"train.updates", "train.checkpoint_every",
+                                              "train.replica_check_every", "threads"};
   return kKeys;
 }
 
@@ -135,7 +137,8 @@ config::Config resume_config(const TrainOptions& o, std::vector<ConfigChange>& c
       throw UsageError(
           "--resume: " + key + " cannot change on resume (the run has " + va.dump() + ", " +
           cfg.source_of(key) + " gives " + vb.dump() +
-          "); only train.updates, train.checkpoint_every and threads may; start a new run for the rest");
+          "); only train.updates, train.checkpoint_every, train.replica_check_every and threads may; "
+          "start a new run for the rest");
     changes.push_back({key, va.dump(), vb.dump(), cfg.source_of(key)});
   }
   cfg.set("run.dir=" + o.resume);
@@ -459,7 +462,8 @@ void add_train_command(CLI::App& app, Runner& run) {
   add_config_options(cmd, o->cfg);
   cmd->add_option("--resume", o->resume,
                   "continue the run in this directory from its checkpoint (with -c/--set only train.updates, "
-                  "train.checkpoint_every and threads may change)");
+                  "train.checkpoint_every, train.replica_check_every and threads may change; under "
+                  "mpiexec any rank count)");
   cmd->add_option("--updates", o->updates,
                   "stop after this many updates in total (the schedule still spans train.updates)");
   cmd->add_flag("--quiet", o->quiet, "no per-update progress line");
