@@ -1,7 +1,7 @@
 // `mpiexec -n 2 dtppo train` end to end (ctest gives it MPIEXEC and the Open MPI settings of this
 // machine): a rank killed with SIGKILL ends the whole job within seconds with a non-zero exit, the last
 // checkpoint stays intact and the run resumes on 2 ranks and on 1; bad input (more ranks than maps,
-// ranks with different configs) is one line, exit 2, nothing written.
+// ranks with different configs or executables) is one line, exit 2, nothing written.
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <signal.h>
@@ -227,6 +227,22 @@ TEST(DistCli, BadInputIsOneLineExitTwoAndWritesNothing) {
     EXPECT_EQ(rc, 2) << err;
     EXPECT_EQ(count_lines(err, "dtppo: "), 1) << err;
     EXPECT_NE(err.find("rank(s) 1 resolved a different config than rank 0"), std::string::npos) << err;
+    EXPECT_FALSE(fs::exists(run));
+  }
+  // Ranks running different executables: a copy of dtppo with one byte appended (it still runs).
+  {
+    const std::string run = base + "/binary", other = base + "/dtppo_other";
+    fs::copy_file(dtppo_exe(), other);
+    std::ofstream(other, std::ios::app | std::ios::binary) << '\0';
+    fs::permissions(other, fs::perms::owner_all);
+    std::vector<std::string> args{
+        MPIEXEC, "-n", "1", dtppo_exe(), "train", "--config", cfg, "--set", "run.dir=" + run,
+        ":",     "-n", "1", other,       "train", "--config", cfg, "--set", "run.dir=" + run};
+    const int rc = wait_exit(spawn(args, base + "/err.txt"), std::chrono::seconds(60));
+    const std::string err = read_file(base + "/err.txt");
+    EXPECT_EQ(rc, 2) << err;
+    EXPECT_EQ(count_lines(err, "dtppo: "), 1) << err;
+    EXPECT_NE(err.find("rank(s) 1 run a different dtppo executable than rank 0"), std::string::npos) << err;
     EXPECT_FALSE(fs::exists(run));
   }
   fs::remove_all(base);
