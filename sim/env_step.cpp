@@ -5,7 +5,9 @@
 #include <cstring>
 
 #include "sim/observation_layout.h"
+#include "sim/range_shield.h"
 #include "sim/rng.h"
+#include "sim/velocity_action.h"
 
 namespace dtppo::sim {
 namespace {
@@ -85,6 +87,20 @@ void write_features(const WorldModel& m, EnvData& d) {
       write_slot(m, d, i, d.neighbour_idx[static_cast<size_t>(slot)], f + (1 + slot) * sd);
     }
   }
+}
+
+// The onboard shield (sim/range_shield.h) on drone i's clipped action, from the feature row the policy
+// acted on (written at the end of the previous step, so the drone's state is the same): the executed
+// action becomes the one that flies the filtered velocity.
+static_assert(sizeof(Eigen::Vector3d) == 3 * sizeof(double), "ray_dirs() is read as a flat array");
+void shield_action(const WorldModel& m, const EnvData& d, int i, double a[4]) {
+  const FlightDef& f = m.def().flight;
+  const Eigen::Vector3d t = target_velocity(a, f.speed_limit, f.action_mapping);
+  double v[3] = {t[0], t[1], t[2]};
+  shield_velocity(m.def().shield, f.drone.collision_radius,
+                  d.features.data() + static_cast<size_t>(i) * static_cast<size_t>(m.feature_dim()), m.rays(),
+                  m.ray_dirs().front().data(), m.def().sensing.ray_range, f.speed_limit, v);
+  velocity_to_action(Eigen::Vector3d(v[0], v[1], v[2]), f.speed_limit, f.action_mapping, a);
 }
 
 // Pushes drone i out of its contacts and removes the velocity into them.
@@ -313,6 +329,7 @@ void env_step(const WorldModel& m, EnvData& d, const double* actions) {
     d.reward[u] = d.r_trans[u] = d.r_col[u] = d.r_free[u] = 0;
     if (!d.drones[u].active) continue;
     for (int k = 0; k < 4; ++k) d.drones[u].prev_action[k] = clip1(actions[4 * i + k]);
+    if (def.shield.enabled) shield_action(m, d, i, d.drones[u].prev_action);
   }
   std::vector<std::uint8_t>& acting = d.truncated;  // scratch until the time-limit check
   for (int i = 0; i < n; ++i) acting[static_cast<size_t>(i)] = d.drones[static_cast<size_t>(i)].active;

@@ -513,18 +513,4 @@ double distance_to_path(const PlannedPath& path, const Eigen::Vector3d& pos) {
   return best;
 }
 
-void velocity_to_action(const Eigen::Vector3d& v, double speed_limit, ActionMapping mapping,
-                        double action[4]) {
-  const double n = v.norm();
-  if (n == 0 || speed_limit <= 0) {
-    action[0] = action[1] = action[2] = action[3] = 0;
-    return;
-  }
-  const double frac = std::min(1.0, n / speed_limit);
-  for (int k = 0; k < 3; ++k) action[k] = mapping == ActionMapping::PerAxis ? v[k] / speed_limit : v[k] / n;
-  if (mapping == ActionMapping::PerAxis && n > speed_limit)
-    for (int k = 0; k < 3; ++k) action[k] *= speed_limit / n;
-  action[3] = frac;
-}
-
 }  // namespace dtppo::sim

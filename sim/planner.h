@@ -161,10 +161,4 @@ Eigen::Vector3d follow_safe(const PlannerDef& def, const FlightDef& flight, cons
                             const PlannedPath& path, FollowState& st, const QuadState& s,
                             const DslPidState& c, const OtherDrone* others, int n_others);
 
-// The action that flies velocity v under `mapping` (sim/velocity_action.h): per_axis a[0:3] = v /
-// speed_limit, a3 = |v| / speed_limit; velocity_aviary a[0:3] = v / |v|, a3 = |v| / speed_limit
-// (all zero for v = 0). target_velocity(action) == v for |v| <= speed_limit.
-void velocity_to_action(const Eigen::Vector3d& v, double speed_limit, ActionMapping mapping,
-                        double action[4]);
-
 }  // namespace dtppo::sim

@@ -6,6 +6,7 @@
 #include <cstdint>
 
 #include "sim/quad_flight.h"
+#include "sim/range_shield.h"
 
 namespace dtppo::sim {
 
@@ -59,6 +60,7 @@ struct SimDef {
   SensingDef sensing;
   RewardDef reward;
   EpisodeDef episode;
+  RangeShieldDef shield;  // onboard collision prevention between the action and the controller
 
   int max_decision_steps() const;
 };

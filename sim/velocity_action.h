@@ -28,6 +28,23 @@ inline Eigen::Vector3d target_velocity(const double a[4], double speed_limit,
   return {k * a[0], k * a[1], k * a[2]};
 }
 
+// The action that flies velocity v under `mapping`: per_axis a[0:3] = v / speed_limit, a3 = |v| /
+// speed_limit; velocity_aviary a[0:3] = v / |v|, a3 = |v| / speed_limit (all zero for v = 0).
+// target_velocity(action) == v for |v| <= speed_limit.
+inline void velocity_to_action(const Eigen::Vector3d& v, double speed_limit, ActionMapping mapping,
+                               double action[4]) {
+  const double n = v.norm();
+  if (n == 0 || speed_limit <= 0) {
+    action[0] = action[1] = action[2] = action[3] = 0;
+    return;
+  }
+  const double frac = std::fmin(1.0, n / speed_limit);
+  for (int k = 0; k < 3; ++k) action[k] = mapping == ActionMapping::PerAxis ? v[k] / speed_limit : v[k] / n;
+  if (mapping == ActionMapping::PerAxis && n > speed_limit)
+    for (int k = 0; k < 3; ++k) action[k] *= speed_limit / n;
+  action[3] = frac;
+}
+
 // Config / checkpoint names: "velocity_aviary", "per_axis".
 inline const char* action_mapping_name(ActionMapping m) {
   return m == ActionMapping::PerAxis ? "per_axis" : "velocity_aviary";

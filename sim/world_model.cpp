@@ -13,6 +13,7 @@ int SimDef::max_decision_steps() const {
 
 void validate(const SimDef& d) {
   validate(d.flight);
+  validate(d.shield);
   if (d.sensing.horizontal_rays < 0) throw std::invalid_argument("sim.sensing.horizontal_rays must be >= 0");
   if (d.sensing.rays() < 1) throw std::invalid_argument("sim.sensing: at least one ray");
   if (!(d.sensing.ray_range > 0)) throw std::invalid_argument("sim.sensing.ray_range must be > 0");

@@ -9,3 +9,4 @@ dtppo_add_test(NAME test_sim_cli SOURCES test_sim_cli.cpp LIBS dtppo_sim LABELS 
 add_dependencies(test_sim_cli dtppo)
 dtppo_add_test(NAME test_sim_velocity_action SOURCES test_velocity_action.cpp LIBS dtppo_sim LABELS sim)
 dtppo_add_test(NAME test_sim_planner SOURCES test_planner.cpp LIBS dtppo_sim LABELS sim)
+dtppo_add_test(NAME test_sim_range_shield SOURCES test_range_shield.cpp LIBS dtppo_sim LABELS sim)

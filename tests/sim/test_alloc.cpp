@@ -63,7 +63,9 @@ namespace {
 
 TEST(simAlloc, EnvStepAndResetAllocateNothing) {
   if (!DTPPO_COUNT_ALLOCS) GTEST_SKIP() << "allocation counting is off under ASan";
-  const WorldModel m(DefaultSimDef(), generate_map(preset_map("III-50")));
+  SimDef def = DefaultSimDef();
+  def.shield.enabled = true;  // the shield's work is on the stack too
+  const WorldModel m(def, generate_map(preset_map("III-50")));
   EnvData d = make_env_data(m);
   std::vector<double> a(static_cast<size_t>(4 * m.drones()), 0.7);
   g_allocs = 0;

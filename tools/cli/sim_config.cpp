@@ -36,6 +36,12 @@ sim::SimDef sim_def_from_config(const config::Config& cfg) {
   d.reward.contact_penalty = cfg.get_double("sim.reward.contact_penalty");
   d.reward.proximity_penalty = cfg.get_double("sim.reward.proximity_penalty");
   d.reward.proximity_distance = cfg.get_double("sim.reward.proximity_distance");
+  d.shield.enabled = cfg.get_bool("sim.shield.enabled");
+  d.shield.obstacle_margin = cfg.get_double("sim.shield.obstacle_margin");
+  d.shield.drone_margin = cfg.get_double("sim.shield.drone_margin");
+  d.shield.brake_accel = cfg.get_double("sim.shield.brake_accel");
+  d.shield.reaction_time = cfg.get_double("sim.shield.reaction_time");
+  d.shield.lag = cfg.get_double("sim.shield.lag");
   d.episode.max_seconds = cfg.get_double("sim.episode.max_seconds");
   d.episode.random_starts = cfg.get_bool("sim.episode.random_starts");
   const std::string& resp = cfg.get_string("sim.collision.response");

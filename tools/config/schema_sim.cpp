@@ -44,6 +44,17 @@ void add_sim_keys(Schema& s) {
         "shaping: up to this subtracted per step near obstacles, arena faces and drones (0 = off)");
   s.add("sim.reward.proximity_distance", Type::Double, 0.3,
         "shaping: surface distance (m) below which the proximity penalty grows linearly to its maximum");
+  s.add("sim.shield.enabled", Type::Bool, false,
+        "onboard collision prevention between the action and the controller (sim/range_shield.h)");
+  s.add("sim.shield.obstacle_margin", Type::Double, 0.04,
+        "shield: clearance (m) kept beyond the drone's radius from what a ray hits");
+  s.add("sim.shield.drone_margin", Type::Double, 0.08,
+        "shield: clearance (m) kept beyond two radii from another drone");
+  s.add("sim.shield.brake_accel", Type::Double, 2.0, "shield: braking deceleration assumed (m/s^2)");
+  s.add("sim.shield.reaction_time", Type::Double, 1.0 / 3.0,
+        "shield: time (s) a command is held before braking can start");
+  s.add("sim.shield.lag", Type::Double, 0.2,
+        "shield: time (s) the present velocity carries on before a new command takes hold");
   s.add("sim.episode.max_seconds", Type::Double, 60.0, "episode time limit (s): truncation");
   s.add("sim.episode.random_starts", Type::Bool, false,
         "draw start/goal pairs from the map's slots each episode");

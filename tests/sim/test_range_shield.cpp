@@ -1,0 +1,148 @@
+// The range shield (sim/range_shield.h): the stopping speed, what it keeps and what it removes from a
+// command, drones, and the shield in the env (no obstacle contacts on pillar maps flown blind).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <vector>
+
+#include "sim/env_step.h"
+#include "sim/map_generator.h"
+#include "sim/map_presets.h"
+#include "sim/observation_layout.h"
+#include "sim/range_shield.h"
+
+namespace dtppo::sim {
+namespace {
+
+constexpr int kRays = 18;  // 16 horizontal + up + down
+constexpr double kRadius = 0.06;
+
+std::vector<double> ray_dirs() {
+  std::vector<double> d;
+  for (int k = 0; k < 16; ++k) {
+    const double a = 2 * 3.14159265358979323846 * k / 16;
+    d.insert(d.end(), {std::cos(a), std::sin(a), 0.0});
+  }
+  d.insert(d.end(), {0, 0, 1, 0, 0, -1});
+  return d;
+}
+
+// A feature row with every ray reading `free` and no neighbours.
+std::vector<double> open_row(double free = 2.0) {
+  std::vector<double> f(static_cast<size_t>(feature_dim(kRays)), 0.0);
+  for (int k = 0; k < kRays; ++k) f[static_cast<size_t>(kSlotObs + kObsRangeScan + k)] = free;
+  f[kSlotExists] = 1;
+  return f;
+}
+
+TEST(simRangeShield, StopSpeedCoversTheGapWhileHeldThenBraking) {
+  const RangeShieldDef def = DefaultRangeShieldDef();
+  EXPECT_DOUBLE_EQ(shield_stop_speed(def, 0), 0.0);
+  for (double s : {0.05, 0.2, 1.0}) {
+    const double v = shield_stop_speed(def, s);
+    EXPECT_NEAR(v * def.reaction_time + v * v / (2 * def.brake_accel), s, 1e-12) << s;
+  }
+  EXPECT_LT(shield_stop_speed(def, -0.02), 0.0);  // inside the margin: back away
+}
+
+TEST(simRangeShield, OpenSpaceLeavesTheCommandAlone) {
+  const auto dirs = ray_dirs();
+  const auto f = open_row();
+  double v[3] = {0.6, -0.5, 0.3};
+  shield_velocity(DefaultRangeShieldDef(), kRadius, f.data(), kRays, dirs.data(), 2.0, 1.0, v);
+  EXPECT_DOUBLE_EQ(v[0], 0.6);
+  EXPECT_DOUBLE_EQ(v[1], -0.5);
+  EXPECT_DOUBLE_EQ(v[2], 0.3);
+}
+
+// A wall 0.2 m ahead along +x: the speed into it is cut to the stopping speed, the speed along it kept.
+TEST(simRangeShield, SlowsTowardsAnObstacleAndKeepsTheSpeedAlongIt) {
+  const RangeShieldDef def = DefaultRangeShieldDef();
+  const auto dirs = ray_dirs();
+  auto f = open_row();
+  f[kSlotObs + kObsRangeScan + 0] = 0.2;
+  double v[3] = {0.9, 0.4, 0.0};
+  shield_velocity(def, kRadius, f.data(), kRays, dirs.data(), 2.0, 1.0, v);
+  EXPECT_NEAR(v[0], shield_stop_speed(def, 0.2 - kRadius - def.obstacle_margin), 1e-12);
+  EXPECT_NEAR(v[1], 0.4, 1e-12);
+  EXPECT_EQ(v[2], 0.0);
+  // Flying away from it is not touched.
+  double away[3] = {-0.9, 0.4, 0.0};
+  shield_velocity(def, kRadius, f.data(), kRays, dirs.data(), 2.0, 1.0, away);
+  EXPECT_DOUBLE_EQ(away[0], -0.9);
+}
+
+// A neighbour 0.35 m away along +x closing at 1 m/s: we must not close in, we back off.
+TEST(simRangeShield, BacksOffFromADroneComingHeadOn) {
+  const RangeShieldDef def = DefaultRangeShieldDef();
+  const auto dirs = ray_dirs();
+  auto f = open_row();
+  double* s = f.data() + slot_dim(kRays);
+  s[kSlotExists] = 1;
+  s[kSlotRelPos] = 0.35;
+  s[kSlotRelVel] = -1.0;  // its velocity - ours, we hover
+  double v[3] = {0.8, 0.0, 0.0};
+  shield_velocity(def, kRadius, f.data(), kRays, dirs.data(), 2.0, 1.0, v);
+  const double gap = 0.35 - 2 * kRadius - def.drone_margin;
+  EXPECT_NEAR(v[0], -1.0 + 0.5 * shield_stop_speed(def, gap), 1e-12);
+  EXPECT_LT(v[0], 0.0);
+  // An absent neighbour slot (exists = 0) counts for nothing.
+  s[kSlotExists] = 0;
+  double w[3] = {0.8, 0.0, 0.0};
+  shield_velocity(def, kRadius, f.data(), kRays, dirs.data(), 2.0, 1.0, w);
+  EXPECT_DOUBLE_EQ(w[0], 0.8);
+}
+
+TEST(simRangeShield, BadDefinitionsAreClearErrors) {
+  RangeShieldDef d = DefaultRangeShieldDef();
+  d.brake_accel = 0;
+  EXPECT_THROW(validate(d), std::invalid_argument);
+  d = DefaultRangeShieldDef();
+  d.obstacle_margin = std::nan("");
+  EXPECT_THROW(validate(d), std::invalid_argument);
+  d = DefaultRangeShieldDef();
+  d.reaction_time = -1;
+  EXPECT_THROW(validate(d), std::invalid_argument);
+  SimDef s = DefaultSimDef();
+  s.shield.drone_margin = -0.1;
+  EXPECT_THROW(validate(s), std::invalid_argument);
+}
+
+// Flown blind (full speed at the goal) on the pillar maps, which the horizontal rays see whole: with the
+// shield no drone touches an obstacle; without it they do. Counted: obstacle contacts (not drone-drone).
+int obstacle_crashes(const std::string& preset, bool shield) {
+  SimDef def = DefaultSimDef();
+  def.episode.response = CollisionResponse::Terminate;
+  def.flight.speed_limit = 1.0;
+  def.flight.action_mapping = ActionMapping::PerAxis;
+  def.flight.rates.decision_hz = 6;
+  def.shield.enabled = shield;
+  def.episode.max_seconds = 20;
+  const WorldModel m(def, generate_map(preset_map(preset)));
+  EnvData d = make_env_data(m);
+  std::vector<double> a(static_cast<size_t>(4 * m.drones()));
+  while (!d.done) {
+    for (int i = 0; i < m.drones(); ++i) {
+      const Eigen::Vector3d g =
+          (m.map().goals[static_cast<size_t>(i)] - d.drones[static_cast<size_t>(i)].state.pos).normalized();
+      for (int k = 0; k < 3; ++k) a[static_cast<size_t>(4 * i + k)] = g[k];
+      a[static_cast<size_t>(4 * i + 3)] = 1;
+    }
+    env_step(m, d, a.data());
+  }
+  int n = 0;
+  for (const auto& dr : d.drones) n += dr.stats.crashed && !dr.stats.crashed_into_drone;
+  return n;
+}
+
+TEST(simRangeShield, BlindFlightsTouchNoPillarBehindTheShield) {
+  int without = 0;
+  for (const char* p : {"I-50", "II-50", "I-25"}) {
+    without += obstacle_crashes(p, false);
+    EXPECT_EQ(obstacle_crashes(p, true), 0) << p;
+  }
+  EXPECT_GT(without, 0);
+}
+
+}  // namespace
+}  // namespace dtppo::sim
