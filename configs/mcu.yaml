@@ -24,6 +24,8 @@ sim:
     random_starts: true
   collision:
     response: terminate
+  shield:
+    enabled: true
 train:
   updates: 400
   checkpoint_every: 5

@@ -21,15 +21,18 @@
 #   first 60% (ppo.anneal_from) and annealed linearly to 0 after: annealing from the first update had
 #   DTPPO's success take off ~100 updates later, a constant rate to the end left the last policies
 #   oscillating (docs/TRAINING.md).
-# - obstacle avoidance (docs/TRAINING.md, "Obstacle avoidance"): crash semantics in training (a contact ends
-#   that drone's flight, as in `dtppo eval --crash`), and imitation of the privileged planner for the whole
-#   run (DAgger-style: the policy flies, the planner labels the states it visits; ppo.imitation_coef; the
+# - obstacle avoidance (docs/TRAINING.md, "Obstacle avoidance"): the range shield on (sim.shield.*,
+#   docs/SIM.md: onboard collision prevention between the action and the velocity controller, from the
+#   drone's own range scan and neighbours), crash semantics in training (a contact ends that drone's
+#   flight, as in `dtppo eval --crash`), and imitation of the privileged planner for the whole run
+#   (DAgger-style: the policy flies, the planner labels the states it visits; ppo.imitation_coef; the
 #   teacher yields to drones nearer their goals and dodges the others, docs/PLANNER.md), with little
 #   exploration noise (log-std -2) and a unit-gain actor head so the imitation fits in the budget.
-#   Measured against the paper's reward and `bounce` at 400 updates, seed 1, 64 flights per unseen map
-#   with crash semantics: collision-free success 0.78 / 0.81 / 0.59 on the 10% maps (0.61 / 0.59 / 0.41
-#   with the paper's reward), 0.14 / 0.20 / 0.06 on the 50% maps (0.05 / 0.08 / 0.06). The paper's
-#   setting is configs/paper.yaml.
+#   Measured at 400 updates, seed 1, 64 flights per unseen map with crash semantics: collision-free
+#   success 0.98 / 1.00 / 0.89 on the 10% maps (0.78 / 0.81 / 0.59 without the shield), 0.55 / 0.64 / 0.36
+#   on the 50% maps (0.14 / 0.20 / 0.06). Blind straight flight behind the same shield scores about as
+#   much (1.00 / 0.98 / 0.91 and 0.52 / 0.64 / 0.31): the shield, not the policy, is what keeps these
+#   flights collision-free. The paper's setting is configs/paper.yaml.
 seed: 1
 threads: 2
 run:
@@ -50,6 +53,8 @@ sim:
     random_starts: true
   collision:
     response: terminate
+  shield:
+    enabled: true
 train:
   updates: 400
   checkpoint_every: 5

@@ -2,7 +2,8 @@
 // map, the MLP encoder so it fits in under two minutes on 2 cores) must fly that map's unseen layouts with
 // crash semantics to a stated collision-free success, well above blind straight flight on the same
 // flights. A change that breaks learning (reward, PPO, the sim, the runtime that flies the rollouts)
-// fails here.
+// fails here. The range shield is off in this run: behind it, blind straight flight is collision-free on
+// all 64 of these flights (docs/TRAINING.md), so it would hide a policy that learned nothing.
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -45,7 +46,7 @@ TEST(Learning, QuickRecipeLearnsCollisionFreeFlightOnOneMap) {
                          " --config " DTPPO_SOURCE_DIR "/configs/ablations/mappo_quick.yaml --set run.dir=" +
                          (dir / "run").string() +
                          " --set sim.map.train=[I-10,I-10,I-10,I-10,I-10,I-10] --set train.updates=" +
-                         std::to_string(kUpdates) + " --quiet");
+                         std::to_string(kUpdates) + " --set sim.shield.enabled=false --quiet");
   ASSERT_EQ(train.code, 0) << train.out;
   const std::string csv = (dir / "eval.csv").string();
   const auto eval =
