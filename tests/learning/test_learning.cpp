@@ -12,6 +12,7 @@
 #include <string>
 
 #include "../support/run_dtppo.h"
+#include "../support/temp_dir.h"
 
 namespace fs = std::filesystem;
 using dtppo_test::run;
@@ -38,7 +39,7 @@ double csv_value(const std::string& path, const std::string& metric, const std::
 }
 
 TEST(Learning, QuickRecipeLearnsCollisionFreeFlightOnOneMap) {
-  const fs::path dir = fs::temp_directory_path() / "dtppo_learning";
+  const fs::path dir = dtppo_test::unique_temp_dir("dtppo_learning");
   fs::remove_all(dir);
   fs::create_directories(dir);
   const std::string cfg = DTPPO_SOURCE_DIR "/configs/quick.yaml";
@@ -59,6 +60,7 @@ TEST(Learning, QuickRecipeLearnsCollisionFreeFlightOnOneMap) {
             << "\n";
   EXPECT_GE(cf, kMinCollisionFree) << eval.out;
   EXPECT_GE(cf - straight, kMinAboveStraight) << eval.out;
+  fs::remove_all(dir);
 }
 
 }  // namespace

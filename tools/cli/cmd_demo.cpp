@@ -98,15 +98,16 @@ int run_demo(const DemoOptions& o) {
                             "--map", o.hil_map, "--episodes", "1", "--compare"});
   if (hil != 0) std::cerr << "demo: the HIL flight did not complete (exit " << hil << "); continuing\n";
 
-  stage(4,
-        "zero-shot evaluation on the 6 unseen maps with crash semantics (a contact ends the drone's flight, as "
-        "on hardware): collision-free success, crash and timeout rates first, then the paper's Table 1; the "
-        "fixed-point policy that flies, its f32 checkpoint, the privileged planner (the upper bound) and a "
-        "random policy");
+  stage(
+      4,
+      "zero-shot evaluation on the 6 unseen maps with crash semantics (a contact ends the drone's flight, as "
+      "on hardware): collision-free success, crash and timeout rates first, then the paper's Table 1; the "
+      "fixed-point policy that flies, its f32 checkpoint, the privileged planner (the upper bound) and a "
+      "random policy");
   must(run_self({"eval", fixed, ckpt, "--config", o.out + "/config.yaml", "--crash", "--names",
                  "DTPPO-quick-fixed,DTPPO-quick-f32", "--maps", "unseen", "--episodes",
-                 std::to_string(o.episodes), "--baseline", "planner,random", "--csv", o.out + "/table1.csv",
-                 "--trace", o.out + "/paths.csv"}),
+                 std::to_string(o.episodes), "--baseline", "planner,straight,random", "--csv",
+                 o.out + "/table1.csv", "--trace", o.out + "/paths.csv"}),
        "eval");
 
   stage(5, "render the flown paths of the first unseen map");
