@@ -54,7 +54,8 @@ std::string dir() {
 }
 
 // Blind flight must be able to crash: without the range shield that configs/quick.yaml turns on.
-const std::string kConfig = " --config " DTPPO_SOURCE_DIR "/configs/quick.yaml --set sim.shield.enabled=false ";
+const std::string kConfig =
+    " --config " DTPPO_SOURCE_DIR "/configs/quick.yaml --set sim.shield.enabled=false ";
 
 TEST(EvalOutcomes, RatesSumToOneAndAMapIsItsOwnQuestion) {
   const std::string d = dir();
