@@ -53,7 +53,9 @@ std::string dir() {
   return d.string();
 }
 
-const std::string kConfig = " --config " DTPPO_SOURCE_DIR "/configs/quick.yaml ";
+// quick's flight without the range shield: these tests are about what blind flights hit.
+const std::string kConfig =
+    " --config " DTPPO_SOURCE_DIR "/configs/quick.yaml --set sim.shield.enabled=false ";
 
 TEST(EvalOutcomes, RatesSumToOneAndAMapIsItsOwnQuestion) {
   const std::string d = dir();
@@ -80,6 +82,14 @@ TEST(EvalOutcomes, RatesSumToOneAndAMapIsItsOwnQuestion) {
     const double with_drone = b.at("crash rate (drone-drone)").at("straight").at(map);
     EXPECT_LT(with_drone, crash) << map << ": blind flights through pillars hit pillars";
   }
+  // Behind the range shield (quick's default) the same blind flights through I-50's pillars crash less.
+  const auto shielded =
+      run("eval --config " DTPPO_SOURCE_DIR
+          "/configs/quick.yaml --crash --baseline straight --maps I-50-test --episodes 3 --csv " +
+          d + "/shield.csv");
+  ASSERT_EQ(shielded.code, 0) << shielded.out;
+  EXPECT_LT(read_table(d + "/shield.csv").at("crash rate").at("straight").at("I-50-test"),
+            b.at("crash rate").at("straight").at("I-50-test"));
   // Under `bounce` the same blind flights slide along pillars to their goals: success counts them,
   // collision-free success does not (the reason the outcomes lead the table).
   const auto slide =

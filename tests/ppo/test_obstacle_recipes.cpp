@@ -87,12 +87,14 @@ TEST(Imitation, PullsThePolicyTowardsThePlannersActions) {
   const std::string dir = base_dir() + "/imitate";
   fs::remove_all(dir);
   // Imitation alone (no PPO actor term, no entropy bonus): its loss must fall. The head gain, noise and
-  // contact response are pinned: with quick's unit-gain head and crash semantics the 2 s flights of this
-  // tiny setting visit different states every update and the loss of 8 updates is not monotone.
+  // contact response are pinned, and the range shield is off: with quick's unit-gain head, crash
+  // semantics or the shield the 2 s flights of this tiny setting visit different states every update
+  // and the loss of 8 updates is not monotone.
   const auto r =
       run("train " + small(dir) +
           " --set ppo.imitation_coef=1 --set ppo.imitation_until=1 --set ppo.actor_coef=0 "
           "--set ppo.policy_head_gain=0.01 --set ppo.init_log_std=-0.5 --set sim.collision.response=bounce "
+          "--set sim.shield.enabled=false "
           "--set ppo.ent_coef=0 --set ppo.epochs=4 --set train.updates=8 --set train.checkpoint_every=8");
   ASSERT_EQ(r.code, 0) << r.out;
   std::ifstream in(dir + "/metrics.jsonl");
