@@ -234,6 +234,9 @@ TEST_F(NoLostWork, PolicyContractIsCheckedInEvalAndHil) {
                  "sim.speed_limit");
   expect_refusal(run("eval " + ckpt(full) + " --maps I-10 --episodes 1 --set sim.sensing.ray_range=3"),
                  "sim.sensing.ray_range");
+  // Trained behind the range shield (quick's default): flying it without the shield is refused.
+  expect_refusal(run("eval " + ckpt(full) + " --maps I-10 --episodes 1 --set sim.shield.enabled=false"),
+                 "sim.shield.enabled");
   expect_refusal(
       run("eval " + dir + "/p.blob --config " + cfg + " --maps I-10 --episodes 1 --set sim.decision_hz=12"),
       "sim.decision_hz");

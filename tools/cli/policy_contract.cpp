@@ -78,6 +78,12 @@ void check_training_config(const std::string& training_config_json, const config
     if (!a.contains(key) || !b.contains(key) || a.at(key) == b.at(key)) continue;
     mismatch(what, key, b.at(key).dump(), a.at(key).dump());
   }
+  // A policy trained behind the range shield leans on it (quick's, flown without it, crashes on 45-92%
+  // of the unseen maps' flights): refuse that. A policy trained without it may fly behind it.
+  const std::string shield = "sim.shield.enabled";
+  const bool trained_behind = a.contains(shield) && a.at(shield).is_boolean() && a.at(shield).get<bool>();
+  const bool flown_behind = !b.contains(shield) || !b.at(shield).is_boolean() || b.at(shield).get<bool>();
+  if (trained_behind && !flown_behind) mismatch(what, shield, std::string("false"), std::string("true"));
 }
 
 }  // namespace dtppo::cli
