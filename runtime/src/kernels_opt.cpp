@@ -288,6 +288,20 @@ inline void transpose8(v8 (&v)[8]) {
   }
 }
 
+// The results of a rows-in-lanes block, res[k][l] = output o0 + k of row l (8 outputs, NL = 8 or 16
+// rows, n of the outputs valid), transposed back to rows 8 x 8 at a time and stored after the bias
+// and the residual add.
+template <uint32_t E, int NL>
+inline void store_lanes(const float (*res)[NL], const float* b, uint32_t o0, uint32_t n, float* Y,
+                        size_t ldy) {
+  for (int h = 0; h < NL / 8; ++h) {
+    v8 c[8];
+    for (int k = 0; k < 8; ++k) c[k] = load(&res[k][8 * h]);
+    transpose8(c);
+    for (int l = 0; l < 8; ++l) finish8<E>(c[l], b, o0, n, Y + static_cast<size_t>(8 * h + l) * ldy);
+  }
+}
+
 // Rows in lanes, for several rows at a small `in` (the mcu preset's 32 and 64), where a dot-product tile
 // is only in/8 FMA steps and its horizontal reduction costs as much as they do. A block of 8 H input
 // rows is transposed into a stack panel xt[i][8 H] (row l of the block in lane l % 8 of vector l / 8);
@@ -333,13 +347,7 @@ inline void lanes_block(const float* W, size_t ldw, const float* b, const float*
       for (int k = 0; k < K; ++k)
         for (int h = 0; h < H; ++h) store(&res[k0 + k][8 * h], acc[k][h]);
     }
-    const uint32_t no = min_u(8u, out - o);
-    for (int h = 0; h < H; ++h) {
-      v8 c[8];
-      for (int k = 0; k < 8; ++k) c[k] = load(&res[k][8 * h]);
-      transpose8(c);
-      for (int l = 0; l < 8; ++l) finish8<E>(c[l], b, o, no, Y + static_cast<size_t>(8 * h + l) * ldy);
-    }
+    store_lanes<E, NL>(res, b, o, min_u(8u, out - o), Y, ldy);
   }
 }
 
@@ -377,13 +385,7 @@ void lanes16_block(const float* W, size_t ldw, const float* b, const float* X, s
       for (int k = 0; k < 8; ++k) acc[k] += splat16(w[k][i]) * xv;
     }
     for (int k = 0; k < 8; ++k) __builtin_memcpy(res[k], &acc[k], sizeof acc[k]);
-    const uint32_t no = min_u(8u, out - o);
-    for (int h = 0; h < 2; ++h) {
-      v8 c[8];
-      for (int k = 0; k < 8; ++k) c[k] = load(&res[k][8 * h]);
-      transpose8(c);
-      for (int l = 0; l < 8; ++l) finish8<E>(c[l], b, o, no, Y + static_cast<size_t>(8 * h + l) * ldy);
-    }
+    store_lanes<E, 16>(res, b, o, min_u(8u, out - o), Y, ldy);
   }
 }
 
@@ -445,6 +447,69 @@ void quad4_block(const float* W, size_t ldw, const float* b, const float* X, siz
                     res[4][4 * r], res[5][4 * r], res[6][4 * r], res[7][4 * r]};
       finish8<E>(y, b, o, no, Y + r * ldy);
     }
+  }
+}
+
+// One row (decoding, causal mode) without split loads: the blob's weight rows start anywhere inside
+// a cache line (in = 149 shifts each row by 20 bytes), so a V-wide load of a row splits two lines
+// nearly every time. Here every weight load is an aligned V-wide chunk of the matrix as it lies in
+// memory; row r starts at lane s_r of its first chunk, and the input row is read from a copy of x
+// shifted by s_r lanes (N zero-padded copies, one per shift, built once per call). The lanes of the
+// first and last chunk that belong to the neighbouring rows (or lie outside the matrix, in the same
+// cache line) are zeroed before the FMA, so their values never matter. Two accumulators per row; the
+// 8 rows of a tile are independent, so the out-of-order core overlaps them. Only for 96 <= in <= 160
+// (the paper preset's 149 and 150; 11 KB of copies): the copies cost as much as they save for small
+// matrices, and for in = 596 they fill most of L1 while the split loads there measured no slower.
+constexpr uint32_t kAlignedRowMinIn = 96, kAlignedRowMaxIn = 160;
+
+template <class V, uint32_t E>
+void one_row_aligned(const float* W, size_t ldw, const float* b, const float* x, float* y, uint32_t out,
+                     uint32_t in) {
+  constexpr uint32_t N = Lanes<V>::N;
+  typedef typename Lanes<V>::I I;
+  const uint32_t M = (in + 2u * N - 2u) & ~(N - 1u);  // >= in + N - 1, a multiple of N
+  alignas(64) float zs[N * (kAlignedRowMaxIn + 2u * N)];
+  for (uint32_t sh = 0; sh < N; ++sh) {
+    float* z = zs + sh * M;
+    for (uint32_t m = 0; m < M; m += N) {
+      const V zero{};
+      __builtin_memcpy(z + m, &zero, sizeof zero);
+    }
+    __builtin_memcpy(z + sh, x, in * sizeof(float));
+  }
+  const uint32_t f0 = static_cast<uint32_t>((reinterpret_cast<uintptr_t>(W) / sizeof(float)) & (N - 1u));
+  const float* Wa = W - f0;  // the aligned chunk holding W[0]
+  I lane;
+  for (uint32_t k = 0; k < N; ++k) lane[k] = static_cast<int32_t>(k);
+  alignas(64) float res[8][N];
+  for (uint32_t o = 0; o < out; o += 8) {
+#pragma GCC unroll 8
+    for (uint32_t k = 0; k < 8; ++k) {
+      const size_t f = f0 + static_cast<size_t>(min_u(o + k, out - 1u)) * ldw;
+      const uint32_t sh = static_cast<uint32_t>(f & (N - 1u));
+      const float* wp = Wa + (f - sh);
+      const float* zp = zs + sh * M;
+      const uint32_t nch = (sh + in + N - 1u) / N;  // >= 2 (in >= N)
+      const int32_t end = static_cast<int32_t>(sh + in - N * (nch - 1u));
+      const V first = loadv<V>(wp);
+      V a0 = (lane >= static_cast<int32_t>(sh) ? first : V{}) * loadv<V>(zp), a1{};
+      uint32_t c = 1;
+      for (; c + 2 < nch; c += 2) {
+        a0 += loadv<V>(wp + N * c) * loadv<V>(zp + N * c);
+        a1 += loadv<V>(wp + N * c + N) * loadv<V>(zp + N * c + N);
+      }
+      if (c + 1 < nch) {
+        a1 += loadv<V>(wp + N * c) * loadv<V>(zp + N * c);
+        ++c;
+      }
+      const V last = loadv<V>(wp + N * c);
+      a0 += (lane < end ? last : V{}) * loadv<V>(zp + N * c);
+      const V t = a0 + a1;
+      __builtin_memcpy(res[k], &t, sizeof t);
+    }
+    v8 v[8];
+    for (int k = 0; k < 8; ++k) v[k] = Lanes<V>::fold8(loadv<V>(res[k]));
+    finish8<E>(reduce8(v), b, o, min_u(8u, out - o), y);
   }
 }
 
@@ -530,6 +595,10 @@ void linear_t(const float* W, size_t ldw, const float* b, const float* X, size_t
   // (16-lane dot tiles only for one row: with several rows they load the blob's unaligned weight rows
   // as 16 lanes, each load splitting two cache lines, and measured slower than 8 lanes)
   if constexpr (kWide) {
+    if (rows == 1u && in >= kAlignedRowMinIn && in <= kAlignedRowMaxIn) {
+      one_row_aligned<v16, E>(W, ldw, b, X, Y, out, in);
+      return;
+    }
     if (rows == 1u && in >= 16u) {
       dot_rows<v16, E>(W, ldw, b, X, ldx, Y, ldy, rows, out, in);
       return;

@@ -114,7 +114,15 @@ TEST(Kernels, OptimizedLinearExEqualsReference) {
       {1, 9, 31},
       {6, 11, 15},
       {2, 40, 48},
-      {4, 5, 161}};
+      {4, 5, 161},
+      // one row, aligned chunks (AVX-512 builds, 96 <= in <= 160): rows starting at every lane of a
+      // chunk, outputs not a multiple of 8, the bounds of the path
+      {1, 150, 149},
+      {1, 13, 100},
+      {1, 3, 96},
+      {1, 21, 160},
+      {1, 9, 95},
+      {1, 9, 161}};
   for (const auto& s : shapes) {
     const std::uint32_t rows = s[0], out = s[1], in = s[2];
     // (ldw a multiple of 4 when in is: the 4-row AVX-512 block needs 16-byte aligned weight rows)
