@@ -93,12 +93,21 @@ void block(const Core& c, const Block& B, const Sites& s, uint32_t layer, float*
   layernorm(X, ld, B.ln1g, B.ln1b, c.Y, ld, T, w);
   obs_rows(c, s.Ln, layer, c.Y, ld, 0, T, w);
   linear(B.wq, B.bq, c.Y + q0 * ld, ld, c.Q + q0 * in, in, q1 - q0, in, w);
-  linear(B.wk, B.bk, c.Y, ld, c.K, in, T, in, w);
-  linear(B.wv, B.bv, c.Y, ld, c.V, in, T, in, w);
   obs_rows(c, s.Q, layer, c.Q, in, q0, q1, in);
-  obs_rows(c, s.K, layer, c.K, in, 0, T, in);
-  obs_rows(c, s.V, layer, c.V, in, 0, T, in);
-  attend(c, c.Q + q0 * in, c.K, c.V, in, q1 - q0, T, mask, c.O + q0 * in);
+  if (q1 - q0 == 1u && T >= 2u && c.observe == nullptr) {
+    // One query (the last layer of a stack): the key and value projections folded into it, so K and
+    // V of the T rows are never formed (2 (hd + T) w multiply-adds per head instead of 2 T hd w).
+    // Scratch: 2 w floats of H (T hid >= 2 w for T >= 2) and the score rows. The observer sees every
+    // K and V row, so with one the rows are projected.
+    opt::attention_folded(c.Q + q0 * in, B.wk, B.wv, B.bv, c.Y, ld, T, mask, c.cfg.n_heads, c.cfg.head_dim, w,
+                          c.attn_scale, c.O + q0 * in, c.H, c.P);
+  } else {
+    linear(B.wk, B.bk, c.Y, ld, c.K, in, T, in, w);
+    linear(B.wv, B.bv, c.Y, ld, c.V, in, T, in, w);
+    obs_rows(c, s.K, layer, c.K, in, 0, T, in);
+    obs_rows(c, s.V, layer, c.V, in, 0, T, in);
+    attend(c, c.Q + q0 * in, c.K, c.V, in, q1 - q0, T, mask, c.O + q0 * in);
+  }
   linear(B.wo, B.bo, c.O + q0 * in, in, X + q0 * ld, ld, q1 - q0, w, in, kEpiAccum);
   obs_rows(c, s.X, layer, X, ld, q0, q1, w);
   block_mlp(c, B, s, layer, X, w, q0, q1);

@@ -81,6 +81,54 @@ void attention(const float* Q, size_t ldq, const float* K, const float* V, size_
   }
 }
 
+void attention_folded(const float* q, const float* Wk, const float* Wv, const float* bv, const float* Y,
+                      size_t ldy, uint32_t nkeys, const uint8_t* mask, uint32_t n_heads, uint32_t hd,
+                      uint32_t d, float scale, float* o, float* scratch, float* P) {
+  float* u = scratch;   // Wk_h^T q_h
+  float* ybar = u + d;  // sum_j p_j y_j
+  for (uint32_t h = 0; h < n_heads; ++h) {
+    const float* qh = q + h * hd;
+    for (uint32_t i = 0; i < d; ++i) u[i] = 0.0f;
+    for (uint32_t r = 0; r < hd; ++r) {
+      const float* wk = Wk + static_cast<size_t>(h * hd + r) * d;
+      for (uint32_t i = 0; i < d; ++i) u[i] += qh[r] * wk[i];
+    }
+    float mx = -3.402823466e38f;
+    for (uint32_t j = 0; j < nkeys; ++j) {
+      if (mask != nullptr && mask[j] == 0) continue;
+      const float* y = Y + j * ldy;
+      float s = 0.0f;
+      for (uint32_t i = 0; i < d; ++i) s += y[i] * u[i];
+      s *= scale;
+      P[j] = s;
+      if (s > mx) mx = s;
+    }
+    float sum = 0.0f;
+    for (uint32_t j = 0; j < nkeys; ++j) {
+      if (mask != nullptr && mask[j] == 0) {
+        P[j] = 0.0f;
+        continue;
+      }
+      P[j] = exp_f(P[j] - mx);
+      sum += P[j];
+    }
+    const float inv = 1.0f / sum;
+    for (uint32_t i = 0; i < d; ++i) ybar[i] = 0.0f;
+    for (uint32_t j = 0; j < nkeys; ++j) {
+      if (P[j] == 0.0f) continue;
+      const float p = P[j] * inv;
+      const float* y = Y + j * ldy;
+      for (uint32_t i = 0; i < d; ++i) ybar[i] += p * y[i];
+    }
+    for (uint32_t r = 0; r < hd; ++r) {
+      const float* wv = Wv + static_cast<size_t>(h * hd + r) * d;
+      float acc = 0.0f;
+      for (uint32_t i = 0; i < d; ++i) acc += wv[i] * ybar[i];
+      o[h * hd + r] = acc + bv[h * hd + r];
+    }
+  }
+}
+
 void gelu_inplace(float* v, uint32_t n) {
   for (uint32_t i = 0; i < n; ++i) v[i] = gelu(v[i]);
 }

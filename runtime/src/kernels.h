@@ -36,6 +36,15 @@ void layernorm_rows(const float* X, size_t ldx, const float* g, const float* b, 
 void attention(const float* Q, size_t ldq, const float* K, const float* V, size_t ldk, uint32_t nq,
                uint32_t nkeys, const uint8_t* mask, uint32_t n_heads, uint32_t hd, float scale, float* O,
                size_t ldo, float* scratch);
+// One query against nkeys rows with the key and value projections folded into the query side: for
+// head h, s_j = scale q_h . (Wk_h y_j) and o_h = Wv_h (sum_j p_j y_j) + bv_h, p = softmax(s), where
+// Wk_h, Wv_h are rows [h hd, (h+1) hd) of the [n_heads hd, d] projections and y_j the rows of Y (ldy
+// apart). The same function as projecting every row and attending: the key bias adds q_h . bk_h to
+// every score of a head, which softmax ignores, and the p_j sum to 1. Keys with mask[j] == 0 are
+// never attended (mask may be null). scratch: 2 d floats; P: attention_scratch(1, nkeys) floats.
+void attention_folded(const float* q, const float* Wk, const float* Wv, const float* bv, const float* Y,
+                      size_t ldy, uint32_t nkeys, const uint8_t* mask, uint32_t n_heads, uint32_t hd,
+                      uint32_t d, float scale, float* o, float* scratch, float* P);
 // v[i] = gelu(v[i]) / tanh(v[i]) for i < n.
 void gelu_inplace(float* v, uint32_t n);
 void tanh_inplace(float* v, uint32_t n);
@@ -51,6 +60,9 @@ void layernorm_rows(const float* X, size_t ldx, const float* g, const float* b, 
 void attention(const float* Q, size_t ldq, const float* K, const float* V, size_t ldk, uint32_t nq,
                uint32_t nkeys, const uint8_t* mask, uint32_t n_heads, uint32_t hd, float scale, float* O,
                size_t ldo, float* scratch);
+void attention_folded(const float* q, const float* Wk, const float* Wv, const float* bv, const float* Y,
+                      size_t ldy, uint32_t nkeys, const uint8_t* mask, uint32_t n_heads, uint32_t hd,
+                      uint32_t d, float scale, float* o, float* scratch, float* P);
 void gelu_inplace(float* v, uint32_t n);
 void tanh_inplace(float* v, uint32_t n);
 // Lanes of the dot-product tiles of linear as built: 16 (AVX-512), 8 (AVX2, NEON), 1 (reference kernels).

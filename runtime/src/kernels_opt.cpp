@@ -45,6 +45,11 @@ void attention(const float* Q, size_t ldq, const float* K, const float* V, size_
                size_t ldo, float* scratch) {
   ref::attention(Q, ldq, K, V, ldk, nq, nkeys, mask, n_heads, hd, scale, O, ldo, scratch);
 }
+void attention_folded(const float* q, const float* Wk, const float* Wv, const float* bv, const float* Y,
+                      size_t ldy, uint32_t nkeys, const uint8_t* mask, uint32_t n_heads, uint32_t hd,
+                      uint32_t d, float scale, float* o, float* scratch, float* P) {
+  ref::attention_folded(q, Wk, Wv, bv, Y, ldy, nkeys, mask, n_heads, hd, d, scale, o, scratch, P);
+}
 void gelu_inplace(float* v, uint32_t n) {
   ref::gelu_inplace(v, n);
 }
@@ -120,6 +125,13 @@ inline v8 splat(float s) {
 }
 inline v16 splat16(float s) {
   return v16{s, s, s, s, s, s, s, s, s, s, s, s, s, s, s, s};
+}
+template <class V>
+inline V splatv(float s) {
+  if constexpr (Lanes<V>::N == 16)
+    return splat16(s);
+  else
+    return splat(s);
 }
 inline uint32_t min_u(uint32_t a, uint32_t b) {
   return a < b ? a : b;
@@ -816,6 +828,56 @@ void attention(const float* Q, size_t ldq, const float* K, const float* V, size_
       for (; q + 4 <= nq; q += 4) pv_block<4>(S + q * np, np, Vh, ldk, nkeys, c0, c1, O + q * ldo + h0, ldo);
       for (; q < nq; ++q) pv_block<1>(S + q * np, np, Vh, ldk, nkeys, c0, c1, O + q * ldo + h0, ldo);
     }
+  }
+}
+
+namespace {
+
+// out[i] = sum_r p[r] R[r][i] for i < n (n >= the lanes of V; rows ldr apart), summed in the order
+// of r; the last chunk overlaps the one before it (the same sums for the shared lanes).
+template <class V>
+void weighted_rows(const float* p, uint32_t m, const float* R, size_t ldr, uint32_t n, float* out) {
+  constexpr uint32_t N = Lanes<V>::N;
+  for (uint32_t i0 = 0; i0 < n; i0 += N) {
+    const uint32_t i = i0 + N <= n ? i0 : n - N;
+    V acc{};
+    for (uint32_t r = 0; r < m; ++r) {
+      if (p[r] == 0.0f) continue;  // (a masked key: its row is never read, as in the reference)
+      acc += splatv<V>(p[r]) * loadv<V>(R + r * ldr + i);
+    }
+    __builtin_memcpy(out + i, &acc, sizeof acc);
+  }
+}
+
+}  // namespace
+
+void attention_folded(const float* q, const float* Wk, const float* Wv, const float* bv, const float* Y,
+                      size_t ldy, uint32_t nkeys, const uint8_t* mask, uint32_t n_heads, uint32_t hd,
+                      uint32_t d, float scale, float* o, float* scratch, float* P) {
+  if (d < 8u || nkeys == 0u) {
+    ref::attention_folded(q, Wk, Wv, bv, Y, ldy, nkeys, mask, n_heads, hd, d, scale, o, scratch, P);
+    return;
+  }
+  float* u = scratch;
+  float* ybar = u + d;
+  const uint32_t np = (nkeys + 7u) & ~7u;
+  float* keep = P;
+  float* S = P + np;
+  for (uint32_t j = 0; j < np; ++j) keep[j] = j < nkeys && (mask == nullptr || mask[j] != 0) ? 1.0f : 0.0f;
+  auto rows = [&](const float* p, uint32_t m, const float* R, size_t ldr, float* out) {
+    if (kWide && d >= 16u)
+      weighted_rows<v16>(p, m, R, ldr, d, out);
+    else
+      weighted_rows<v8>(p, m, R, ldr, d, out);
+  };
+  for (uint32_t h = 0; h < n_heads; ++h) {
+    const size_t h0 = static_cast<size_t>(h) * hd;
+    rows(q + h0, hd, Wk + h0 * d, d, u);
+    linear_t<kEpiNone>(Y, ldy, nullptr, u, 0, S, 0, 1, nkeys, d);  // S[j] = y_j . u
+    for (uint32_t j = nkeys; j < np; ++j) S[j] = 0.0f;
+    softmax_row(S, keep, np, scale);
+    rows(S, nkeys, Y, ldy, ybar);
+    linear_t<kEpiNone>(Wv + h0 * d, d, bv + h0, ybar, 0, o + h0, 0, 1, hd, d);
   }
 }
 

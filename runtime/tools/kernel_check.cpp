@@ -93,6 +93,37 @@ double attention_cases() {
   return worst;
 }
 
+double folded_attention_cases() {
+  const uint32_t cases[][4] = {{6, 25, 149, 16}, {6, 25, 149, 20}, {2, 16, 32, 20},
+                               {1, 4, 8, 3},     {4, 33, 100, 2},  {2, 5, 17, 9}};
+  double worst = 0;
+  for (const auto& cs : cases) {
+    const uint32_t H = cs[0], hd = cs[1], d = cs[2], nk = cs[3], inner = H * hd;
+    const size_t ldy = d + 3;
+    const float ws = 1.0f / std::sqrt(static_cast<float>(d));
+    std::vector<float> q(inner), Wk(inner * d), Wv(inner * d), bv(inner), Y(nk * ldy);
+    for (auto& v : q) v = uni(-2, 2);
+    for (auto& v : Wk) v = ws * uni(-1, 1);
+    for (auto& v : Wv) v = ws * uni(-1, 1);
+    for (auto& v : bv) v = uni(-1, 1);
+    for (auto& v : Y) v = uni(-2, 2);
+    std::vector<uint8_t> mask(nk);
+    for (uint32_t j = 0; j < nk; ++j) mask[j] = j == 0 || (j % 3) != 1 ? 1 : 0;
+    std::vector<float> o1(inner), o2(inner), tmp(2 * d), P(attention_scratch(1, nk));
+    const float scale = 1.0f / std::sqrt(static_cast<float>(hd));
+    ref::attention_folded(q.data(), Wk.data(), Wv.data(), bv.data(), Y.data(), ldy, nk, mask.data(), H, hd, d,
+                          scale, o1.data(), tmp.data(), P.data());
+    opt::attention_folded(q.data(), Wk.data(), Wv.data(), bv.data(), Y.data(), ldy, nk, mask.data(), H, hd, d,
+                          scale, o2.data(), tmp.data(), P.data());
+    for (uint32_t i = 0; i < inner; ++i) {
+      const double err = std::fabs(o1[i] - o2[i]);
+      worst = err > worst ? err : worst;
+      check(err <= 2e-6, "folded attention", H, hd, d, err);
+    }
+  }
+  return worst;
+}
+
 double layernorm_cases() {
   double worst = 0;
   for (uint32_t n : {5u, 16u, 17u, 32u, 64u, 149u, 150u}) {
@@ -134,10 +165,11 @@ double activation_cases() {
 }  // namespace
 
 int main() {
-  const double l = linear_cases(), a = attention_cases(), n = layernorm_cases(), g = activation_cases();
+  const double l = linear_cases(), a = attention_cases(), f = folded_attention_cases(), n = layernorm_cases(),
+               g = activation_cases();
   std::printf(
       "kernel_check: %u-lane tiles; worst: linear %.3g (bound 1e-6), attention %.3g (2e-6), "
-      "layernorm %.3g (2e-5), gelu/tanh %.3g; %s\n",
-      opt::linear_lanes(), l, a, n, g, g_fail == 0 ? "all equal within bounds" : "FAILED");
+      "folded attention %.3g (2e-6), layernorm %.3g (2e-5), gelu/tanh %.3g; %s\n",
+      opt::linear_lanes(), l, a, f, n, g, g_fail == 0 ? "all equal within bounds" : "FAILED");
   return g_fail == 0 ? 0 : 1;
 }

@@ -235,6 +235,52 @@ TEST(Kernels, OptimizedAttentionEqualsReference) {
   }
 }
 
+// One query with the projections folded in: opt == ref, and ref equals projecting every row (with the
+// key bias) and attending, which is what it replaces. Widths below 8 (the reference path), 8 and 16
+// lanes with a tail, one key, masked keys.
+TEST(Kernels, FoldedAttentionEqualsProjectedAttention) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> u(-1, 1);
+  const std::uint32_t cases[][4] = {// heads, head_dim, d, keys
+                                    {6, 25, 149, 16}, {6, 25, 149, 20}, {2, 16, 32, 16},
+                                    {2, 16, 32, 20},  {1, 4, 8, 3},     {3, 8, 7, 5},
+                                    {4, 33, 100, 2},  {1, 64, 64, 1},   {2, 5, 17, 9}};
+  for (const auto& cs : cases) {
+    const std::uint32_t H = cs[0], hd = cs[1], d = cs[2], nk = cs[3], inner = H * hd;
+    const std::size_t ldy = d + 3;
+    const float ws = 1.0f / std::sqrt(static_cast<float>(d));
+    std::vector<float> q(inner), Wk(inner * d), Wv(inner * d), bk(inner), bv(inner), Y(nk * ldy);
+    for (auto& v : q) v = 2 * u(rng);
+    for (auto& v : Wk) v = ws * u(rng);
+    for (auto& v : Wv) v = ws * u(rng);
+    for (auto& v : bk) v = u(rng);
+    for (auto& v : bv) v = u(rng);
+    for (auto& v : Y) v = 2 * u(rng);
+    std::vector<std::uint8_t> mask(nk);
+    for (std::uint32_t j = 0; j < nk; ++j) mask[j] = j == 0 || (j % 3) != 1 ? 1 : 0;
+    const float scale = 1.0f / std::sqrt(static_cast<float>(hd));
+    for (const std::uint8_t* m :
+         {static_cast<const std::uint8_t*>(nullptr), static_cast<const std::uint8_t*>(mask.data())}) {
+      std::vector<float> o1(inner + 2, 5), o2(inner + 2, 5), o3(inner), tmp(2 * d),
+          P(attention_scratch(1, nk));
+      ref::attention_folded(q.data(), Wk.data(), Wv.data(), bv.data(), Y.data(), ldy, nk, m, H, hd, d, scale,
+                            o1.data(), tmp.data(), P.data());
+      opt::attention_folded(q.data(), Wk.data(), Wv.data(), bv.data(), Y.data(), ldy, nk, m, H, hd, d, scale,
+                            o2.data(), tmp.data(), P.data());
+      std::vector<float> K(nk * inner), V(nk * inner), S(attention_scratch(1, nk));
+      ref::linear(Wk.data(), bk.data(), Y.data(), ldy, K.data(), inner, nk, inner, d);
+      ref::linear(Wv.data(), bv.data(), Y.data(), ldy, V.data(), inner, nk, inner, d);
+      ref::attention(q.data(), inner, K.data(), V.data(), inner, 1, nk, m, H, hd, scale, o3.data(), inner,
+                     S.data());
+      for (std::uint32_t i = 0; i < inner; ++i) {
+        EXPECT_NEAR(o1[i], o2[i], 2e-6) << H << "x" << hd << " d" << d << " k" << nk;
+        EXPECT_NEAR(o1[i], o3[i], 1e-5) << H << "x" << hd << " d" << d << " k" << nk;
+      }
+      EXPECT_EQ(o2[inner], 5.0f) << "wrote past the heads";
+    }
+  }
+}
+
 TEST(Kernels, VectorActivationsEqualScalar) {
   std::vector<float> v, g, t;
   for (float x = -95; x <= 95; x += 0.0731f) v.push_back(x);
