@@ -732,18 +732,43 @@ inline void softmax_row(float* p, const float* keep, uint32_t np, float scale) {
   for (uint32_t j = 0; j < np; j += 8) store(p + j, load(p + j) * inv);
 }
 
+// Softmax of the queries [q0, q0 + lanes of V) of a transposed score block S[j][q] (rows ld apart),
+// queries in lanes: the max, the exponentials and their sum run down the keys in the reference order
+// with no horizontal step, one divide per vector of queries. Keys with keep 0 get probability 0.
+template <class V>
+inline void softmax_cols(float* S, size_t ld, uint32_t q0, uint32_t nkeys, const float* keep, float scale) {
+  V mx = splatv<V>(-3.402823466e38f);
+  for (uint32_t j = 0; j < nkeys; ++j) {
+    if (keep[j] == 0.0f) continue;
+    const V s = loadv<V>(S + j * ld + q0) * scale;
+    __builtin_memcpy(S + j * ld + q0, &s, sizeof s);
+    mx = s > mx ? s : mx;
+  }
+  V sum{};
+  for (uint32_t j = 0; j < nkeys; ++j) {
+    const V e = keep[j] != 0.0f ? exp_v(loadv<V>(S + j * ld + q0) - mx) : V{};
+    __builtin_memcpy(S + j * ld + q0, &e, sizeof e);
+    sum += e;
+  }
+  const V inv = 1.0f / sum;
+  for (uint32_t j = 0; j < nkeys; ++j) {
+    const V p = loadv<V>(S + j * ld + q0) * inv;
+    __builtin_memcpy(S + j * ld + q0, &p, sizeof p);
+  }
+}
+
 // O[q][off(c)..+8) = sum_j P[q][j] V[j][off(c)..+8) for QB queries and two
-// value chunks c0, c1 (the same chunk twice when only one is left).
+// value chunks c0, c1 (the same chunk twice when only one is left); P[q][j] is P[q sq + j sj].
 template <int QB>
-inline void pv_block(const float* P, uint32_t np, const float* V, size_t ldk, uint32_t nkeys, uint32_t c0,
-                     uint32_t c1, float* O, size_t ldo) {
+inline void pv_block(const float* P, size_t sq, size_t sj, const float* V, size_t ldk, uint32_t nkeys,
+                     uint32_t c0, uint32_t c1, float* O, size_t ldo) {
   v8 acc[QB][2];
   for (int q = 0; q < QB; ++q) acc[q][0] = acc[q][1] = v8{};
   for (uint32_t j = 0; j < nkeys; ++j) {
     const float* vj = V + j * ldk;
     const v8 v0 = load(vj + c0), v1 = load(vj + c1);
     for (int q = 0; q < QB; ++q) {
-      const v8 pj = splat(P[q * np + j]);
+      const v8 pj = splat(P[q * sq + j * sj]);
       acc[q][0] += pj * v0;
       acc[q][1] += pj * v1;
     }
@@ -756,7 +781,7 @@ inline void pv_block(const float* P, uint32_t np, const float* V, size_t ldk, ui
 
 // AVX-512 builds: the same for 16-wide value chunks, QB queries x NC chunks (8 accumulators).
 template <int QB, int NC>
-inline void pv_block16(const float* P, uint32_t np, const float* V, size_t ldk, uint32_t nkeys,
+inline void pv_block16(const float* P, size_t sq, size_t sj, const float* V, size_t ldk, uint32_t nkeys,
                        const uint32_t* c, float* O, size_t ldo) {
   v16 acc[QB][NC];
   for (int q = 0; q < QB; ++q)
@@ -766,7 +791,7 @@ inline void pv_block16(const float* P, uint32_t np, const float* V, size_t ldk, 
     v16 vv[NC];
     for (int k = 0; k < NC; ++k) vv[k] = loadv<v16>(vj + c[k]);
     for (int q = 0; q < QB; ++q) {
-      const v16 pj = splat16(P[q * np + j]);
+      const v16 pj = splat16(P[q * sq + j * sj]);
       for (int k = 0; k < NC; ++k) acc[q][k] += pj * vv[k];
     }
   }
@@ -791,13 +816,28 @@ void attention(const float* Q, size_t ldq, const float* K, const float* V, size_
   // recomputes the same sums for its first lanes, so the stores agree).
   const uint32_t nchunks = (hd + 7u) / 8u;
   auto off = [hd](uint32_t c) { return 8u * c + 8u <= hd ? 8u * c : hd - 8u; };
+  // 8 or more queries: the scores transposed (S[j][q], queries in lanes) when they fit the scratch,
+  // so the softmax needs no horizontal max and sum per query; else one score row per query.
+  const uint32_t nqp = (nq + 7u) & ~7u;
+  const bool by_cols = nq >= 8u && static_cast<size_t>(nkeys) * nqp <= static_cast<size_t>(nq) * np;
+  const size_t sq = by_cols ? 1u : np, sj = by_cols ? nqp : 1u;  // P[q][j] = S[q sq + j sj]
   for (uint32_t h = 0; h < n_heads; ++h) {
     const uint32_t h0 = h * hd;
-    linear_t<kEpiNone>(K + h0, ldk, nullptr, Q + h0, ldq, S, np, nq, nkeys, hd);
-    for (uint32_t q = 0; q < nq; ++q) {
-      float* p = S + q * np;
-      for (uint32_t j = nkeys; j < np; ++j) p[j] = 0.0f;
-      softmax_row(p, keep, np, scale);
+    if (by_cols) {
+      linear_t<kEpiNone>(Q + h0, ldq, nullptr, K + h0, ldk, S, nqp, nkeys, nq, hd);
+      for (uint32_t j = 0; j < nkeys; ++j)
+        for (uint32_t q = nq; q < nqp; ++q) S[j * nqp + q] = 0.0f;
+      uint32_t q0 = 0;
+      if constexpr (kWide)
+        for (; q0 + 16u <= nqp; q0 += 16u) softmax_cols<v16>(S, nqp, q0, nkeys, keep, scale);
+      for (; q0 < nqp; q0 += 8u) softmax_cols<v8>(S, nqp, q0, nkeys, keep, scale);
+    } else {
+      linear_t<kEpiNone>(K + h0, ldk, nullptr, Q + h0, ldq, S, np, nq, nkeys, hd);
+      for (uint32_t q = 0; q < nq; ++q) {
+        float* p = S + q * np;
+        for (uint32_t j = nkeys; j < np; ++j) p[j] = 0.0f;
+        softmax_row(p, keep, np, scale);
+      }
     }
     const float* Vh = V + h0;
     if constexpr (kWide) {
@@ -809,15 +849,15 @@ void attention(const float* Q, size_t ldq, const float* K, const float* V, size_
           const uint32_t cc[2] = {off16(c), off16(c + 1)};
           uint32_t q = 0;
           for (; q + 4 <= nq; q += 4)
-            pv_block16<4, 2>(S + q * np, np, Vh, ldk, nkeys, cc, O + q * ldo + h0, ldo);
-          for (; q < nq; ++q) pv_block16<1, 2>(S + q * np, np, Vh, ldk, nkeys, cc, O + q * ldo + h0, ldo);
+            pv_block16<4, 2>(S + q * sq, sq, sj, Vh, ldk, nkeys, cc, O + q * ldo + h0, ldo);
+          for (; q < nq; ++q) pv_block16<1, 2>(S + q * sq, sq, sj, Vh, ldk, nkeys, cc, O + q * ldo + h0, ldo);
         }
         if (c < n16) {
           const uint32_t cc[1] = {off16(c)};
           uint32_t q = 0;
           for (; q + 8 <= nq; q += 8)
-            pv_block16<8, 1>(S + q * np, np, Vh, ldk, nkeys, cc, O + q * ldo + h0, ldo);
-          for (; q < nq; ++q) pv_block16<1, 1>(S + q * np, np, Vh, ldk, nkeys, cc, O + q * ldo + h0, ldo);
+            pv_block16<8, 1>(S + q * sq, sq, sj, Vh, ldk, nkeys, cc, O + q * ldo + h0, ldo);
+          for (; q < nq; ++q) pv_block16<1, 1>(S + q * sq, sq, sj, Vh, ldk, nkeys, cc, O + q * ldo + h0, ldo);
         }
         continue;
       }
@@ -825,8 +865,9 @@ void attention(const float* Q, size_t ldq, const float* K, const float* V, size_
     for (uint32_t c = 0; c < nchunks; c += 2) {
       const uint32_t c0 = off(c), c1 = off(c + 1 < nchunks ? c + 1 : c);
       uint32_t q = 0;
-      for (; q + 4 <= nq; q += 4) pv_block<4>(S + q * np, np, Vh, ldk, nkeys, c0, c1, O + q * ldo + h0, ldo);
-      for (; q < nq; ++q) pv_block<1>(S + q * np, np, Vh, ldk, nkeys, c0, c1, O + q * ldo + h0, ldo);
+      for (; q + 4 <= nq; q += 4)
+        pv_block<4>(S + q * sq, sq, sj, Vh, ldk, nkeys, c0, c1, O + q * ldo + h0, ldo);
+      for (; q < nq; ++q) pv_block<1>(S + q * sq, sq, sj, Vh, ldk, nkeys, c0, c1, O + q * ldo + h0, ldo);
     }
   }
 }

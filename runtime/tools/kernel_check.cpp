@@ -66,7 +66,8 @@ double linear_cases() {
 
 double attention_cases() {
   const uint32_t cases[][4] = {{6, 25, 16, 16}, {6, 25, 1, 20}, {2, 16, 20, 20}, {2, 16, 1, 7},
-                               {3, 8, 5, 9},    {1, 4, 3, 5},   {4, 33, 2, 17},  {1, 64, 1, 1}};
+                               {3, 8, 5, 9},    {1, 4, 3, 5},   {4, 33, 2, 17},  {1, 64, 1, 1},
+                               {2, 16, 9, 40},  {1, 8, 24, 5},  {3, 12, 8, 8}};
   double worst = 0;
   for (const auto& cs : cases) {
     const uint32_t H = cs[0], hd = cs[1], nq = cs[2], nk = cs[3], inner = H * hd;

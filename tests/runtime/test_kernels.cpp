@@ -188,13 +188,15 @@ TEST(Kernels, OptimizedLayerNormRowsEqualsReference) {
 }
 
 // Attention: head widths with and without an 8-wide tail and below 8 (the
-// reference path), key masks, one query (decoding) and many.
+// reference path), key masks, one query (decoding) and many (8 or more: the scores transposed, queries
+// in lanes, when they fit the scratch: 16 + 8 lanes, and 9 x 40 which does not fit).
 TEST(Kernels, OptimizedAttentionEqualsReference) {
   std::mt19937 rng(4);
   std::uniform_real_distribution<float> u(-2, 2);
   const std::uint32_t cases[][4] = {// heads, head_dim, queries, keys
                                     {6, 25, 16, 16}, {6, 25, 1, 20}, {2, 16, 20, 20}, {2, 16, 1, 7},
-                                    {3, 8, 5, 9},    {1, 4, 3, 5},   {4, 33, 2, 17},  {1, 64, 1, 1}};
+                                    {3, 8, 5, 9},    {1, 4, 3, 5},   {4, 33, 2, 17},  {1, 64, 1, 1},
+                                    {2, 16, 9, 40},  {1, 8, 24, 5},  {3, 12, 8, 8}};
   for (const auto& cs : cases) {
     const std::uint32_t H = cs[0], hd = cs[1], nq = cs[2], nk = cs[3], inner = H * hd;
     const std::size_t ldq = inner + 1, ldk = inner + 3, ldo = inner + 2;
