@@ -11,9 +11,14 @@
 // stored; GELU and tanh are a vector pass over the stored rows. The panel
 // after next is prefetched (the hardware prefetcher does not run ahead of a
 // panel that is revisited once per row triple). One row (decoding, causal
-// mode): 8 outputs per tile, a plain stream the hardware prefetcher follows.
+// mode): 8 outputs per tile, a plain stream the hardware prefetcher follows
+// (AVX-512 builds: aligned chunks of the weights, one_row_aligned).
 // Small `in` (<= 64) with 8 or more rows (the mcu preset, attention scores):
 // rows in lanes instead (lanes_block), which needs no horizontal reductions.
+//
+// attention: per head, the scores as a small linear (transposed, queries in
+// lanes, for 8 or more queries), softmax, then P V in register blocks; one
+// query with the projections folded in (attention_folded) for the last layer.
 #include "kernels.h"
 
 #if defined(__AVX512F__)
@@ -906,10 +911,13 @@ void attention_folded(const float* q, const float* Wk, const float* Wv, const fl
   float* S = P + np;
   for (uint32_t j = 0; j < np; ++j) keep[j] = j < nkeys && (mask == nullptr || mask[j] != 0) ? 1.0f : 0.0f;
   auto rows = [&](const float* p, uint32_t m, const float* R, size_t ldr, float* out) {
-    if (kWide && d >= 16u)
-      weighted_rows<v16>(p, m, R, ldr, d, out);
-    else
-      weighted_rows<v8>(p, m, R, ldr, d, out);
+    if constexpr (kWide) {
+      if (d >= 16u) {
+        weighted_rows<v16>(p, m, R, ldr, d, out);
+        return;
+      }
+    }
+    weighted_rows<v8>(p, m, R, ldr, d, out);
   };
   for (uint32_t h = 0; h < n_heads; ++h) {
     const size_t h0 = static_cast<size_t>(h) * hd;
