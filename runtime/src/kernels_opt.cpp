@@ -369,11 +369,13 @@ inline void lanes_block(const float* W, size_t ldw, const float* b, const float*
 }
 
 // AVX-512 builds: the same rows-in-lanes layout for any `in` from 8 to kWideLanesMaxIn and 16 or more
-// rows, 16 rows in one 16-lane vector and 8 outputs per register tile (8 accumulators: 1 aligned load
-// and 8 broadcasts per 8 FMAs; the sum along `in` in the reference order). The blob's weight rows are
-// read as broadcasts, so their alignment does not matter: 16-lane loads of the unaligned [out, in]
-// rows split cache lines and made 16-lane dot tiles slower than 8-lane ones. Stack: 40 KB of panel
-// (host and companion-computer builds only; Cortex-M runs the reference kernels).
+// rows, 16 rows in one 16-lane vector and 8 outputs per register tile, the even and the odd inputs in
+// two sets of 8 accumulators added at the end (1 aligned load and 8 broadcasts per 8 FMAs; 8 chains
+// alone are exactly the FMA latency times the 2 FMA pipes, and measured 3 to 6 % slower per decision;
+// 16 outputs per tile instead spilled the weight row pointers and was slower still). The blob's weight rows
+// are read as broadcasts, so their alignment does not matter: 16-lane loads of the unaligned [out, in] rows
+// split cache lines and made 16-lane dot tiles slower than 8-lane ones. Stack: 40 KB of panel (host and
+// companion-computer builds only; Cortex-M runs the reference kernels).
 constexpr uint32_t kWideLanesMaxIn = 640;
 
 template <uint32_t E>
@@ -395,13 +397,24 @@ void lanes16_block(const float* W, size_t ldw, const float* b, const float* X, s
   for (uint32_t o = 0; o < out; o += 8) {
     const float* w[8];
     for (int k = 0; k < 8; ++k) w[k] = W + static_cast<size_t>(min_u(o + k, out - 1u)) * ldw;
-    v16 acc[8];
-    for (int k = 0; k < 8; ++k) acc[k] = v16{};
-    for (uint32_t i = 0; i < in; ++i) {
-      const v16 xv = loadv<v16>(xt + i * 16);
-      for (int k = 0; k < 8; ++k) acc[k] += splat16(w[k][i]) * xv;
+    v16 even[8], odd[8];
+    for (int k = 0; k < 8; ++k) even[k] = odd[k] = v16{};
+    uint32_t i = 0;
+    for (; i + 2 <= in; i += 2) {
+      const v16 x0 = loadv<v16>(xt + i * 16), x1 = loadv<v16>(xt + i * 16 + 16);
+      for (int k = 0; k < 8; ++k) {
+        even[k] += splat16(w[k][i]) * x0;
+        odd[k] += splat16(w[k][i + 1]) * x1;
+      }
     }
-    for (int k = 0; k < 8; ++k) __builtin_memcpy(res[k], &acc[k], sizeof acc[k]);
+    if (i < in) {
+      const v16 x0 = loadv<v16>(xt + i * 16);
+      for (int k = 0; k < 8; ++k) even[k] += splat16(w[k][i]) * x0;
+    }
+    for (int k = 0; k < 8; ++k) {
+      const v16 sum = even[k] + odd[k];
+      __builtin_memcpy(res[k], &sum, sizeof sum);
+    }
     store_lanes<E, 16>(res, b, o, min_u(8u, out - o), Y, ldy);
   }
 }
