@@ -11,8 +11,7 @@
 // stored; GELU and tanh are a vector pass over the stored rows. The panel
 // after next is prefetched (the hardware prefetcher does not run ahead of a
 // panel that is revisited once per row triple). One row (decoding, causal
-// mode): 8 outputs per tile, a plain stream the hardware prefetcher follows
-// (AVX-512 builds: aligned chunks of the weights, one_row_aligned).
+// mode): 8 outputs per tile, a plain stream the hardware prefetcher follows.
 // Small `in` (<= 64) with 8 or more rows (the mcu preset, attention scores):
 // rows in lanes instead (lanes_block), which needs no horizontal reductions.
 //
@@ -480,69 +479,6 @@ void quad4_block(const float* W, size_t ldw, const float* b, const float* X, siz
   }
 }
 
-// One row (decoding, causal mode) without split loads: the blob's weight rows start anywhere inside
-// a cache line (in = 149 shifts each row by 20 bytes), so a V-wide load of a row splits two lines
-// nearly every time. Here every weight load is an aligned V-wide chunk of the matrix as it lies in
-// memory; row r starts at lane s_r of its first chunk, and the input row is read from a copy of x
-// shifted by s_r lanes (N zero-padded copies, one per shift, built once per call). The lanes of the
-// first and last chunk that belong to the neighbouring rows (or lie outside the matrix, in the same
-// cache line) are zeroed before the FMA, so their values never matter. Two accumulators per row; the
-// 8 rows of a tile are independent, so the out-of-order core overlaps them. Only for 96 <= in <= 160
-// (the paper preset's 149 and 150; 11 KB of copies): the copies cost as much as they save for small
-// matrices, and for in = 596 they fill most of L1 while the split loads there measured no slower.
-constexpr uint32_t kAlignedRowMinIn = 96, kAlignedRowMaxIn = 160;
-
-template <class V, uint32_t E>
-void one_row_aligned(const float* W, size_t ldw, const float* b, const float* x, float* y, uint32_t out,
-                     uint32_t in) {
-  constexpr uint32_t N = Lanes<V>::N;
-  typedef typename Lanes<V>::I I;
-  const uint32_t M = (in + 2u * N - 2u) & ~(N - 1u);  // >= in + N - 1, a multiple of N
-  alignas(64) float zs[N * (kAlignedRowMaxIn + 2u * N)];
-  for (uint32_t sh = 0; sh < N; ++sh) {
-    float* z = zs + sh * M;
-    for (uint32_t m = 0; m < M; m += N) {
-      const V zero{};
-      __builtin_memcpy(z + m, &zero, sizeof zero);
-    }
-    __builtin_memcpy(z + sh, x, in * sizeof(float));
-  }
-  const uint32_t f0 = static_cast<uint32_t>((reinterpret_cast<uintptr_t>(W) / sizeof(float)) & (N - 1u));
-  const float* Wa = W - f0;  // the aligned chunk holding W[0]
-  I lane;
-  for (uint32_t k = 0; k < N; ++k) lane[k] = static_cast<int32_t>(k);
-  alignas(64) float res[8][N];
-  for (uint32_t o = 0; o < out; o += 8) {
-#pragma GCC unroll 8
-    for (uint32_t k = 0; k < 8; ++k) {
-      const size_t f = f0 + static_cast<size_t>(min_u(o + k, out - 1u)) * ldw;
-      const uint32_t sh = static_cast<uint32_t>(f & (N - 1u));
-      const float* wp = Wa + (f - sh);
-      const float* zp = zs + sh * M;
-      const uint32_t nch = (sh + in + N - 1u) / N;  // >= 2 (in >= N)
-      const int32_t end = static_cast<int32_t>(sh + in - N * (nch - 1u));
-      const V first = loadv<V>(wp);
-      V a0 = (lane >= static_cast<int32_t>(sh) ? first : V{}) * loadv<V>(zp), a1{};
-      uint32_t c = 1;
-      for (; c + 2 < nch; c += 2) {
-        a0 += loadv<V>(wp + N * c) * loadv<V>(zp + N * c);
-        a1 += loadv<V>(wp + N * c + N) * loadv<V>(zp + N * c + N);
-      }
-      if (c + 1 < nch) {
-        a1 += loadv<V>(wp + N * c) * loadv<V>(zp + N * c);
-        ++c;
-      }
-      const V last = loadv<V>(wp + N * c);
-      a0 += (lane < end ? last : V{}) * loadv<V>(zp + N * c);
-      const V t = a0 + a1;
-      __builtin_memcpy(res[k], &t, sizeof t);
-    }
-    v8 v[8];
-    for (int k = 0; k < 8; ++k) v[k] = Lanes<V>::fold8(loadv<V>(res[k]));
-    finish8<E>(reduce8(v), b, o, min_u(8u, out - o), y);
-  }
-}
-
 constexpr uint32_t kPrefetchRows = 8;  // weight rows ahead of the current panel
 
 // The dot-product tiles over all rows, V-wide along `in` (in >= the lanes of V).
@@ -625,10 +561,6 @@ void linear_t(const float* W, size_t ldw, const float* b, const float* X, size_t
   // (16-lane dot tiles only for one row: with several rows they load the blob's unaligned weight rows
   // as 16 lanes, each load splitting two cache lines, and measured slower than 8 lanes)
   if constexpr (kWide) {
-    if (rows == 1u && in >= kAlignedRowMinIn && in <= kAlignedRowMaxIn) {
-      one_row_aligned<v16, E>(W, ldw, b, X, Y, out, in);
-      return;
-    }
     if (rows == 1u && in >= 16u) {
       dot_rows<v16, E>(W, ldw, b, X, ldx, Y, ldy, rows, out, in);
       return;

@@ -3,6 +3,7 @@
 // kernels against the double formulas of MODEL.md (tolerances stated below).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <random>
@@ -115,8 +116,7 @@ TEST(Kernels, OptimizedLinearExEqualsReference) {
       {6, 11, 15},
       {2, 40, 48},
       {4, 5, 161},
-      // one row, aligned chunks (AVX-512 builds, 96 <= in <= 160): rows starting at every lane of a
-      // chunk, outputs not a multiple of 8, the bounds of the path
+      // one row: rows starting at every lane of a 16-lane chunk, outputs not a multiple of 8
       {1, 150, 149},
       {1, 13, 100},
       {1, 3, 96},
@@ -150,6 +150,29 @@ TEST(Kernels, OptimizedLinearExEqualsReference) {
           }
         }
       }
+    }
+  }
+}
+
+// The one-row paths give the same bits wherever the weights lie: a decision must not depend on the
+// blob's address (a kernel that reads aligned chunks of the matrix as it lies in memory sums each row
+// in a grouping set by the address unless it puts the lanes back in order).
+TEST(Kernels, OneRowLinearDoesNotDependOnTheWeightsAddress) {
+  std::mt19937 rng(6);
+  std::uniform_real_distribution<float> u(-1, 1);
+  for (const std::uint32_t in : {96u, 149u, 150u, 160u, 596u}) {
+    const std::uint32_t out = 37;
+    std::vector<float> W0(static_cast<std::size_t>(out) * in), x(in), b(out);
+    for (auto& v : W0) v = u(rng);
+    for (auto& v : x) v = u(rng);
+    for (auto& v : b) v = u(rng);
+    std::vector<float> buf(W0.size() + 32), first(out), y(out);
+    for (std::uint32_t shift = 0; shift < 16; ++shift) {
+      float* W = buf.data() + shift;
+      std::copy(W0.begin(), W0.end(), W);
+      opt::linear(W, b.data(), x.data(), 0, y.data(), 0, 1, out, in);
+      if (shift == 0) first = y;
+      for (std::uint32_t o = 0; o < out; ++o) EXPECT_EQ(y[o], first[o]) << "in " << in << " shift " << shift;
     }
   }
 }
