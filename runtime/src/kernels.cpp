@@ -93,39 +93,9 @@ void attention_folded(const float* q, const float* Wk, const float* Wv, const fl
       const float* wk = Wk + static_cast<size_t>(h * hd + r) * d;
       for (uint32_t i = 0; i < d; ++i) u[i] += qh[r] * wk[i];
     }
-    float mx = -3.402823466e38f;
-    for (uint32_t j = 0; j < nkeys; ++j) {
-      if (mask != nullptr && mask[j] == 0) continue;
-      const float* y = Y + j * ldy;
-      float s = 0.0f;
-      for (uint32_t i = 0; i < d; ++i) s += y[i] * u[i];
-      s *= scale;
-      P[j] = s;
-      if (s > mx) mx = s;
-    }
-    float sum = 0.0f;
-    for (uint32_t j = 0; j < nkeys; ++j) {
-      if (mask != nullptr && mask[j] == 0) {
-        P[j] = 0.0f;
-        continue;
-      }
-      P[j] = exp_f(P[j] - mx);
-      sum += P[j];
-    }
-    const float inv = 1.0f / sum;
-    for (uint32_t i = 0; i < d; ++i) ybar[i] = 0.0f;
-    for (uint32_t j = 0; j < nkeys; ++j) {
-      if (P[j] == 0.0f) continue;
-      const float p = P[j] * inv;
-      const float* y = Y + j * ldy;
-      for (uint32_t i = 0; i < d; ++i) ybar[i] += p * y[i];
-    }
-    for (uint32_t r = 0; r < hd; ++r) {
-      const float* wv = Wv + static_cast<size_t>(h * hd + r) * d;
-      float acc = 0.0f;
-      for (uint32_t i = 0; i < d; ++i) acc += wv[i] * ybar[i];
-      o[h * hd + r] = acc + bv[h * hd + r];
-    }
+    // one head of width d: the query u against the rows y_j as keys and as values
+    attention(u, d, Y, Y, ldy, 1, nkeys, mask, 1, d, scale, ybar, d, P);
+    linear(Wv + static_cast<size_t>(h) * hd * d, bv + h * hd, ybar, d, o + h * hd, hd, 1, hd, d);
   }
 }
 
