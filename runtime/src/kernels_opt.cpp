@@ -371,10 +371,10 @@ inline void lanes_block(const float* W, size_t ldw, const float* b, const float*
 // rows, 16 rows in one 16-lane vector and 8 outputs per register tile, the even and the odd inputs in
 // two sets of 8 accumulators added at the end (1 aligned load and 8 broadcasts per 8 FMAs; 8 chains
 // alone are exactly the FMA latency times the 2 FMA pipes, and measured 3 to 6 % slower per decision;
-// 16 outputs per tile instead spilled the weight row pointers and was slower still). The blob's weight rows
-// are read as broadcasts, so their alignment does not matter: 16-lane loads of the unaligned [out, in] rows
-// split cache lines and made 16-lane dot tiles slower than 8-lane ones. Stack: 40 KB of panel (host and
-// companion-computer builds only; Cortex-M runs the reference kernels).
+// 16 outputs per tile instead, 16 accumulators and 16 weight row pointers, measured slower still). The blob's
+// weight rows are read as broadcasts, so their alignment does not matter: 16-lane loads of the unaligned
+// [out, in] rows split cache lines and made 16-lane dot tiles slower than 8-lane ones. Stack: 40 KB of panel
+// (host and companion-computer builds only; Cortex-M runs the reference kernels).
 constexpr uint32_t kWideLanesMaxIn = 640;
 
 template <uint32_t E>
