@@ -81,6 +81,24 @@ void attention(const float* Q, size_t ldq, const float* K, const float* V, size_
   }
 }
 
+void attention_folded(const float* q, const float* Wk, const float* Wv, const float* bv, const float* Y,
+                      size_t ldy, uint32_t nkeys, const uint8_t* mask, uint32_t n_heads, uint32_t hd,
+                      uint32_t d, float scale, float* o, float* scratch, float* P) {
+  float* u = scratch;   // Wk_h^T q_h
+  float* ybar = u + d;  // sum_j p_j y_j
+  for (uint32_t h = 0; h < n_heads; ++h) {
+    const float* qh = q + h * hd;
+    for (uint32_t i = 0; i < d; ++i) u[i] = 0.0f;
+    for (uint32_t r = 0; r < hd; ++r) {
+      const float* wk = Wk + static_cast<size_t>(h * hd + r) * d;
+      for (uint32_t i = 0; i < d; ++i) u[i] += qh[r] * wk[i];
+    }
+    // one head of width d: the query u against the rows y_j as keys and as values
+    attention(u, d, Y, Y, ldy, 1, nkeys, mask, 1, d, scale, ybar, d, P);
+    linear(Wv + static_cast<size_t>(h) * hd * d, bv + h * hd, ybar, d, o + h * hd, hd, 1, hd, d);
+  }
+}
+
 void gelu_inplace(float* v, uint32_t n) {
   for (uint32_t i = 0; i < n; ++i) v[i] = gelu(v[i]);
 }
