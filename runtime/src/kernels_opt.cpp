@@ -14,6 +14,10 @@
 // mode): 8 outputs per tile, a plain stream the hardware prefetcher follows.
 // Small `in` (<= 64) with 8 or more rows (the mcu preset, attention scores):
 // rows in lanes instead (lanes_block), which needs no horizontal reductions.
+//
+// attention: per head, the scores as a small linear (transposed, queries in
+// lanes, for 8 or more queries), softmax, then P V in register blocks; one
+// query with the projections folded in (attention_folded) for the last layer.
 #include "kernels.h"
 
 #if defined(__AVX512F__)
@@ -44,6 +48,11 @@ void attention(const float* Q, size_t ldq, const float* K, const float* V, size_
                uint32_t nkeys, const uint8_t* mask, uint32_t n_heads, uint32_t hd, float scale, float* O,
                size_t ldo, float* scratch) {
   ref::attention(Q, ldq, K, V, ldk, nq, nkeys, mask, n_heads, hd, scale, O, ldo, scratch);
+}
+void attention_folded(const float* q, const float* Wk, const float* Wv, const float* bv, const float* Y,
+                      size_t ldy, uint32_t nkeys, const uint8_t* mask, uint32_t n_heads, uint32_t hd,
+                      uint32_t d, float scale, float* o, float* scratch, float* P) {
+  ref::attention_folded(q, Wk, Wv, bv, Y, ldy, nkeys, mask, n_heads, hd, d, scale, o, scratch, P);
 }
 void gelu_inplace(float* v, uint32_t n) {
   ref::gelu_inplace(v, n);
@@ -120,6 +129,13 @@ inline v8 splat(float s) {
 }
 inline v16 splat16(float s) {
   return v16{s, s, s, s, s, s, s, s, s, s, s, s, s, s, s, s};
+}
+template <class V>
+inline V splatv(float s) {
+  if constexpr (Lanes<V>::N == 16)
+    return splat16(s);
+  else
+    return splat(s);
 }
 inline uint32_t min_u(uint32_t a, uint32_t b) {
   return a < b ? a : b;
@@ -288,6 +304,20 @@ inline void transpose8(v8 (&v)[8]) {
   }
 }
 
+// The results of a rows-in-lanes block, res[k][l] = output o0 + k of row l (8 outputs, NL = 8 or 16
+// rows, n of the outputs valid), transposed back to rows 8 x 8 at a time and stored after the bias
+// and the residual add.
+template <uint32_t E, int NL>
+inline void store_lanes(const float (*res)[NL], const float* b, uint32_t o0, uint32_t n, float* Y,
+                        size_t ldy) {
+  for (int h = 0; h < NL / 8; ++h) {
+    v8 c[8];
+    for (int k = 0; k < 8; ++k) c[k] = load(&res[k][8 * h]);
+    transpose8(c);
+    for (int l = 0; l < 8; ++l) finish8<E>(c[l], b, o0, n, Y + static_cast<size_t>(8 * h + l) * ldy);
+  }
+}
+
 // Rows in lanes, for several rows at a small `in` (the mcu preset's 32 and 64), where a dot-product tile
 // is only in/8 FMA steps and its horizontal reduction costs as much as they do. A block of 8 H input
 // rows is transposed into a stack panel xt[i][8 H] (row l of the block in lane l % 8 of vector l / 8);
@@ -333,21 +363,17 @@ inline void lanes_block(const float* W, size_t ldw, const float* b, const float*
       for (int k = 0; k < K; ++k)
         for (int h = 0; h < H; ++h) store(&res[k0 + k][8 * h], acc[k][h]);
     }
-    const uint32_t no = min_u(8u, out - o);
-    for (int h = 0; h < H; ++h) {
-      v8 c[8];
-      for (int k = 0; k < 8; ++k) c[k] = load(&res[k][8 * h]);
-      transpose8(c);
-      for (int l = 0; l < 8; ++l) finish8<E>(c[l], b, o, no, Y + static_cast<size_t>(8 * h + l) * ldy);
-    }
+    store_lanes<E, NL>(res, b, o, min_u(8u, out - o), Y, ldy);
   }
 }
 
 // AVX-512 builds: the same rows-in-lanes layout for any `in` from 8 to kWideLanesMaxIn and 16 or more
-// rows, 16 rows in one 16-lane vector and 8 outputs per register tile (8 accumulators: 1 aligned load
-// and 8 broadcasts per 8 FMAs; the sum along `in` in the reference order). The blob's weight rows are
-// read as broadcasts, so their alignment does not matter: 16-lane loads of the unaligned [out, in]
-// rows split cache lines and made 16-lane dot tiles slower than 8-lane ones. Stack: 40 KB of panel
+// rows, 16 rows in one 16-lane vector and 8 outputs per register tile, the even and the odd inputs in
+// two sets of 8 accumulators added at the end (1 aligned load and 8 broadcasts per 8 FMAs; 8 chains
+// alone are exactly the FMA latency times the 2 FMA pipes, and measured 3 to 6 % slower per decision;
+// 16 outputs per tile instead, 16 accumulators and 16 weight row pointers, measured slower still). The blob's
+// weight rows are read as broadcasts, so their alignment does not matter: 16-lane loads of the unaligned
+// [out, in] rows split cache lines and made 16-lane dot tiles slower than 8-lane ones. Stack: 40 KB of panel
 // (host and companion-computer builds only; Cortex-M runs the reference kernels).
 constexpr uint32_t kWideLanesMaxIn = 640;
 
@@ -370,20 +396,25 @@ void lanes16_block(const float* W, size_t ldw, const float* b, const float* X, s
   for (uint32_t o = 0; o < out; o += 8) {
     const float* w[8];
     for (int k = 0; k < 8; ++k) w[k] = W + static_cast<size_t>(min_u(o + k, out - 1u)) * ldw;
-    v16 acc[8];
-    for (int k = 0; k < 8; ++k) acc[k] = v16{};
-    for (uint32_t i = 0; i < in; ++i) {
-      const v16 xv = loadv<v16>(xt + i * 16);
-      for (int k = 0; k < 8; ++k) acc[k] += splat16(w[k][i]) * xv;
+    v16 even[8], odd[8];
+    for (int k = 0; k < 8; ++k) even[k] = odd[k] = v16{};
+    uint32_t i = 0;
+    for (; i + 2 <= in; i += 2) {
+      const v16 x0 = loadv<v16>(xt + i * 16), x1 = loadv<v16>(xt + i * 16 + 16);
+      for (int k = 0; k < 8; ++k) {
+        even[k] += splat16(w[k][i]) * x0;
+        odd[k] += splat16(w[k][i + 1]) * x1;
+      }
     }
-    for (int k = 0; k < 8; ++k) __builtin_memcpy(res[k], &acc[k], sizeof acc[k]);
-    const uint32_t no = min_u(8u, out - o);
-    for (int h = 0; h < 2; ++h) {
-      v8 c[8];
-      for (int k = 0; k < 8; ++k) c[k] = load(&res[k][8 * h]);
-      transpose8(c);
-      for (int l = 0; l < 8; ++l) finish8<E>(c[l], b, o, no, Y + static_cast<size_t>(8 * h + l) * ldy);
+    if (i < in) {
+      const v16 x0 = loadv<v16>(xt + i * 16);
+      for (int k = 0; k < 8; ++k) even[k] += splat16(w[k][i]) * x0;
     }
+    for (int k = 0; k < 8; ++k) {
+      const v16 sum = even[k] + odd[k];
+      __builtin_memcpy(res[k], &sum, sizeof sum);
+    }
+    store_lanes<E, 16>(res, b, o, min_u(8u, out - o), Y, ldy);
   }
 }
 
@@ -651,18 +682,43 @@ inline void softmax_row(float* p, const float* keep, uint32_t np, float scale) {
   for (uint32_t j = 0; j < np; j += 8) store(p + j, load(p + j) * inv);
 }
 
+// Softmax of the queries [q0, q0 + lanes of V) of a transposed score block S[j][q] (rows ld apart),
+// queries in lanes: the max, the exponentials and their sum run down the keys in the reference order
+// with no horizontal step, one divide per vector of queries. Keys with keep 0 get probability 0.
+template <class V>
+inline void softmax_cols(float* S, size_t ld, uint32_t q0, uint32_t nkeys, const float* keep, float scale) {
+  V mx = splatv<V>(-3.402823466e38f);
+  for (uint32_t j = 0; j < nkeys; ++j) {
+    if (keep[j] == 0.0f) continue;
+    const V s = loadv<V>(S + j * ld + q0) * scale;
+    __builtin_memcpy(S + j * ld + q0, &s, sizeof s);
+    mx = s > mx ? s : mx;
+  }
+  V sum{};
+  for (uint32_t j = 0; j < nkeys; ++j) {
+    const V e = keep[j] != 0.0f ? exp_v(loadv<V>(S + j * ld + q0) - mx) : V{};
+    __builtin_memcpy(S + j * ld + q0, &e, sizeof e);
+    sum += e;
+  }
+  const V inv = 1.0f / sum;
+  for (uint32_t j = 0; j < nkeys; ++j) {
+    const V p = loadv<V>(S + j * ld + q0) * inv;
+    __builtin_memcpy(S + j * ld + q0, &p, sizeof p);
+  }
+}
+
 // O[q][off(c)..+8) = sum_j P[q][j] V[j][off(c)..+8) for QB queries and two
-// value chunks c0, c1 (the same chunk twice when only one is left).
+// value chunks c0, c1 (the same chunk twice when only one is left); P[q][j] is P[q sq + j sj].
 template <int QB>
-inline void pv_block(const float* P, uint32_t np, const float* V, size_t ldk, uint32_t nkeys, uint32_t c0,
-                     uint32_t c1, float* O, size_t ldo) {
+inline void pv_block(const float* P, size_t sq, size_t sj, const float* V, size_t ldk, uint32_t nkeys,
+                     uint32_t c0, uint32_t c1, float* O, size_t ldo) {
   v8 acc[QB][2];
   for (int q = 0; q < QB; ++q) acc[q][0] = acc[q][1] = v8{};
   for (uint32_t j = 0; j < nkeys; ++j) {
     const float* vj = V + j * ldk;
     const v8 v0 = load(vj + c0), v1 = load(vj + c1);
     for (int q = 0; q < QB; ++q) {
-      const v8 pj = splat(P[q * np + j]);
+      const v8 pj = splat(P[q * sq + j * sj]);
       acc[q][0] += pj * v0;
       acc[q][1] += pj * v1;
     }
@@ -675,7 +731,7 @@ inline void pv_block(const float* P, uint32_t np, const float* V, size_t ldk, ui
 
 // AVX-512 builds: the same for 16-wide value chunks, QB queries x NC chunks (8 accumulators).
 template <int QB, int NC>
-inline void pv_block16(const float* P, uint32_t np, const float* V, size_t ldk, uint32_t nkeys,
+inline void pv_block16(const float* P, size_t sq, size_t sj, const float* V, size_t ldk, uint32_t nkeys,
                        const uint32_t* c, float* O, size_t ldo) {
   v16 acc[QB][NC];
   for (int q = 0; q < QB; ++q)
@@ -685,7 +741,7 @@ inline void pv_block16(const float* P, uint32_t np, const float* V, size_t ldk, 
     v16 vv[NC];
     for (int k = 0; k < NC; ++k) vv[k] = loadv<v16>(vj + c[k]);
     for (int q = 0; q < QB; ++q) {
-      const v16 pj = splat16(P[q * np + j]);
+      const v16 pj = splat16(P[q * sq + j * sj]);
       for (int k = 0; k < NC; ++k) acc[q][k] += pj * vv[k];
     }
   }
@@ -710,13 +766,28 @@ void attention(const float* Q, size_t ldq, const float* K, const float* V, size_
   // recomputes the same sums for its first lanes, so the stores agree).
   const uint32_t nchunks = (hd + 7u) / 8u;
   auto off = [hd](uint32_t c) { return 8u * c + 8u <= hd ? 8u * c : hd - 8u; };
+  // 8 or more queries: the scores transposed (S[j][q], queries in lanes) when they fit the scratch,
+  // so the softmax needs no horizontal max and sum per query; else one score row per query.
+  const uint32_t nqp = (nq + 7u) & ~7u;
+  const bool by_cols = nq >= 8u && static_cast<size_t>(nkeys) * nqp <= static_cast<size_t>(nq) * np;
+  const size_t sq = by_cols ? 1u : np, sj = by_cols ? nqp : 1u;  // P[q][j] = S[q sq + j sj]
   for (uint32_t h = 0; h < n_heads; ++h) {
     const uint32_t h0 = h * hd;
-    linear_t<kEpiNone>(K + h0, ldk, nullptr, Q + h0, ldq, S, np, nq, nkeys, hd);
-    for (uint32_t q = 0; q < nq; ++q) {
-      float* p = S + q * np;
-      for (uint32_t j = nkeys; j < np; ++j) p[j] = 0.0f;
-      softmax_row(p, keep, np, scale);
+    if (by_cols) {
+      linear_t<kEpiNone>(Q + h0, ldq, nullptr, K + h0, ldk, S, nqp, nkeys, nq, hd);
+      for (uint32_t j = 0; j < nkeys; ++j)
+        for (uint32_t q = nq; q < nqp; ++q) S[j * nqp + q] = 0.0f;
+      uint32_t q0 = 0;
+      if constexpr (kWide)
+        for (; q0 + 16u <= nqp; q0 += 16u) softmax_cols<v16>(S, nqp, q0, nkeys, keep, scale);
+      for (; q0 < nqp; q0 += 8u) softmax_cols<v8>(S, nqp, q0, nkeys, keep, scale);
+    } else {
+      linear_t<kEpiNone>(K + h0, ldk, nullptr, Q + h0, ldq, S, np, nq, nkeys, hd);
+      for (uint32_t q = 0; q < nq; ++q) {
+        float* p = S + q * np;
+        for (uint32_t j = nkeys; j < np; ++j) p[j] = 0.0f;
+        softmax_row(p, keep, np, scale);
+      }
     }
     const float* Vh = V + h0;
     if constexpr (kWide) {
@@ -728,15 +799,15 @@ void attention(const float* Q, size_t ldq, const float* K, const float* V, size_
           const uint32_t cc[2] = {off16(c), off16(c + 1)};
           uint32_t q = 0;
           for (; q + 4 <= nq; q += 4)
-            pv_block16<4, 2>(S + q * np, np, Vh, ldk, nkeys, cc, O + q * ldo + h0, ldo);
-          for (; q < nq; ++q) pv_block16<1, 2>(S + q * np, np, Vh, ldk, nkeys, cc, O + q * ldo + h0, ldo);
+            pv_block16<4, 2>(S + q * sq, sq, sj, Vh, ldk, nkeys, cc, O + q * ldo + h0, ldo);
+          for (; q < nq; ++q) pv_block16<1, 2>(S + q * sq, sq, sj, Vh, ldk, nkeys, cc, O + q * ldo + h0, ldo);
         }
         if (c < n16) {
           const uint32_t cc[1] = {off16(c)};
           uint32_t q = 0;
           for (; q + 8 <= nq; q += 8)
-            pv_block16<8, 1>(S + q * np, np, Vh, ldk, nkeys, cc, O + q * ldo + h0, ldo);
-          for (; q < nq; ++q) pv_block16<1, 1>(S + q * np, np, Vh, ldk, nkeys, cc, O + q * ldo + h0, ldo);
+            pv_block16<8, 1>(S + q * sq, sq, sj, Vh, ldk, nkeys, cc, O + q * ldo + h0, ldo);
+          for (; q < nq; ++q) pv_block16<1, 1>(S + q * sq, sq, sj, Vh, ldk, nkeys, cc, O + q * ldo + h0, ldo);
         }
         continue;
       }
@@ -744,9 +815,63 @@ void attention(const float* Q, size_t ldq, const float* K, const float* V, size_
     for (uint32_t c = 0; c < nchunks; c += 2) {
       const uint32_t c0 = off(c), c1 = off(c + 1 < nchunks ? c + 1 : c);
       uint32_t q = 0;
-      for (; q + 4 <= nq; q += 4) pv_block<4>(S + q * np, np, Vh, ldk, nkeys, c0, c1, O + q * ldo + h0, ldo);
-      for (; q < nq; ++q) pv_block<1>(S + q * np, np, Vh, ldk, nkeys, c0, c1, O + q * ldo + h0, ldo);
+      for (; q + 4 <= nq; q += 4)
+        pv_block<4>(S + q * sq, sq, sj, Vh, ldk, nkeys, c0, c1, O + q * ldo + h0, ldo);
+      for (; q < nq; ++q) pv_block<1>(S + q * sq, sq, sj, Vh, ldk, nkeys, c0, c1, O + q * ldo + h0, ldo);
     }
+  }
+}
+
+namespace {
+
+// out[i] = sum_r p[r] R[r][i] for i < n (n >= the lanes of V; rows ldr apart), summed in the order
+// of r; the last chunk overlaps the one before it (the same sums for the shared lanes).
+template <class V>
+void weighted_rows(const float* p, uint32_t m, const float* R, size_t ldr, uint32_t n, float* out) {
+  constexpr uint32_t N = Lanes<V>::N;
+  for (uint32_t i0 = 0; i0 < n; i0 += N) {
+    const uint32_t i = i0 + N <= n ? i0 : n - N;
+    V acc{};
+    for (uint32_t r = 0; r < m; ++r) {
+      if (p[r] == 0.0f) continue;  // (a masked key: its row is never read, as in the reference)
+      acc += splatv<V>(p[r]) * loadv<V>(R + r * ldr + i);
+    }
+    __builtin_memcpy(out + i, &acc, sizeof acc);
+  }
+}
+
+}  // namespace
+
+void attention_folded(const float* q, const float* Wk, const float* Wv, const float* bv, const float* Y,
+                      size_t ldy, uint32_t nkeys, const uint8_t* mask, uint32_t n_heads, uint32_t hd,
+                      uint32_t d, float scale, float* o, float* scratch, float* P) {
+  if (d < 8u || nkeys == 0u) {
+    ref::attention_folded(q, Wk, Wv, bv, Y, ldy, nkeys, mask, n_heads, hd, d, scale, o, scratch, P);
+    return;
+  }
+  float* u = scratch;
+  float* ybar = u + d;
+  const uint32_t np = (nkeys + 7u) & ~7u;
+  float* keep = P;
+  float* S = P + np;
+  for (uint32_t j = 0; j < np; ++j) keep[j] = j < nkeys && (mask == nullptr || mask[j] != 0) ? 1.0f : 0.0f;
+  auto rows = [&](const float* p, uint32_t m, const float* R, size_t ldr, float* out) {
+    if constexpr (kWide) {
+      if (d >= 16u) {
+        weighted_rows<v16>(p, m, R, ldr, d, out);
+        return;
+      }
+    }
+    weighted_rows<v8>(p, m, R, ldr, d, out);
+  };
+  for (uint32_t h = 0; h < n_heads; ++h) {
+    const size_t h0 = static_cast<size_t>(h) * hd;
+    rows(q + h0, hd, Wk + h0 * d, d, u);
+    linear_t<kEpiNone>(Y, ldy, nullptr, u, 0, S, 0, 1, nkeys, d);  // S[j] = y_j . u
+    for (uint32_t j = nkeys; j < np; ++j) S[j] = 0.0f;
+    softmax_row(S, keep, np, scale);
+    rows(S, nkeys, Y, ldy, ybar);
+    linear_t<kEpiNone>(Wv + h0 * d, d, bv + h0, ybar, 0, o + h0, 0, 1, hd, d);
   }
 }
 

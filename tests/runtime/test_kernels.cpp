@@ -3,6 +3,7 @@
 // kernels against the double formulas of MODEL.md (tolerances stated below).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <random>
@@ -114,7 +115,14 @@ TEST(Kernels, OptimizedLinearExEqualsReference) {
       {1, 9, 31},
       {6, 11, 15},
       {2, 40, 48},
-      {4, 5, 161}};
+      {4, 5, 161},
+      // one row: rows starting at every lane of a 16-lane chunk, outputs not a multiple of 8
+      {1, 150, 149},
+      {1, 13, 100},
+      {1, 3, 96},
+      {1, 21, 160},
+      {1, 9, 95},
+      {1, 9, 161}};
   for (const auto& s : shapes) {
     const std::uint32_t rows = s[0], out = s[1], in = s[2];
     // (ldw a multiple of 4 when in is: the 4-row AVX-512 block needs 16-byte aligned weight rows)
@@ -142,6 +150,29 @@ TEST(Kernels, OptimizedLinearExEqualsReference) {
           }
         }
       }
+    }
+  }
+}
+
+// The one-row paths give the same bits wherever the weights lie: a decision must not depend on the
+// blob's address (a kernel that reads aligned chunks of the matrix as it lies in memory sums each row
+// in a grouping set by the address unless it puts the lanes back in order).
+TEST(Kernels, OneRowLinearDoesNotDependOnTheWeightsAddress) {
+  std::mt19937 rng(6);
+  std::uniform_real_distribution<float> u(-1, 1);
+  for (const std::uint32_t in : {96u, 149u, 150u, 160u, 596u}) {
+    const std::uint32_t out = 37;
+    std::vector<float> W0(static_cast<std::size_t>(out) * in), x(in), b(out);
+    for (auto& v : W0) v = u(rng);
+    for (auto& v : x) v = u(rng);
+    for (auto& v : b) v = u(rng);
+    std::vector<float> buf(W0.size() + 32), first(out), y(out);
+    for (std::uint32_t shift = 0; shift < 16; ++shift) {
+      float* W = buf.data() + shift;
+      std::copy(W0.begin(), W0.end(), W);
+      opt::linear(W, b.data(), x.data(), 0, y.data(), 0, 1, out, in);
+      if (shift == 0) first = y;
+      for (std::uint32_t o = 0; o < out; ++o) EXPECT_EQ(y[o], first[o]) << "in " << in << " shift " << shift;
     }
   }
 }
@@ -180,13 +211,15 @@ TEST(Kernels, OptimizedLayerNormRowsEqualsReference) {
 }
 
 // Attention: head widths with and without an 8-wide tail and below 8 (the
-// reference path), key masks, one query (decoding) and many.
+// reference path), key masks, one query (decoding) and many (8 or more: the scores transposed, queries
+// in lanes, when they fit the scratch: 16 + 8 lanes, and 9 x 40 which does not fit).
 TEST(Kernels, OptimizedAttentionEqualsReference) {
   std::mt19937 rng(4);
   std::uniform_real_distribution<float> u(-2, 2);
   const std::uint32_t cases[][4] = {// heads, head_dim, queries, keys
                                     {6, 25, 16, 16}, {6, 25, 1, 20}, {2, 16, 20, 20}, {2, 16, 1, 7},
-                                    {3, 8, 5, 9},    {1, 4, 3, 5},   {4, 33, 2, 17},  {1, 64, 1, 1}};
+                                    {3, 8, 5, 9},    {1, 4, 3, 5},   {4, 33, 2, 17},  {1, 64, 1, 1},
+                                    {2, 16, 9, 40},  {1, 8, 24, 5},  {3, 12, 8, 8}};
   for (const auto& cs : cases) {
     const std::uint32_t H = cs[0], hd = cs[1], nq = cs[2], nk = cs[3], inner = H * hd;
     const std::size_t ldq = inner + 1, ldk = inner + 3, ldo = inner + 2;
@@ -223,6 +256,52 @@ TEST(Kernels, OptimizedAttentionEqualsReference) {
             for (std::uint32_t i = 0; i < inner; ++i) EXPECT_EQ(O3[q * ldo + i], O2[q * ldo + i]);
         }
       }
+    }
+  }
+}
+
+// One query with the projections folded in: opt == ref, and ref equals projecting every row (with the
+// key bias) and attending, which is what it replaces. Widths below 8 (the reference path), 8 and 16
+// lanes with a tail, one key, masked keys.
+TEST(Kernels, FoldedAttentionEqualsProjectedAttention) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> u(-1, 1);
+  const std::uint32_t cases[][4] = {// heads, head_dim, d, keys
+                                    {6, 25, 149, 16}, {6, 25, 149, 20}, {2, 16, 32, 16},
+                                    {2, 16, 32, 20},  {1, 4, 8, 3},     {3, 8, 7, 5},
+                                    {4, 33, 100, 2},  {1, 64, 64, 1},   {2, 5, 17, 9}};
+  for (const auto& cs : cases) {
+    const std::uint32_t H = cs[0], hd = cs[1], d = cs[2], nk = cs[3], inner = H * hd;
+    const std::size_t ldy = d + 3;
+    const float ws = 1.0f / std::sqrt(static_cast<float>(d));
+    std::vector<float> q(inner), Wk(inner * d), Wv(inner * d), bk(inner), bv(inner), Y(nk * ldy);
+    for (auto& v : q) v = 2 * u(rng);
+    for (auto& v : Wk) v = ws * u(rng);
+    for (auto& v : Wv) v = ws * u(rng);
+    for (auto& v : bk) v = u(rng);
+    for (auto& v : bv) v = u(rng);
+    for (auto& v : Y) v = 2 * u(rng);
+    std::vector<std::uint8_t> mask(nk);
+    for (std::uint32_t j = 0; j < nk; ++j) mask[j] = j == 0 || (j % 3) != 1 ? 1 : 0;
+    const float scale = 1.0f / std::sqrt(static_cast<float>(hd));
+    for (const std::uint8_t* m :
+         {static_cast<const std::uint8_t*>(nullptr), static_cast<const std::uint8_t*>(mask.data())}) {
+      std::vector<float> o1(inner + 2, 5), o2(inner + 2, 5), o3(inner), tmp(2 * d),
+          P(attention_scratch(1, nk));
+      ref::attention_folded(q.data(), Wk.data(), Wv.data(), bv.data(), Y.data(), ldy, nk, m, H, hd, d, scale,
+                            o1.data(), tmp.data(), P.data());
+      opt::attention_folded(q.data(), Wk.data(), Wv.data(), bv.data(), Y.data(), ldy, nk, m, H, hd, d, scale,
+                            o2.data(), tmp.data(), P.data());
+      std::vector<float> K(nk * inner), V(nk * inner), S(attention_scratch(1, nk));
+      ref::linear(Wk.data(), bk.data(), Y.data(), ldy, K.data(), inner, nk, inner, d);
+      ref::linear(Wv.data(), bv.data(), Y.data(), ldy, V.data(), inner, nk, inner, d);
+      ref::attention(q.data(), inner, K.data(), V.data(), inner, 1, nk, m, H, hd, scale, o3.data(), inner,
+                     S.data());
+      for (std::uint32_t i = 0; i < inner; ++i) {
+        EXPECT_NEAR(o1[i], o2[i], 2e-6) << H << "x" << hd << " d" << d << " k" << nk;
+        EXPECT_NEAR(o1[i], o3[i], 1e-5) << H << "x" << hd << " d" << d << " k" << nk;
+      }
+      EXPECT_EQ(o2[inner], 5.0f) << "wrote past the heads";
     }
   }
 }
