@@ -63,20 +63,14 @@ void shield_velocity(const RangeShieldDef& def, double radius, const double* fea
   }
   // Between two neighbouring rays that both hit, the surface they hit is taken to be the chord
   // between the hit points: for a wall at an angle to both rays (a corridor's side), the chord's nearest
-  // point is the wall's, closer than either reading. Rays are neighbours when their directions are
-  // (nearly) the nearest of all; only rays in the horizontal plane pair up.
-  for (int k = 0; k < n_rays && m < kMaxConstraints; ++k) {
+  // point is the wall's, closer than either reading. The horizontal rays come first, evenly spaced
+  // counter-clockwise (SensingDef), so ray k's neighbour is k + 1 (mod their count); they pair up only
+  // when they are at most 60 degrees apart (6 or more rays).
+  int h = 0;
+  while (h < n_rays && ray_dirs[3 * h + 2] == 0) ++h;
+  for (int k = 0; h >= 6 && k < h && m < kMaxConstraints; ++k) {
     const double* u = ray_dirs + 3 * k;
-    if (u[2] != 0) continue;
-    int next = -1;
-    double best = -2;
-    for (int j = 0; j < n_rays; ++j) {  // the next ray counter-clockwise
-      const double* w = ray_dirs + 3 * j;
-      if (j == k || w[2] != 0) continue;
-      const double cross = u[0] * w[1] - u[1] * w[0], cosang = dot(u, w);
-      if (cross > 0 && cosang > best) best = cosang, next = j;
-    }
-    if (next < 0 || best < 0.5) continue;  // no neighbour within 60 degrees
+    const int next = (k + 1) % h;
     const double da = self_obs[kObsRangeScan + k], db = self_obs[kObsRangeScan + next];
     if (da >= range || db >= range) continue;
     const double* w = ray_dirs + 3 * next;
