@@ -82,37 +82,133 @@ bool Planner::segment_clear(const Eigen::Vector3d& a, const Eigen::Vector3d& b, 
   }
 }
 
+long Planner::snap(const Eigen::Vector3d& p) const {
+  const OccupancyGrid& g = grid_;
+  const long v = g.nearest(p);
+  if (v < 0) return -1;
+  if (!g.blocked(v)) return v;
+  int i, j, k;
+  g.coords(v, &i, &j, &k);
+  long best = -1;
+  double best_c = -1;
+  for (int dk = -2; dk <= 2; ++dk)
+    for (int dj = -2; dj <= 2; ++dj)
+      for (int di = -2; di <= 2; ++di) {
+        if (!g.inside(i + di, j + dj, k + dk)) continue;
+        const long w = g.index(i + di, j + dj, k + dk);
+        const double c = g.clearance[static_cast<std::size_t>(w)];
+        if (!g.blocked(w) && c > best_c && segment_clear(p, g.centre(w), inflated_ - 0.5 * g.hx)) {
+          best = w;
+          best_c = c;
+        }
+      }
+  return best;
+}
+
+double Planner::preferred() const {
+  return std::max(def_.preferred_clearance, inflated_ + 1e-9);
+}
+
+double Planner::clearance_penalty(long v) const {
+  const double c = grid_.clearance[static_cast<std::size_t>(v)];
+  const double pref = preferred();
+  return def_.clearance_weight * std::max(0.0, (pref - c) / (pref - inflated_));
+}
+
+template <class F>
+void Planner::for_each_move(long v, F&& f) const {
+  const OccupancyGrid& g = grid_;
+  int i, j, k;
+  g.coords(v, &i, &j, &k);
+  for (int dk = -1; dk <= 1; ++dk)
+    for (int dj = -1; dj <= 1; ++dj)
+      for (int di = -1; di <= 1; ++di) {
+        if (!di && !dj && !dk) continue;
+        if (!g.inside(i + di, j + dj, k + dk)) continue;
+        const long w = g.index(i + di, j + dj, k + dk);
+        if (g.blocked(w)) continue;
+        bool ok = true;
+        for (int c = 1; c < 7 && ok; ++c) {
+          const int a = (c & 1) * di, b = ((c >> 1) & 1) * dj, e = ((c >> 2) & 1) * dk;
+          if ((a || !di) && (b || !dj) && (e || !dk)) continue;  // w itself or a repeat of v
+          ok = !g.blocked(g.index(i + a, j + b, k + e));
+        }
+        if (!ok) continue;
+        f(w, std::sqrt(di * di * g.hx * g.hx + dj * dj * g.hy * g.hy + dk * dk * g.hz * g.hz));
+      }
+}
+
+GoalField Planner::goal_field(const Eigen::Vector3d& goal) const {
+  GoalField out;
+  out.goal = goal;
+  const OccupancyGrid& g = grid_;
+  const long s1 = snap(goal);
+  if (s1 < 0) return out;
+  out.goal_node = s1;
+  const long N = g.nodes();
+  std::vector<double> cost(static_cast<std::size_t>(N), std::numeric_limits<double>::infinity());
+  out.next.assign(static_cast<std::size_t>(N), -1);
+  using Item = std::pair<double, long>;
+  std::priority_queue<Item, std::vector<Item>, std::greater<Item>> open;
+  cost[static_cast<std::size_t>(s1)] = 0;
+  open.push({0.0, s1});
+  // Dijkstra from the goal with plan()'s edge costs (symmetric), so next[] walks plan()'s cheapest
+  // static route from every node.
+  while (!open.empty()) {
+    const auto [c0, v] = open.top();
+    open.pop();
+    if (c0 > cost[static_cast<std::size_t>(v)]) continue;
+    const double pv = clearance_penalty(v);
+    for_each_move(v, [&](long w, double len) {
+      const double c = c0 + len * (1 + 0.5 * (pv + clearance_penalty(w)));
+      if (c < cost[static_cast<std::size_t>(w)]) {
+        cost[static_cast<std::size_t>(w)] = c;
+        out.next[static_cast<std::size_t>(w)] = static_cast<std::int32_t>(v);
+        open.push({c, w});
+      }
+    });
+  }
+  return out;
+}
+
+Eigen::Vector3d field_velocity(const Planner& planner, const GoalField& field, const Eigen::Vector3d& pos,
+                               double lookahead, double goal_gain, double speed_limit, bool* ok) {
+  *ok = false;
+  if (field.goal_node < 0) return Eigen::Vector3d::Zero();
+  const OccupancyGrid& g = planner.grid();
+  const long v0 = planner.snap(pos);
+  if (v0 < 0 || (v0 != field.goal_node && field.next[static_cast<std::size_t>(v0)] < 0))
+    return Eigen::Vector3d::Zero();
+  *ok = true;
+  // Walk the field from the drone's node for `lookahead` metres; the goal within reach means the final
+  // approach (P-controlled at the goal itself).
+  long v = v0;
+  double walked = (g.centre(v) - pos).norm();
+  while (v != field.goal_node && walked < lookahead) {
+    const long w = field.next[static_cast<std::size_t>(v)];
+    walked += (g.centre(w) - g.centre(v)).norm();
+    v = w;
+  }
+  const Eigen::Vector3d to_goal = field.goal - pos;
+  if (v == field.goal_node && (g.centre(v) - pos).norm() <= lookahead + 1e-9) {
+    Eigen::Vector3d u = goal_gain * to_goal;
+    if (u.norm() > speed_limit) u *= speed_limit / u.norm();
+    return u;
+  }
+  const Eigen::Vector3d d = g.centre(v) - pos;
+  const double n = d.norm();
+  return n > 1e-9 ? Eigen::Vector3d(speed_limit * d / n) : Eigen::Vector3d::Zero();
+}
+
 PlannedPath Planner::plan(const Eigen::Vector3d& start, const Eigen::Vector3d& goal,
                           const Avoid& avoid) const {
   PlannedPath out;
   out.inflated = inflated_;
   const OccupancyGrid& g = grid_;
-  // Start and goal nodes: the nearest node, or the freest node within two voxels of it.
-  auto snap = [&](const Eigen::Vector3d& p) -> long {
-    const long v = g.nearest(p);
-    if (v < 0) return -1;
-    if (!g.blocked(v)) return v;
-    int i, j, k;
-    g.coords(v, &i, &j, &k);
-    long best = -1;
-    double best_c = -1;
-    for (int dk = -2; dk <= 2; ++dk)
-      for (int dj = -2; dj <= 2; ++dj)
-        for (int di = -2; di <= 2; ++di) {
-          if (!g.inside(i + di, j + dj, k + dk)) continue;
-          const long w = g.index(i + di, j + dj, k + dk);
-          const double c = g.clearance[static_cast<std::size_t>(w)];
-          if (!g.blocked(w) && c > best_c && segment_clear(p, g.centre(w), inflated_ - 0.5 * g.hx)) {
-            best = w;
-            best_c = c;
-          }
-        }
-    return best;
-  };
   const long s0 = snap(start), s1 = snap(goal);
   if (s0 < 0 || s1 < 0) return out;
 
-  const double pref = std::max(def_.preferred_clearance, inflated_ + 1e-9);
+  const double pref = preferred();
   // Soft costs of the other drones, rasterised: avoid_weight within avoid_radius of their points and
   // of the routes planned before.
   const long N = g.nodes();
@@ -145,12 +241,8 @@ PlannedPath Planner::plan(const Eigen::Vector3d& start, const Eigen::Vector3d& g
   auto extra_at = [&](long v) {
     return extra.empty() ? 0.0 : static_cast<double>(extra[static_cast<std::size_t>(v)]);
   };
-  auto penalty = [&](long v) {
-    const double c = g.clearance[static_cast<std::size_t>(v)];
-    return def_.clearance_weight * std::max(0.0, (pref - c) / (pref - inflated_)) + extra_at(v);
-  };
-  // 26-connected A*, Euclidean heuristic (every metre costs at least 1), no corner cutting: a diagonal
-  // move needs every node of its unit box free.
+  auto penalty = [&](long v) { return clearance_penalty(v) + extra_at(v); };
+  // A* over for_each_move, Euclidean heuristic (every metre costs at least 1).
   std::vector<double> cost(static_cast<std::size_t>(N), std::numeric_limits<double>::infinity());
   std::vector<std::int32_t> parent(static_cast<std::size_t>(N), -1);
   std::vector<std::uint8_t> closed(static_cast<std::size_t>(N), 0);
@@ -166,31 +258,16 @@ PlannedPath Planner::plan(const Eigen::Vector3d& start, const Eigen::Vector3d& g
     if (closed[static_cast<std::size_t>(v)]) continue;
     closed[static_cast<std::size_t>(v)] = 1;
     if (v == s1) break;
-    int i, j, k;
-    g.coords(v, &i, &j, &k);
     const double pv = penalty(v);
-    for (int dk = -1; dk <= 1; ++dk)
-      for (int dj = -1; dj <= 1; ++dj)
-        for (int di = -1; di <= 1; ++di) {
-          if (!di && !dj && !dk) continue;
-          if (!g.inside(i + di, j + dj, k + dk)) continue;
-          const long w = g.index(i + di, j + dj, k + dk);
-          if (closed[static_cast<std::size_t>(w)] || g.blocked(w)) continue;
-          bool ok = true;
-          for (int c = 1; c < 7 && ok; ++c) {
-            const int a = (c & 1) * di, b = ((c >> 1) & 1) * dj, e = ((c >> 2) & 1) * dk;
-            if ((a || !di) && (b || !dj) && (e || !dk)) continue;  // w itself or a repeat of v
-            ok = !g.blocked(g.index(i + a, j + b, k + e));
-          }
-          if (!ok) continue;
-          const double len = std::sqrt(di * di * g.hx * g.hx + dj * dj * g.hy * g.hy + dk * dk * g.hz * g.hz);
-          const double c = cost[static_cast<std::size_t>(v)] + len * (1 + 0.5 * (pv + penalty(w)));
-          if (c < cost[static_cast<std::size_t>(w)]) {
-            cost[static_cast<std::size_t>(w)] = c;
-            parent[static_cast<std::size_t>(w)] = static_cast<std::int32_t>(v);
-            open.push({c + h(w), w});
-          }
-        }
+    for_each_move(v, [&](long w, double len) {
+      if (closed[static_cast<std::size_t>(w)]) return;
+      const double c = cost[static_cast<std::size_t>(v)] + len * (1 + 0.5 * (pv + penalty(w)));
+      if (c < cost[static_cast<std::size_t>(w)]) {
+        cost[static_cast<std::size_t>(w)] = c;
+        parent[static_cast<std::size_t>(w)] = static_cast<std::int32_t>(v);
+        open.push({c + h(w), w});
+      }
+    });
   }
   if (!closed[static_cast<std::size_t>(s1)]) return out;
 

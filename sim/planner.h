@@ -18,6 +18,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -89,6 +90,15 @@ struct PlannedPath {
   double length() const { return s.empty() ? 0 : s.back(); }
 };
 
+// Every grid node's next step on its cheapest static route to one goal (plan()'s costs without the
+// other drones): a route for every start at once, and one that depends on where the drone is, not on
+// where it started. Allocates (a 32-bit index per node).
+struct GoalField {
+  Eigen::Vector3d goal = Eigen::Vector3d::Zero();
+  long goal_node = -1;             // -1: the goal is blocked or outside the arena
+  std::vector<std::int32_t> next;  // per node: the next node towards the goal, -1 unreachable
+};
+
 // The inflated grid of one map: build once (allocates), plan every drone on it; plan() is const.
 class Planner {
  public:
@@ -105,6 +115,11 @@ class Planner {
   // Whether the straight segment a-b keeps clearance >= required (sphere-traced against the exact
   // shapes; between samples the clearance can dip by at most kSegmentStep / 2 below a sample's).
   bool segment_clear(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double required) const;
+  // The field of the cheapest static routes to goal from every node (Dijkstra from the goal).
+  GoalField goal_field(const Eigen::Vector3d& goal) const;
+  // The nearest node to p, or the freest node within two voxels that p sees when it is blocked; -1 if
+  // none.
+  long snap(const Eigen::Vector3d& p) const;
   double inflated() const { return inflated_; }
   const OccupancyGrid& grid() const { return grid_; }
   static constexpr double kSegmentStep = 0.005;  // m, smallest sphere-tracing step
@@ -114,7 +129,21 @@ class Planner {
   const CollisionWorld& world_;
   double inflated_;
   OccupancyGrid grid_;
+
+  double preferred() const;                // preferred clearance, above the inflated radius
+  double clearance_penalty(long v) const;  // extra cost per metre at node v for its low clearance
+  // Calls f(w, metres) for every 26-neighbour w of v that is free; no corner cutting (a diagonal move
+  // needs every node of its unit box free).
+  template <class F>
+  void for_each_move(long v, F&& f) const;
 };
+
+// The velocity along a goal field from pos: speed_limit at the node `lookahead` metres down the field,
+// or, when the goal is within that, goal_gain times the goal error (capped at speed_limit). ok = false
+// (and zero) when pos has no route to the goal. No braking, no other drones: what the drone's own
+// onboard shield handles (sim/range_shield.h). Allocation-free.
+Eigen::Vector3d field_velocity(const Planner& planner, const GoalField& field, const Eigen::Vector3d& pos,
+                               double lookahead, double goal_gain, double speed_limit, bool* ok);
 
 // What a drone following a path sees of another drone.
 struct OtherDrone {

@@ -70,6 +70,42 @@ TEST(PlannerTeacher, ItsLabelsFlownAsActionsReachTheGoalsCollisionFree) {
   EXPECT_GE(cf / flights, 0.85) << cf << " of " << flights;
 }
 
+TEST(PlannerTeacher, GoalFieldLabelsFlownBehindTheShieldReachTheGoalsCollisionFree) {
+  std::vector<dtppo::sim::MapDef> maps;
+  dtppo::sim::MapDef base = dtppo::sim::DefaultMapDef();
+  base.drones = 4;
+  for (const char* name : {"I-10", "II-25", "III-50"}) maps.push_back(dtppo::sim::preset_map(name, base));
+  dtppo::sim::SimDef def = quick_flight();
+  def.shield.enabled = true;
+  dtppo::sim::BatchedEnv env(def, maps, /*auto_reset=*/false);
+  dtppo::ppo::PlannerTeacher teacher =
+      dtppo::ppo::PlannerTeacher::goal_field(dtppo::sim::DefaultPlannerDef(), env);
+  double cf = 0, flights = 0;
+  for (int episode = 0; episode < 4; ++episode) {
+    env.reset();
+    for (int b = 0; b < env.num_envs(); ++b) teacher.reset(b);
+    std::vector<double> act(static_cast<std::size_t>(env.total_drones()) * 4);
+    std::vector<unsigned char> has(static_cast<std::size_t>(env.total_drones()));
+    std::vector<bool> ended(static_cast<std::size_t>(env.num_envs()), false);
+    for (int left = env.num_envs(); left > 0;) {
+      for (int b = 0; b < env.num_envs(); ++b)
+        teacher.label(b, env.model(b), env.data(b), act.data() + 4 * env.drone_offset(b),
+                      has.data() + env.drone_offset(b));
+      env.step(act.data());
+      for (int b = 0; b < env.num_envs(); ++b)
+        if (!ended[static_cast<std::size_t>(b)] && env.episode_ended(b)) {
+          ended[static_cast<std::size_t>(b)] = true;
+          --left;
+          cf += env.episode_metrics(b).collision_free_success_rate * env.drones(b);
+          flights += env.drones(b);
+        }
+    }
+  }
+  std::cout << "goal-field teacher behind the shield: " << cf << " of " << flights
+            << " flights collision-free\n";
+  EXPECT_GE(cf / flights, 0.85) << cf << " of " << flights;
+}
+
 std::string small(const std::string& run_dir) {
   return "--config " DTPPO_SOURCE_DIR
          "/configs/quick.yaml --set threads=1 --set 'sim.map.train=[I-10, II-25]' --set sim.drones=2 "

@@ -112,6 +112,59 @@ TEST(simPlanner, NoRouteThroughAWall) {
   EXPECT_TRUE(Planner(thin, g, gw).plan({2, 5, 1.5}, {8, 5, 1.5}).found);
 }
 
+TEST(simPlanner, GoalFieldWalksEveryReachableNodeToTheGoalAsCheaplyAsPlan) {
+  const Map m = generate_map(preset_map("II-50"));
+  const CollisionWorld w(m);
+  const Planner p(DefaultPlannerDef(), m, w);
+  const OccupancyGrid& g = p.grid();
+  for (std::size_t i = 0; i < 3; ++i) {
+    const GoalField f = p.goal_field(m.goals[i]);
+    ASSERT_GE(f.goal_node, 0);
+    // From the start: every step stays on free nodes and reaches the goal, not much longer than the
+    // shortcut route of plan() (the field's route is the grid route before shortcutting).
+    long v = p.snap(m.starts[i]);
+    ASSERT_GE(v, 0);
+    double walked = 0;
+    int steps = 0;
+    while (v != f.goal_node && steps < 100000) {
+      const long n = f.next[static_cast<std::size_t>(v)];
+      ASSERT_GE(n, 0) << "drone " << i << " step " << steps;
+      EXPECT_FALSE(g.blocked(n));
+      walked += (g.centre(n) - g.centre(v)).norm();
+      v = n;
+      ++steps;
+    }
+    ASSERT_EQ(v, f.goal_node);
+    const PlannedPath r = p.plan(m.starts[i], m.goals[i]);
+    ASSERT_TRUE(r.found);
+    EXPECT_LE(walked, 1.15 * r.length() + 0.3) << "drone " << i;
+    EXPECT_GE(walked, r.length() - 0.3) << "drone " << i;
+    // The velocity: full speed towards a node down the field, P-control at the goal itself.
+    bool ok = false;
+    const Eigen::Vector3d v0 = field_velocity(p, f, m.starts[i], 0.5, 2.0, 1.0, &ok);
+    EXPECT_TRUE(ok);
+    EXPECT_NEAR(v0.norm(), 1.0, 1e-12);
+    const Eigen::Vector3d near_goal = m.goals[i] + Eigen::Vector3d(0.1, 0, 0);
+    const Eigen::Vector3d v1 = field_velocity(p, f, near_goal, 0.5, 2.0, 1.0, &ok);
+    EXPECT_TRUE(ok);
+    EXPECT_NEAR(v1[0], -0.2, 1e-12);
+  }
+  // Behind a floor-to-ceiling wall there is no route: no velocity.
+  Map e = empty_map();
+  Obstacle wall;
+  wall.kind = ShapeKind::Box;
+  wall.center = {5, 5, 1.5};
+  wall.half = {0.1, 5, 1.5};
+  e.obstacles.push_back(wall);
+  const CollisionWorld ew(e);
+  const Planner ep(DefaultPlannerDef(), e, ew);
+  const GoalField f = ep.goal_field({8, 5, 1.5});
+  bool ok = true;
+  EXPECT_EQ(field_velocity(ep, f, {2, 5, 1.5}, 0.5, 2.0, 1.0, &ok), Eigen::Vector3d::Zero());
+  EXPECT_FALSE(ok);
+  EXPECT_TRUE((field_velocity(ep, f, {7, 2, 1.5}, 0.5, 2.0, 1.0, &ok), ok));
+}
+
 TEST(simPlanner, ActionsFlyTheCommandedVelocityUnderBothMappings) {
   for (ActionMapping mp : {ActionMapping::PerAxis, ActionMapping::VelocityAviary})
     for (const Eigen::Vector3d& v :

@@ -90,6 +90,7 @@ ppo::TrainDef train_def_from_config(const config::Config& cfg) {
   p.imitation_coef = cfg.get_double("ppo.imitation_coef");
   p.imitation_until = cfg.get_double("ppo.imitation_until");
   p.teacher_dodge = cfg.get_bool("ppo.teacher_dodge");
+  p.teacher_field = cfg.get_bool("ppo.teacher_field");
   p.crash_from = cfg.get_double("ppo.crash_from");
   d.total_updates = positive_int(cfg, "train.updates");
   d.checkpoint_every = positive_int(cfg, "train.checkpoint_every");

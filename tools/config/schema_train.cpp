@@ -49,6 +49,9 @@ void add_train_keys(Schema& s) {
   s.add("ppo.teacher_dodge", Type::Bool, true,
         "the imitation teacher yields to drones nearer their goals and dodges the others (false: it yields "
         "only to arrived drones)");
+  s.add("ppo.teacher_field", Type::Bool, false,
+        "the imitation teacher labels the direction of the cheapest static route from where the drone is, "
+        "at full speed, leaving braking and other drones to the shield (needs sim.shield.enabled)");
 }
 
 }  // namespace dtppo::config

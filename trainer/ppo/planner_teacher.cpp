@@ -1,6 +1,7 @@
 #include "ppo/planner_teacher.h"
 
 #include <algorithm>
+#include <stdexcept>
 
 namespace dtppo::ppo {
 
@@ -28,6 +29,15 @@ PlannerTeacher::PlannerTeacher(const sim::PlannerDef& def, const sim::BatchedEnv
   }
 }
 
+PlannerTeacher PlannerTeacher::goal_field(const sim::PlannerDef& def, const sim::BatchedEnv& env,
+                                          double lookahead) {
+  if (!(lookahead > 0)) throw std::invalid_argument("goal-field teacher: lookahead must be > 0");
+  PlannerTeacher t(def, env);
+  t.field_ = true;
+  t.field_lookahead_ = lookahead;
+  return t;
+}
+
 void PlannerTeacher::reset(int b) {
   Env& e = envs_[static_cast<std::size_t>(b)];
   std::fill(e.planned.begin(), e.planned.end(), false);
@@ -46,6 +56,19 @@ void PlannerTeacher::label(int b, const sim::WorldModel& m, const sim::EnvData& 
     has_label[i] = 0;
     const sim::DroneData& dr = d.drones[u];
     if (!dr.active) continue;
+    if (field_) {
+      const Eigen::Vector3d& g = d.goals[u];
+      const std::array<double, 3> key = {g[0], g[1], g[2]};
+      auto it = e.fields.find(key);
+      if (it == e.fields.end()) it = e.fields.emplace(key, planner.goal_field(g)).first;
+      bool ok = false;
+      const Eigen::Vector3d v = sim::field_velocity(planner, it->second, dr.state.pos, field_lookahead_,
+                                                    def_.goal_gain, f.speed_limit, &ok);
+      if (!ok) continue;
+      sim::velocity_to_action(v, f.speed_limit, f.action_mapping, a);
+      has_label[i] = 1;
+      continue;
+    }
     ++e.since_plan[u];
     const bool due = e.since_plan[u] >= replan_every_;
     const bool strayed = e.planned[u] && due && e.paths[u].found &&

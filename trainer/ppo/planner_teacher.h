@@ -33,6 +33,14 @@ class PlannerTeacher {
   PlannerTeacher(const sim::PlannerDef& def, const sim::BatchedEnv& env, double replan_distance = 0.5,
                  int replan_every = 12, sim::YieldRule yield = sim::YieldRule::NearerGoal);
 
+  // The goal-field teacher (ppo.teacher_field): instead of following one route planned from the
+  // drone's start, it labels each state with the direction of the cheapest static route from where the
+  // drone is (sim::GoalField, one per goal of the map, built on first use) at full speed, and leaves
+  // braking and other drones to the onboard shield. Its labels depend on the state alone, not on
+  // where the episode started, so a policy that sees only the state can fit them.
+  static PlannerTeacher goal_field(const sim::PlannerDef& def, const sim::BatchedEnv& env,
+                                   double lookahead = 0.5);
+
   // Env b starts a new episode: its routes are planned again at the next label.
   void reset(int b);
   // Teacher actions for env b's drones in its current state: 4 per drone into `out` (zeros for drones
@@ -47,7 +55,10 @@ class PlannerTeacher {
     std::vector<bool> planned;
     std::vector<int> since_plan;                                     // decisions since the drone's last plan
     std::map<std::array<double, 6>, sim::PlannedPath> start_routes;  // (start, goal) -> route
+    std::map<std::array<double, 3>, sim::GoalField> fields;          // goal -> field (goal-field teacher)
   };
+  bool field_ = false;
+  double field_lookahead_ = 0.5;
   sim::PlannerDef def_;
   double replan_distance_;
   int replan_every_;

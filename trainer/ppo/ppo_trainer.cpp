@@ -100,6 +100,9 @@ void validate(const TrainDef& d) {
     throw std::invalid_argument("ppo.imitation_until must be in (0, 1]");
   if (!(p.crash_from >= 0 && p.crash_from <= 1))
     throw std::invalid_argument("ppo.crash_from must be in [0, 1]");
+  if (p.teacher_field && !d.sim.shield.enabled)
+    throw std::invalid_argument(
+        "ppo.teacher_field needs sim.shield.enabled: the goal-field teacher leaves braking to the shield");
   if (!(p.policy_head_gain > 0 && p.policy_head_gain < 100))
     throw std::invalid_argument("ppo.policy_head_gain must be in (0, 100)");
   if (d.total_updates <= 0) throw std::invalid_argument("train.updates must be positive");
@@ -253,7 +256,9 @@ struct PpoTrainer::Impl {
     env.set_stream_ids(std::move(streams));
     layout.obs_dim = env.obs_dim();
     layout.n_agents = 1 + sim::kNeighbours;
-    if (d.ppo.imitation_coef > 0)
+    if (d.ppo.imitation_coef > 0 && d.ppo.teacher_field)
+      teacher = std::make_unique<PlannerTeacher>(PlannerTeacher::goal_field(sim::DefaultPlannerDef(), env));
+    else if (d.ppo.imitation_coef > 0)
       teacher = d.ppo.teacher_dodge ? std::make_unique<PlannerTeacher>(teacher_def(), env)
                                     : std::make_unique<PlannerTeacher>(sim::DefaultPlannerDef(), env, 0.5, 12,
                                                                        sim::YieldRule::ArrivedOnly);

@@ -58,6 +58,10 @@ struct PpoDef {
   // and dodges the others (ppo::teacher_def()); false = it yields only to drones hovering at their goals
   // and never dodges.
   bool teacher_dodge = true;
+  // The goal-field teacher (PlannerTeacher::goal_field): labels the direction of the cheapest static
+  // route from where the drone is, at full speed; braking and other drones are the shield's
+  // (sim.shield.enabled must be true). teacher_dodge does not apply.
+  bool teacher_field = false;
   // Crash curriculum: from this fraction of train.updates on, the training envs fly with crash semantics
   // (sim.collision.response = terminate: a contact ends that drone's flight) whatever the sim config
   // says; before it, with the config's response. 1 = never switch.
