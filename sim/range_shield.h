@@ -4,24 +4,16 @@
 // sim/observation_layout.h) and limits the command's speed towards whatever is near, so that the drone
 // could still stop in front of it; the speed along obstacles (sliding past them) is kept.
 //
-// For every ray k with unit direction u_k and reading d_k, and every neighbour at distance |p| in
-// direction n, the command v must satisfy a half-space constraint
-//   v . u_k <= c(d_k - radius - margin - lag max(0, v_0 . u_k))  (obstacles, arena faces)
-//   v . n   <= v_n . n + c(|p| - 2 radius - drone_margin) / 2   (drones: each takes half the gap)
-// where c(s) is the largest speed from which the drone covers at most s metres when it holds the command
-// for reaction_time and then brakes at brake_accel: c(s) = -a T + sqrt(a^2 T^2 + 2 a s); a gap already
-// closed (s < 0) asks for s / T, i.e. backing away. v_0 is the drone's present velocity: the velocity
-// loop lags a new command and overshoots it (measured: up to 2x the command on abrupt changes), so the
-// distance it carries the drone before braking starts is taken off the gap. Between two neighbouring
-// horizontal rays that both hit, the chord between the hit points adds one more constraint (a wall at
-// an angle to both rays is nearer than either reading). The filtered command is the point nearest to v that
-// meets every constraint and the speed limit, found by cyclic projection (a few passes over the
-// half-spaces, then a last scale towards zero if a constraint is still broken).
+// The constraints and their projection are the blob format's range shield
+// (formats/include/dtppo/formats/range_shield.h, one implementation for the sim and the drone); this
+// header holds the sim's definition of it (config sim.shield.*).
 //
 // What it cannot see it cannot avoid: an obstacle between two rays, or above or below the horizontal
 // ray fan (scene III's floating blocks), is invisible until a ray hits it. It is a filter, not a
 // guarantee: flown blind at the goal on the pillar maps it still lets a few flights touch (docs/SIM.md).
 #pragma once
+
+#include "dtppo/formats/range_shield.h"
 
 namespace dtppo::sim {
 
@@ -46,7 +38,12 @@ void validate(const RangeShieldDef& d);  // throws std::invalid_argument naming 
 void shield_velocity(const RangeShieldDef& def, double radius, const double* features, int n_rays,
                      const double* ray_dirs, double range, double speed_limit, double v[3]);
 
-// The speed c(s) above, exposed for tests.
+// The speed c(s) of the constraints, exposed for tests.
 double shield_stop_speed(const RangeShieldDef& def, double gap);
+
+// The format's parameters of this definition for a drone of collision radius `radius` (what a blob
+// stores, SPEC.md "Range shield").
+formats::RangeShieldParams<double> shield_params(const RangeShieldDef& def, double radius, int n_rays,
+                                                 const double* ray_dirs, double range, double speed_limit);
 
 }  // namespace dtppo::sim

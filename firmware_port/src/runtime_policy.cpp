@@ -35,7 +35,11 @@ int32_t step(void* ctx, const DecisionInput& in, float action[kActDim]) {
   for (int k = 1; k < kAgents; ++k) {
     if (in.agents[k].exists) to_agent(in.agents[k], nb[n++]);
   }
-  return dtppo_rt_step(&p->ctx, &self, n ? nb : nullptr, n, action);
+  const int32_t rc = dtppo_rt_step(&p->ctx, &self, n ? nb : nullptr, n, action);
+  if (rc != DTPPO_RT_OK) return rc;
+  // A policy trained behind the range shield flies behind it here too: this firmware is the drone's
+  // flight stack (a no-op for a blob without one).
+  return dtppo_rt_shield(&p->ctx, &self, n ? nb : nullptr, n, action);
 }
 
 void reset(void* ctx) {

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <cstring>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
 #include <stdexcept>
@@ -63,6 +64,41 @@ ConvertResult convert_fixed(const ConvertResult& f32, const BlobContents& bc, co
                             const ConvertOptions& opt);
 }
 
+namespace {
+// The checkpoint's "shield" metadata (the training run flew behind the range shield) as the blob's
+// shield tensors (SPEC.md, "Range shield").
+void shield_from_json(const std::string& text, const ModelConfig& cfg, BlobContents* bc) {
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(text);
+  } catch (const std::exception&) {
+    throw std::runtime_error("checkpoint: shield metadata is not JSON");
+  }
+  static const char* const kKeys[DTPPO_SHIELD_PARAMS] = {
+      "obstacle_margin", "drone_margin", "brake_accel", "reaction_time", "lag", "passes", "radius", "range"};
+  std::vector<float> params;
+  for (const char* k : kKeys) {
+    if (!j.is_object() || !j.contains(k) || !j.at(k).is_number())
+      throw std::runtime_error(std::string("checkpoint: shield metadata needs a number '") + k + "'");
+    params.push_back(j.at(k).get<float>());
+  }
+  if (cfg.obs_dim <= DTPPO_OBS_RANGE_SCAN)
+    throw std::runtime_error("checkpoint: a shield needs a range scan");
+  const std::size_t n_rays = cfg.obs_dim - DTPPO_OBS_RANGE_SCAN;
+  if (!j.contains("rays") || !j.at("rays").is_array() || j.at("rays").size() != n_rays)
+    throw std::runtime_error("checkpoint: shield metadata needs 'rays': " + std::to_string(n_rays) +
+                             " unit vectors (obs_dim - 73)");
+  std::vector<float> rays;
+  for (const auto& r : j.at("rays")) {
+    if (!r.is_array() || r.size() != 3 || !r[0].is_number() || !r[1].is_number() || !r[2].is_number())
+      throw std::runtime_error("checkpoint: shield metadata: every ray is [x, y, z]");
+    for (int a = 0; a < 3; ++a) rays.push_back(r[static_cast<std::size_t>(a)].get<float>());
+  }
+  bc->tensors[kShieldParamsName] = std::move(params);
+  bc->tensors[kShieldRaysName] = std::move(rays);
+}
+}  // namespace
+
 ConvertResult convert_checkpoint(const Safetensors& ck, const ConvertOptions& opt) {
   if (opt.dtype != "f32" && opt.dtype != "fixed")
     throw std::runtime_error("--dtype must be f32 or fixed, not '" + opt.dtype + "'");
@@ -96,6 +132,10 @@ ConvertResult convert_checkpoint(const Safetensors& ck, const ConvertOptions& op
                              " (the runtime serves 4-D actions)");
 
   BlobContents bc;
+  if (const auto it = ck.metadata.find(kMetaShield); it != ck.metadata.end()) {
+    shield_from_json(it->second, r.config, &bc);
+    r.bundle.shield = DTPPO_SHIELD_RANGE;
+  }
   bc.config = r.config;
   bc.bundle = r.bundle;
   bc.arena_bytes = static_cast<std::uint32_t>(dtppo_rt_arena_bytes_for_config(&r.config));
@@ -340,6 +380,8 @@ struct Quantiser {
     q.bundle = bc.bundle;
     q.fixed = true;
     q.arena_bytes = static_cast<std::uint32_t>(dtppo_rt_arena_bytes_fixed(&cfg));
+    for (const char* name : {kShieldParamsName, kShieldRaysName})
+      if (const auto it = bc.tensors.find(name); it != bc.tensors.end()) q.tensors[name] = it->second;
     for_each_tensor(cfg, [&](std::uint32_t, const TensorSpec& s) {
       const std::vector<float>& v = bc.tensors.at(s.name);
       const std::uint32_t dt = fixed_dtype(s);
@@ -704,6 +746,12 @@ std::string describe_blob(const std::uint8_t* bytes, std::size_t size) {
   o << "bundle: obs_layout_version " << b.obs_layout_version << ", decision rate " << b.decision_mhz / 1000.0
     << " Hz, speed_limit " << b.speed_limit << " m/s, action clip +-" << b.action_clip << ", action mapping "
     << (b.action_mapping == DTPPO_ACTION_MAPPING_PER_AXIS ? "per_axis" : "velocity_aviary") << "\n";
+  if (const float* p = v.find_f32(kShieldParamsName); b.shield == DTPPO_SHIELD_RANGE && p != nullptr)
+    o << "shield: range (the policy was trained behind it; fly it behind it): obstacle_margin " << p[0]
+      << " m, drone_margin " << p[1] << " m, brake_accel " << p[2] << " m/s^2, reaction_time " << p[3]
+      << " s, lag " << p[4] << " s, passes " << p[5] << ", radius " << p[6] << " m, range " << p[7] << " m\n";
+  else
+    o << "shield: none\n";
   std::size_t need = 0;
   dtppo_rt_arena_size(a.data(), a.size, &need);
   o << "arena: " << v.arena_bytes() << " bytes stated by the blob, " << need

@@ -71,6 +71,9 @@ constexpr const char* kMetaDecisionHz = "decision_hz";        // number, e.g. "4
 constexpr const char* kMetaSpeedLimit = "speed_limit";        // m/s, e.g. "0.25"
 // "velocity_aviary" | "per_axis"; absent (checkpoints before it existed) = velocity_aviary.
 constexpr const char* kMetaActionMapping = "action_mapping";
+// JSON {obstacle_margin, drone_margin, brake_accel, reaction_time, lag, passes, radius, range, rays:
+// [[x, y, z], ...]}: the run flew behind the range shield; absent: it did not.
+constexpr const char* kMetaShield = "shield";
 
 ConvertResult convert_checkpoint(const Safetensors& checkpoint, const ConvertOptions& options);
 

@@ -42,6 +42,23 @@ std::vector<std::uint8_t> write_blob(const BlobContents& in) {
     ps.shape[0] = fx_params_len(in.config);
     specs.push_back(ps);
   }
+  const std::size_t n_model = specs.size();  // the shield's tensors follow, float32 in every blob
+  if (in.bundle.shield == DTPPO_SHIELD_RANGE) {
+    if (in.config.obs_dim <= DTPPO_OBS_RANGE_SCAN)
+      throw std::runtime_error("write_blob: a shield needs a range scan (obs_dim > 73)");
+    TensorSpec ps{}, rs{};
+    detail::NameBuf(ps).str(kShieldParamsName);
+    ps.ndim = 1;
+    ps.shape[0] = DTPPO_SHIELD_PARAMS;
+    detail::NameBuf(rs).str(kShieldRaysName);
+    rs.ndim = 2;
+    rs.shape[0] = in.config.obs_dim - DTPPO_OBS_RANGE_SCAN;
+    rs.shape[1] = 3;
+    specs.push_back(ps);
+    specs.push_back(rs);
+  } else if (in.bundle.shield != DTPPO_SHIELD_NONE) {
+    throw std::runtime_error("write_blob: unknown shield " + std::to_string(in.bundle.shield));
+  }
   auto known = [&](const std::string& name) {
     for (const auto& s : specs)
       if (name == s.name) return true;
@@ -70,8 +87,9 @@ std::vector<std::uint8_t> write_blob(const BlobContents& in) {
   std::vector<Item> items;
   for (std::size_t i = 0; i < specs.size(); ++i) {
     const TensorSpec& s = specs[i];
-    const bool params = in.fixed && i + 1 == specs.size();
-    std::uint32_t dtype = !in.fixed ? 0u : params ? 3u : fixed_dtype(s);  // f32 / i32 / by name
+    const bool params = in.fixed && i + 1 == n_model;
+    const bool shield = i >= n_model;
+    std::uint32_t dtype = !in.fixed || shield ? 0u : params ? 3u : fixed_dtype(s);  // f32 / i32 / by name
     if (dtype == DTPPO_DTYPE_I8 && in.i16.count(s.name) != 0) dtype = DTPPO_DTYPE_I16;
     Item it{dtype, DTPPO_SCALE_NONE, 0, {}, nullptr, 0, 0};
     auto need = [&](std::size_t got) {
@@ -150,6 +168,7 @@ std::vector<std::uint8_t> write_blob(const BlobContents& in) {
   put_f32(b, 108, in.bundle.speed_limit);
   put_f32(b, 112, in.bundle.action_clip);
   put_u32(b, 116, in.bundle.action_mapping);
+  put_u32(b, 120, in.bundle.shield);
   for (std::size_t i = 0; i < specs.size(); ++i) {
     const auto& s = specs[i];
     const Item& it = items[i];
@@ -268,6 +287,5 @@ AlignedBlob read_blob_file(const std::string& path) {
   std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
   return aligned_copy(bytes.data(), bytes.size());
 }
-
 
 }  // namespace dtppo::formats

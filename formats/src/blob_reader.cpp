@@ -15,7 +15,7 @@ namespace {
 
 constexpr std::uint32_t kHdrVersion = 4, kHdrSize = 8, kHdrTotal = 12, kHdrCrc = 16, kHdrFlags = 20,
                         kHdrCount = 24, kHdrTable = 28, kHdrArena = 32, kHdrConfig = 40, kHdrBundle = 100,
-                        kHdrMapping = 116, kHdrReserved = 120;
+                        kHdrMapping = 116, kHdrShield = 120, kHdrReserved = 124;
 
 std::uint32_t elem_bytes(std::uint32_t dtype) {
   switch (dtype) {
@@ -46,6 +46,33 @@ bool name_equal(const std::uint8_t* field, const char* expect) {
   if (i == kNameBytes) return false;  // not NUL-terminated
   for (; i < kNameBytes; ++i)
     if (field[i] != 0) return false;  // padding must be zero
+  return true;
+}
+
+// The shield's numbers mean what SPEC.md says: margins and lag >= 0, braking and reaction > 0, passes a
+// whole number in [1, 1000], radius and range > 0, every ray a unit vector. (Finite: checked with the
+// tensor.)
+bool shield_values_ok(const std::uint8_t* b, std::uint32_t first, std::uint32_t n_rays) {
+  auto data = [&](std::uint32_t i) {
+    const std::uint8_t* e =
+        b + DTPPO_BLOB_HEADER_BYTES + static_cast<std::size_t>(i) * DTPPO_BLOB_ENTRY_BYTES;
+    return b + load_u32(e + 52);
+  };
+  float p[DTPPO_SHIELD_PARAMS];
+  for (std::uint32_t k = 0; k < DTPPO_SHIELD_PARAMS; ++k) p[k] = f32_from_bits(load_u32(data(first) + 4 * k));
+  const float passes = p[5];
+  if (!(p[0] >= 0 && p[1] >= 0 && p[2] > 0 && p[3] > 0 && p[4] >= 0 && p[6] > 0 && p[7] > 0)) return false;
+  if (!(passes >= 1 && passes <= 1000 && passes == static_cast<float>(static_cast<int>(passes))))
+    return false;
+  const std::uint8_t* r = data(first + 1);
+  for (std::uint32_t k = 0; k < n_rays; ++k) {
+    float n2 = 0;
+    for (int a = 0; a < 3; ++a) {
+      const float x = f32_from_bits(load_u32(r + 12 * k + 4 * a));
+      n2 += x * x;
+    }
+    if (!(n2 > 0.998f && n2 < 1.002f)) return false;
+  }
   return true;
 }
 
@@ -95,10 +122,15 @@ int BlobView::open(const void* blob, std::size_t len) {
   if (fixed && clip_bits != 0x3F800000u) return DTPPO_FMT_E_BUNDLE;  // fixed point clips to exactly 1
   bundle.action_mapping = load_u32(b + kHdrMapping);
   if (bundle.action_mapping > DTPPO_ACTION_MAPPING_PER_AXIS) return DTPPO_FMT_E_BUNDLE;
+  bundle.shield = load_u32(b + kHdrShield);
+  if (bundle.shield > DTPPO_SHIELD_RANGE) return DTPPO_FMT_E_BUNDLE;
+  const bool shield = bundle.shield == DTPPO_SHIELD_RANGE;
+  if (shield && cfg.obs_dim <= DTPPO_OBS_RANGE_SCAN) return DTPPO_FMT_E_BUNDLE;
 
   const std::uint32_t n = load_u32(b + kHdrCount);
   const std::uint32_t n_canonical = ::dtppo::formats::tensor_count(cfg);
-  if (n != n_canonical + (fixed ? 1u : 0u)) return DTPPO_FMT_E_TENSOR_COUNT;
+  const std::uint32_t n_model = n_canonical + (fixed ? 1u : 0u);  // + fx.params
+  if (n != n_model + (shield ? 2u : 0u)) return DTPPO_FMT_E_TENSOR_COUNT;
   if (load_u32(b + kHdrTable) != DTPPO_BLOB_HEADER_BYTES) return DTPPO_FMT_E_HEADER;
   const std::uint64_t table_end = static_cast<std::uint64_t>(DTPPO_BLOB_HEADER_BYTES) +
                                   static_cast<std::uint64_t>(n) * DTPPO_BLOB_ENTRY_BYTES;
@@ -114,14 +146,15 @@ int BlobView::open(const void* blob, std::size_t len) {
       err = DTPPO_FMT_E_NAME;
       return;
     }
-    const bool is_params = i == n_canonical;
+    const bool is_params = fixed && i == n_canonical;
+    const bool is_shield = i >= n_model;  // float32 in every blob
     const std::uint32_t dtype = e[32], ndim = e[33], scale_kind = e[34];
     if (e[35] != 0) {
       err = DTPPO_FMT_E_HEADER;
       return;
     }
-    const std::uint32_t want_dtype = !fixed ? 0u : is_params ? 3u : fixed_dtype(spec);  // f32 / i32 / by name
-    const bool weight16 = want_dtype == DTPPO_DTYPE_I8 && dtype == DTPPO_DTYPE_I16;     // i8 or i16 weights
+    const std::uint32_t want_dtype = !fixed || is_shield ? 0u : is_params ? 3u : fixed_dtype(spec);
+    const bool weight16 = want_dtype == DTPPO_DTYPE_I8 && dtype == DTPPO_DTYPE_I16;  // i8 or i16 weights
     if (elem_bytes(dtype) == 0u || (dtype != want_dtype && !weight16)) {
       err = DTPPO_FMT_E_DTYPE;
       return;
@@ -214,6 +247,20 @@ int BlobView::open(const void* blob, std::size_t len) {
     ps.shape[0] = fx_params_len(cfg);
     check(n_canonical, ps);
     if (err != DTPPO_FMT_OK) return err;
+  }
+  if (shield) {
+    TensorSpec ps{}, rs{};
+    detail::NameBuf(ps).str(kShieldParamsName);
+    ps.ndim = 1;
+    ps.shape[0] = DTPPO_SHIELD_PARAMS;
+    check(n_model, ps);
+    detail::NameBuf(rs).str(kShieldRaysName);
+    rs.ndim = 2;
+    rs.shape[0] = cfg.obs_dim - DTPPO_OBS_RANGE_SCAN;
+    rs.shape[1] = 3;
+    check(n_model + 1, rs);
+    if (err != DTPPO_FMT_OK) return err;
+    if (!shield_values_ok(b, n_model, rs.shape[0])) return DTPPO_FMT_E_VALUE;
   }
 
   base_ = b;

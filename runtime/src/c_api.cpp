@@ -3,6 +3,7 @@
 
 #include "core.h"
 #include "dtppo/dtppo_rt.h"
+#include "dtppo/formats/range_shield.h"
 #include "dtppo/formats/tensors.h"
 #include "fixed.h"
 
@@ -19,6 +20,8 @@ struct CtxImpl {
   uint64_t required;
   int32_t blob_error;
   int32_t fixed;
+  const float* shield_params;  // the blob's range shield (SPEC.md), null without one
+  const float* shield_rays;
 };
 static_assert(sizeof(CtxImpl) <= sizeof(dtppo_rt_ctx), "dtppo_rt_ctx too small");
 
@@ -89,7 +92,7 @@ int dtppo_rt_init(dtppo_rt_ctx* ctx, const void* blob, size_t blob_len, void* ar
                   const dtppo_rt_feed* feed) {
   if (ctx == nullptr) return DTPPO_RT_E_NULL;
   CtxImpl* c = impl(ctx);
-  *c = CtxImpl{0, nullptr, nullptr, 0, 0, 0};
+  *c = CtxImpl{0, nullptr, nullptr, 0, 0, 0, nullptr, nullptr};
   if (blob == nullptr || feed == nullptr) return DTPPO_RT_E_NULL;
   dtppo::formats::BlobView view;
   c->blob_error = view.open(blob, blob_len);
@@ -100,6 +103,10 @@ int dtppo_rt_init(dtppo_rt_ctx* ctx, const void* blob, size_t blob_len, void* ar
   c->required = c->fixed ? dtppo::rt::fx::layout(m, nullptr) : dtppo::rt::arena_bytes(m);
   if (view.arena_bytes() < c->required) return DTPPO_RT_E_ARENA_MISMATCH;
   const auto& b = view.bundle();
+  if (b.shield == DTPPO_SHIELD_RANGE) {
+    c->shield_params = view.find_f32(dtppo::formats::kShieldParamsName);
+    c->shield_rays = view.find_f32(dtppo::formats::kShieldRaysName);
+  }
   if (feed->obs_layout_version != b.obs_layout_version || feed->obs_dim != m.obs_dim ||
       feed->max_neighbors > m.n_neighbors || feed->decision_mhz != b.decision_mhz)
     return DTPPO_RT_E_BUNDLE_MISMATCH;
@@ -222,6 +229,79 @@ int dtppo_rt_velocity(const dtppo_rt_ctx* ctx, const float action[DTPPO_RT_ACT_D
     k = bundle.speed_limit * mag / n;
   }
   for (int i = 0; i < 3; ++i) velocity[i] = k * action[i];
+  return DTPPO_RT_OK;
+}
+
+int dtppo_rt_has_shield(const dtppo_rt_ctx* ctx) {
+  return ctx != nullptr && impl(ctx)->live == kLive && impl(ctx)->shield_params != nullptr ? 1 : 0;
+}
+
+int dtppo_rt_shield(const dtppo_rt_ctx* ctx, const dtppo_rt_agent* self, const dtppo_rt_agent* neighbors,
+                    uint32_t n_neighbors, float action[DTPPO_RT_ACT_DIM]) {
+  if (ctx == nullptr || self == nullptr || action == nullptr) return DTPPO_RT_E_NULL;
+  const CtxImpl* c = impl(ctx);
+  if (c->live != kLive) return DTPPO_RT_E_NOT_INIT;
+  if (c->shield_params == nullptr) return DTPPO_RT_OK;  // the policy was trained without one
+  const dtppo_model_config& cfg = *dtppo_rt_config(ctx);
+  if (n_neighbors > cfg.n_neighbors) return DTPPO_RT_E_NEIGHBORS;
+  if (n_neighbors > 0 && neighbors == nullptr) return DTPPO_RT_E_NULL;
+  if (self->obs == nullptr) return DTPPO_RT_E_NULL;
+  // A filter that cannot read its inputs stops the drone.
+  auto stop = [&](int rc) {
+    safe_action(action);
+    return rc;
+  };
+  const uint32_t n_rays = cfg.obs_dim - DTPPO_OBS_RANGE_SCAN;
+  bool ok = true;
+  for (uint32_t k = 0; k < n_rays; ++k) ok = ok && finite(self->obs[DTPPO_OBS_RANGE_SCAN + k]);
+  for (uint32_t k = 0; k < 3; ++k) ok = ok && finite(self->obs[DTPPO_OBS_VEL + k]);
+  for (uint32_t i = 0; i < DTPPO_RT_ACT_DIM; ++i) ok = ok && finite(action[i]);
+  // The neighbours packed as the shield reads them: exists, rel_pos, rel_vel.
+  float nb[DTPPO_RT_MAX_NEIGHBORS][7] = {};
+  for (uint32_t j = 0; j < n_neighbors && j < DTPPO_RT_MAX_NEIGHBORS; ++j) {
+    nb[j][0] = 1.0f;
+    for (int a = 0; a < 3; ++a) {
+      nb[j][1 + a] = neighbors[j].rel_pos[a];
+      nb[j][4 + a] = neighbors[j].rel_vel[a];
+      ok = ok && finite(nb[j][1 + a]) && finite(nb[j][4 + a]);
+    }
+  }
+  if (!ok) return stop(DTPPO_RT_E_NONFINITE);
+  float v[3];
+  if (const int rc = dtppo_rt_velocity(ctx, action, v); rc != DTPPO_RT_OK) return stop(rc);
+  const auto& bundle = c->fixed ? c->qcore->bundle : c->core->bundle;
+  const float* p = c->shield_params;
+  const dtppo::formats::RangeShieldParams<float> sp{p[0],
+                                                    p[1],
+                                                    p[2],
+                                                    p[3],
+                                                    p[4],
+                                                    static_cast<int>(p[5]),
+                                                    p[6],
+                                                    p[7],
+                                                    bundle.speed_limit,
+                                                    static_cast<int>(n_rays),
+                                                    c->shield_rays};
+  const dtppo::formats::RangeShieldInput<float> in{self->obs + DTPPO_OBS_RANGE_SCAN,
+                                                   self->obs + DTPPO_OBS_VEL,
+                                                   static_cast<int>(n_neighbors),
+                                                   7,
+                                                   &nb[0][0],
+                                                   &nb[0][1],
+                                                   &nb[0][4]};
+  dtppo::formats::range_shield(sp, in, v);
+  // Back to the action that flies the filtered velocity (the inverse of dtppo_rt_velocity; the
+  // simulator's velocity_to_action in float).
+  const float n2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+  const float sl = bundle.speed_limit;
+  if (!(n2 > 0.0f)) return stop(DTPPO_RT_OK);
+  const float n = __builtin_sqrtf(n2);
+  const float frac = n / sl < 1.0f ? n / sl : 1.0f;
+  const bool per_axis = bundle.action_mapping == DTPPO_ACTION_MAPPING_PER_AXIS;
+  for (int k = 0; k < 3; ++k) action[k] = per_axis ? v[k] / sl : v[k] / n;
+  if (per_axis && n > sl)
+    for (int k = 0; k < 3; ++k) action[k] *= sl / n;
+  action[3] = frac;
   return DTPPO_RT_OK;
 }
 

@@ -247,6 +247,20 @@ TEST_F(NoLostWork, PolicyContractIsCheckedInEvalAndHil) {
   expect_refusal(
       run("hil --blob " + dir + "/p.blob --config " + cfg + " --fw host --fw-host /nonexistent/fw_host"),
       "missing");
+  // The blob carries the shield the policy was trained behind (formats/SPEC.md, "Range shield"): inspect
+  // says so, a flight without one is refused, and hil leaves it to the firmware.
+  const auto inspect = run("inspect " + dir + "/p.blob");
+  EXPECT_NE(inspect.out.find("shield: range"), std::string::npos) << inspect.out;
+  expect_refusal(run("eval " + dir + "/p.blob --config " + cfg +
+                     " --maps I-10 --episodes 1 --set sim.shield.enabled=false"),
+                 "sim.shield.enabled");
+  expect_refusal(
+      run("hil --blob " + dir + "/p.blob --config " + cfg + " --set sim.shield.enabled=false --fw host"),
+      "sim.shield.enabled");
+  const auto hil =
+      run("hil --blob " + dir + "/p.blob --config " + cfg + " --fw host --drones 2 --max-steps 6 --compare");
+  EXPECT_EQ(hil.code, 0) << hil.out;
+  EXPECT_NE(hil.out.find("shield: the firmware's"), std::string::npos) << hil.out;
 }
 
 // Calibration data that cannot describe flights, and a fixed-point blob beyond its budget, are refused.

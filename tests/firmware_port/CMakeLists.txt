@@ -159,3 +159,24 @@ foreach(_run ${_hil_runs})
   set_tests_properties(fw.hil_qemu_${_m}_fixed_${_steps}_steps PROPERTIES
                        FIXTURES_REQUIRED "fw_model;fw_${_t}_mcu_fixed" LABELS cross TIMEOUT 400)
 endforeach()
+
+# The range shield runs in the firmware: a fixed-point blob that asks for it (SPEC.md, "Range shield")
+# flies the dense II-50 test map with the sim's own shield off (dtppo hil hands it to the firmware);
+# every setpoint, shield included, equals the in-process runtime's, on the host and bit for bit on the
+# Cortex-M4 image with that blob linked in.
+set(_shield_blob ${_model_dir}/mcu_fixed_shield.blob)
+add_test(NAME fw.hil_host_compare_shield
+  COMMAND ${_bin}/dtppo hil --fw host --blob ${_shield_blob} --set sim.shield.enabled=true --map II-50-test
+          --drones 3 --max-steps 96 --compare)
+set_tests_properties(fw.hil_host_compare_shield PROPERTIES FIXTURES_REQUIRED fw_model TIMEOUT 120)
+set(_shield_dir build/fw-cortex-m4-mcu-fixed-shield)
+add_test(NAME fw.build_cortex-m4_mcu_fixed_shield
+  COMMAND bash -c "cmake --preset cortex-m4 -B ${_shield_dir} -DDTPPO_FW_MODEL_C=${_model_dir}/mcu_fixed_shield.c >/dev/null && cmake --build ${_shield_dir} -j2 --target fw_stm32f405.elf | tail -2"
+  WORKING_DIRECTORY ${_src})
+set_tests_properties(fw.build_cortex-m4_mcu_fixed_shield PROPERTIES FIXTURES_REQUIRED fw_model
+                     FIXTURES_SETUP fw_cortex-m4_mcu_fixed_shield LABELS cross TIMEOUT 600)
+add_test(NAME fw.hil_qemu_m4_shield
+  COMMAND ${_bin}/dtppo hil --fw qemu-m4 --elf ${_src}/${_shield_dir}/bin/fw_stm32f405.elf --blob ${_shield_blob}
+          --set sim.shield.enabled=true --map II-50-test --drones 1 --max-steps 48 --compare --tol 0)
+set_tests_properties(fw.hil_qemu_m4_shield PROPERTIES
+                     FIXTURES_REQUIRED "fw_model;fw_cortex-m4_mcu_fixed_shield" LABELS cross TIMEOUT 400)

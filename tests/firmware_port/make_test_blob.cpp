@@ -13,6 +13,7 @@
 //   fw_make_test_blob PRESET SEED OUT_DIR    -> OUT_DIR/PRESET_{f32,fixed,fixed16}.{blob,c,h}
 //                                               and OUT_DIR/PRESET.safetensors (the checkpoint, for
 //                                               `dtppo convert` in the consumer examples' tests)
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
@@ -51,6 +52,23 @@ formats::Safetensors checkpoint(const formats::ModelConfig& cfg, const reference
                                              w.at(s.name).data()));
   });
   return ck;
+}
+
+// sim.shield's defaults for the CF2X (radius 0.06 m) with the default scan: 16 horizontal rays
+// counter-clockwise from +x, then up and down (sim/world_model.cpp).
+std::string shield_json(const formats::ModelConfig& cfg) {
+  const std::uint32_t n_rays = cfg.obs_dim - DTPPO_OBS_RANGE_SCAN, h = n_rays - 2;
+  std::string rays;
+  char buf[96];
+  for (std::uint32_t k = 0; k < h; ++k) {
+    const double a = 2.0 * M_PI * k / h;
+    std::snprintf(buf, sizeof buf, "%s[%.17g, %.17g, 0]", k ? ", " : "", std::cos(a), std::sin(a));
+    rays += buf;
+  }
+  rays += ", [0, 0, 1], [0, 0, -1]";
+  return "{\"obstacle_margin\": 0.04, \"drone_margin\": 0.08, \"brake_accel\": 2, \"reaction_time\": "
+         "0.3333333333333333, \"lag\": 0.2, \"passes\": 16, \"radius\": 0.06, \"range\": 2, \"rays\": [" +
+         rays + "]}";
 }
 
 formats::CalibData calib(const formats::ModelConfig& cfg, std::uint32_t seed) {
@@ -107,6 +125,13 @@ int main(int argc, char** argv) {
     o.calib = &cd;
     const formats::ConvertResult r = formats::convert_checkpoint(checkpoint(cfg, w), o);
     write_all(dir, std::string(argv[1]) + "_fixed", r.blob,
+              static_cast<std::uint32_t>(dtppo_rt_arena_bytes_fixed(&cfg)));
+    // The same fixed-point model trained behind the range shield (sim.shield defaults, 16 horizontal
+    // rays + up + down): the firmware runs the blob's shield after every step.
+    formats::Safetensors shielded = checkpoint(cfg, w);
+    shielded.metadata[formats::kMetaShield] = shield_json(cfg);
+    const formats::ConvertResult rs = formats::convert_checkpoint(shielded, o);
+    write_all(dir, std::string(argv[1]) + "_fixed_shield", rs.blob,
               static_cast<std::uint32_t>(dtppo_rt_arena_bytes_fixed(&cfg)));
     o.weights = "i16";
     const formats::ConvertResult r16 = formats::convert_checkpoint(checkpoint(cfg, w), o);

@@ -3,6 +3,7 @@
 // so the check that is meant to fire is the one that fires.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstring>
 #include <functional>
 
@@ -168,7 +169,8 @@ TEST(Blob, EveryBadInputHasItsOwnError) {
       {"crc field", DTPPO_FMT_E_CRC, false, [](auto& b) { b[16] ^= 0x80; }},
       {"unknown flag", DTPPO_FMT_E_FLAGS, true, [](auto& b) { put_u32(b, 20, 2); }},
       {"fixed flag in a version 1 blob", DTPPO_FMT_E_FLAGS, true, [](auto& b) { put_u32(b, 20, 1); }},
-      {"reserved byte", DTPPO_FMT_E_HEADER, true, [](auto& b) { b[120] = 1; }},
+      {"reserved byte", DTPPO_FMT_E_HEADER, true, [](auto& b) { b[124] = 1; }},
+      {"unknown shield", DTPPO_FMT_E_BUNDLE, true, [](auto& b) { put_u32(b, 120, 7); }},
       {"encoder 9", DTPPO_FMT_E_CONFIG, true, [](auto& b) { put_u32(b, 40 + 4 * 12, 9); }},
       {"d_model 0", DTPPO_FMT_E_CONFIG, true, [](auto& b) { put_u32(b, 40 + 4 * 3, 0); }},
       {"absurd d_model", DTPPO_FMT_E_ABSURD, true, [](auto& b) { put_u32(b, 40 + 4 * 3, 0x40000000u); }},
@@ -235,6 +237,62 @@ TEST(Blob, EveryBadInputHasItsOwnError) {
     for (int f = 0; f < e; ++f) EXPECT_STRNE(dtppo_fmt_strerror(e), dtppo_fmt_strerror(f));
   }
   EXPECT_STREQ(dtppo_fmt_strerror(999), "blob: unknown error");
+}
+
+// A blob that asks for the range shield (SPEC.md "Range shield"): its parameters and ray directions.
+BlobContents with_shield(BlobContents bc) {
+  bc.bundle.shield = DTPPO_SHIELD_RANGE;
+  bc.tensors[kShieldParamsName] = {0.04f, 0.08f, 2.0f, 1.0f / 3, 0.2f, 16.0f, 0.06f, 2.0f};
+  const std::uint32_t n_rays = bc.config.obs_dim - DTPPO_OBS_RANGE_SCAN;
+  std::vector<float> rays;
+  for (std::uint32_t k = 0; k < n_rays; ++k) {
+    const double a = 2 * 3.14159265358979 * k / n_rays;
+    rays.insert(rays.end(), {static_cast<float>(std::cos(a)), static_cast<float>(std::sin(a)), 0.0f});
+  }
+  bc.tensors[kShieldRaysName] = rays;
+  return bc;
+}
+
+TEST(Blob, ShieldRoundTripsAndItsBadValuesAreErrors) {
+  const BlobContents bc = with_shield(contents(mcu()));
+  const auto bytes = write_blob(bc);
+  AlignedBlob a = aligned_copy(bytes.data(), bytes.size());
+  BlobView v;
+  ASSERT_EQ(v.open(a.data(), a.size), DTPPO_FMT_OK);
+  EXPECT_EQ(v.bundle().shield, DTPPO_SHIELD_RANGE);
+  EXPECT_EQ(get_u32(bytes, 120), DTPPO_SHIELD_RANGE);
+  ASSERT_NE(v.find_f32(kShieldParamsName), nullptr);
+  EXPECT_FLOAT_EQ(v.find_f32(kShieldParamsName)[5], 16.0f);
+  EXPECT_FLOAT_EQ(v.find_f32(kShieldRaysName)[3 * 1 + 0], bc.tensors.at(kShieldRaysName)[3]);
+  // Without a shield the same model's blob has two tensors fewer and reads shield 0.
+  const auto plain = write_blob(contents(mcu()));
+  AlignedBlob pa = aligned_copy(plain.data(), plain.size());
+  ASSERT_EQ(v.open(pa.data(), pa.size), DTPPO_FMT_OK);
+  EXPECT_EQ(v.bundle().shield, DTPPO_SHIELD_NONE);
+  EXPECT_EQ(get_u32(bytes, 24), get_u32(plain, 24) + 2);
+
+  // Claiming a shield without its tensors, or an unknown one.
+  auto claims = plain;
+  put_u32(claims, 120, DTPPO_SHIELD_RANGE);
+  fix_crc(claims);
+  EXPECT_EQ(open_bytes(claims), DTPPO_FMT_E_TENSOR_COUNT);
+  put_u32(claims, 120, 2);
+  fix_crc(claims);
+  EXPECT_EQ(open_bytes(claims), DTPPO_FMT_E_BUNDLE);
+  // Values outside SPEC.md's table.
+  for (const auto& bad : std::vector<std::pair<int, float>>{
+           {5, 0.5f}, {5, 0.0f}, {2, 0.0f}, {3, -1.0f}, {0, -0.01f}, {6, 0.0f}, {7, 0.0f}}) {
+    BlobContents b = bc;
+    b.tensors[kShieldParamsName][static_cast<std::size_t>(bad.first)] = bad.second;
+    EXPECT_EQ(open_bytes(write_blob(b)), DTPPO_FMT_E_VALUE) << "param " << bad.first << " = " << bad.second;
+  }
+  BlobContents long_ray = bc;
+  long_ray.tensors[kShieldRaysName][0] = 1.1f;
+  EXPECT_EQ(open_bytes(write_blob(long_ray)), DTPPO_FMT_E_VALUE);
+  // The shield's tensors are float32 in a fixed-point blob too; the writer wants both of them.
+  BlobContents missing = bc;
+  missing.tensors.erase(kShieldRaysName);
+  EXPECT_THROW(write_blob(missing), std::runtime_error);
 }
 
 TEST(Blob, WriterRejectsMissingExtraAndMisSized) {

@@ -2,6 +2,7 @@ dtppo_add_test(NAME test_runtime_parity SOURCES test_parity.cpp
                LIBS dtppo_runtime dtppo_formats_host dtppo_reference_model)
 dtppo_add_test(NAME test_runtime_api SOURCES test_api.cpp
                LIBS dtppo_runtime dtppo_formats_host dtppo_reference_model)
+dtppo_add_test(NAME test_runtime_shield SOURCES test_shield.cpp LIBS dtppo_runtime dtppo_formats_host dtppo_sim)
 dtppo_add_test(NAME test_runtime_zero_alloc SOURCES test_zero_alloc.cpp
                LIBS dtppo_runtime dtppo_convert dtppo_reference_model)
 dtppo_add_test(NAME test_runtime_kernels SOURCES test_kernels.cpp LIBS dtppo_runtime)

@@ -228,13 +228,14 @@ int run_hil(const HilOptions& o, const config::Config& cfg) {
   const bool faults = o.drop > 0 || o.corrupt > 0 || o.delay_steps > 0 || kill_k >= 0;
   if (o.compare && o.blob.empty()) throw UsageError("hil: --compare needs --blob");
 
-  const sim::SimDef def = sim_def_from_config(cfg);
+  sim::SimDef def = sim_def_from_config(cfg);
   const std::string map_name = o.map.empty() ? sim::test_map_names().front() : o.map;
   sim::MapDef md = map_from_config(cfg, map_name);
   if (o.drones > 0) md.drones = o.drones;
   if (kill_k >= md.drones)
     throw UsageError("hil: --kill-drone " + o.kill + ": drone " + std::to_string(kill_k) +
                      " does not exist (the map has " + std::to_string(md.drones) + " drones)");
+  bool firmware_shield = false;
   if (!o.blob.empty()) {
     // The firmware sends the raw action; the sim turns it into a velocity, so it must do so the way the
     // policy was trained, at the rate it was trained for, with the observation it was trained on
@@ -244,6 +245,10 @@ int run_hil(const HilOptions& o, const config::Config& cfg) {
     const std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(in)),
                                           std::istreambuf_iterator<char>());
     check_blob_contract(bytes, def, "hil: --blob " + o.blob);
+    // The firmware flies the blob's own range shield (firmware_port/src/runtime_policy.cpp), as the
+    // drone would: the sim's flight stack must not filter its setpoints a second time.
+    firmware_shield = blob_has_shield(bytes);
+    if (firmware_shield) def.shield.enabled = false;
   }
   const sim::WorldModel model(def, sim::generate_map(md));
   if (model.obs_dim() != fw::kObsDim)
@@ -266,6 +271,11 @@ int run_hil(const HilOptions& o, const config::Config& cfg) {
     throw UsageError("hil: --elf " + o.elf + " is missing");
   std::cerr << "dtppo hil: map " << map_name << ", " << n << " drones, firmware " << o.fw << " x " << n
             << (faults ? ", faults on" : "") << "\n";
+  std::cerr << "dtppo hil: shield: "
+            << (firmware_shield     ? "the firmware's (the blob asks for the range shield)"
+                : def.shield.enabled ? "the sim's flight stack (sim.shield.enabled)"
+                                     : "none")
+            << "\n";
   std::vector<DroneLink> links(static_cast<size_t>(n));
   for (int i = 0; i < n; ++i) {
     auto& l = links[static_cast<size_t>(i)];

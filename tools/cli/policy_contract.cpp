@@ -47,11 +47,21 @@ void check_blob_contract(const std::vector<std::uint8_t>& blob, const sim::SimDe
   if (check_mapping && b.action_mapping != static_cast<std::uint32_t>(sim.flight.action_mapping))
     mismatch(what, "sim.action_mapping", sim::action_mapping_name(sim.flight.action_mapping),
              sim::action_mapping_name(static_cast<sim::ActionMapping>(b.action_mapping)));
+  // A policy trained behind the range shield leans on it: the blob says so, the flight must have it
+  // (in the sim's flight stack, or in the firmware, which runs the blob's own).
+  if (b.shield == DTPPO_SHIELD_RANGE && !sim.shield.enabled)
+    mismatch(what, "sim.shield.enabled", "false", "true");
   const int od = sim::obs_dim(sim.sensing.rays());
   if (static_cast<int>(v.config().obs_dim) != od)
     mismatch(what, "sim.sensing (rays)",
              std::to_string(sim.sensing.rays()) + " rays (obs_dim " + std::to_string(od) + ")",
              "obs_dim " + std::to_string(v.config().obs_dim));
+}
+
+bool blob_has_shield(const std::vector<std::uint8_t>& blob) {
+  const formats::AlignedBlob a = formats::aligned_copy(blob.data(), blob.size());
+  formats::BlobView v;
+  return v.open(a.data(), a.size) == DTPPO_FMT_OK && v.bundle().shield == DTPPO_SHIELD_RANGE;
 }
 
 const std::vector<std::string>& contract_keys() {

@@ -20,6 +20,9 @@ namespace dtppo::cli {
 void check_blob_contract(const std::vector<std::uint8_t>& blob, const sim::SimDef& sim,
                          const std::string& what, bool check_mapping = true);
 
+// Whether a (valid) blob asks for the range shield (formats/SPEC.md): the firmware then flies it.
+bool blob_has_shield(const std::vector<std::uint8_t>& blob);
+
 // The sim keys of a training config that are part of the contract (the blob's keys above, plus what the
 // blob cannot carry: the ray range, the neighbour sensing range, the arena, the physics and control rates).
 const std::vector<std::string>& contract_keys();

@@ -931,6 +931,23 @@ void PpoTrainer::save(const std::string& path) const {
                           // Per env: episodes started, the counter in the random-start seeds.
                           {"env_episodes", env_episodes}};
   meta.extra["trainer_state"] = state.dump();
+  if (def_.sim.shield.enabled) {
+    // What `dtppo convert` puts in the blob, so the drone flies the shield the policy was trained
+    // behind (formats/SPEC.md, "Range shield").
+    const sim::RangeShieldDef& sh = def_.sim.shield;
+    nlohmann::json rays = nlohmann::json::array();
+    for (const auto& r : impl_->env.model(0).ray_dirs()) rays.push_back({r[0], r[1], r[2]});
+    meta.extra["shield"] = nlohmann::json{
+        {"obstacle_margin", sh.obstacle_margin},
+        {"drone_margin", sh.drone_margin},
+        {"brake_accel", sh.brake_accel},
+        {"reaction_time", sh.reaction_time},
+        {"lag", sh.lag},
+        {"passes", sh.passes},
+        {"radius", def_.sim.flight.drone.collision_radius},
+        {"range", def_.sim.sensing.ray_range},
+        {"rays", rays}}.dump();
+  }
   const auto cfg = adam_config(def_.ppo);
   trainer::save_checkpoint(path, *model_, &opt_, &cfg, meta);
 }

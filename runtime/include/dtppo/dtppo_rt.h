@@ -126,6 +126,19 @@ int dtppo_rt_set_observer(dtppo_rt_ctx* ctx, dtppo_rt_observer fn, void* user);
  * per-axis v = speed_limit a[0:3] / max(1, |a[0:3]|). */
 int dtppo_rt_velocity(const dtppo_rt_ctx* ctx, const float action[DTPPO_RT_ACT_DIM], float velocity[3]);
 
+/* 1 when the blob asks for the range shield (formats/SPEC.md, "Range shield"): the policy was trained
+ * behind it and crashes without it, so every action it returns goes through dtppo_rt_shield. */
+int dtppo_rt_has_shield(const dtppo_rt_ctx* ctx);
+
+/* The blob's range shield on an action, in place: the velocity it maps to (dtppo_rt_velocity) is
+ * limited towards what the drone's range scan and neighbours show, so that it could still stop, and
+ * the action becomes the one that flies the filtered velocity. self and neighbors are the inputs of
+ * the step that made the action (its range scan, its velocity, the neighbours' rel_pos and rel_vel).
+ * A blob without a shield leaves the action unchanged. Float arithmetic only, no allocation; on a
+ * non-finite input the action is the safe action (zero velocity) and DTPPO_RT_E_NONFINITE returned. */
+int dtppo_rt_shield(const dtppo_rt_ctx* ctx, const dtppo_rt_agent* self, const dtppo_rt_agent* neighbors,
+                    uint32_t n_neighbors, float action[DTPPO_RT_ACT_DIM]);
+
 /* Arena bytes a blob needs (validates the blob). */
 int dtppo_rt_arena_size(const void* blob, size_t blob_len, size_t* bytes);
 /* Arena bytes a model config needs (the converter stores this in the blob);

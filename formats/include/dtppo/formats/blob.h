@@ -24,6 +24,12 @@ extern "C" {
 /* Bundle action mappings (header offset 116; SPEC.md). */
 #define DTPPO_ACTION_MAPPING_VELOCITY_AVIARY 0u /* v = speed_limit |a3| a[0:3]/|a[0:3]| */
 #define DTPPO_ACTION_MAPPING_PER_AXIS 1u        /* v = speed_limit a[0:3] / max(1, |a[0:3]|) */
+/* Bundle shield (header offset 120; SPEC.md "Range shield"): what filters the velocity setpoint. */
+#define DTPPO_SHIELD_NONE 0u
+#define DTPPO_SHIELD_RANGE 1u    /* the range shield; tensors shield.params and shield.rays follow */
+#define DTPPO_SHIELD_PARAMS 8u   /* shield.params: the f32 values of SPEC.md's table */
+#define DTPPO_OBS_RANGE_SCAN 73u /* obs layout 1: the range scan's first index; n_rays = obs_dim - 73 */
+#define DTPPO_OBS_VEL 6u         /* obs layout 1: the drone's velocity (3, m/s, ENU) */
 #define DTPPO_SCALE_NONE 0u
 #define DTPPO_SCALE_TENSOR 1u  /* one {i32 m, i32 e} record: real = q m 2^-e */
 #define DTPPO_SCALE_CHANNEL 2u /* shape[0] records, one per output channel */
@@ -74,12 +80,16 @@ uint32_t dtppo_crc32(uint32_t crc, const void* data, size_t len);
 namespace dtppo::formats {
 
 struct BlobBundle {
-  std::uint32_t obs_layout_version;  // sim observation layout version (1)
-  std::uint32_t decision_mhz;        // decision rate in millihertz (48 Hz = 48000)
-  float speed_limit;                 // m/s; how an action becomes a velocity: action_mapping
-  float action_clip;                 // actions are clipped to [-action_clip, action_clip] (1.0)
-  std::uint32_t action_mapping;      // DTPPO_ACTION_MAPPING_*: 0 VelocityAviary, 1 per-axis
+  std::uint32_t obs_layout_version;          // sim observation layout version (1)
+  std::uint32_t decision_mhz;                // decision rate in millihertz (48 Hz = 48000)
+  float speed_limit;                         // m/s; how an action becomes a velocity: action_mapping
+  float action_clip;                         // actions are clipped to [-action_clip, action_clip] (1.0)
+  std::uint32_t action_mapping;              // DTPPO_ACTION_MAPPING_*: 0 VelocityAviary, 1 per-axis
+  std::uint32_t shield = DTPPO_SHIELD_NONE;  // DTPPO_SHIELD_*: the policy was trained behind it
 };
+
+constexpr const char* kShieldParamsName = "shield.params";  // f32[DTPPO_SHIELD_PARAMS]
+constexpr const char* kShieldRaysName = "shield.rays";      // f32[n_rays, 3]
 
 struct BlobTensor {
   const char* name;  // points into the blob (NUL-terminated, checked)
