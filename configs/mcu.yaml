@@ -36,5 +36,6 @@ ppo:
   anneal_from: 0.6
   imitation_coef: 5.0
   imitation_until: 1.0
+  teacher_field: true
   init_log_std: -2.0
   policy_head_gain: 1.0

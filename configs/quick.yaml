@@ -23,16 +23,15 @@
 #   oscillating (docs/TRAINING.md).
 # - obstacle avoidance (docs/TRAINING.md, "Obstacle avoidance"): the range shield on (sim.shield.*,
 #   docs/SIM.md: onboard collision prevention between the action and the velocity controller, from the
-#   drone's own range scan and neighbours), crash semantics in training (a contact ends that drone's
-#   flight, as in `dtppo eval --crash`), and imitation of the privileged planner for the whole run
-#   (DAgger-style: the policy flies, the planner labels the states it visits; ppo.imitation_coef; the
-#   teacher yields to drones nearer their goals and dodges the others, docs/PLANNER.md), with little
-#   exploration noise (log-std -2) and a unit-gain actor head so the imitation fits in the budget.
-#   Measured at 400 updates, seed 1, 64 flights per unseen map with crash semantics: collision-free
-#   success 0.98 / 1.00 / 0.89 on the 10% maps (0.78 / 0.81 / 0.59 without the shield), 0.55 / 0.64 / 0.36
-#   on the 50% maps (0.14 / 0.20 / 0.06). Blind straight flight behind the same shield scores about as
-#   much (1.00 / 0.98 / 0.91 and 0.52 / 0.64 / 0.31): the shield, not the policy, is what keeps these
-#   flights collision-free. The paper's setting is configs/paper.yaml.
+#   drone's own range scan and neighbours; the blob carries it and the firmware flies it), crash
+#   semantics in training (a contact ends that drone's flight, as in `dtppo eval --crash`), and imitation
+#   of the privileged planner's goal field for the whole run (ppo.teacher_field, DAgger-style: the policy
+#   flies, the teacher labels each visited state with the direction of the cheapest route from there,
+#   docs/PLANNER.md; braking and other drones are the shield's), with little exploration noise (log-std
+#   -2) and a unit-gain actor head so the imitation fits in the budget. Measured at 400 updates, seed 1,
+#   64 flights per unseen map with crash semantics: collision-free success 1.00 / 1.00 / 0.94 on the 10%
+#   maps, 0.75 / 0.81 / 0.48 on the 50% maps; blind straight flight behind the same shield: 1.00 / 0.98 /
+#   0.91 and 0.52 / 0.64 / 0.31. The paper's setting is configs/paper.yaml.
 seed: 1
 threads: 2
 run:
@@ -65,5 +64,6 @@ ppo:
   anneal_from: 0.6
   imitation_coef: 5.0
   imitation_until: 1.0
+  teacher_field: true
   init_log_std: -2.0
   policy_head_gain: 1.0

@@ -3,7 +3,9 @@
 // crash semantics to a stated collision-free success, well above blind straight flight on the same
 // flights. A change that breaks learning (reward, PPO, the sim, the runtime that flies the rollouts)
 // fails here. The range shield is off in this run: behind it, blind straight flight is collision-free on
-// all 64 of these flights (docs/TRAINING.md), so it would hide a policy that learned nothing.
+// all 64 of these flights (docs/TRAINING.md), so it would hide a policy that learned nothing; so it
+// imitates the route teacher (ppo.teacher_field=false), since the goal-field teacher leaves braking to the
+// shield.
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -43,11 +45,11 @@ TEST(Learning, QuickRecipeLearnsCollisionFreeFlightOnOneMap) {
   fs::remove_all(dir);
   fs::create_directories(dir);
   const std::string cfg = DTPPO_SOURCE_DIR "/configs/quick.yaml";
-  const auto train = run("train --config " + cfg +
-                         " --config " DTPPO_SOURCE_DIR "/configs/ablations/mappo_quick.yaml --set run.dir=" +
-                         (dir / "run").string() +
-                         " --set sim.map.train=[I-10,I-10,I-10,I-10,I-10,I-10] --set train.updates=" +
-                         std::to_string(kUpdates) + " --set sim.shield.enabled=false --quiet");
+  const auto train = run(
+      "train --config " + cfg +
+      " --config " DTPPO_SOURCE_DIR "/configs/ablations/mappo_quick.yaml --set run.dir=" +
+      (dir / "run").string() + " --set sim.map.train=[I-10,I-10,I-10,I-10,I-10,I-10] --set train.updates=" +
+      std::to_string(kUpdates) + " --set sim.shield.enabled=false --set ppo.teacher_field=false --quiet");
   ASSERT_EQ(train.code, 0) << train.out;
   const std::string csv = (dir / "eval.csv").string();
   const auto eval =

@@ -130,7 +130,7 @@ TEST(Imitation, PullsThePolicyTowardsThePlannersActions) {
       run("train " + small(dir) +
           " --set ppo.imitation_coef=1 --set ppo.imitation_until=1 --set ppo.actor_coef=0 "
           "--set ppo.policy_head_gain=0.01 --set ppo.init_log_std=-0.5 --set sim.collision.response=bounce "
-          "--set sim.shield.enabled=false "
+          "--set sim.shield.enabled=false --set ppo.teacher_field=false "
           "--set ppo.ent_coef=0 --set ppo.epochs=4 --set train.updates=8 --set train.checkpoint_every=8");
   ASSERT_EQ(r.code, 0) << r.out;
   std::ifstream in(dir + "/metrics.jsonl");
