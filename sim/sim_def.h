@@ -11,9 +11,13 @@
 namespace dtppo::sim {
 
 struct SensingDef {
-  int horizontal_rays = 16;      // evenly spaced in the world xy plane, the first along +x
-  bool vertical_rays = true;     // + one straight up and one straight down
-  double ray_range = 2.0;        // m; a ray that hits nothing reads ray_range
+  int horizontal_rays = 16;   // evenly spaced in the world xy plane, the first along +x
+  bool vertical_rays = true;  // + one straight up and one straight down
+  double ray_range = 2.0;     // m; a ray that hits nothing reads ray_range
+  // Degrees the ring's rays alternate above and below the xy plane (even rays up, odd rays down), so
+  // the ring also sees the edges of shapes just above or below the drone (scene III's floating blocks,
+  // low boxes); 0 = a flat ring.
+  double ray_tilt = 0.0;
   double neighbour_range = 5.0;  // m; neighbours farther than this are absent
 
   int rays() const { return horizontal_rays + (vertical_rays ? 2 : 0); }

@@ -17,6 +17,8 @@ void validate(const SimDef& d) {
   if (d.sensing.horizontal_rays < 0) throw std::invalid_argument("sim.sensing.horizontal_rays must be >= 0");
   if (d.sensing.rays() < 1) throw std::invalid_argument("sim.sensing: at least one ray");
   if (!(d.sensing.ray_range > 0)) throw std::invalid_argument("sim.sensing.ray_range must be > 0");
+  if (!(d.sensing.ray_tilt >= 0 && d.sensing.ray_tilt <= 45))
+    throw std::invalid_argument("sim.sensing.ray_tilt must be in [0, 45] degrees");
   if (!(d.sensing.neighbour_range >= 0))
     throw std::invalid_argument("sim.sensing.neighbour_range must be >= 0");
   if (!(d.reward.free_distance >= 0)) throw std::invalid_argument("sim.reward.free_distance must be >= 0");
@@ -31,19 +33,30 @@ void validate(const SimDef& d) {
     throw std::invalid_argument("sim.episode.max_seconds must be at least one decision step");
 }
 
+std::vector<Eigen::Vector3d> ray_directions(const SensingDef& s) {
+  std::vector<Eigen::Vector3d> dirs;
+  const int h = s.horizontal_rays;
+  const double tilt = s.ray_tilt * 3.14159265358979323846 / 180;
+  for (int k = 0; k < h; ++k) {
+    const double a = 2 * 3.14159265358979323846 * k / h;
+    const double e = k % 2 == 0 ? tilt : -tilt;
+    if (e == 0)
+      dirs.emplace_back(std::cos(a), std::sin(a), 0.0);
+    else
+      dirs.emplace_back(std::cos(e) * std::cos(a), std::cos(e) * std::sin(a), std::sin(e));
+  }
+  if (s.vertical_rays) {
+    dirs.emplace_back(0, 0, 1);
+    dirs.emplace_back(0, 0, -1);
+  }
+  return dirs;
+}
+
 WorldModel::WorldModel(const SimDef& def, Map map) : def_(def), map_(std::move(map)), world_(map_) {
   validate(def_);
   if (map_.def.drone_radius != def_.flight.drone.collision_radius)
     throw std::invalid_argument("map drone_radius must equal the drone's collision_radius");
-  const int h = def_.sensing.horizontal_rays;
-  for (int k = 0; k < h; ++k) {
-    const double a = 2 * 3.14159265358979323846 * k / h;
-    ray_dirs_.emplace_back(std::cos(a), std::sin(a), 0.0);
-  }
-  if (def_.sensing.vertical_rays) {
-    ray_dirs_.emplace_back(0, 0, 1);
-    ray_dirs_.emplace_back(0, 0, -1);
-  }
+  ray_dirs_ = ray_directions(def_.sensing);
 }
 
 int WorldModel::obs_dim() const {

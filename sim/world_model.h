@@ -12,6 +12,11 @@
 
 namespace dtppo::sim {
 
+// The unit direction of every reading of the range scan (world frame), in scan order: the ring
+// (horizontal_rays evenly spaced counter-clockwise from +x, alternating ray_tilt degrees up and down),
+// then straight up and straight down when vertical_rays.
+std::vector<Eigen::Vector3d> ray_directions(const SensingDef& s);
+
 class WorldModel {
  public:
   // Validates `def` and builds the collision world. The map's drone radius

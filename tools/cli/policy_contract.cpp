@@ -8,6 +8,7 @@
 #include "dtppo/formats/blob.h"
 #include "dtppo/formats/host/blob_writer.h"
 #include "sim/observation_layout.h"
+#include "sim/world_model.h"
 
 namespace dtppo::cli {
 
@@ -51,6 +52,15 @@ void check_blob_contract(const std::vector<std::uint8_t>& blob, const sim::SimDe
   // (in the sim's flight stack, or in the firmware, which runs the blob's own).
   if (b.shield == DTPPO_SHIELD_RANGE && !sim.shield.enabled)
     mismatch(what, "sim.shield.enabled", "false", "true");
+  // Its rays must point where they pointed in training (the blob's shield records them).
+  if (const float* rays = v.find_f32(formats::kShieldRaysName); b.shield == DTPPO_SHIELD_RANGE && rays) {
+    const auto dirs = sim::ray_directions(sim.sensing);
+    const std::size_t n = v.config().obs_dim - DTPPO_OBS_RANGE_SCAN;
+    bool same = dirs.size() == n;
+    for (std::size_t k = 0; same && k < n; ++k)
+      for (int c = 0; c < 3; ++c) same = same && std::fabs(dirs[k][c] - rays[3 * k + c]) < 1e-6;
+    if (!same) mismatch(what, "sim.sensing (ray directions)", "other directions", "the blob's shield.rays");
+  }
   const int od = sim::obs_dim(sim.sensing.rays());
   if (static_cast<int>(v.config().obs_dim) != od)
     mismatch(what, "sim.sensing (rays)",
@@ -71,6 +81,7 @@ const std::vector<std::string>& contract_keys() {
                                                  "sim.sensing.horizontal_rays",
                                                  "sim.sensing.vertical_rays",
                                                  "sim.sensing.ray_range",
+                                                 "sim.sensing.ray_tilt",
                                                  "sim.sensing.neighbour_range",
                                                  "sim.arena.size",
                                                  "sim.physics_hz",

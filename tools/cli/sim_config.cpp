@@ -25,6 +25,7 @@ sim::SimDef sim_def_from_config(const config::Config& cfg) {
   d.sensing.horizontal_rays = static_cast<int>(cfg.get_int("sim.sensing.horizontal_rays"));
   d.sensing.vertical_rays = cfg.get_bool("sim.sensing.vertical_rays");
   d.sensing.ray_range = cfg.get_double("sim.sensing.ray_range");
+  d.sensing.ray_tilt = cfg.get_double("sim.sensing.ray_tilt");
   d.sensing.neighbour_range = cfg.get_double("sim.sensing.neighbour_range");
   d.reward.w_trans = cfg.get_double("sim.reward.w_trans");
   d.reward.w_col = cfg.get_double("sim.reward.w_col");

@@ -29,6 +29,8 @@ void add_sim_keys(Schema& s) {
   s.add("sim.sensing.horizontal_rays", Type::Int, std::int64_t{16}, "horizontal range-scan rays");
   s.add("sim.sensing.vertical_rays", Type::Bool, true, "add one ray up and one down");
   s.add("sim.sensing.ray_range", Type::Double, 2.0, "range-scan range (m)");
+  s.add("sim.sensing.ray_tilt", Type::Double, 0.0,
+        "degrees the ring's rays alternate above (even) and below (odd) the xy plane; 0 = a flat ring");
   s.add("sim.sensing.neighbour_range", Type::Double, 5.0, "neighbour sensing range (m)");
   s.add("sim.reward.w_trans", Type::Double, 0.45, "weight of r_trans");
   s.add("sim.reward.w_col", Type::Double, 0.30, "weight of r_col");

@@ -92,10 +92,12 @@ void range_shield(const RangeShieldParams<Real>& p, const RangeShieldInput<Real>
     const Real gap = in.range_scan[k] - p.radius - p.obstacle_margin;
     hs[m++] = {{u[0], u[1], u[2]}, shield_stop_speed(p, gap - lag_distance(u))};
   }
-  // The horizontal rays come first, evenly spaced counter-clockwise, so ray k's neighbour is k + 1
-  // (mod their count); they pair up only when they are at most 60 degrees apart (6 or more rays).
+  // The ring's rays (horizontal, or tilted less than 30 degrees) come first, evenly spaced
+  // counter-clockwise, so ray k's neighbour is k + 1 (mod their count); they pair up only when they are
+  // at most 60 degrees apart (6 or more rays). The chord joins the hit points seen from above, which is
+  // the wall itself for a vertical one.
   int h = 0;
-  while (h < p.n_rays && p.ray_dirs[3 * h + 2] == 0) ++h;
+  while (h < p.n_rays && p.ray_dirs[3 * h + 2] < Real(0.5) && p.ray_dirs[3 * h + 2] > Real(-0.5)) ++h;
   for (int k = 0; h >= 6 && k < h && m < kMaxConstraints; ++k) {
     const Real* u = p.ray_dirs + 3 * k;
     const int next = (k + 1) % h;
