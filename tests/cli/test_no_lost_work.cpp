@@ -257,6 +257,9 @@ TEST_F(NoLostWork, PolicyContractIsCheckedInEvalAndHil) {
   expect_refusal(
       run("hil --blob " + dir + "/p.blob --config " + cfg + " --set sim.shield.enabled=false --fw host"),
       "sim.shield.enabled");
+  expect_refusal(run("eval " + dir + "/p.blob --config " + cfg +
+                     " --maps I-10 --episodes 1 --set sim.sensing.ray_tilt=15"),
+                 "ray directions");
   const auto hil =
       run("hil --blob " + dir + "/p.blob --config " + cfg + " --fw host --drones 2 --max-steps 6 --compare");
   EXPECT_EQ(hil.code, 0) << hil.out;

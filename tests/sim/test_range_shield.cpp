@@ -110,8 +110,9 @@ TEST(simRangeShield, BadDefinitionsAreClearErrors) {
 
 // Flown blind (full speed at the goal) on the pillar maps, which the horizontal rays see whole: with the
 // shield no drone touches an obstacle; without it they do. Counted: obstacle contacts (not drone-drone).
-int obstacle_crashes(const std::string& preset, bool shield) {
+int obstacle_crashes(const std::string& preset, bool shield, double ray_tilt = 0) {
   SimDef def = DefaultSimDef();
+  def.sensing.ray_tilt = ray_tilt;
   def.episode.response = CollisionResponse::Terminate;
   def.flight.speed_limit = 1.0;
   def.flight.action_mapping = ActionMapping::PerAxis;
@@ -142,6 +143,41 @@ TEST(simRangeShield, BlindFlightsTouchNoPillarBehindTheShield) {
     EXPECT_EQ(obstacle_crashes(p, true), 0) << p;
   }
   EXPECT_GT(without, 0);
+}
+
+// Scene III's shapes stop short of the floor or the ceiling, so a flat ring at the drone's height misses
+// edges just above or below it; tilting the ring's rays up and down (sim.sensing.ray_tilt) lets the
+// shield see them. Measured on the three Scene III training maps: 9 obstacle crashes with a flat ring,
+// 3 at 15 degrees.
+TEST(simRangeShield, ATiltedRingSeesSceneIIIsEdges) {
+  int flat = 0, tilted = 0;
+  for (const char* p : {"III-10", "III-25", "III-50"}) {
+    flat += obstacle_crashes(p, true);
+    tilted += obstacle_crashes(p, true, 15);
+  }
+  EXPECT_LT(tilted, flat);
+  EXPECT_LE(tilted, 3);
+}
+
+TEST(simRangeShield, RayDirectionsOfATiltedRing) {
+  SensingDef s;
+  s.ray_tilt = 15;
+  const auto dirs = ray_directions(s);
+  ASSERT_EQ(static_cast<int>(dirs.size()), s.rays());
+  const double e = 15 * M_PI / 180;
+  for (int k = 0; k < s.horizontal_rays; ++k) {
+    const Eigen::Vector3d& d = dirs[static_cast<size_t>(k)];
+    EXPECT_NEAR(d.norm(), 1, 1e-12);
+    EXPECT_NEAR(d[2], k % 2 == 0 ? std::sin(e) : -std::sin(e), 1e-12) << k;
+    EXPECT_NEAR(std::atan2(d[1], d[0]), std::remainder(2 * M_PI * k / s.horizontal_rays, 2 * M_PI), 1e-12);
+  }
+  EXPECT_EQ(dirs[16], Eigen::Vector3d(0, 0, 1));
+  EXPECT_EQ(dirs[17], Eigen::Vector3d(0, 0, -1));
+  s.ray_tilt = 0;  // a flat ring: exactly the xy plane
+  for (int k = 0; k < s.horizontal_rays; ++k) EXPECT_EQ(ray_directions(s)[static_cast<size_t>(k)][2], 0.0);
+  SimDef bad = DefaultSimDef();
+  bad.sensing.ray_tilt = 60;
+  EXPECT_THROW(validate(bad), std::invalid_argument);
 }
 
 }  // namespace
