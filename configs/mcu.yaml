@@ -24,6 +24,8 @@ sim:
     random_starts: true
   collision:
     response: terminate
+  sensing:
+    ray_tilt: 15.0
   shield:
     enabled: true
 train:

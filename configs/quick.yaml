@@ -23,15 +23,16 @@
 #   oscillating (docs/TRAINING.md).
 # - obstacle avoidance (docs/TRAINING.md, "Obstacle avoidance"): the range shield on (sim.shield.*,
 #   docs/SIM.md: onboard collision prevention between the action and the velocity controller, from the
-#   drone's own range scan and neighbours; the blob carries it and the firmware flies it), crash
-#   semantics in training (a contact ends that drone's flight, as in `dtppo eval --crash`), and imitation
-#   of the privileged planner's goal field for the whole run (ppo.teacher_field, DAgger-style: the policy
-#   flies, the teacher labels each visited state with the direction of the cheapest route from there,
-#   docs/PLANNER.md; braking and other drones are the shield's), with little exploration noise (log-std
-#   -2) and a unit-gain actor head so the imitation fits in the budget. Measured at 400 updates, seed 1,
-#   64 flights per unseen map with crash semantics: collision-free success 1.00 / 1.00 / 0.94 on the 10%
-#   maps, 0.75 / 0.81 / 0.48 on the 50% maps; blind straight flight behind the same shield: 1.00 / 0.98 /
-#   0.91 and 0.52 / 0.64 / 0.31. The paper's setting is configs/paper.yaml.
+#   drone's own range scan and neighbours; the blob carries it and the firmware flies it), the ring's rays
+#   tilted 15 degrees alternately up and down (sim.sensing.ray_tilt, so the shield and the policy see the
+#   edges of Scene III's shapes just above and below), crash semantics in training (a contact ends that
+#   drone's flight, as in `dtppo eval --crash`), and imitation of the privileged planner's goal field for
+#   the whole run (ppo.teacher_field, DAgger-style: the policy flies, the teacher labels each visited
+#   state with the direction of the cheapest route from there, docs/PLANNER.md; braking and other drones
+#   are the shield's), with little exploration noise (log-std -2) and a unit-gain actor head so the
+#   imitation fits in the budget. Measured at 400 updates, seed 1, 64 flights per unseen map with crash
+#   semantics: collision-free success 0.98 / 1.00 / 1.00 on the 10% maps, 0.78 / 0.81 / 0.64 on the 50%
+#   maps. The paper's setting is configs/paper.yaml.
 seed: 1
 threads: 2
 run:
@@ -52,6 +53,8 @@ sim:
     random_starts: true
   collision:
     response: terminate
+  sensing:
+    ray_tilt: 15.0
   shield:
     enabled: true
 train:
