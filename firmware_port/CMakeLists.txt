@@ -6,6 +6,7 @@ add_library(dtppo_fw STATIC
   src/crc32c.cpp src/cobs.cpp src/protocol.cpp src/link.cpp src/ned.cpp
   src/flight_app.cpp src/test_policy.cpp)
 target_include_directories(dtppo_fw PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(dtppo_fw PUBLIC dtppo_formats)  # the policy-input contract (header only)
 dtppo_freestanding(dtppo_fw)
 # No fused multiply-add contraction: the test policy (and anything else here)
 # gives the same float32 bits on x86-64, aarch64, Cortex-M4F and Cortex-M7.

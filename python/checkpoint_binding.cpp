@@ -17,6 +17,7 @@
 #include "config_glue.h"
 #include "convert.h"
 #include "dtppo/formats/host/atomic_file.h"
+#include "dtppo/formats/tensor_names.h"
 #include "file_guard.h"
 #include "model/checkpoint.h"
 #include "policy_contract.h"
@@ -103,8 +104,8 @@ void save_checkpoint(const std::string& path, const py::dict& tensors, const std
   };
   for (const auto& e : m.table().entries()) take(e.name, get(e.name), e.shape, m.params.data() + e.offset);
   const std::int64_t F = cfg.feat_dim();
-  take("norm.mean", get("norm.mean"), {F}, m.norm_mean.data());
-  take("norm.var", get("norm.var"), {F}, m.norm_var.data());
+  take(dtppo::formats::tn::kNormMean, get(dtppo::formats::tn::kNormMean), {F}, m.norm_mean.data());
+  take(dtppo::formats::tn::kNormVar, get(dtppo::formats::tn::kNormVar), {F}, m.norm_var.data());
   for (auto v : m.norm_var)
     if (v < 0) throw py::value_error("tensor 'norm.var' has a negative entry");
   for (const auto& kv : tensors) {
@@ -128,8 +129,8 @@ std::vector<std::pair<std::string, std::vector<std::int64_t>>> model_tensors(con
   const trainer::ParamTable t(cfg);
   std::vector<std::pair<std::string, std::vector<std::int64_t>>> out;
   for (const auto& e : t.entries()) out.emplace_back(e.name, e.shape);
-  out.emplace_back("norm.mean", std::vector<std::int64_t>{cfg.feat_dim()});
-  out.emplace_back("norm.var", std::vector<std::int64_t>{cfg.feat_dim()});
+  out.emplace_back(dtppo::formats::tn::kNormMean, std::vector<std::int64_t>{cfg.feat_dim()});
+  out.emplace_back(dtppo::formats::tn::kNormVar, std::vector<std::int64_t>{cfg.feat_dim()});
   return out;
 }
 

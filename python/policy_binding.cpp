@@ -43,7 +43,7 @@ class PyPolicy {
     }
   }
 
-  int feature_dim() const { return n_agents_ * (sim::kSlotObs + obs_dim_ + sim::kActionDim + 1); }
+  int feature_dim() const { return n_agents_ * formats::slot_dim_for(obs_dim_); }
 
   // features: (feature_dim,) for drone 0 of a one-drone policy, or (drones, feature_dim) / (B, N,
   // feature_dim) with B*N = drones. Returns float32 actions of the same leading shape.

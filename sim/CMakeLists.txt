@@ -6,7 +6,7 @@ add_library(dtppo_sim STATIC
   obstacle.cpp map_generator.cpp map_presets.cpp occupancy_grid.cpp path_check.cpp planner.cpp collision_world.cpp
   world_model.cpp env_step.cpp thread_pool.cpp batched_env.cpp range_shield.cpp)
 target_include_directories(dtppo_sim PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(dtppo_sim PUBLIC Eigen3::Eigen Threads::Threads PRIVATE box2d::box2d PkgConfig::CCD)
+target_link_libraries(dtppo_sim PUBLIC dtppo_formats Eigen3::Eigen Threads::Threads PRIVATE box2d::box2d PkgConfig::CCD)
 target_compile_options(dtppo_sim PRIVATE -ffp-contract=off)
 dtppo_warnings(dtppo_sim)
 

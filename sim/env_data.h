@@ -46,6 +46,7 @@ struct EnvData {
   // Scratch.
   std::vector<Contact> contacts;
   std::vector<Eigen::Vector3d> step_start;  // drone positions before a control step
+  std::vector<std::uint8_t> acting;         // drones active at the start of the step
   std::vector<int> neighbour_idx;
   std::vector<double> neighbour_d2;
   std::vector<int> slot_order;

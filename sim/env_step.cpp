@@ -40,18 +40,16 @@ void write_observation(const WorldModel& m, const EnvData& d, int i, double* o) 
 }
 
 void write_slot(const WorldModel& m, const EnvData& d, int self, int j, double* slot) {
-  const int od = m.obs_dim(), nr = m.rays();
+  const int od = m.obs_dim();
   const DroneData& a = d.drones[static_cast<size_t>(self)];
   const DroneData& b = d.drones[static_cast<size_t>(j)];
-  slot[kSlotExists] = 1.0;
+  double rel_pos[3], rel_vel[3];
   for (int k = 0; k < 3; ++k) {
-    slot[kSlotRelPos + k] = b.state.pos[k] - a.state.pos[k];
-    slot[kSlotRelVel + k] = b.state.vel[k] - a.state.vel[k];
+    rel_pos[k] = b.state.pos[k] - a.state.pos[k];
+    rel_vel[k] = b.state.vel[k] - a.state.vel[k];
   }
-  std::memcpy(slot + kSlotObs, d.obs.data() + static_cast<size_t>(j) * static_cast<size_t>(od),
-              sizeof(double) * static_cast<size_t>(od));
-  for (int k = 0; k < kActionDim; ++k) slot[slot_action_offset(nr) + k] = b.prev_action[k];
-  slot[slot_reward_offset(nr)] = b.prev_reward;
+  formats::pack_slot(slot, od, d.obs.data() + static_cast<size_t>(j) * static_cast<size_t>(od), rel_pos,
+                     rel_vel, b.prev_action, b.prev_reward);
 }
 
 void write_features(const WorldModel& m, EnvData& d) {
@@ -282,6 +280,7 @@ EnvData make_env_data(const WorldModel& m) {
   d.drone_contact.assign(n, 0);
   d.contacts.resize(kMaxContacts);
   d.step_start.resize(n);
+  d.acting.assign(n, 0);
   d.neighbour_idx.resize(n);
   d.neighbour_d2.resize(n);
   d.starts = m.map().starts;
@@ -322,7 +321,7 @@ void env_step(const WorldModel& m, EnvData& d, const double* actions) {
   const SimDef& def = m.def();
   const FlightDef& f = def.flight;
   const RewardDef& rw = def.reward;
-  // Which drones act this step (active at its start); reuse `truncated` later.
+  // Clear this step's outputs; clip (and shield) the actions of the drones still flying.
   for (int i = 0; i < n; ++i) {
     const auto u = static_cast<size_t>(i);
     d.collided[u] = d.drone_contact[u] = d.terminated[u] = d.truncated[u] = 0;
@@ -331,7 +330,8 @@ void env_step(const WorldModel& m, EnvData& d, const double* actions) {
     for (int k = 0; k < 4; ++k) d.drones[u].prev_action[k] = clip1(actions[4 * i + k]);
     if (def.shield.enabled) shield_action(m, d, i, d.drones[u].prev_action);
   }
-  std::vector<std::uint8_t>& acting = d.truncated;  // scratch until the time-limit check
+  // Which drones act this step (active at its start): arrivals and crashes below change `active`.
+  std::vector<std::uint8_t>& acting = d.acting;
   for (int i = 0; i < n; ++i) acting[static_cast<size_t>(i)] = d.drones[static_cast<size_t>(i)].active;
 
   double rpm[4];

@@ -1,66 +1,40 @@
-// The observation and feature layouts other stages rely on (the runtime blob
-// carries kObsLayoutVersion; the trainer builds its tokens from these offsets).
-// Change a layout -> bump the version.
+// The sim's view of the policy-input contract (dtppo/formats/policy_input.h, its one home): the same
+// names in the sim's namespace, and the slot offsets in the sim's terms (the number of rays).
 #pragma once
+
+#include "dtppo/formats/policy_input.h"
 
 namespace dtppo::sim {
 
-constexpr int kObsLayoutVersion = 1;
-constexpr int kActionDim = 4;       // vx, vy, vz, vM in [-1, 1]
-constexpr int kActionHistory = 15;  // the last 15 executed actions, oldest first
-constexpr int kNeighbours = 4;      // top-4 nearest other drones within sensing range
+constexpr int kObsLayoutVersion = static_cast<int>(formats::kObsLayoutVersion);
+using formats::kActionDim;
+using formats::kActionHistory;
+using formats::kNeighbours;
 
-// Observation o_t of one drone (world ENU frame, SI units, not normalised).
-struct ObsField {
-  const char* name;
-  int offset, size;
-};
-constexpr int kObsGoalRel = 0;         // goal - position (3)
-constexpr int kObsRpy = 3;             // roll, pitch, yaw (3), Bullet Euler
-constexpr int kObsVel = 6;             // velocity (3)
-constexpr int kObsAngVel = 9;          // world angular velocity (3)
-constexpr int kObsAltitude = 12;       // z (1)
-constexpr int kObsActionHistory = 13;  // kActionHistory x kActionDim
-constexpr int kObsRangeScan = kObsActionHistory + kActionHistory * kActionDim;  // = 73, n_rays
+using formats::kObsActionHistory;
+using formats::kObsAltitude;
+using formats::kObsAngVel;
+using formats::kObsGoalRel;
+using formats::kObsRangeScan;
+using formats::kObsRpy;
+using formats::kObsVel;
+using formats::obs_dim;
+using formats::obs_layout;
+using formats::ObsField;
+using formats::ObsLayout;
 
-constexpr int obs_dim(int n_rays) {
-  return kObsRangeScan + n_rays;
-}  // 91 for 18 rays
-
-struct ObsLayout {
-  int version, n_rays, dim;
-  ObsField fields[7];
-};
-
-constexpr ObsLayout obs_layout(int n_rays) {
-  return {kObsLayoutVersion,
-          n_rays,
-          obs_dim(n_rays),
-          {{"goal_rel", kObsGoalRel, 3},
-           {"rpy", kObsRpy, 3},
-           {"vel", kObsVel, 3},
-           {"ang_vel", kObsAngVel, 3},
-           {"altitude", kObsAltitude, 1},
-           {"action_history", kObsActionHistory, kActionHistory * kActionDim},
-           {"range_scan", kObsRangeScan, n_rays}}};
-}
-
-// MDP features of one drone per decision step: 1 + kNeighbours slots (slot 0
-// = the drone itself, then neighbours nearest first). Each slot:
-//   exists (1) | rel_pos (3) | rel_vel (3) | o (obs_dim) | a_prev (4) | r_prev (1)
-// rel_* = neighbour - self (zero for slot 0); absent neighbours are all zero.
-constexpr int kSlotExists = 0;
-constexpr int kSlotRelPos = 1;
-constexpr int kSlotRelVel = 4;
-constexpr int kSlotObs = 7;
+using formats::kSlotExists;
+using formats::kSlotObs;
+using formats::kSlotRelPos;
+using formats::kSlotRelVel;
 constexpr int slot_action_offset(int n_rays) {
-  return kSlotObs + obs_dim(n_rays);
+  return formats::slot_action_offset_for(obs_dim(n_rays));
 }
 constexpr int slot_reward_offset(int n_rays) {
-  return slot_action_offset(n_rays) + kActionDim;
+  return formats::slot_reward_offset_for(obs_dim(n_rays));
 }
 constexpr int slot_dim(int n_rays) {
-  return slot_reward_offset(n_rays) + 1;
+  return formats::slot_dim_for(obs_dim(n_rays));
 }  // 103 for 18 rays
 constexpr int feature_dim(int n_rays) {
   return (1 + kNeighbours) * slot_dim(n_rays);

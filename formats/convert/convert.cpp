@@ -115,7 +115,7 @@ ConvertResult convert_checkpoint(const Safetensors& ck, const ConvertOptions& op
     for (float x : v)
       if (!std::isfinite(x))
         throw std::runtime_error(std::string("checkpoint: tensor '") + s.name + "' is not finite");
-    if (std::string(s.name) == "norm.var")
+    if (std::string(s.name) == tn::kNormVar)
       for (float x : v)
         if (x < 0) throw std::runtime_error("checkpoint: norm.var has a negative entry");
     bc.tensors[s.name] = std::move(v);
@@ -301,22 +301,22 @@ int vector_frac(const std::string& n, const std::int32_t* fr) {
   if (ends_with(n, ".g")) return 16;
   if (sp || tp) {
     const int X = fr[sp ? kFxSpX : kFxTpX], Ln = fr[sp ? kFxSpLn : kFxTpLn];
-    if (ends_with(n, "attn.bq")) return fr[sp ? kFxSpQ : kFxTpQ];
-    if (ends_with(n, "attn.bk")) return fr[sp ? kFxSpK : kFxTpK];
-    if (ends_with(n, "attn.bv")) return fr[sp ? kFxSpV : kFxTpV];
-    if (ends_with(n, "mlp.b1")) return fr[sp ? kFxSpHid : kFxTpHid];
-    if (ends_with(n, "ln1.b") || ends_with(n, "ln2.b")) return Ln;
-    if (n == "sp.lnf.b") return fr[kFxH];
-    if (n == "tp.lnf.b") return fr[kFxY];
+    if (ends_with(n, tn::kAttnBq)) return fr[sp ? kFxSpQ : kFxTpQ];
+    if (ends_with(n, tn::kAttnBk)) return fr[sp ? kFxSpK : kFxTpK];
+    if (ends_with(n, tn::kAttnBv)) return fr[sp ? kFxSpV : kFxTpV];
+    if (ends_with(n, tn::kMlpB1)) return fr[sp ? kFxSpHid : kFxTpHid];
+    if (ends_with(n, tn::kLn1B) || ends_with(n, tn::kLn2B)) return Ln;
+    if (n == tn::kSpLnfB) return fr[kFxH];
+    if (n == tn::kTpLnfB) return fr[kFxY];
     return X;  // dec, pos, exists, in_*.b, attn.bo, mlp.b2, tp.in.b
   }
-  if (n == "ns.in.b") return fr[kFxH];
-  if (n == "mlp_enc.b1") return fr[kFxMlpHid];
-  if (n == "mlp_enc.b2") return fr[kFxY];
+  if (n == tn::kNsInB) return fr[kFxH];
+  if (n == tn::kMlpEncB1) return fr[kFxMlpHid];
+  if (n == tn::kMlpEncB2) return fr[kFxY];
   if (n.rfind("gru.", 0) == 0) return fr[kFxGru];
-  if (n == "res.b") return fr[kFxZ];
-  if (n == "actor.b1") return fr[kFxA1];
-  if (n == "actor.b2") return fr[kFxMu];
+  if (n == tn::kResB) return fr[kFxZ];
+  if (n == tn::kActorB1) return fr[kFxA1];
+  if (n == tn::kActorB2) return fr[kFxMu];
   throw std::runtime_error("fixed point: no site for tensor " + n);
 }
 
@@ -384,8 +384,8 @@ struct Quantiser {
     std::vector<std::int32_t> params(fx_params_len(cfg));
     params[0] = static_cast<std::int32_t>(kFxParamsVersion);
     for (std::uint32_t s = 0; s < kFxSites; ++s) params[1 + s] = fr[s];
-    const auto& mean = bc.tensors.at("norm.mean");
-    const auto& var = bc.tensors.at("norm.var");
+    const auto& mean = bc.tensors.at(tn::kNormMean);
+    const auto& var = bc.tensors.at(tn::kNormVar);
     for (std::uint32_t i = 0; i < feat_dim(cfg); ++i) {
       const double m = std::round(static_cast<double>(mean[i]) * 65536.0);
       if (std::fabs(m) > 2147483647.0) throw std::runtime_error("fixed point: norm.mean beyond Q16.16");

@@ -44,6 +44,16 @@ bool agent_finite(const dtppo_rt_agent& a, uint32_t obs_dim) {
   return ok;
 }
 
+// The pointer and count checks both step entry points make before reading an agent (float or Q16.16).
+template <class Agent>
+int check_agents(const Agent* self, const Agent* nb, uint32_t n_nb, uint32_t max_nb) {
+  if (n_nb > max_nb) return DTPPO_RT_E_NEIGHBORS;
+  if (n_nb > 0 && nb == nullptr) return DTPPO_RT_E_NULL;
+  bool has_obs = self->obs != nullptr;
+  for (uint32_t k = 0; k < n_nb; ++k) has_obs = has_obs && nb[k].obs != nullptr;
+  return has_obs ? DTPPO_RT_OK : DTPPO_RT_E_NULL;
+}
+
 // Q16.16 of a finite float, saturated to +-32767.99998.
 int32_t to_q16(float v) {
   const float s = v * 65536.0f;
@@ -52,7 +62,7 @@ int32_t to_q16(float v) {
   return static_cast<int32_t>(s >= 0.0f ? s + 0.5f : s - 0.5f);
 }
 
-bool fixed_step_from_float(dtppo::rt::fx::QCore* q, const dtppo_rt_agent* self, const dtppo_rt_agent* nb,
+void fixed_step_from_float(dtppo::rt::fx::QCore* q, const dtppo_rt_agent* self, const dtppo_rt_agent* nb,
                            uint32_t n_nb, float* out) {
   // Observations are converted into the arena (no large stack buffer).
   const uint32_t od = q->cfg.obs_dim;
@@ -73,7 +83,6 @@ bool fixed_step_from_float(dtppo::rt::fx::QCore* q, const dtppo_rt_agent* self, 
   int32_t act[DTPPO_RT_ACT_DIM];
   dtppo::rt::fx::step(q, &a[0], n_nb != 0 ? &a[1] : nullptr, n_nb, act);
   for (uint32_t i = 0; i < DTPPO_RT_ACT_DIM; ++i) out[i] = static_cast<float>(act[i]) * (1.0f / 65536.0f);
-  return true;
 }
 
 void safe_action(float* action) {
@@ -121,7 +130,7 @@ int dtppo_rt_init(dtppo_rt_ctx* ctx, const void* blob, size_t blob_len, void* ar
   Core* core = new (base) Core{};
   core->cfg = m;
   core->bundle = b;
-  dtppo::rt::layout(core, m, base);
+  dtppo::rt::layout(m, base);
   if (!dtppo::rt::bind(core, view)) return DTPPO_RT_E_BLOB;
   dtppo::rt::reset(core);
   c->core = core;
@@ -147,18 +156,15 @@ int dtppo_rt_step(dtppo_rt_ctx* ctx, const dtppo_rt_agent* self, const dtppo_rt_
   CtxImpl* c = impl(ctx);
   if (c->live != kLive) return DTPPO_RT_E_NOT_INIT;
   const dtppo_model_config& cfg = *dtppo_rt_config(ctx);
-  if (n_neighbors > cfg.n_neighbors) return DTPPO_RT_E_NEIGHBORS;
-  if (n_neighbors > 0 && neighbors == nullptr) return DTPPO_RT_E_NULL;
-  bool has_obs = self->obs != nullptr;
-  for (uint32_t k = 0; k < n_neighbors; ++k) has_obs = has_obs && neighbors[k].obs != nullptr;
-  if (!has_obs) return DTPPO_RT_E_NULL;
+  if (const int rc = check_agents(self, neighbors, n_neighbors, cfg.n_neighbors); rc != DTPPO_RT_OK)
+    return rc;
   bool ok = agent_finite(*self, cfg.obs_dim);
   for (uint32_t k = 0; k < n_neighbors; ++k) ok = ok && agent_finite(neighbors[k], cfg.obs_dim);
   if (!ok) return DTPPO_RT_E_NONFINITE;
   float out[DTPPO_RT_ACT_DIM];
   if (c->fixed) {
     // The float boundary of a fixed-point blob: Q16.16 in, Q16.16 out.
-    if (!fixed_step_from_float(c->qcore, self, neighbors, n_neighbors, out)) return DTPPO_RT_E_NONFINITE;
+    fixed_step_from_float(c->qcore, self, neighbors, n_neighbors, out);
   } else {
     dtppo::rt::step(c->core, self, neighbors, n_neighbors, out);
   }
@@ -178,11 +184,8 @@ int dtppo_rt_step_q16(dtppo_rt_ctx* ctx, const dtppo_rt_agent_q16* self, const d
   CtxImpl* c = impl(ctx);
   if (c->live != kLive) return DTPPO_RT_E_NOT_INIT;
   if (!c->fixed) return DTPPO_RT_E_UNSUPPORTED;
-  if (n_neighbors > c->qcore->cfg.n_neighbors) return DTPPO_RT_E_NEIGHBORS;
-  if (n_neighbors > 0 && neighbors == nullptr) return DTPPO_RT_E_NULL;
-  bool has_obs = self->obs != nullptr;
-  for (uint32_t k = 0; k < n_neighbors; ++k) has_obs = has_obs && neighbors[k].obs != nullptr;
-  if (!has_obs) return DTPPO_RT_E_NULL;
+  if (const int rc = check_agents(self, neighbors, n_neighbors, c->qcore->cfg.n_neighbors); rc != DTPPO_RT_OK)
+    return rc;
   dtppo::rt::fx::step(c->qcore, self, neighbors, n_neighbors, action);
   return DTPPO_RT_OK;
 }

@@ -214,10 +214,9 @@ void spatial(Core& c) {
 
 }  // namespace
 
-size_t layout(Core* core, const ModelConfig& m, uint8_t* base) {
+size_t layout(const ModelConfig& m, uint8_t* base) {
   Bump a{base};
   Core* c = a.take<Core>(1);
-  (void)core;
   Core tmp{};
   if (c == nullptr) c = &tmp;
   const uint32_t fd = feat_dim(m), na = n_agents(m), dt = m.d_temporal;
@@ -255,13 +254,12 @@ size_t layout(Core* core, const ModelConfig& m, uint8_t* base) {
   c->z = a.take<float>(dt);
   c->g = a.take<float>(dt);
   c->tmp3 = a.take<float>(3u * dt);
-  c->tmp3b = a.take<float>(3u * dt);
   c->ah = a.take<float>(max_u(m.head_hidden, m.d_model));
   return (a.off + (DTPPO_RT_ARENA_ALIGN - 1)) & ~static_cast<size_t>(DTPPO_RT_ARENA_ALIGN - 1);
 }
 
 size_t arena_bytes(const ModelConfig& cfg) {
-  return layout(nullptr, cfg, nullptr);
+  return layout(cfg, nullptr);
 }
 
 bool bind(Core* c, const formats::BlobView& blob) {
@@ -275,72 +273,71 @@ bool bind(Core* c, const formats::BlobView& blob) {
   auto get_blk = [&](const char* prefix, uint32_t j, Block* B) {
     formats::TensorSpec s{};
     auto name = [&](const char* suffix) {
-      formats::detail::NameBuf nb(s);
-      nb.str(prefix).str("blk").num(j).str(".").str(suffix);
+      formats::detail::block_tensor_name(s, prefix, j, suffix);
       return get(s.name);
     };
-    B->ln1g = name("ln1.g");
-    B->ln1b = name("ln1.b");
-    B->wq = name("attn.wq");
-    B->bq = name("attn.bq");
-    B->wk = name("attn.wk");
-    B->bk = name("attn.bk");
-    B->wv = name("attn.wv");
-    B->bv = name("attn.bv");
-    B->wo = name("attn.wo");
-    B->bo = name("attn.bo");
-    B->ln2g = name("ln2.g");
-    B->ln2b = name("ln2.b");
-    B->w1 = name("mlp.w1");
-    B->b1 = name("mlp.b1");
-    B->w2 = name("mlp.w2");
-    B->b2 = name("mlp.b2");
+    B->ln1g = name(formats::tn::kLn1G);
+    B->ln1b = name(formats::tn::kLn1B);
+    B->wq = name(formats::tn::kAttnWq);
+    B->bq = name(formats::tn::kAttnBq);
+    B->wk = name(formats::tn::kAttnWk);
+    B->bk = name(formats::tn::kAttnBk);
+    B->wv = name(formats::tn::kAttnWv);
+    B->bv = name(formats::tn::kAttnBv);
+    B->wo = name(formats::tn::kAttnWo);
+    B->bo = name(formats::tn::kAttnBo);
+    B->ln2g = name(formats::tn::kLn2G);
+    B->ln2b = name(formats::tn::kLn2B);
+    B->w1 = name(formats::tn::kMlpW1);
+    B->b1 = name(formats::tn::kMlpB1);
+    B->w2 = name(formats::tn::kMlpW2);
+    B->b2 = name(formats::tn::kMlpB2);
   };
-  c->mean = get("norm.mean");
-  c->var = get("norm.var");
+  c->mean = get(formats::tn::kNormMean);
+  c->var = get(formats::tn::kNormVar);
   if (has_spatial(m)) {
-    c->sp_dec = get("sp.dec");
-    c->sp_in_o_w = get("sp.in_o.w");
-    c->sp_in_o_b = get("sp.in_o.b");
-    c->sp_in_a_w = get("sp.in_a.w");
-    c->sp_in_a_b = get("sp.in_a.b");
-    c->sp_in_r_w = get("sp.in_r.w");
-    c->sp_in_r_b = get("sp.in_r.b");
-    c->sp_exists = get("sp.exists");
-    c->sp_pos = get("sp.pos");
-    for (uint32_t j = 0; j < m.n_spatial_layers; ++j) get_blk("sp.", j, &c->sp_blk[j]);
-    c->sp_lnf_g = get("sp.lnf.g");
-    c->sp_lnf_b = get("sp.lnf.b");
+    c->sp_dec = get(formats::tn::kSpDec);
+    c->sp_in_o_w = get(formats::tn::kSpInOW);
+    c->sp_in_o_b = get(formats::tn::kSpInOB);
+    c->sp_in_a_w = get(formats::tn::kSpInAW);
+    c->sp_in_a_b = get(formats::tn::kSpInAB);
+    c->sp_in_r_w = get(formats::tn::kSpInRW);
+    c->sp_in_r_b = get(formats::tn::kSpInRB);
+    c->sp_exists = get(formats::tn::kSpExists);
+    c->sp_pos = get(formats::tn::kSpPos);
+    for (uint32_t j = 0; j < m.n_spatial_layers; ++j) get_blk(formats::tn::kSpBlocks, j, &c->sp_blk[j]);
+    c->sp_lnf_g = get(formats::tn::kSpLnfG);
+    c->sp_lnf_b = get(formats::tn::kSpLnfB);
   } else if (m.encoder == DTPPO_ENCODER_NO_SPATIAL) {
-    c->ns_w = get("ns.in.w");
-    c->ns_b = get("ns.in.b");
+    c->ns_w = get(formats::tn::kNsInW);
+    c->ns_b = get(formats::tn::kNsInB);
   } else {
-    c->mlp_w1 = get("mlp_enc.w1");
-    c->mlp_b1 = get("mlp_enc.b1");
-    c->mlp_w2 = get("mlp_enc.w2");
-    c->mlp_b2 = get("mlp_enc.b2");
+    c->mlp_w1 = get(formats::tn::kMlpEncW1);
+    c->mlp_b1 = get(formats::tn::kMlpEncB1);
+    c->mlp_w2 = get(formats::tn::kMlpEncW2);
+    c->mlp_b2 = get(formats::tn::kMlpEncB2);
   }
   if (has_temporal_transformer(m)) {
-    c->tp_in_w = get("tp.in.w");
-    c->tp_in_b = get("tp.in.b");
-    c->tp_pos = get("tp.pos");
-    for (uint32_t j = 0; j < m.n_temporal_layers; ++j) get_blk("tp.", j, &c->tp_blk[j]);
-    c->tp_lnf_g = get("tp.lnf.g");
-    c->tp_lnf_b = get("tp.lnf.b");
+    c->tp_in_w = get(formats::tn::kTpInW);
+    c->tp_in_b = get(formats::tn::kTpInB);
+    c->tp_pos = get(formats::tn::kTpPos);
+    for (uint32_t j = 0; j < m.n_temporal_layers; ++j) get_blk(formats::tn::kTpBlocks, j, &c->tp_blk[j]);
+    c->tp_lnf_g = get(formats::tn::kTpLnfG);
+    c->tp_lnf_b = get(formats::tn::kTpLnfB);
   } else if (m.encoder == DTPPO_ENCODER_GRU_TEMPORAL) {
-    c->gru_w_ih = get("gru.w_ih");
-    c->gru_b_ih = get("gru.b_ih");
-    c->gru_w_hh = get("gru.w_hh");
-    c->gru_b_hh = get("gru.b_hh");
+    c->gru_w_ih = get(formats::tn::kGruWIh);
+    c->gru_b_ih = get(formats::tn::kGruBIh);
+    c->gru_w_hh = get(formats::tn::kGruWHh);
+    c->gru_b_hh = get(formats::tn::kGruBHh);
   }
   if (m.residual != 0u) {
-    c->res_w = get("res.w");
-    c->res_b = get("res.b");
+    c->res_w = get(formats::tn::kResW);
+    c->res_b = get(formats::tn::kResB);
   }
-  c->act_w1 = get("actor.w1");
-  c->act_b1 = get("actor.b1");
-  c->act_w2 = get("actor.w2");
-  c->act_b2 = get("actor.b2");
+  c->act_w1 = get(formats::tn::kActorW1);
+  c->act_b1 = get(formats::tn::kActorB1);
+  c->act_w2 = get(formats::tn::kActorW2);
+  c->act_b2 = get(formats::tn::kActorB2);
   if (!ok) return false;
   for (uint32_t i = 0; i < feat_dim(m); ++i) c->inv_std[i] = 1.0f / __builtin_sqrtf(c->var[i] + 1e-8f);
   c->attn_scale = m.head_dim != 0u ? 1.0f / __builtin_sqrtf(static_cast<float>(m.head_dim)) : 0.0f;

@@ -48,20 +48,21 @@ struct Core {
   float* kv;  // causal: [layers][2][L][inner]
 
   // scratch (arena)
-  float* x;                                  // [n_agents][feat_dim] normalised inputs
-  float *ain, *rin;                          // [n_agents][act_dim], [n_agents]
-  uint8_t* ex;                               // [n_agents] exists flags
-  float* concat;                             // [concat_dim] (mlp / no_spatial)
-  float *X, *Y;                              // [T][W] tokens, LN output
-  float *Q, *K, *V, *O;                      // [T][inner]
-  float* H;                                  // [T][hidden]
-  float* P;                                  // attention scratch (attention_scratch(T, T))
-  uint8_t* mask;                             // [T] key may be attended
-  float *h, *y, *z, *g, *tmp3, *tmp3b, *ah;  // vectors
+  float* x;                          // [n_agents][feat_dim] normalised inputs
+  float *ain, *rin;                  // [n_agents][act_dim], [n_agents]
+  uint8_t* ex;                       // [n_agents] exists flags
+  float* concat;                     // [concat_dim] (mlp / no_spatial)
+  float *X, *Y;                      // [T][W] tokens, LN output
+  float *Q, *K, *V, *O;              // [T][inner]
+  float* H;                          // [T][hidden]
+  float* P;                          // attention scratch (attention_scratch(T, T))
+  uint8_t* mask;                     // [T] key may be attended
+  float *h, *y, *z, *g, *tmp3, *ah;  // vectors
 };
 
-// Arena layout: computes sizes with base == nullptr, assigns pointers otherwise.
-size_t layout(Core* core, const ModelConfig& cfg, uint8_t* base);
+// Arena layout: the Core sits at the start of the arena; computes sizes with base == nullptr, assigns
+// the Core's pointers otherwise.
+size_t layout(const ModelConfig& cfg, uint8_t* base);
 size_t arena_bytes(const ModelConfig& cfg);
 
 // Binds the weights of a validated blob; false if a tensor is missing.

@@ -229,20 +229,19 @@ QVec get_vec(const BlobView& v, const char* n, bool* ok) {
 void bind_block(const BlobView& v, const char* prefix, uint32_t j, QBlock* B, bool* ok) {
   TensorSpec s1{}, s2{};
   auto nm = [&](TensorSpec& s, const char* suffix) {
-    detail::NameBuf nb(s);
-    nb.str(prefix).str("blk").num(j).str(".").str(suffix);
+    detail::block_tensor_name(s, prefix, j, suffix);
     return s.name;
   };
-  B->ln1g = get_vec(v, nm(s1, "ln1.g"), ok);
-  B->ln1b = get_vec(v, nm(s1, "ln1.b"), ok);
-  B->q = get_lin(v, nm(s1, "attn.wq"), nm(s2, "attn.bq"), ok);
-  B->k = get_lin(v, nm(s1, "attn.wk"), nm(s2, "attn.bk"), ok);
-  B->v = get_lin(v, nm(s1, "attn.wv"), nm(s2, "attn.bv"), ok);
-  B->o = get_lin(v, nm(s1, "attn.wo"), nm(s2, "attn.bo"), ok);
-  B->ln2g = get_vec(v, nm(s1, "ln2.g"), ok);
-  B->ln2b = get_vec(v, nm(s1, "ln2.b"), ok);
-  B->w1 = get_lin(v, nm(s1, "mlp.w1"), nm(s2, "mlp.b1"), ok);
-  B->w2 = get_lin(v, nm(s1, "mlp.w2"), nm(s2, "mlp.b2"), ok);
+  B->ln1g = get_vec(v, nm(s1, tn::kLn1G), ok);
+  B->ln1b = get_vec(v, nm(s1, tn::kLn1B), ok);
+  B->q = get_lin(v, nm(s1, tn::kAttnWq), nm(s2, tn::kAttnBq), ok);
+  B->k = get_lin(v, nm(s1, tn::kAttnWk), nm(s2, tn::kAttnBk), ok);
+  B->v = get_lin(v, nm(s1, tn::kAttnWv), nm(s2, tn::kAttnBv), ok);
+  B->o = get_lin(v, nm(s1, tn::kAttnWo), nm(s2, tn::kAttnBo), ok);
+  B->ln2g = get_vec(v, nm(s1, tn::kLn2G), ok);
+  B->ln2b = get_vec(v, nm(s1, tn::kLn2B), ok);
+  B->w1 = get_lin(v, nm(s1, tn::kMlpW1), nm(s2, tn::kMlpB1), ok);
+  B->w2 = get_lin(v, nm(s1, tn::kMlpW2), nm(s2, tn::kMlpB2), ok);
 }
 
 }  // namespace
@@ -288,7 +287,6 @@ size_t layout(const ModelConfig& m, uint8_t* base) {
   c->g14 = a.take<int16_t>(dt);
   c->g16 = a.take<int32_t>(dt);
   c->tmp3 = a.take<int16_t>(3u * dt);
-  c->tmp3b = a.take<int16_t>(3u * dt);
   c->ah = a.take<int16_t>(max_u(m.head_hidden, m.d_model));
   c->in_q16 = a.take<int32_t>(static_cast<size_t>(na) * m.obs_dim);
   return (a.off + 15u) & ~static_cast<size_t>(15u);
@@ -306,34 +304,34 @@ bool bind(QCore* c, const BlobView& v) {
   // floor(2^30 / sqrt(head_dim)) = floor(sqrt(2^60 / head_dim))
   c->score_m = m.head_dim != 0u ? static_cast<int64_t>(isqrt((uint64_t{1} << 60) / m.head_dim)) : 0;
   if (has_spatial(m)) {
-    c->sp_dec = get_vec(v, "sp.dec", &ok);
-    c->sp_in_o = get_lin(v, "sp.in_o.w", "sp.in_o.b", &ok);
-    c->sp_in_a = get_lin(v, "sp.in_a.w", "sp.in_a.b", &ok);
-    c->sp_in_r = get_lin(v, "sp.in_r.w", "sp.in_r.b", &ok);
-    c->sp_exists = get_vec(v, "sp.exists", &ok);
-    c->sp_pos = get_vec(v, "sp.pos", &ok);
-    for (uint32_t j = 0; j < m.n_spatial_layers; ++j) bind_block(v, "sp.", j, &c->sp_blk[j], &ok);
-    c->sp_lnf_g = get_vec(v, "sp.lnf.g", &ok);
-    c->sp_lnf_b = get_vec(v, "sp.lnf.b", &ok);
+    c->sp_dec = get_vec(v, tn::kSpDec, &ok);
+    c->sp_in_o = get_lin(v, tn::kSpInOW, tn::kSpInOB, &ok);
+    c->sp_in_a = get_lin(v, tn::kSpInAW, tn::kSpInAB, &ok);
+    c->sp_in_r = get_lin(v, tn::kSpInRW, tn::kSpInRB, &ok);
+    c->sp_exists = get_vec(v, tn::kSpExists, &ok);
+    c->sp_pos = get_vec(v, tn::kSpPos, &ok);
+    for (uint32_t j = 0; j < m.n_spatial_layers; ++j) bind_block(v, tn::kSpBlocks, j, &c->sp_blk[j], &ok);
+    c->sp_lnf_g = get_vec(v, tn::kSpLnfG, &ok);
+    c->sp_lnf_b = get_vec(v, tn::kSpLnfB, &ok);
   } else if (m.encoder == DTPPO_ENCODER_NO_SPATIAL) {
-    c->ns = get_lin(v, "ns.in.w", "ns.in.b", &ok);
+    c->ns = get_lin(v, tn::kNsInW, tn::kNsInB, &ok);
   } else {
-    c->mlp1 = get_lin(v, "mlp_enc.w1", "mlp_enc.b1", &ok);
-    c->mlp2 = get_lin(v, "mlp_enc.w2", "mlp_enc.b2", &ok);
+    c->mlp1 = get_lin(v, tn::kMlpEncW1, tn::kMlpEncB1, &ok);
+    c->mlp2 = get_lin(v, tn::kMlpEncW2, tn::kMlpEncB2, &ok);
   }
   if (has_temporal_transformer(m)) {
-    c->tp_in = get_lin(v, "tp.in.w", "tp.in.b", &ok);
-    c->tp_pos = get_vec(v, "tp.pos", &ok);
-    for (uint32_t j = 0; j < m.n_temporal_layers; ++j) bind_block(v, "tp.", j, &c->tp_blk[j], &ok);
-    c->tp_lnf_g = get_vec(v, "tp.lnf.g", &ok);
-    c->tp_lnf_b = get_vec(v, "tp.lnf.b", &ok);
+    c->tp_in = get_lin(v, tn::kTpInW, tn::kTpInB, &ok);
+    c->tp_pos = get_vec(v, tn::kTpPos, &ok);
+    for (uint32_t j = 0; j < m.n_temporal_layers; ++j) bind_block(v, tn::kTpBlocks, j, &c->tp_blk[j], &ok);
+    c->tp_lnf_g = get_vec(v, tn::kTpLnfG, &ok);
+    c->tp_lnf_b = get_vec(v, tn::kTpLnfB, &ok);
   } else if (m.encoder == DTPPO_ENCODER_GRU_TEMPORAL) {
-    c->gru_ih = get_lin(v, "gru.w_ih", "gru.b_ih", &ok);
-    c->gru_hh = get_lin(v, "gru.w_hh", "gru.b_hh", &ok);
+    c->gru_ih = get_lin(v, tn::kGruWIh, tn::kGruBIh, &ok);
+    c->gru_hh = get_lin(v, tn::kGruWHh, tn::kGruBHh, &ok);
   }
-  if (m.residual != 0u) c->res = get_lin(v, "res.w", "res.b", &ok);
-  c->act1 = get_lin(v, "actor.w1", "actor.b1", &ok);
-  c->act2 = get_lin(v, "actor.w2", "actor.b2", &ok);
+  if (m.residual != 0u) c->res = get_lin(v, tn::kResW, tn::kResB, &ok);
+  c->act1 = get_lin(v, tn::kActorW1, tn::kActorB1, &ok);
+  c->act2 = get_lin(v, tn::kActorW2, tn::kActorB2, &ok);
   return ok;
 }
 

@@ -59,7 +59,7 @@ struct QCore {
   int16_t *Y, *Q, *K, *V, *O, *H;
   int64_t* P;
   uint8_t* mask;
-  int16_t *h, *y, *z, *g14, *ah, *tmp3, *tmp3b;
+  int16_t *h, *y, *z, *g14, *ah, *tmp3;
   int32_t* g16;
   int32_t* in_q16;  // [n_agents][obs_dim]: the float API's converted observations
 };

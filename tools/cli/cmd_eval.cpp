@@ -54,7 +54,11 @@ struct CalibRecorder {
   int obs_dim = 0, agents = 0;
   std::vector<formats::CalibData> per_drone;  // only the recorded drones' entries fill up
 
-  // One decision of one drone from its sim feature row (sim/observation_layout.h), present
+  // The agent fields of one slot besides its observation (what formats::unpack_slot fills).
+  struct SlotAgent {
+    float rel_pos[3], rel_vel[3], prev_action[4], prev_reward;
+  };
+  // One decision of one drone from its sim feature row (dtppo/formats/policy_input.h), present
   // neighbours first, as RuntimePolicy feeds the runtime.
   void add(int drone, const double* f, bool episode_start) {
     formats::CalibData& d = per_drone[static_cast<std::size_t>(drone)];
@@ -69,18 +73,16 @@ struct CalibRecorder {
     d.exists.resize(p0 + static_cast<std::size_t>(agents), 0.0f);
     for (int k = 0; k < agents; ++k) {
       const double* s = f + static_cast<std::size_t>(k) * slot;
-      if (k > 0 && s[sim::kSlotExists] == 0.0) continue;
+      if (k > 0 && !formats::slot_exists(s)) continue;
       const auto q = static_cast<std::size_t>(present);
-      for (int j = 0; j < obs_dim; ++j)
-        d.obs[o0 + q * obs_dim + static_cast<std::size_t>(j)] = static_cast<float>(s[sim::kSlotObs + j]);
+      SlotAgent a;
+      formats::unpack_slot(s, obs_dim, d.obs.data() + o0 + q * obs_dim, a);
       for (int j = 0; j < 3; ++j) {
-        d.rel[r0 + q * 6 + static_cast<std::size_t>(j)] = static_cast<float>(s[sim::kSlotRelPos + j]);
-        d.rel[r0 + q * 6 + 3 + static_cast<std::size_t>(j)] = static_cast<float>(s[sim::kSlotRelVel + j]);
+        d.rel[r0 + q * 6 + static_cast<std::size_t>(j)] = a.rel_pos[j];
+        d.rel[r0 + q * 6 + 3 + static_cast<std::size_t>(j)] = a.rel_vel[j];
       }
-      for (int j = 0; j < 4; ++j)
-        d.prev_action[a0 + q * 4 + static_cast<std::size_t>(j)] =
-            static_cast<float>(s[sim::kSlotObs + obs_dim + j]);
-      d.prev_reward[p0 + q] = static_cast<float>(s[sim::kSlotObs + obs_dim + 4]);
+      for (int j = 0; j < 4; ++j) d.prev_action[a0 + q * 4 + static_cast<std::size_t>(j)] = a.prev_action[j];
+      d.prev_reward[p0 + q] = a.prev_reward;
       d.exists[p0 + q] = 1.0f;
       ++present;
     }

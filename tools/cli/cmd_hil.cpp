@@ -140,29 +140,21 @@ struct DroneLink {
   std::set<uint32_t> bad_ticks;  // ticks whose sensor frame was dropped or damaged
 };
 
-// One drone's frames of one tick, from the sim's features (observation_layout.h).
+// One drone's frames of one tick, from the sim's features (dtppo/formats/policy_input.h).
 void frames_of(const sim::WorldModel& m, const sim::EnvData& d, int i, uint32_t tick, bool start,
                fw::Message& sensor, fw::Message nb[fw::kMaxNeighbors], fw::DecisionInput& in) {
-  const int rays = m.rays();
   const int od = m.obs_dim();
   const size_t base = static_cast<size_t>(i) * static_cast<size_t>(m.feature_dim());
   const double* f = d.features.data() + base;
-  const int sd = sim::slot_dim(rays);
+  const int sd = sim::slot_dim(m.rays());
   in = fw::DecisionInput{};
   in.tick = tick;
   in.episode_start = start;
   for (int s = 0; s < 1 + fw::kMaxNeighbors; ++s) {
     const double* q = f + s * sd;
     fw::AgentInput& a = in.agents[s];
-    a.exists = q[sim::kSlotExists] > 0.5 ? 1 : 0;
-    if (!a.exists) continue;
-    for (int k = 0; k < 3; ++k) {
-      a.rel_pos[k] = static_cast<float>(q[sim::kSlotRelPos + k]);
-      a.rel_vel[k] = static_cast<float>(q[sim::kSlotRelVel + k]);
-    }
-    for (int k = 0; k < od; ++k) a.obs[k] = static_cast<float>(q[sim::kSlotObs + k]);
-    for (int k = 0; k < 4; ++k) a.prev_action[k] = static_cast<float>(q[sim::slot_action_offset(rays) + k]);
-    a.prev_reward = static_cast<float>(q[sim::slot_reward_offset(rays)]);
+    a.exists = formats::slot_exists(q) ? 1 : 0;
+    if (a.exists) formats::unpack_slot(q, od, a.obs, a);
   }
   sensor.header.type = fw::MsgType::kSensor;
   sensor.sensor = fw::SensorFrame{};

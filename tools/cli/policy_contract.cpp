@@ -35,9 +35,9 @@ void check_blob_contract(const std::vector<std::uint8_t>& blob, const sim::SimDe
   if (const int rc = v.open(a.data(), a.size); rc != DTPPO_FMT_OK)
     throw UsageError(what + ": not a valid policy blob: " + dtppo_fmt_strerror(rc));
   const formats::BlobBundle& b = v.bundle();
-  if (b.obs_layout_version != 1)
+  if (b.obs_layout_version != formats::kObsLayoutVersion)
     throw UsageError(what + ": its observation layout is version " + std::to_string(b.obs_layout_version) +
-                     ", the sim feeds version 1");
+                     ", the sim feeds version " + std::to_string(formats::kObsLayoutVersion));
   const double hz = sim.flight.rates.decision_hz;
   if (static_cast<std::uint32_t>(std::lround(hz * 1000.0)) != b.decision_mhz)
     mismatch(what, "sim.decision_hz", num(hz), num(b.decision_mhz / 1000.0));

@@ -4,6 +4,7 @@
 #include <set>
 #include <stdexcept>
 
+#include "dtppo/formats/tensor_names.h"
 #include "safetensors/safetensors.h"
 
 namespace dtppo::trainer {
@@ -29,7 +30,7 @@ void save_checkpoint(const std::string& path, const Model<float>& m, const AdamS
   const ModelConfig& c = m.config();
   st::Safetensors f;
   f.metadata["model"] = c.to_json();
-  f.metadata["obs_layout_version"] = "1";
+  f.metadata["obs_layout_version"] = std::to_string(formats::kObsLayoutVersion);
   f.metadata["decision_hz"] = num(meta.decision_hz);
   f.metadata["speed_limit"] = num(meta.speed_limit);
   f.metadata["action_mapping"] = meta.action_mapping;
@@ -43,8 +44,8 @@ void save_checkpoint(const std::string& path, const Model<float>& m, const AdamS
   for (const auto& e : m.table().entries())
     f.tensors.push_back(st::tensor_f32(e.name, e.shape, m.params.data() + e.offset));
   const std::int64_t F = c.feat_dim();
-  f.tensors.push_back(st::tensor_f32("norm.mean", {F}, m.norm_mean.data()));
-  f.tensors.push_back(st::tensor_f32("norm.var", {F}, m.norm_var.data()));
+  f.tensors.push_back(st::tensor_f32(formats::tn::kNormMean, {F}, m.norm_mean.data()));
+  f.tensors.push_back(st::tensor_f32(formats::tn::kNormVar, {F}, m.norm_var.data()));
   if (opt != nullptr) {
     if (opt->m.size() != m.params.size() || opt->v.size() != m.params.size())
       throw std::runtime_error(path + ": optimizer state does not match the model's parameter buffer");
@@ -80,8 +81,9 @@ Checkpoint load_checkpoint(const std::string& path) {
   } catch (const std::invalid_argument& e) {
     fail(e.what());
   }
-  if (md("obs_layout_version") != "1")
-    fail("obs_layout_version " + md("obs_layout_version") + " (this build reads 1)");
+  if (md("obs_layout_version") != std::to_string(formats::kObsLayoutVersion))
+    fail("obs_layout_version " + md("obs_layout_version") + " (this build reads " +
+         std::to_string(formats::kObsLayoutVersion) + ")");
   Checkpoint ck{Model<float>(cfg), false, {}, {}, {}, f.has_checksum};
   try {
     ck.meta.decision_hz = std::stod(md("decision_hz"));
@@ -114,8 +116,8 @@ Checkpoint load_checkpoint(const std::string& path) {
   };
   for (const auto& e : m.table().entries()) take(e.name, e.shape, m.params.data() + e.offset);
   const std::int64_t F = cfg.feat_dim();
-  take("norm.mean", {F}, m.norm_mean.data());
-  take("norm.var", {F}, m.norm_var.data());
+  take(formats::tn::kNormMean, {F}, m.norm_mean.data());
+  take(formats::tn::kNormVar, {F}, m.norm_var.data());
   if (f.find("opt.step") != nullptr) {
     ck.has_optimizer = true;
     ck.opt.reset(m.params.size());

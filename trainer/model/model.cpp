@@ -6,6 +6,7 @@
 #include <string>
 
 #include "block.h"
+#include "dtppo/formats/tensor_names.h"
 #include "layers.h"
 #include "parallel.h"
 #include "thread_pool.h"
@@ -109,8 +110,10 @@ namespace {
 template <class P, class T>
 BlockWeights<P> block_views(P* base, const ParamTable& t, const std::string& pre) {
   auto v = [&](const char* n) { return base + t.offset(pre + n); };
-  return BlockWeights<P>{v("ln1.g"), v("ln1.b"), v("attn.wq"), v("attn.bq"), v("attn.wo"), v("attn.bo"),
-                         v("ln2.g"), v("ln2.b"), v("mlp.w1"),  v("mlp.b1"),  v("mlp.w2"),  v("mlp.b2")};
+  return BlockWeights<P>{v(formats::tn::kLn1G),   v(formats::tn::kLn1B),   v(formats::tn::kAttnWq),
+                         v(formats::tn::kAttnBq), v(formats::tn::kAttnWo), v(formats::tn::kAttnBo),
+                         v(formats::tn::kLn2G),   v(formats::tn::kLn2B),   v(formats::tn::kMlpW1),
+                         v(formats::tn::kMlpB1),  v(formats::tn::kMlpW2),  v(formats::tn::kMlpB2)};
 }
 
 template <class T>
@@ -213,14 +216,15 @@ void Model<T>::forward(const Batch<T>& b, Workspace<T>& ws, Outputs<T>& out) con
     grow(w.sp_tok, Nsp);
     grow(w.to, static_cast<std::size_t>(N) * na * d);
     grow(w.ta, static_cast<std::size_t>(N) * na * d);
-    par_linear_forward(w.pool.get(), w.to.data(), w.xn.data(), at("sp.in_o.w"), at("sp.in_o.b"), N * na, F,
-                       d);
-    linear_forward(w.ta.data(), b.act_prev.data(), at("sp.in_a.w"), at("sp.in_a.b"), N * na, A, d);
-    const T* dec = at("sp.dec");
-    const T* E = at("sp.exists");
-    const T* pos = at("sp.pos");
-    const T* wr = at("sp.in_r.w");
-    const T* br = at("sp.in_r.b");
+    par_linear_forward(w.pool.get(), w.to.data(), w.xn.data(), at(formats::tn::kSpInOW),
+                       at(formats::tn::kSpInOB), N * na, F, d);
+    linear_forward(w.ta.data(), b.act_prev.data(), at(formats::tn::kSpInAW), at(formats::tn::kSpInAB), N * na,
+                   A, d);
+    const T* dec = at(formats::tn::kSpDec);
+    const T* E = at(formats::tn::kSpExists);
+    const T* pos = at(formats::tn::kSpPos);
+    const T* wr = at(formats::tn::kSpInRW);
+    const T* br = at(formats::tn::kSpInRB);
     T* X0 = w.sp_blk[0].x.data();
     for (int t = 0; t < N; ++t) {
       const int r0 = w.dec_rows[t], r1 = w.dec_rows[t + 1];
@@ -260,19 +264,22 @@ void Model<T>::forward(const Batch<T>& b, Workspace<T>& ws, Outputs<T>& out) con
     const int nl = c.n_spatial_layers;
     for (int j = 0; j + 1 < nl; ++j)
       block_forward(w.pool.get(), w.sp_blk[j + 1].x.data(), w.sp_blk[j],
-                    block_views<const T, T>(P, table_, "sp.blk" + std::to_string(j) + "."), bd, m, Nsp);
+                    block_views<const T, T>(P, table_, formats::tn::kSpBlocks + std::to_string(j) + "."), bd,
+                    m, Nsp);
     // Last block: only the decision tokens are needed.
-    block_forward_rows(w.pool.get(), w.xdec.data(), w.sp_blk[nl - 1],
-                       block_views<const T, T>(P, table_, "sp.blk" + std::to_string(nl - 1) + "."), bd, m,
-                       Nsp, w.dec_rows.data(), N);
+    block_forward_rows(
+        w.pool.get(), w.xdec.data(), w.sp_blk[nl - 1],
+        block_views<const T, T>(P, table_, formats::tn::kSpBlocks + std::to_string(nl - 1) + "."), bd, m, Nsp,
+        w.dec_rows.data(), N);
     grow(w.sp_m, N);
     grow(w.sp_r, N);
-    layernorm_forward(w.H.data(), w.sp_m.data(), w.sp_r.data(), w.xdec.data(), at("sp.lnf.g"), at("sp.lnf.b"),
-                      N, d);
+    layernorm_forward(w.H.data(), w.sp_m.data(), w.sp_r.data(), w.xdec.data(), at(formats::tn::kSpLnfG),
+                      at(formats::tn::kSpLnfB), N, d);
   } else if (c.encoder == Encoder::NoSpatial) {
     grow(w.C, static_cast<std::size_t>(N) * c.concat_dim());
     build_concat(w.C.data(), c, w.xn.data(), b, nullptr, N);
-    linear_forward(w.H.data(), w.C.data(), at("ns.in.w"), at("ns.in.b"), N, c.concat_dim(), d);
+    linear_forward(w.H.data(), w.C.data(), at(formats::tn::kNsInW), at(formats::tn::kNsInB), N,
+                   c.concat_dim(), d);
   }
 
   // ---------------------------------------------------------------- temporal: Y [NS, dt]
@@ -280,7 +287,8 @@ void Model<T>::forward(const Batch<T>& b, Workspace<T>& ws, Outputs<T>& out) con
   grow(w.out_row, NS);
   if (c.has_temporal_transformer()) {
     grow(w.G, static_cast<std::size_t>(N) * dt);
-    par_linear_forward(w.pool.get(), w.G.data(), w.H.data(), at("tp.in.w"), at("tp.in.b"), N, d, dt);
+    par_linear_forward(w.pool.get(), w.G.data(), w.H.data(), at(formats::tn::kTpInW), at(formats::tn::kTpInB),
+                       N, d, dt);
     const bool window = c.temporal_mode == TemporalMode::Window;
     // Window mode: sample i's window holds only its present steps (the empty slots before an episode or
     // segment start are masked keys whose outputs nobody reads, so they get no rows): rows
@@ -326,7 +334,7 @@ void Model<T>::forward(const Batch<T>& b, Workspace<T>& ws, Outputs<T>& out) con
       for (int i = 0; i < NS; ++i) w.out_row[i] = b.samples[i];
     }
     T* U = w.tp_blk[0].x.data();
-    const T* tpos = at("tp.pos");
+    const T* tpos = at(formats::tn::kTpPos);
     for (int r = 0; r < NTr; ++r)
       MapR<T>(U + static_cast<std::size_t>(r) * dt, dt) =
           CMapR<T>(w.G.data() + static_cast<std::size_t>(w.tp_step[r]) * dt, dt) +
@@ -344,20 +352,21 @@ void Model<T>::forward(const Batch<T>& b, Workspace<T>& ws, Outputs<T>& out) con
     const bool shared = shares_first_temporal_block(c);
     for (int j = 0; j + 1 < nl; ++j)
       block_forward(w.pool.get(), w.tp_blk[j + 1].x.data(), w.tp_blk[j],
-                    block_views<const T, T>(P, table_, "tp.blk" + std::to_string(j) + "."), bd, m, NTr,
-                    shared && j == 0 ? &sr : nullptr);
+                    block_views<const T, T>(P, table_, formats::tn::kTpBlocks + std::to_string(j) + "."), bd,
+                    m, NTr, shared && j == 0 ? &sr : nullptr);
     // Last block: only the output token of each sample is needed.
-    block_forward_rows(w.pool.get(), w.yraw.data(), w.tp_blk[nl - 1],
-                       block_views<const T, T>(P, table_, "tp.blk" + std::to_string(nl - 1) + "."), bd, m,
-                       NTr, w.out_row.data(), NS);
+    block_forward_rows(
+        w.pool.get(), w.yraw.data(), w.tp_blk[nl - 1],
+        block_views<const T, T>(P, table_, formats::tn::kTpBlocks + std::to_string(nl - 1) + "."), bd, m, NTr,
+        w.out_row.data(), NS);
     grow(w.tp_m, NS);
     grow(w.tp_r, NS);
-    layernorm_forward(w.Y.data(), w.tp_m.data(), w.tp_r.data(), w.yraw.data(), at("tp.lnf.g"), at("tp.lnf.b"),
-                      NS, dt);
+    layernorm_forward(w.Y.data(), w.tp_m.data(), w.tp_r.data(), w.yraw.data(), at(formats::tn::kTpLnfG),
+                      at(formats::tn::kTpLnfB), NS, dt);
   } else if (c.encoder == Encoder::GruTemporal) {
     const int H3 = 3 * dt;
     grow(w.GI, static_cast<std::size_t>(N) * H3);
-    linear_forward(w.GI.data(), w.H.data(), at("gru.w_ih"), at("gru.b_ih"), N, d, H3);
+    linear_forward(w.GI.data(), w.H.data(), at(formats::tn::kGruWIh), at(formats::tn::kGruBIh), N, d, H3);
     const std::size_t sl = static_cast<std::size_t>(NS);
     grow(w.g_all, (L + 1) * sl * dt);  // slot p's output at p+1; slot 0 input = zeros
     grow(w.gh_all, L * sl * H3);
@@ -382,8 +391,8 @@ void Model<T>::forward(const Batch<T>& b, Workspace<T>& ws, Outputs<T>& out) con
       }
       gru_cell_forward(w.g_all.data() + (p + 1) * sl * dt, w.gh_all.data() + p * sl * H3,
                        w.r_all.data() + p * sl * dt, w.z_all.data() + p * sl * dt,
-                       w.n_all.data() + p * sl * dt, gi, w.g_all.data() + p * sl * dt, at("gru.w_hh"),
-                       at("gru.b_hh"), valid, NS, dt);
+                       w.n_all.data() + p * sl * dt, gi, w.g_all.data() + p * sl * dt,
+                       at(formats::tn::kGruWHh), at(formats::tn::kGruBHh), valid, NS, dt);
     }
     std::copy(w.g_all.data() + L * sl * dt, w.g_all.data() + (L + 1) * sl * dt, w.Y.data());
   } else {  // mlp encoder on the sample steps
@@ -391,8 +400,9 @@ void Model<T>::forward(const Batch<T>& b, Workspace<T>& ws, Outputs<T>& out) con
     build_concat(w.C.data(), c, w.xn.data(), b, b.samples.data(), NS);
     grow(w.mlp_hpre, static_cast<std::size_t>(NS) * d);
     grow(w.mlp_hact, static_cast<std::size_t>(NS) * d);
-    mlp2_forward(w.Y.data(), w.mlp_hpre.data(), w.mlp_hact.data(), w.C.data(), at("mlp_enc.w1"),
-                 at("mlp_enc.b1"), at("mlp_enc.w2"), at("mlp_enc.b2"), NS, c.concat_dim(), d, dt, Act::Gelu);
+    mlp2_forward(w.Y.data(), w.mlp_hpre.data(), w.mlp_hact.data(), w.C.data(), at(formats::tn::kMlpEncW1),
+                 at(formats::tn::kMlpEncB1), at(formats::tn::kMlpEncW2), at(formats::tn::kMlpEncB2), NS,
+                 c.concat_dim(), d, dt, Act::Gelu);
   }
 
   // ---------------------------------------------------------------- residual link, heads
@@ -404,7 +414,8 @@ void Model<T>::forward(const Batch<T>& b, Workspace<T>& ws, Outputs<T>& out) con
       const T* x0 = w.xn.data() + static_cast<std::size_t>(b.samples[i]) * na * F;
       std::copy(x0, x0 + c.obs_dim, w.S.data() + static_cast<std::size_t>(i) * c.obs_dim);
     }
-    linear_forward(w.Z.data(), w.S.data(), at("res.w"), at("res.b"), NS, c.obs_dim, dt, true);
+    linear_forward(w.Z.data(), w.S.data(), at(formats::tn::kResW), at(formats::tn::kResB), NS, c.obs_dim, dt,
+                   true);
   }
   const std::size_t nh = static_cast<std::size_t>(NS) * hh;
   grow(w.a_hpre, nh);
@@ -413,8 +424,9 @@ void Model<T>::forward(const Batch<T>& b, Workspace<T>& ws, Outputs<T>& out) con
   grow(w.c_hact, nh);
   out.mu.resize(static_cast<std::size_t>(NS) * A);
   out.value.resize(NS);
-  mlp2_forward(out.mu.data(), w.a_hpre.data(), w.a_hact.data(), w.Z.data(), at("actor.w1"), at("actor.b1"),
-               at("actor.w2"), at("actor.b2"), NS, dt, hh, A, Act::Tanh);
+  mlp2_forward(out.mu.data(), w.a_hpre.data(), w.a_hact.data(), w.Z.data(), at(formats::tn::kActorW1),
+               at(formats::tn::kActorB1), at(formats::tn::kActorW2), at(formats::tn::kActorB2), NS, dt, hh, A,
+               Act::Tanh);
   mlp2_forward(out.value.data(), w.c_hpre.data(), w.c_hact.data(), w.Z.data(), at("critic.w1"),
                at("critic.b1"), at("critic.w2"), at("critic.b2"), NS, dt, hh, 1, Act::Tanh);
   out.y.assign(w.Y.data(), w.Y.data() + static_cast<std::size_t>(NS) * dt);
@@ -470,9 +482,10 @@ void Model<T>::backward(const Batch<T>& b, Workspace<T>& ws, const OutputGrads<T
   std::fill(w.dZ.data(), w.dZ.data() + nsd, T(0));
   grow(w.dh, static_cast<std::size_t>(std::max(NS, 1)) * hh);
   if (!dl.dmu.empty())
-    mlp2_backward(w.dZ.data(), gr("actor.w1"), gr("actor.b1"), gr("actor.w2"), gr("actor.b2"), w.dh.data(),
-                  dl.dmu.data(), w.Z.data(), w.a_hpre.data(), w.a_hact.data(), at("actor.w1"), at("actor.w2"),
-                  NS, dt, hh, A, Act::Tanh, true);
+    mlp2_backward(w.dZ.data(), gr(formats::tn::kActorW1), gr(formats::tn::kActorB1),
+                  gr(formats::tn::kActorW2), gr(formats::tn::kActorB2), w.dh.data(), dl.dmu.data(),
+                  w.Z.data(), w.a_hpre.data(), w.a_hact.data(), at(formats::tn::kActorW1),
+                  at(formats::tn::kActorW2), NS, dt, hh, A, Act::Tanh, true);
   if (!dl.dvalue.empty())
     mlp2_backward(w.dZ.data(), gr("critic.w1"), gr("critic.b1"), gr("critic.w2"), gr("critic.b2"),
                   w.dh.data(), dl.dvalue.data(), w.Z.data(), w.c_hpre.data(), w.c_hact.data(),
@@ -482,8 +495,8 @@ void Model<T>::backward(const Batch<T>& b, Workspace<T>& ws, const OutputGrads<T
     for (int j = 0; j < A; ++j) g[j] += dl.dlog_std[j];
   }
   if (c.residual)
-    linear_backward<T>(nullptr, gr("res.w"), gr("res.b"), w.dZ.data(), w.S.data(), at("res.w"), NS, c.obs_dim,
-                       dt);
+    linear_backward<T>(nullptr, gr(formats::tn::kResW), gr(formats::tn::kResB), w.dZ.data(), w.S.data(),
+                       at(formats::tn::kResW), NS, c.obs_dim, dt);
   grow(w.dY, nsd);
   std::copy(w.dZ.data(), w.dZ.data() + nsd, w.dY.data());
 
@@ -518,8 +531,8 @@ void Model<T>::backward(const Batch<T>& b, Workspace<T>& ws, const OutputGrads<T
     const BlockDims bd{dt, c.n_heads, c.head_dim, c.mlp_ratio * dt};
     grow(w.dyraw, nsd);
     std::fill(w.dyraw.data(), w.dyraw.data() + nsd, T(0));
-    layernorm_backward(w.dyraw.data(), gr("tp.lnf.g"), gr("tp.lnf.b"), w.dY.data(), w.yraw.data(),
-                       w.tp_m.data(), w.tp_r.data(), at("tp.lnf.g"), NS, dt, false);
+    layernorm_backward(w.dyraw.data(), gr(formats::tn::kTpLnfG), gr(formats::tn::kTpLnfB), w.dY.data(),
+                       w.yraw.data(), w.tp_m.data(), w.tp_r.data(), at(formats::tn::kTpLnfG), NS, dt, false);
     const std::size_t nt = static_cast<std::size_t>(NTr) * dt;
     grow(w.dxtp, nt);
     const AttnMask m{w.tp_kbeg.data(),
@@ -530,7 +543,7 @@ void Model<T>::backward(const Batch<T>& b, Workspace<T>& ws, const OutputGrads<T
                      static_cast<int>(w.tp_splits.size()) - 1};
     {
       const int jl = c.n_temporal_layers - 1;
-      const std::string pre = "tp.blk" + std::to_string(jl) + ".";
+      const std::string pre = formats::tn::kTpBlocks + std::to_string(jl) + ".";
       block_backward_rows(w.pool.get(), w.dxtp.data(), w.tp_scr, block_views<T, T>(Gd, table_, pre),
                           w.tp_blk[jl], block_views<const T, T>(P, table_, pre), bd, m, w.dyraw.data(), NTr,
                           w.out_row.data(), NS);
@@ -538,11 +551,11 @@ void Model<T>::backward(const Batch<T>& b, Workspace<T>& ws, const OutputGrads<T
     const std::size_t ng = static_cast<std::size_t>(N) * dt;
     grow(w.dG, ng);
     std::fill(w.dG.data(), w.dG.data() + ng, T(0));
-    T* dpos = gr("tp.pos");
-    const SharedRows<T> sr{w.G.data(), w.tp_step.data(), N, at("tp.pos"), w.tp_pos.data(), L};
+    T* dpos = gr(formats::tn::kTpPos);
+    const SharedRows<T> sr{w.G.data(), w.tp_step.data(), N, at(formats::tn::kTpPos), w.tp_pos.data(), L};
     const bool shared = shares_first_temporal_block(c);
     for (int j = c.n_temporal_layers - 2; j >= 0; --j) {
-      const std::string pre = "tp.blk" + std::to_string(j) + ".";
+      const std::string pre = formats::tn::kTpBlocks + std::to_string(j) + ".";
       // The shared first block adds into dG and dpos; the rows' own gradient stays in dxtp.
       block_backward(w.pool.get(), w.dxtp.data(), w.tp_scr, block_views<T, T>(Gd, table_, pre), w.tp_blk[j],
                      block_views<const T, T>(P, table_, pre), bd, m, w.dxtp.data(), NTr,
@@ -554,8 +567,8 @@ void Model<T>::backward(const Batch<T>& b, Workspace<T>& ws, const OutputGrads<T
       MapR<T>(w.dG.data() + static_cast<std::size_t>(w.tp_step[r]) * dt, dt) += du;
       MapR<T>(dpos + static_cast<std::size_t>(w.tp_pos[r]) * dt, dt) += du;
     }
-    par_linear_backward(w.pool.get(), w.dH.data(), gr("tp.in.w"), gr("tp.in.b"), w.dG.data(), w.H.data(),
-                        at("tp.in.w"), N, d, dt);
+    par_linear_backward(w.pool.get(), w.dH.data(), gr(formats::tn::kTpInW), gr(formats::tn::kTpInB),
+                        w.dG.data(), w.H.data(), at(formats::tn::kTpInW), N, d, dt);
   } else if (c.encoder == Encoder::GruTemporal) {
     const int H3 = 3 * dt;
     const std::size_t sl = static_cast<std::size_t>(NS);
@@ -567,10 +580,11 @@ void Model<T>::backward(const Batch<T>& b, Workspace<T>& ws, const OutputGrads<T
     std::copy(w.dY.data(), w.dY.data() + nsd, w.dg.data());
     for (int p = L - 1; p >= 0; --p) {
       const std::uint8_t* valid = w.gru_valid.data() + p * sl;
-      gru_cell_backward(w.dg.data(), w.dgi.data(), w.dgh.data(), gr("gru.w_hh"), gr("gru.b_hh"), w.dg.data(),
-                        w.gh_all.data() + p * sl * H3, w.r_all.data() + p * sl * dt,
-                        w.z_all.data() + p * sl * dt, w.n_all.data() + p * sl * dt,
-                        w.g_all.data() + p * sl * dt, at("gru.w_hh"), valid, NS, dt);
+      gru_cell_backward(w.dg.data(), w.dgi.data(), w.dgh.data(), gr(formats::tn::kGruWHh),
+                        gr(formats::tn::kGruBHh), w.dg.data(), w.gh_all.data() + p * sl * H3,
+                        w.r_all.data() + p * sl * dt, w.z_all.data() + p * sl * dt,
+                        w.n_all.data() + p * sl * dt, w.g_all.data() + p * sl * dt, at(formats::tn::kGruWHh),
+                        valid, NS, dt);
       for (int i = 0; i < NS; ++i) {
         if (!valid[i]) continue;
         const int st = b.samples[i] - (L - 1 - p);
@@ -578,27 +592,28 @@ void Model<T>::backward(const Batch<T>& b, Workspace<T>& ws, const OutputGrads<T
             CMapR<T>(w.dgi.data() + static_cast<std::size_t>(i) * H3, H3);
       }
     }
-    linear_backward(w.dH.data(), gr("gru.w_ih"), gr("gru.b_ih"), w.dGI.data(), w.H.data(), at("gru.w_ih"), N,
-                    d, H3);
+    linear_backward(w.dH.data(), gr(formats::tn::kGruWIh), gr(formats::tn::kGruBIh), w.dGI.data(), w.H.data(),
+                    at(formats::tn::kGruWIh), N, d, H3);
   } else {  // mlp
     grow(w.dh, static_cast<std::size_t>(std::max(NS, 1)) * d);
-    mlp2_backward<T>(nullptr, gr("mlp_enc.w1"), gr("mlp_enc.b1"), gr("mlp_enc.w2"), gr("mlp_enc.b2"),
-                     w.dh.data(), w.dY.data(), w.C.data(), w.mlp_hpre.data(), w.mlp_hact.data(),
-                     at("mlp_enc.w1"), at("mlp_enc.w2"), NS, c.concat_dim(), d, dt, Act::Gelu, false);
+    mlp2_backward<T>(nullptr, gr(formats::tn::kMlpEncW1), gr(formats::tn::kMlpEncB1),
+                     gr(formats::tn::kMlpEncW2), gr(formats::tn::kMlpEncB2), w.dh.data(), w.dY.data(),
+                     w.C.data(), w.mlp_hpre.data(), w.mlp_hact.data(), at(formats::tn::kMlpEncW1),
+                     at(formats::tn::kMlpEncW2), NS, c.concat_dim(), d, dt, Act::Gelu, false);
     return;
   }
 
   // ---------------------------------------------------------------- per-step encoder backward
   if (c.encoder == Encoder::NoSpatial) {
-    linear_backward<T>(nullptr, gr("ns.in.w"), gr("ns.in.b"), w.dH.data(), w.C.data(), at("ns.in.w"), N,
-                       c.concat_dim(), d);
+    linear_backward<T>(nullptr, gr(formats::tn::kNsInW), gr(formats::tn::kNsInB), w.dH.data(), w.C.data(),
+                       at(formats::tn::kNsInW), N, c.concat_dim(), d);
     return;
   }
   const int Nsp = w.n_sp_rows;
   const BlockDims bd{d, c.n_heads, c.head_dim, c.mlp_ratio * d};
   grow(w.dxdec, static_cast<std::size_t>(N) * d);
-  layernorm_backward(w.dxdec.data(), gr("sp.lnf.g"), gr("sp.lnf.b"), w.dH.data(), w.xdec.data(),
-                     w.sp_m.data(), w.sp_r.data(), at("sp.lnf.g"), N, d, false);
+  layernorm_backward(w.dxdec.data(), gr(formats::tn::kSpLnfG), gr(formats::tn::kSpLnfB), w.dH.data(),
+                     w.xdec.data(), w.sp_m.data(), w.sp_r.data(), at(formats::tn::kSpLnfG), N, d, false);
   const std::size_t nx = static_cast<std::size_t>(Nsp) * d;
   grow(w.dxsp, nx);
   const AttnMask m{w.sp_kbeg.data(),
@@ -609,13 +624,13 @@ void Model<T>::backward(const Batch<T>& b, Workspace<T>& ws, const OutputGrads<T
                    static_cast<int>(w.sp_splits.size()) - 1};
   {
     const int jl = c.n_spatial_layers - 1;
-    const std::string pre = "sp.blk" + std::to_string(jl) + ".";
+    const std::string pre = formats::tn::kSpBlocks + std::to_string(jl) + ".";
     block_backward_rows(w.pool.get(), w.dxsp.data(), w.sp_scr, block_views<T, T>(Gd, table_, pre),
                         w.sp_blk[jl], block_views<const T, T>(P, table_, pre), bd, m, w.dxdec.data(), Nsp,
                         w.dec_rows.data(), N);
   }
   for (int j = c.n_spatial_layers - 2; j >= 0; --j) {
-    const std::string pre = "sp.blk" + std::to_string(j) + ".";
+    const std::string pre = formats::tn::kSpBlocks + std::to_string(j) + ".";
     block_backward(w.pool.get(), w.dxsp.data(), w.sp_scr, block_views<T, T>(Gd, table_, pre), w.sp_blk[j],
                    block_views<const T, T>(P, table_, pre), bd, m, w.dxsp.data(), Nsp);
   }
@@ -623,11 +638,11 @@ void Model<T>::backward(const Batch<T>& b, Workspace<T>& ws, const OutputGrads<T
   const std::size_t nad = static_cast<std::size_t>(N) * na * d;
   grow(w.dto, nad);
   grow(w.dta, nad);
-  T* ddec = gr("sp.dec");
-  T* dE1 = gr("sp.exists") + d;  // row 1: present
-  T* dpos = gr("sp.pos");
-  T* dwr = gr("sp.in_r.w");
-  T* dbr = gr("sp.in_r.b");
+  T* ddec = gr(formats::tn::kSpDec);
+  T* dE1 = gr(formats::tn::kSpExists) + d;  // row 1: present
+  T* dpos = gr(formats::tn::kSpPos);
+  T* dwr = gr(formats::tn::kSpInRW);
+  T* dbr = gr(formats::tn::kSpInRB);
   for (int t = 0; t < N; ++t) {
     const int r0 = w.dec_rows[t];
     const T* dX = w.dxsp.data() + static_cast<std::size_t>(r0) * d;
@@ -656,10 +671,10 @@ void Model<T>::backward(const Batch<T>& b, Workspace<T>& ws, const OutputGrads<T
       ro += 3;
     }
   }
-  par_linear_backward<T>(w.pool.get(), nullptr, gr("sp.in_o.w"), gr("sp.in_o.b"), w.dto.data(), w.xn.data(),
-                         at("sp.in_o.w"), N * na, F, d);
-  linear_backward<T>(nullptr, gr("sp.in_a.w"), gr("sp.in_a.b"), w.dta.data(), b.act_prev.data(),
-                     at("sp.in_a.w"), N * na, A, d);
+  par_linear_backward<T>(w.pool.get(), nullptr, gr(formats::tn::kSpInOW), gr(formats::tn::kSpInOB),
+                         w.dto.data(), w.xn.data(), at(formats::tn::kSpInOW), N * na, F, d);
+  linear_backward<T>(nullptr, gr(formats::tn::kSpInAW), gr(formats::tn::kSpInAB), w.dta.data(),
+                     b.act_prev.data(), at(formats::tn::kSpInAW), N * na, A, d);
 }
 
 template <class T>

@@ -5,6 +5,8 @@
 #include <cstdint>
 #include <string>
 
+#include "dtppo/formats/policy_input.h"
+
 namespace dtppo::trainer {
 
 enum class Encoder { DualT, Mlp, NoSpatial, GruTemporal };
@@ -12,7 +14,7 @@ enum class TemporalMode { Window, Causal };
 
 const char* to_string(Encoder e);
 const char* to_string(TemporalMode m);
-Encoder encoder_from_string(const std::string& s);         // throws std::invalid_argument
+Encoder encoder_from_string(const std::string& s);  // throws std::invalid_argument
 TemporalMode temporal_mode_from_string(const std::string& s);
 
 struct ModelConfig {
@@ -32,10 +34,14 @@ struct ModelConfig {
   TemporalMode temporal_mode = TemporalMode::Window;
   bool residual = true;
 
-  // Derived (MODEL.md).
-  int feat_dim() const { return obs_dim + 6; }
+  // Derived (MODEL.md; the input sizes from the policy-input contract).
+  int feat_dim() const {
+    return static_cast<int>(formats::feat_dim_for(static_cast<std::uint32_t>(obs_dim)));
+  }
   int n_agents() const { return 1 + n_neighbors; }
-  int n_tokens() const { return 1 + 3 * n_agents(); }
+  int n_tokens() const {
+    return static_cast<int>(formats::n_tokens_for(static_cast<std::uint32_t>(n_agents())));
+  }
   int inner() const { return n_heads * head_dim; }
   int concat_dim() const { return n_agents() * (feat_dim() + act_dim + 2); }  // mlp / no_spatial input c
   int pred_in_dim() const { return d_temporal + n_agents() * (act_dim + 1); }

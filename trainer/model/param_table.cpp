@@ -5,6 +5,9 @@
 #include <random>
 #include <stdexcept>
 
+#include "dtppo/formats/host/blob_writer.h"
+#include "dtppo/formats/tensors.h"
+
 namespace dtppo::trainer {
 
 namespace {
@@ -26,111 +29,78 @@ void ParamTable::add(const std::string& name, std::vector<std::int64_t> shape, I
   entries_.push_back(std::move(e));
 }
 
-// Pre-LN block. wq, wk, wv are adjacent (and bq, bk, bv), so the model runs one fused QKV GEMM.
-void ParamTable::add_block(const std::string& p, int w, const ModelConfig& c) {
-  const std::int64_t in = c.inner(), hid = static_cast<std::int64_t>(c.mlp_ratio) * w;
-  add(p + "ln1.g", {w}, InitKind::One, 0);
-  add(p + "ln1.b", {w}, InitKind::Zero, 0);
-  // wq, wk, wv (and bq, bk, bv) share one padded allocation, registered as three named sub-views,
-  // so the fused QKV weight [3*inner, w] and bias [3*inner] are contiguous.
-  const std::size_t qkv_off = total_;
-  const std::size_t wsz = static_cast<std::size_t>(in) * w;
-  const char* wn[3] = {"attn.wq", "attn.wk", "attn.wv"};
-  for (int i = 0; i < 3; ++i) {
-    ParamEntry e;
-    e.name = p + wn[i];
-    e.shape = {in, w};
-    e.size = wsz;
-    e.offset = qkv_off + i * wsz;
-    e.init = InitKind::Orthogonal;
-    e.init_scale = kSqrt2;
-    index_[e.name] = entries_.size();
-    entries_.push_back(e);
-  }
-  total_ += (3 * wsz + 15) / 16 * 16;
-  const std::size_t b_off = total_;
-  const char* bn[3] = {"attn.bq", "attn.bk", "attn.bv"};
-  for (int i = 0; i < 3; ++i) {
-    ParamEntry e;
-    e.name = p + bn[i];
-    e.shape = {in};
-    e.size = static_cast<std::size_t>(in);
-    e.offset = b_off + i * e.size;
-    e.init = InitKind::Zero;
-    index_[e.name] = entries_.size();
-    entries_.push_back(e);
-  }
-  total_ += (3 * static_cast<std::size_t>(in) + 15) / 16 * 16;
-  add(p + "attn.wo", {w, in}, InitKind::Orthogonal, kSqrt2);
-  add(p + "attn.bo", {w}, InitKind::Zero, 0);
-  add(p + "ln2.g", {w}, InitKind::One, 0);
-  add(p + "ln2.b", {w}, InitKind::Zero, 0);
-  add(p + "mlp.w1", {hid, w}, InitKind::Orthogonal, kSqrt2);
-  add(p + "mlp.b1", {hid}, InitKind::Zero, 0);
-  add(p + "mlp.w2", {w, hid}, InitKind::Orthogonal, kSqrt2);
-  add(p + "mlp.b2", {w}, InitKind::Zero, 0);
-}
-
+// The tensors of the blob come from its table (formats/tensors.h: names, shapes, roles), in its order;
+// the trainer adds what only training needs (log_std, critic, predictor). Within a block, wq, wk, wv share
+// one padded allocation (and bq, bk, bv another), so the fused QKV weight [3*inner, w] and bias [3*inner]
+// are contiguous and the model runs one QKV GEMM.
 ParamTable::ParamTable(const ModelConfig& c) {
   c.validate();
-  const int d = c.d_model, dt = c.d_temporal, hh = c.head_hidden;
-  const auto O = InitKind::Orthogonal;
-  const auto Z = InitKind::Zero;
-  if (c.has_spatial()) {
-    add("sp.dec", {d}, InitKind::Normal, kEmbStd);
-    add("sp.in_o.w", {d, c.feat_dim()}, O, kSqrt2);
-    add("sp.in_o.b", {d}, Z, 0);
-    add("sp.in_a.w", {d, c.act_dim}, O, kSqrt2);
-    add("sp.in_a.b", {d}, Z, 0);
-    add("sp.in_r.w", {d, 1}, O, kSqrt2);
-    add("sp.in_r.b", {d}, Z, 0);
-    add("sp.exists", {2, d}, InitKind::Normal, kEmbStd);
-    add("sp.pos", {c.n_tokens(), d}, InitKind::Normal, kEmbStd);
-    for (int j = 0; j < c.n_spatial_layers; ++j) add_block("sp.blk" + std::to_string(j) + ".", d, c);
-    add("sp.lnf.g", {d}, InitKind::One, 0);
-    add("sp.lnf.b", {d}, Z, 0);
-  }
-  if (c.encoder == Encoder::NoSpatial) {
-    add("ns.in.w", {d, c.concat_dim()}, O, kSqrt2);
-    add("ns.in.b", {d}, Z, 0);
-  }
-  if (c.has_temporal_transformer()) {
-    add("tp.in.w", {dt, d}, O, kSqrt2);
-    add("tp.in.b", {dt}, Z, 0);
-    add("tp.pos", {c.window, dt}, InitKind::Normal, kEmbStd);
-    for (int j = 0; j < c.n_temporal_layers; ++j) add_block("tp.blk" + std::to_string(j) + ".", dt, c);
-    add("tp.lnf.g", {dt}, InitKind::One, 0);
-    add("tp.lnf.b", {dt}, Z, 0);
-  }
-  if (c.encoder == Encoder::GruTemporal) {
-    add("gru.w_ih", {3 * dt, d}, O, 1.0);
-    add("gru.b_ih", {3 * dt}, Z, 0);
-    add("gru.w_hh", {3 * dt, dt}, O, 1.0);
-    add("gru.b_hh", {3 * dt}, Z, 0);
-  }
-  if (c.encoder == Encoder::Mlp) {
-    add("mlp_enc.w1", {d, c.concat_dim()}, O, kSqrt2);
-    add("mlp_enc.b1", {d}, Z, 0);
-    add("mlp_enc.w2", {dt, d}, O, kSqrt2);
-    add("mlp_enc.b2", {dt}, Z, 0);
-  }
-  if (c.residual) {
-    add("res.w", {dt, c.obs_dim}, O, kSqrt2);
-    add("res.b", {dt}, Z, 0);
-  }
-  add("actor.w1", {hh, dt}, O, kSqrt2);
-  add("actor.b1", {hh}, Z, 0);
-  add("actor.w2", {c.act_dim, hh}, O, 0.01);
-  add("actor.b2", {c.act_dim}, Z, 0);
-  add("actor.log_std", {c.act_dim}, Z, 0);
-  add("critic.w1", {hh, dt}, O, kSqrt2);
-  add("critic.b1", {hh}, Z, 0);
-  add("critic.w2", {1, hh}, O, 1.0);
-  add("critic.b2", {1}, Z, 0);
-  add("pred.w1", {hh, c.pred_in_dim()}, O, kSqrt2);
-  add("pred.b1", {hh}, Z, 0);
-  add("pred.w2", {dt, hh}, O, 1.0);
-  add("pred.b2", {dt}, Z, 0);
+  const int dt = c.d_temporal, hh = c.head_hidden;
+  std::size_t qkv_w = 0, qkv_b = 0;  // the current block's fused allocations
+  formats::for_each_tensor(
+      formats::config_from_json(c.to_json()), [&](std::uint32_t, const formats::TensorSpec& s) {
+        using R = formats::TensorRole;
+        if (s.role == R::kNormaliser) return;  // the normaliser is model state, not a parameter
+        const std::string name = s.name;
+        std::vector<std::int64_t> shape(s.shape, s.shape + s.ndim);
+        InitKind init = InitKind::Zero;
+        double scale = 0;
+        switch (s.role) {
+          case R::kWeight:
+            init = InitKind::Orthogonal;
+            scale = name.compare(0, 4, "gru.") == 0 ? 1.0 : name == formats::tn::kActorW2 ? 0.01 : kSqrt2;
+            break;
+          case R::kLnGain: init = InitKind::One; break;
+          case R::kEmbedding:
+            init = InitKind::Normal;
+            scale = kEmbStd;
+            break;
+          default: break;
+        }
+        const auto ends_with = [&](const char* suffix) {
+          const std::size_t n = name.size(), k = std::char_traits<char>::length(suffix);
+          return n > k && name[n - k - 1] == '.' && name.compare(n - k, k, suffix) == 0;
+        };
+        const char* const wn[3] = {formats::tn::kAttnWq, formats::tn::kAttnWk, formats::tn::kAttnWv};
+        const char* const bn[3] = {formats::tn::kAttnBq, formats::tn::kAttnBk, formats::tn::kAttnBv};
+        for (int i = 0; i < 3; ++i) {
+          if (ends_with(wn[i]) || ends_with(bn[i])) {
+            const bool weight = ends_with(wn[i]);
+            std::size_t size = 1;
+            for (auto d : shape) size *= static_cast<std::size_t>(d);
+            std::size_t& group = weight ? qkv_w : qkv_b;
+            if (i == 0) {  // the group's first member allocates all three
+              group = total_;
+              total_ += (3 * size + 15) / 16 * 16;
+            }
+            add_view(name, std::move(shape), group + static_cast<std::size_t>(i) * size, size, init, scale);
+            return;
+          }
+        }
+        add(name, std::move(shape), init, scale);
+      });
+  add("actor.log_std", {c.act_dim}, InitKind::Zero, 0);
+  add("critic.w1", {hh, dt}, InitKind::Orthogonal, kSqrt2);
+  add("critic.b1", {hh}, InitKind::Zero, 0);
+  add("critic.w2", {1, hh}, InitKind::Orthogonal, 1.0);
+  add("critic.b2", {1}, InitKind::Zero, 0);
+  add("pred.w1", {hh, c.pred_in_dim()}, InitKind::Orthogonal, kSqrt2);
+  add("pred.b1", {hh}, InitKind::Zero, 0);
+  add("pred.w2", {dt, hh}, InitKind::Orthogonal, 1.0);
+  add("pred.b2", {dt}, InitKind::Zero, 0);
+}
+
+void ParamTable::add_view(const std::string& name, std::vector<std::int64_t> shape, std::size_t offset,
+                          std::size_t size, InitKind init, double scale) {
+  ParamEntry e;
+  e.name = name;
+  e.shape = std::move(shape);
+  e.size = size;
+  e.offset = offset;
+  e.init = init;
+  e.init_scale = scale;
+  index_[name] = entries_.size();
+  entries_.push_back(std::move(e));
 }
 
 std::size_t ParamTable::n_values() const {

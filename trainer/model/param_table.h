@@ -22,7 +22,7 @@ struct ParamEntry {
   std::size_t offset = 0;           // into the flat buffer
   std::size_t size = 0;             // product of shape
   InitKind init = InitKind::Zero;
-  double init_scale = 0.0;          // gain (orthogonal) or std (normal)
+  double init_scale = 0.0;  // gain (orthogonal) or std (normal)
 };
 
 class ParamTable {
@@ -31,14 +31,16 @@ class ParamTable {
 
   const std::vector<ParamEntry>& entries() const { return entries_; }
   std::size_t total() const { return total_; }            // flat buffer length (with padding)
-  std::size_t n_values() const;                          // real parameters (without padding)
+  std::size_t n_values() const;                           // real parameters (without padding)
   const ParamEntry* find(const std::string& name) const;  // nullptr if the variant has no such tensor
   const ParamEntry& at(const std::string& name) const;    // throws std::out_of_range
   std::size_t offset(const std::string& name) const { return at(name).offset; }
 
  private:
   void add(const std::string& name, std::vector<std::int64_t> shape, InitKind init, double scale);
-  void add_block(const std::string& prefix, int w, const ModelConfig& c);
+  // A named view into an allocation made by the caller (the fused QKV groups).
+  void add_view(const std::string& name, std::vector<std::int64_t> shape, std::size_t offset,
+                std::size_t size, InitKind init, double scale);
   std::vector<ParamEntry> entries_;
   std::map<std::string, std::size_t> index_;
   std::size_t total_ = 0;

@@ -41,9 +41,9 @@ std::vector<std::uint8_t> export_blob(const trainer::Model<float>& m, const Bund
   // predictor or log_std, which only training needs.
   formats::for_each_tensor(bc.config, [&](std::uint32_t, const formats::TensorSpec& spec) {
     const std::string name = spec.name;
-    if (name == "norm.mean") {
+    if (name == formats::tn::kNormMean) {
       bc.tensors[name].assign(m.norm_mean.begin(), m.norm_mean.end());
-    } else if (name == "norm.var") {
+    } else if (name == formats::tn::kNormVar) {
       bc.tensors[name].assign(m.norm_var.begin(), m.norm_var.end());
     } else {
       const auto& e = m.table().at(name);

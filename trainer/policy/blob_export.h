@@ -8,12 +8,13 @@
 #include <vector>
 
 #include "dtppo/formats/host/blob_writer.h"
+#include "dtppo/formats/policy_input.h"
 #include "model/model.h"
 
 namespace dtppo::policy {
 
 struct BundleDef {
-  std::uint32_t obs_layout_version = 1;
+  std::uint32_t obs_layout_version = formats::kObsLayoutVersion;
   double decision_hz = 48;
   double speed_limit = 0.25;
   double action_clip = 1.0;  // the runtime outputs clip(mu, -clip, clip)

@@ -4,6 +4,7 @@
 #include <stdexcept>
 
 #include "dtppo/formats/blob.h"
+#include "dtppo/formats/policy_input.h"
 
 namespace dtppo::policy {
 namespace {
@@ -30,7 +31,7 @@ RuntimePolicy::RuntimePolicy(std::vector<std::uint8_t> blob, int drones, std::ui
   const std::size_t pad = (kAlign - base % kAlign) % kAlign;
 
   dtppo_rt_feed feed{};
-  feed.obs_layout_version = 1;
+  feed.obs_layout_version = formats::kObsLayoutVersion;
   feed.obs_dim = obs_dim;
   // The feed must agree with the bundle: the neighbour count comes from the blob itself.
   formats::BlobView view;
@@ -52,25 +53,19 @@ void RuntimePolicy::reset(int drone) {
 }
 
 int RuntimePolicy::step(int drone, const double* f, float action[4]) {
-  const std::size_t slot_dim = 7 + obs_dim_ + 4 + 1;
+  const int od = static_cast<int>(obs_dim_);
+  const std::size_t slot_dim = static_cast<std::size_t>(formats::slot_dim_for(od));
   const std::size_t n_agents = 1 + n_neighbors_;
   float* obs = obs_scratch_.data() + static_cast<std::size_t>(drone) * n_agents * obs_dim_;
   dtppo_rt_agent agents[1 + DTPPO_RT_MAX_NEIGHBORS];
   std::uint32_t present = 0;
   for (std::size_t k = 0; k < n_agents; ++k) {
     const double* s = f + k * slot_dim;
-    if (k > 0 && s[0] == 0.0) continue;  // absent neighbour: the runtime pads
+    if (k > 0 && !formats::slot_exists(s)) continue;  // absent neighbour: the runtime pads
     float* o = obs + present * obs_dim_;
-    for (std::uint32_t j = 0; j < obs_dim_; ++j) o[j] = static_cast<float>(s[7 + j]);
     dtppo_rt_agent& a = agents[present];
+    formats::unpack_slot(s, od, o, a);
     a.obs = o;
-    for (int j = 0; j < 3; ++j) {
-      a.rel_pos[j] = static_cast<float>(s[1 + j]);
-      a.rel_vel[j] = static_cast<float>(s[4 + j]);
-    }
-    for (int j = 0; j < 4; ++j)
-      a.prev_action[j] = static_cast<float>(s[7 + obs_dim_ + static_cast<std::size_t>(j)]);
-    a.prev_reward = static_cast<float>(s[7 + obs_dim_ + 4]);
     ++present;
   }
   return dtppo_rt_step(&ctx_[static_cast<std::size_t>(drone)], &agents[0], present > 1 ? &agents[1] : nullptr,

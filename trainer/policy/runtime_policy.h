@@ -24,7 +24,7 @@ class RuntimePolicy {
   std::size_t arena_bytes() const { return arena_per_drone_; }
 
   void reset(int drone);
-  // One decision of `drone` from its sim feature row (sim/observation_layout.h):
+  // One decision of `drone` from its sim feature row (dtppo/formats/policy_input.h):
   // slot 0 self, then neighbours (exists flag first). Writes the runtime's
   // action (clip(mu) with the blob's clip). Returns the runtime's status.
   int step(int drone, const double* features, float action[4]);

@@ -2,10 +2,19 @@
 
 #include <algorithm>
 
+#include "dtppo/formats/policy_input.h"
+
 namespace dtppo::ppo {
 
+namespace {
+// The agent fields of one slot besides its observation (what formats::unpack_slot fills).
+struct SlotAgent {
+  float rel_pos[3], rel_vel[3], prev_action[4], prev_reward;
+};
+}  // namespace
+
 void features_to_row(const FeatureLayout& l, const double* f, int ep_step, StepRow& row) {
-  const int fd = l.obs_dim + 6;
+  const int fd = static_cast<int>(formats::feat_dim_for(static_cast<std::uint32_t>(l.obs_dim)));
   row.feat.assign(static_cast<std::size_t>(l.n_agents * fd), 0.0f);
   row.act_prev.assign(static_cast<std::size_t>(l.n_agents * 4), 0.0f);
   row.rew_prev.assign(static_cast<std::size_t>(l.n_agents), 0.0f);
@@ -13,13 +22,16 @@ void features_to_row(const FeatureLayout& l, const double* f, int ep_step, StepR
   row.ep_step = ep_step;
   for (int k = 0; k < l.n_agents; ++k) {
     const double* s = f + k * l.slot_dim();
-    float* o = row.feat.data() + k * fd;
-    for (int j = 0; j < l.obs_dim; ++j) o[j] = static_cast<float>(s[7 + j]);
-    for (int j = 0; j < 6; ++j) o[l.obs_dim + j] = static_cast<float>(s[1 + j]);
-    for (int j = 0; j < 4; ++j)
-      row.act_prev[static_cast<std::size_t>(k * 4 + j)] = static_cast<float>(s[7 + l.obs_dim + j]);
-    row.rew_prev[static_cast<std::size_t>(k)] = static_cast<float>(s[7 + l.obs_dim + 4]);
-    row.exists[static_cast<std::size_t>(k)] = k == 0 ? 1.0f : static_cast<float>(s[0]);
+    float* o = row.feat.data() + k * fd;  // o, then rel_pos and rel_vel (the model's feature row)
+    SlotAgent a;
+    formats::unpack_slot(s, l.obs_dim, o, a);
+    for (int j = 0; j < 3; ++j) {
+      o[l.obs_dim + j] = a.rel_pos[j];
+      o[l.obs_dim + 3 + j] = a.rel_vel[j];
+    }
+    for (int j = 0; j < 4; ++j) row.act_prev[static_cast<std::size_t>(k * 4 + j)] = a.prev_action[j];
+    row.rew_prev[static_cast<std::size_t>(k)] = a.prev_reward;
+    row.exists[static_cast<std::size_t>(k)] = k == 0 ? 1.0f : static_cast<float>(s[formats::kSlotExists]);
   }
 }
 

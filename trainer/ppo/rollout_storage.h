@@ -7,15 +7,16 @@
 #include <cstdint>
 #include <vector>
 
+#include "dtppo/formats/policy_input.h"
 #include "model/model.h"
 
 namespace dtppo::ppo {
 
-// The sim's per-drone feature row (sim/observation_layout.h) in model terms.
+// The sim's per-drone feature row (dtppo/formats/policy_input.h) in model terms.
 struct FeatureLayout {
   int obs_dim = 91;
   int n_agents = 5;
-  int slot_dim() const { return 7 + obs_dim + 4 + 1; }
+  int slot_dim() const { return formats::slot_dim_for(obs_dim); }
   int feature_dim() const { return n_agents * slot_dim(); }
 };
 

@@ -17,15 +17,18 @@
 #include <cstddef>
 #include <cstdint>
 
+#include "dtppo/formats/policy_input.h"
+
 namespace dtppo::fw {
 
 constexpr uint8_t kProtocolVersion = 1;
-// Layout version of the observation vector carried by sensor and neighbour
-// frames. Layout 1: the sim's observation (91 floats with 18 rays, sim/).
-constexpr uint16_t kObsLayoutVersion = 1;
-constexpr int kObsDim = 91;
-constexpr int kActDim = 4;
-constexpr int kMaxNeighbors = 4;
+// Layout version of the observation vector carried by sensor and neighbour frames: the policy-input
+// contract's (dtppo/formats/policy_input.h); frames carry the 18-ray observation (91 floats).
+constexpr uint16_t kObsLayoutVersion = static_cast<uint16_t>(formats::kObsLayoutVersion);
+constexpr int kObsDim = formats::obs_dim(18);
+constexpr int kActDim = formats::kActionDim;
+constexpr int kMaxNeighbors = formats::kNeighbours;
+static_assert(kObsDim == 91, "the link frames carry 91 floats");
 
 constexpr size_t kHeaderSize = 12;
 constexpr size_t kCrcSize = 4;

@@ -48,6 +48,8 @@ typedef struct dtppo_model_config {
 #include <cstddef>
 #include <cstdint>
 
+#include "dtppo/formats/policy_input.h"
+
 namespace dtppo::formats {
 
 using ModelConfig = dtppo_model_config;
@@ -62,15 +64,15 @@ constexpr std::uint32_t kMaxLayers = 16;
 constexpr std::uint32_t kMaxWindow = 256;
 constexpr std::uint32_t kMaxMlpRatio = 8;
 
-// Derived sizes (MODEL.md).
+// Derived sizes (MODEL.md; the input sizes from the policy-input contract).
 constexpr std::uint32_t feat_dim(const ModelConfig& c) {
-  return c.obs_dim + 6u;
+  return feat_dim_for(c.obs_dim);
 }
 constexpr std::uint32_t n_agents(const ModelConfig& c) {
   return 1u + c.n_neighbors;
 }
 constexpr std::uint32_t n_tokens(const ModelConfig& c) {
-  return 1u + 3u * n_agents(c);
+  return n_tokens_for(n_agents(c));
 }
 constexpr std::uint32_t inner_dim(const ModelConfig& c) {
   return c.n_heads * c.head_dim;

@@ -7,16 +7,28 @@
 #include <stdint.h>
 
 #include "dtppo/formats/model_config.h"
+#include "dtppo/formats/tensor_names.h"
 
 namespace dtppo::formats {
 
 constexpr unsigned kNameBytes = 32;  // NUL-padded name field, at most 31 characters
 constexpr unsigned kMaxDims = 4;
 
+// What a tensor is for: the trainer initialises by role, the converter quantises by it.
+enum class TensorRole : std::uint8_t {
+  kNormaliser,  // observation statistics (norm.*), not trained by the optimizer
+  kWeight,      // a linear map [out, in]
+  kBias,
+  kLnGain,
+  kLnBias,
+  kEmbedding  // learned tokens and positions (sp.dec, sp.exists, sp.pos, tp.pos)
+};
+
 struct TensorSpec {
   char name[kNameBytes];
   std::uint32_t ndim;
   std::uint32_t shape[kMaxDims];
+  TensorRole role;
 };
 
 namespace detail {
@@ -46,44 +58,58 @@ class NameBuf {
   unsigned n_ = 0;
 };
 
+// The name of tensor `suffix` of block j of a stack (tn::kSpBlocks or tn::kTpBlocks).
+inline void block_tensor_name(TensorSpec& s, const char* stack, std::uint32_t j, const char* suffix) {
+  NameBuf(s).str(stack).num(j).str(".").str(suffix);
+}
+
 template <class F>
 struct Emitter {
   F& f;
   std::uint32_t index = 0;
   TensorSpec spec{};
-  void emit(const char* prefix, std::uint32_t layer, bool with_layer, const char* suffix, std::uint32_t ndim,
-            std::uint32_t d0, std::uint32_t d1 = 0) {
-    NameBuf nb(spec);
-    nb.str(prefix);
-    if (with_layer) nb.str("blk").num(layer).str(".");
-    nb.str(suffix);
+  void done(TensorRole role, std::uint32_t ndim, std::uint32_t d0, std::uint32_t d1) {
     spec.ndim = ndim;
     spec.shape[0] = d0;
     spec.shape[1] = ndim > 1 ? d1 : 0;
     spec.shape[2] = 0;
     spec.shape[3] = 0;
+    spec.role = role;
     f(index++, static_cast<const TensorSpec&>(spec));
   }
-  void v(const char* name, std::uint32_t d0) { emit(name, 0, false, "", 1, d0); }
-  void m(const char* name, std::uint32_t d0, std::uint32_t d1) { emit(name, 0, false, "", 2, d0, d1); }
-  void block(const char* prefix, std::uint32_t j, std::uint32_t w, std::uint32_t inner,
-             std::uint32_t hidden) {
-    emit(prefix, j, true, "ln1.g", 1, w);
-    emit(prefix, j, true, "ln1.b", 1, w);
-    emit(prefix, j, true, "attn.wq", 2, inner, w);
-    emit(prefix, j, true, "attn.bq", 1, inner);
-    emit(prefix, j, true, "attn.wk", 2, inner, w);
-    emit(prefix, j, true, "attn.bk", 1, inner);
-    emit(prefix, j, true, "attn.wv", 2, inner, w);
-    emit(prefix, j, true, "attn.bv", 1, inner);
-    emit(prefix, j, true, "attn.wo", 2, w, inner);
-    emit(prefix, j, true, "attn.bo", 1, w);
-    emit(prefix, j, true, "ln2.g", 1, w);
-    emit(prefix, j, true, "ln2.b", 1, w);
-    emit(prefix, j, true, "mlp.w1", 2, hidden, w);
-    emit(prefix, j, true, "mlp.b1", 1, hidden);
-    emit(prefix, j, true, "mlp.w2", 2, w, hidden);
-    emit(prefix, j, true, "mlp.b2", 1, w);
+  void v(const char* name, std::uint32_t d0, TensorRole role = TensorRole::kBias) {
+    NameBuf(spec).str(name);
+    done(role, 1, d0, 0);
+  }
+  void m(const char* name, std::uint32_t d0, std::uint32_t d1, TensorRole role = TensorRole::kWeight) {
+    NameBuf(spec).str(name);
+    done(role, 2, d0, d1);
+  }
+  void bv(const char* stack, std::uint32_t j, const char* suffix, std::uint32_t d0, TensorRole role) {
+    block_tensor_name(spec, stack, j, suffix);
+    done(role, 1, d0, 0);
+  }
+  void bm(const char* stack, std::uint32_t j, const char* suffix, std::uint32_t d0, std::uint32_t d1) {
+    block_tensor_name(spec, stack, j, suffix);
+    done(TensorRole::kWeight, 2, d0, d1);
+  }
+  void block(const char* stack, std::uint32_t j, std::uint32_t w, std::uint32_t inner, std::uint32_t hidden) {
+    bv(stack, j, tn::kLn1G, w, TensorRole::kLnGain);
+    bv(stack, j, tn::kLn1B, w, TensorRole::kLnBias);
+    bm(stack, j, tn::kAttnWq, inner, w);
+    bv(stack, j, tn::kAttnBq, inner, TensorRole::kBias);
+    bm(stack, j, tn::kAttnWk, inner, w);
+    bv(stack, j, tn::kAttnBk, inner, TensorRole::kBias);
+    bm(stack, j, tn::kAttnWv, inner, w);
+    bv(stack, j, tn::kAttnBv, inner, TensorRole::kBias);
+    bm(stack, j, tn::kAttnWo, w, inner);
+    bv(stack, j, tn::kAttnBo, w, TensorRole::kBias);
+    bv(stack, j, tn::kLn2G, w, TensorRole::kLnGain);
+    bv(stack, j, tn::kLn2B, w, TensorRole::kLnBias);
+    bm(stack, j, tn::kMlpW1, hidden, w);
+    bv(stack, j, tn::kMlpB1, hidden, TensorRole::kBias);
+    bm(stack, j, tn::kMlpW2, w, hidden);
+    bv(stack, j, tn::kMlpB2, w, TensorRole::kBias);
   }
 };
 
@@ -94,53 +120,55 @@ struct Emitter {
 // validate_config().
 template <class F>
 std::uint32_t for_each_tensor(const ModelConfig& c, F&& f) {
+  using R = TensorRole;
   detail::Emitter<F> e{f};
   const std::uint32_t fd = feat_dim(c), d = c.d_model, dt = c.d_temporal, in = inner_dim(c);
-  e.v("norm.mean", fd);
-  e.v("norm.var", fd);
+  e.v(tn::kNormMean, fd, R::kNormaliser);
+  e.v(tn::kNormVar, fd, R::kNormaliser);
   if (has_spatial(c)) {
-    e.v("sp.dec", d);
-    e.m("sp.in_o.w", d, fd);
-    e.v("sp.in_o.b", d);
-    e.m("sp.in_a.w", d, c.act_dim);
-    e.v("sp.in_a.b", d);
-    e.m("sp.in_r.w", d, 1);
-    e.v("sp.in_r.b", d);
-    e.m("sp.exists", 2, d);
-    e.m("sp.pos", n_tokens(c), d);
-    for (std::uint32_t j = 0; j < c.n_spatial_layers; ++j) e.block("sp.", j, d, in, c.mlp_ratio * d);
-    e.v("sp.lnf.g", d);
-    e.v("sp.lnf.b", d);
+    e.v(tn::kSpDec, d, R::kEmbedding);
+    e.m(tn::kSpInOW, d, fd);
+    e.v(tn::kSpInOB, d);
+    e.m(tn::kSpInAW, d, c.act_dim);
+    e.v(tn::kSpInAB, d);
+    e.m(tn::kSpInRW, d, 1);
+    e.v(tn::kSpInRB, d);
+    e.m(tn::kSpExists, 2, d, R::kEmbedding);
+    e.m(tn::kSpPos, n_tokens(c), d, R::kEmbedding);
+    for (std::uint32_t j = 0; j < c.n_spatial_layers; ++j) e.block(tn::kSpBlocks, j, d, in, c.mlp_ratio * d);
+    e.v(tn::kSpLnfG, d, R::kLnGain);
+    e.v(tn::kSpLnfB, d, R::kLnBias);
   } else if (c.encoder == DTPPO_ENCODER_NO_SPATIAL) {
-    e.m("ns.in.w", d, concat_dim(c));
-    e.v("ns.in.b", d);
+    e.m(tn::kNsInW, d, concat_dim(c));
+    e.v(tn::kNsInB, d);
   } else {  // mlp
-    e.m("mlp_enc.w1", d, concat_dim(c));
-    e.v("mlp_enc.b1", d);
-    e.m("mlp_enc.w2", dt, d);
-    e.v("mlp_enc.b2", dt);
+    e.m(tn::kMlpEncW1, d, concat_dim(c));
+    e.v(tn::kMlpEncB1, d);
+    e.m(tn::kMlpEncW2, dt, d);
+    e.v(tn::kMlpEncB2, dt);
   }
   if (has_temporal_transformer(c)) {
-    e.m("tp.in.w", dt, d);
-    e.v("tp.in.b", dt);
-    e.m("tp.pos", c.window, dt);
-    for (std::uint32_t j = 0; j < c.n_temporal_layers; ++j) e.block("tp.", j, dt, in, c.mlp_ratio * dt);
-    e.v("tp.lnf.g", dt);
-    e.v("tp.lnf.b", dt);
+    e.m(tn::kTpInW, dt, d);
+    e.v(tn::kTpInB, dt);
+    e.m(tn::kTpPos, c.window, dt, R::kEmbedding);
+    for (std::uint32_t j = 0; j < c.n_temporal_layers; ++j)
+      e.block(tn::kTpBlocks, j, dt, in, c.mlp_ratio * dt);
+    e.v(tn::kTpLnfG, dt, R::kLnGain);
+    e.v(tn::kTpLnfB, dt, R::kLnBias);
   } else if (c.encoder == DTPPO_ENCODER_GRU_TEMPORAL) {
-    e.m("gru.w_ih", 3 * dt, d);
-    e.v("gru.b_ih", 3 * dt);
-    e.m("gru.w_hh", 3 * dt, dt);
-    e.v("gru.b_hh", 3 * dt);
+    e.m(tn::kGruWIh, 3 * dt, d);
+    e.v(tn::kGruBIh, 3 * dt);
+    e.m(tn::kGruWHh, 3 * dt, dt);
+    e.v(tn::kGruBHh, 3 * dt);
   }
   if (c.residual != 0u) {
-    e.m("res.w", dt, c.obs_dim);
-    e.v("res.b", dt);
+    e.m(tn::kResW, dt, c.obs_dim);
+    e.v(tn::kResB, dt);
   }
-  e.m("actor.w1", c.head_hidden, dt);
-  e.v("actor.b1", c.head_hidden);
-  e.m("actor.w2", c.act_dim, c.head_hidden);
-  e.v("actor.b2", c.act_dim);
+  e.m(tn::kActorW1, c.head_hidden, dt);
+  e.v(tn::kActorB1, c.head_hidden);
+  e.m(tn::kActorW2, c.act_dim, c.head_hidden);
+  e.v(tn::kActorB2, c.act_dim);
   return e.index;
 }
 
@@ -192,25 +220,11 @@ inline std::uint32_t fx_params_len(const ModelConfig& c) {
   return 1u + kFxSites + 3u * feat_dim(c);
 }
 
-inline bool name_starts(const char* name, const char* prefix) {
-  while (*prefix != '\0')
-    if (*name++ != *prefix++) return false;
-  return true;
-}
-inline bool name_is(const char* a, const char* b) {
-  while (*a != '\0' && *a == *b) {
-    ++a;
-    ++b;
-  }
-  return *a == *b;
-}
 // dtype of a canonical tensor in a fixed-point blob (0 f32, 1 i8, 3 i32);
 // a weight matrix (1) may also be stored as i16 (2).
 inline std::uint32_t fixed_dtype(const TensorSpec& s) {
-  if (name_starts(s.name, "norm.")) return 0u;
-  if (s.ndim == 2 && !name_is(s.name, "sp.pos") && !name_is(s.name, "tp.pos") &&
-      !name_is(s.name, "sp.exists"))
-    return 1u;
+  if (s.role == TensorRole::kNormaliser) return 0u;
+  if (s.role == TensorRole::kWeight) return 1u;
   return 3u;
 }
 
