@@ -17,6 +17,8 @@ install(FILES ${PROJECT_SOURCE_DIR}/runtime/include/dtppo/dtppo_rt.h
 # The reader's headers, not the host writer's (formats/include/dtppo/formats/host).
 install(FILES ${PROJECT_SOURCE_DIR}/formats/include/dtppo/formats/blob.h
               ${PROJECT_SOURCE_DIR}/formats/include/dtppo/formats/model_config.h
+              ${PROJECT_SOURCE_DIR}/formats/include/dtppo/formats/policy_input.h
+              ${PROJECT_SOURCE_DIR}/formats/include/dtppo/formats/tensor_names.h
               ${PROJECT_SOURCE_DIR}/formats/include/dtppo/formats/tensors.h
         DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/dtppo/formats COMPONENT runtime)
 install(EXPORT dtppoTargets NAMESPACE dtppo:: DESTINATION ${DTPPO_INSTALL_CMAKEDIR} COMPONENT runtime)

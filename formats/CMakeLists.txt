@@ -14,20 +14,8 @@ if(NOT DTPPO_TARGET_ONLY)
   add_library(dtppo_formats_host STATIC host/blob_writer.cpp)
   target_link_libraries(dtppo_formats_host PUBLIC dtppo_formats nlohmann_json::nlohmann_json)
   dtppo_warnings(dtppo_formats_host)
-
-  # The converter behind `dtppo convert` / `dtppo inspect` (needs the runtime for arena sizes).
-  add_library(dtppo_convert STATIC convert/convert.cpp)
-  target_include_directories(dtppo_convert PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/convert)
-  target_link_libraries(dtppo_convert PUBLIC dtppo_formats_host dtppo_safetensors dtppo_runtime)
-  dtppo_warnings(dtppo_convert)
 endif()
 
-if(DTPPO_FUZZ)
-  add_executable(fuzz_blob_reader fuzz/fuzz_blob_reader.cpp)
-  target_link_libraries(fuzz_blob_reader PRIVATE dtppo_formats dtppo_runtime)
-  target_compile_options(fuzz_blob_reader PRIVATE -fsanitize=fuzzer,address,undefined)
-  target_link_options(fuzz_blob_reader PRIVATE -fsanitize=fuzzer,address,undefined)
-  dtppo_warnings(fuzz_blob_reader)
-  # coverage feedback (and sanitizers) inside the reader itself
+if(DTPPO_FUZZ)  # runtime/fuzz_blob_reader drives the reader: coverage feedback and sanitizers inside it
   target_compile_options(dtppo_formats PRIVATE -fsanitize=fuzzer-no-link,address,undefined)
 endif()

@@ -1,4 +1,4 @@
-# runtime/: freestanding inference. Links only the formats reader (the dependency rule of DESIGN.md).
+# runtime/: freestanding inference. Links only the formats reader (docs/ARCHITECTURE.md, Stages and arrows).
 add_library(dtppo_runtime STATIC src/c_api.cpp src/core.cpp src/kernels.cpp src/kernels_opt.cpp
                           src/fixed.cpp src/fixed_kernels.cpp src/fixed_kernels_opt.cpp)
 target_include_directories(dtppo_runtime PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
@@ -54,8 +54,15 @@ if(NOT CMAKE_SYSTEM_NAME STREQUAL "Generic")
   dtppo_warnings(kernel_check)
 endif()
 
-if(DTPPO_FUZZ)  # formats/fuzz_blob_reader also runs init/step: coverage and sanitizers here too
+# libFuzzer over blob validation and init/step (fuzz preset, clang): coverage and sanitizers in the
+# runtime too (formats/ instruments the reader).
+if(DTPPO_FUZZ)
   target_compile_options(dtppo_runtime PRIVATE -fsanitize=fuzzer-no-link,address,undefined)
+  add_executable(fuzz_blob_reader fuzz/fuzz_blob_reader.cpp)
+  target_link_libraries(fuzz_blob_reader PRIVATE dtppo_formats dtppo_runtime)
+  target_compile_options(fuzz_blob_reader PRIVATE -fsanitize=fuzzer,address,undefined)
+  target_link_options(fuzz_blob_reader PRIVATE -fsanitize=fuzzer,address,undefined)
+  dtppo_warnings(fuzz_blob_reader)
 endif()
 
 # The fixed-point step is the flight hot path: its optimized kernels and the

@@ -1,4 +1,5 @@
 # tests/: unit, parity, golden, HIL-style and cross-target tests. One folder per stage.
+add_subdirectory(arch)
 add_subdirectory(config)
 add_subdirectory(cli)
 add_subdirectory(freestanding)

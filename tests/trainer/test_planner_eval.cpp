@@ -1,4 +1,4 @@
-// The planner baseline flown through eval::evaluate (trainer/eval/planner_policy.h) with crash
+// The planner baseline flown through eval::evaluate (eval/planner_policy.h) with crash
 // semantics and configs/quick.yaml's flight: it reaches its goals without contact, the same way twice.
 #include <gtest/gtest.h>
 

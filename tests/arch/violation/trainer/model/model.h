@@ -1,0 +1,2 @@
+// A fixture of tests/arch: the header the wrong-way include names.
+#pragma once
