@@ -14,6 +14,8 @@
 #include <stdexcept>
 #include <utility>
 
+#include "dtppo/formats/primitives.h"
+
 namespace dtppo::tune {
 namespace {
 
@@ -36,12 +38,8 @@ std::string search_fingerprint(const RewardSearchDef& d) {
     << d.start.free_distance << ' ' << d.min_w_free << ' ' << d.initial_step << ' ' << d.collision_weight
     << '\n'
     << d.fingerprint;
-  std::uint64_t h = 1469598103934665603ull;
-  for (unsigned char c : o.str()) {
-    h ^= c;
-    h *= 1099511628211ull;
-  }
-  return hex64(h);
+  const std::string text = o.str();
+  return hex64(formats::fnv1a64(formats::kFnv1aOffset, text.data(), text.size()));
 }
 
 RewardParams params_of(const double* x) {

@@ -23,6 +23,7 @@
 #include <string>
 #include <vector>
 
+#include "dtppo/formats/primitives.h"
 #include "dtppo/fw/link.h"
 #include "dtppo/fw/policy.h"
 #include "dtppo/fw/protocol.h"
@@ -217,14 +218,12 @@ struct Reference {
     while ((n = std::fread(chunk, 1, sizeof chunk, f)) > 0) bytes.insert(bytes.end(), chunk, chunk + n);
     std::fclose(f);
     blob_store.resize(bytes.size() + 16);
-    unsigned char* b =
-        blob_store.data() + ((16u - reinterpret_cast<uintptr_t>(blob_store.data()) % 16u) % 16u);
+    unsigned char* b = dtppo::formats::align_ptr(blob_store.data(), 16);
     std::memcpy(b, bytes.data(), bytes.size());
     size_t arena = 0;
     if (dtppo_rt_arena_size(b, bytes.size(), &arena) != 0) fail("--blob: not a valid blob");
     arena_store.resize(arena + 16);
-    unsigned char* a =
-        arena_store.data() + ((16u - reinterpret_cast<uintptr_t>(arena_store.data()) % 16u) % 16u);
+    unsigned char* a = dtppo::formats::align_ptr(arena_store.data(), 16);
     if (rt.init(b, bytes.size(), a, arena) != 0) fail("--blob: dtppo_rt_init failed");
     policy = rt.policy();
   }

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
+#include "dtppo/formats/primitives.h"
 #include "dtppo/formats/tensors.h"
 
 namespace dtppo::formats {
@@ -25,7 +26,7 @@ void put_f32(std::vector<std::uint8_t>& b, std::size_t at, float f) {
   put_u32(b, at, u);
 }
 std::size_t align16(std::size_t x) {
-  return (x + 15u) & ~static_cast<std::size_t>(15u);
+  return align_up(x, DTPPO_BLOB_ALIGN);
 }
 
 }  // namespace
@@ -268,6 +269,5 @@ AlignedBlob read_blob_file(const std::string& path) {
   std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
   return aligned_copy(bytes.data(), bytes.size());
 }
-
 
 }  // namespace dtppo::formats

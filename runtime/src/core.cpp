@@ -1,5 +1,6 @@
 #include "core.h"
 
+#include "arena.h"
 #include "dtppo/formats/tensors.h"
 #include "kernels.h"
 
@@ -24,19 +25,15 @@ inline void layernorm(const float* X, size_t ldx, const float* g, const float* b
   opt::layernorm_rows(X, ldx, g, b, Y, ldy, rows, n);
 }
 
-inline uint32_t max_u(uint32_t a, uint32_t b) {
-  return a > b ? a : b;
-}
-
 using namespace formats;  // fx site ids
 
-void obs(const Core& c, uint32_t site, uint32_t layer, const float* v, uint32_t n) {
+void observe_site(const Core& c, uint32_t site, uint32_t layer, const float* v, uint32_t n) {
   if (c.observe != nullptr) c.observe(c.observe_user, site, layer, v, nullptr, nullptr, -1, n);
 }
-void obs_rows(const Core& c, uint32_t site, uint32_t layer, const float* v, uint32_t ld, uint32_t r0,
+void observe_rows(const Core& c, uint32_t site, uint32_t layer, const float* v, uint32_t ld, uint32_t r0,
               uint32_t r1, uint32_t n) {
   if (c.observe == nullptr) return;
-  for (uint32_t r = r0; r < r1; ++r) obs(c, site, layer, v + r * ld, n);
+  for (uint32_t r = r0; r < r1; ++r) observe_site(c, site, layer, v + r * ld, n);
 }
 
 struct Sites {
@@ -44,22 +41,6 @@ struct Sites {
 };
 constexpr Sites kSp{kFxSpX, kFxSpLn, kFxSpQ, kFxSpK, kFxSpV, kFxSpHid};
 constexpr Sites kTp{kFxTpX, kFxTpLn, kFxTpQ, kFxTpK, kFxTpV, kFxTpHid};
-
-struct Bump {
-  uint8_t* base;
-  size_t off = 0;
-  template <class T>
-  T* take(size_t n) {
-    off = (off + (DTPPO_RT_ARENA_ALIGN - 1)) & ~static_cast<size_t>(DTPPO_RT_ARENA_ALIGN - 1);
-    T* p = base != nullptr ? reinterpret_cast<T*>(base + off) : nullptr;
-    off += n * sizeof(T);
-    return p;
-  }
-};
-
-bool causal(const ModelConfig& c) {
-  return has_temporal_transformer(c) && c.temporal_mode == DTPPO_TEMPORAL_CAUSAL;
-}
 
 void attend(const Core& c, const float* Q, const float* K, const float* V, size_t ldk, uint32_t nq,
             uint32_t nkeys, const uint8_t* mask, float* O) {
@@ -72,17 +53,17 @@ void block_mlp(const Core& c, const Block& B, const Sites& s, uint32_t layer, fl
                uint32_t q0, uint32_t q1) {
   const uint32_t ld = c.W, hidden = c.cfg.mlp_ratio * w, rows = q1 - q0;
   layernorm(X + q0 * ld, ld, B.ln2g, B.ln2b, c.Y + q0 * ld, ld, rows, w);
-  obs_rows(c, s.Ln, layer, c.Y, ld, q0, q1, w);
+  observe_rows(c, s.Ln, layer, c.Y, ld, q0, q1, w);
   float* H = c.H + q0 * c.hid;
   if (c.observe == nullptr) {
     linear(B.w1, B.b1, c.Y + q0 * ld, ld, H, c.hid, rows, hidden, w, kEpiGelu);
   } else {  // the observer sees the pre-activation (same values as the fused path)
     linear(B.w1, B.b1, c.Y + q0 * ld, ld, H, c.hid, rows, hidden, w);
-    obs_rows(c, s.Hid, layer, c.H, c.hid, q0, q1, hidden);
+    observe_rows(c, s.Hid, layer, c.H, c.hid, q0, q1, hidden);
     for (uint32_t r = 0; r < rows; ++r) opt::gelu_inplace(H + r * c.hid, hidden);
   }
   linear(B.w2, B.b2, H, c.hid, X + q0 * ld, ld, rows, w, hidden, kEpiAccum);
-  obs_rows(c, s.X, layer, X, ld, q0, q1, w);
+  observe_rows(c, s.X, layer, X, ld, q0, q1, w);
 }
 
 // A pre-LN block over T tokens where only rows [q0, q1) are needed afterwards
@@ -91,9 +72,9 @@ void block(const Core& c, const Block& B, const Sites& s, uint32_t layer, float*
            const uint8_t* mask, uint32_t q0, uint32_t q1) {
   const uint32_t ld = c.W, in = c.inner;
   layernorm(X, ld, B.ln1g, B.ln1b, c.Y, ld, T, w);
-  obs_rows(c, s.Ln, layer, c.Y, ld, 0, T, w);
+  observe_rows(c, s.Ln, layer, c.Y, ld, 0, T, w);
   linear(B.wq, B.bq, c.Y + q0 * ld, ld, c.Q + q0 * in, in, q1 - q0, in, w);
-  obs_rows(c, s.Q, layer, c.Q, in, q0, q1, in);
+  observe_rows(c, s.Q, layer, c.Q, in, q0, q1, in);
   if (q1 - q0 == 1u && T >= 2u && c.observe == nullptr) {
     // One query (the last layer of a stack): the key and value projections folded into it, so K and
     // V of the T rows are never formed (2 (hd + T) w multiply-adds per head instead of 2 T hd w).
@@ -104,12 +85,12 @@ void block(const Core& c, const Block& B, const Sites& s, uint32_t layer, float*
   } else {
     linear(B.wk, B.bk, c.Y, ld, c.K, in, T, in, w);
     linear(B.wv, B.bv, c.Y, ld, c.V, in, T, in, w);
-    obs_rows(c, s.K, layer, c.K, in, 0, T, in);
-    obs_rows(c, s.V, layer, c.V, in, 0, T, in);
+    observe_rows(c, s.K, layer, c.K, in, 0, T, in);
+    observe_rows(c, s.V, layer, c.V, in, 0, T, in);
     attend(c, c.Q + q0 * in, c.K, c.V, in, q1 - q0, T, mask, c.O + q0 * in);
   }
   linear(B.wo, B.bo, c.O + q0 * in, in, X + q0 * ld, ld, q1 - q0, w, in, kEpiAccum);
-  obs_rows(c, s.X, layer, X, ld, q0, q1, w);
+  observe_rows(c, s.X, layer, X, ld, q0, q1, w);
   block_mlp(c, B, s, layer, X, w, q0, q1);
 }
 
@@ -119,17 +100,17 @@ void block_causal(const Core& c, const Block& B, uint32_t layer, float* X) {
   float* Kc = c.kv + static_cast<size_t>(layer) * 2u * L * in;
   float* Vc = Kc + static_cast<size_t>(L) * in;
   layernorm(X, 0, B.ln1g, B.ln1b, c.Y, 0, 1, w);
-  obs(c, kTp.Ln, layer, c.Y, w);
+  observe_site(c, kTp.Ln, layer, c.Y, w);
   linear(B.wq, B.bq, c.Y, 0, c.Q, 0, 1, in, w);
   linear(B.wk, B.bk, c.Y, 0, Kc + c.slot * in, 0, 1, in, w);
   linear(B.wv, B.bv, c.Y, 0, Vc + c.slot * in, 0, 1, in, w);
-  obs(c, kTp.Q, layer, c.Q, in);
-  obs(c, kTp.K, layer, Kc + c.slot * in, in);
-  obs(c, kTp.V, layer, Vc + c.slot * in, in);
+  observe_site(c, kTp.Q, layer, c.Q, in);
+  observe_site(c, kTp.K, layer, Kc + c.slot * in, in);
+  observe_site(c, kTp.V, layer, Vc + c.slot * in, in);
   const uint32_t nkeys = c.filled < L ? c.filled + 1u : L;  // slots 0..t while filling, then all L
   attend(c, c.Q, Kc, Vc, in, 1, nkeys, nullptr, c.O);
   linear(B.wo, B.bo, c.O, 0, X, 0, 1, w, in, kEpiAccum);
-  obs(c, kTp.X, layer, X, w);
+  observe_site(c, kTp.X, layer, X, w);
   block_mlp(c, B, kTp, layer, X, w, 0, 1);
 }
 
@@ -203,13 +184,13 @@ void spatial(Core& c) {
       for (uint32_t i = 0; i < d; ++i) xr[i] += pr[i] + (t < 2 ? E[i] : 0.0f);
     }
   }
-  obs_rows(c, kFxSpX, 0, X, ld, 0, T, d);
+  observe_rows(c, kFxSpX, 0, X, ld, 0, T, d);
   for (uint32_t j = 0; j < m.n_spatial_layers; ++j) {
     const bool last = j + 1 == m.n_spatial_layers;
     block(c, c.sp_blk[j], kSp, j, X, T, d, c.mask, 0, last ? 1u : T);
   }
   layernorm(X, 0, c.sp_lnf_g, c.sp_lnf_b, c.h, 0, 1, d);
-  obs(c, kFxH, 0, c.h, d);
+  observe_site(c, kFxH, 0, c.h, d);
 }
 
 }  // namespace
@@ -220,16 +201,15 @@ size_t layout(const ModelConfig& m, uint8_t* base) {
   Core tmp{};
   if (c == nullptr) c = &tmp;
   const uint32_t fd = feat_dim(m), na = n_agents(m), dt = m.d_temporal;
-  c->T = max_u(max_u(has_spatial(m) ? n_tokens(m) : 1u, has_temporal_transformer(m) ? m.window : 1u), 1u);
-  c->W = max_u(m.d_model, dt);
-  c->inner = inner_dim(m);
-  c->hid = max_u(m.mlp_ratio * c->W, 1u);
+  const Geometry g = geometry(m);
+  c->T = g.T;
+  c->W = g.W;
+  c->inner = g.inner;
+  c->hid = g.hid;
+  c->ring_w = g.ring_w;
   c->sp_blk = a.take<Block>(has_spatial(m) ? m.n_spatial_layers : 0);
   c->tp_blk = a.take<Block>(has_temporal_transformer(m) ? m.n_temporal_layers : 0);
   c->inv_std = a.take<float>(fd);
-  c->ring_w = m.encoder == DTPPO_ENCODER_GRU_TEMPORAL       ? 3 * dt
-              : (has_temporal_transformer(m) && !causal(m)) ? dt
-                                                            : 0u;
   c->ring = a.take<float>(static_cast<size_t>(c->ring_w) * m.window);
   c->kv = a.take<float>(causal(m) ? static_cast<size_t>(m.n_temporal_layers) * 2u * m.window * c->inner : 0u);
   c->x = a.take<float>(static_cast<size_t>(na) * fd);
@@ -255,7 +235,7 @@ size_t layout(const ModelConfig& m, uint8_t* base) {
   c->g = a.take<float>(dt);
   c->tmp3 = a.take<float>(3u * dt);
   c->ah = a.take<float>(max_u(m.head_hidden, m.d_model));
-  return (a.off + (DTPPO_RT_ARENA_ALIGN - 1)) & ~static_cast<size_t>(DTPPO_RT_ARENA_ALIGN - 1);
+  return a.bytes();
 }
 
 size_t arena_bytes(const ModelConfig& cfg) {
@@ -366,27 +346,27 @@ void step(Core* cp, const dtppo_rt_agent* self, const dtppo_rt_agent* nb, uint32
   if (m.encoder == DTPPO_ENCODER_MLP) {
     build_concat(c);
     linear(c.mlp_w1, c.mlp_b1, c.concat, 0, c.ah, 0, 1, m.d_model, concat_dim(m));
-    obs(c, kFxMlpHid, 0, c.ah, m.d_model);
+    observe_site(c, kFxMlpHid, 0, c.ah, m.d_model);
     opt::gelu_inplace(c.ah, m.d_model);
     linear(c.mlp_w2, c.mlp_b2, c.ah, 0, c.y, 0, 1, dt, m.d_model);
   } else {
     if (m.encoder == DTPPO_ENCODER_NO_SPATIAL) {
       build_concat(c);
       linear(c.ns_w, c.ns_b, c.concat, 0, c.h, 0, 1, m.d_model, concat_dim(m));
-      obs(c, kFxH, 0, c.h, m.d_model);
+      observe_site(c, kFxH, 0, c.h, m.d_model);
     } else {
       spatial(c);
     }
     if (m.encoder == DTPPO_ENCODER_GRU_TEMPORAL) {
       linear(c.gru_w_ih, c.gru_b_ih, c.h, 0, c.ring + c.slot * c.ring_w, 0, 1, 3 * dt, m.d_model);
-      obs(c, kFxGru, 0, c.ring + c.slot * c.ring_w, 3 * dt);
+      observe_site(c, kFxGru, 0, c.ring + c.slot * c.ring_w, 3 * dt);
       const uint32_t n = c.filled < L ? c.filled + 1u : L;
       for (uint32_t i = 0; i < dt; ++i) c.g[i] = 0.0f;
       for (uint32_t i = 0; i < n; ++i) {
         const uint32_t s = (c.slot + L - (n - 1u - i)) % L;
         const float* gi = c.ring + s * c.ring_w;
         linear(c.gru_w_hh, c.gru_b_hh, c.g, 0, c.tmp3, 0, 1, 3 * dt, dt);
-        obs(c, kFxGru, 1, c.tmp3, 3 * dt);
+        observe_site(c, kFxGru, 1, c.tmp3, 3 * dt);
         for (uint32_t k = 0; k < dt; ++k) {
           const float r = sigmoid(gi[k] + c.tmp3[k]);
           const float zg = sigmoid(gi[dt + k] + c.tmp3[dt + k]);
@@ -399,7 +379,7 @@ void step(Core* cp, const dtppo_rt_agent* self, const dtppo_rt_agent* nb, uint32
       float* X = c.X;
       linear(c.tp_in_w, c.tp_in_b, c.h, 0, X, 0, 1, dt, m.d_model);
       for (uint32_t i = 0; i < dt; ++i) X[i] += c.tp_pos[c.slot * dt + i];
-      obs(c, kFxTpX, 0, X, dt);
+      observe_site(c, kFxTpX, 0, X, dt);
       for (uint32_t j = 0; j < m.n_temporal_layers; ++j) block_causal(c, c.tp_blk[j], j, X);
       layernorm(X, 0, c.tp_lnf_g, c.tp_lnf_b, c.y, 0, 1, dt);
     } else {
@@ -412,7 +392,7 @@ void step(Core* cp, const dtppo_rt_agent* self, const dtppo_rt_agent* nb, uint32
         const float* p = c.tp_pos + (L - n + i) * dt;
         for (uint32_t k = 0; k < dt; ++k) X[i * ld + k] = u[k] + p[k];
       }
-      obs_rows(c, kFxTpX, 0, X, ld, 0, n, dt);
+      observe_rows(c, kFxTpX, 0, X, ld, 0, n, dt);
       for (uint32_t j = 0; j < m.n_temporal_layers; ++j) {
         const bool last = j + 1 == m.n_temporal_layers;
         block(c, c.tp_blk[j], kTp, j, X, n, dt, nullptr, last ? n - 1u : 0u, n);
@@ -422,25 +402,25 @@ void step(Core* cp, const dtppo_rt_agent* self, const dtppo_rt_agent* nb, uint32
   }
 
   // Residual link and actor.
-  obs(c, kFxY, 0, c.y, dt);
+  observe_site(c, kFxY, 0, c.y, dt);
   if (m.residual != 0u) {
     linear(c.res_w, c.res_b, c.x, 0, c.z, 0, 1, dt, m.obs_dim);
-    obs(c, kFxZ, 0, c.z, dt);
+    observe_site(c, kFxZ, 0, c.z, dt);
     for (uint32_t i = 0; i < dt; ++i) c.z[i] += c.y[i];
   } else {
     for (uint32_t i = 0; i < dt; ++i) c.z[i] = c.y[i];
   }
-  obs(c, kFxZ, 1, c.z, dt);
+  observe_site(c, kFxZ, 1, c.z, dt);
   if (c.observe == nullptr) {
     linear(c.act_w1, c.act_b1, c.z, 0, c.ah, 0, 1, m.head_hidden, dt, kEpiTanh);
   } else {
     linear(c.act_w1, c.act_b1, c.z, 0, c.ah, 0, 1, m.head_hidden, dt);
-    obs(c, kFxA1, 0, c.ah, m.head_hidden);
+    observe_site(c, kFxA1, 0, c.ah, m.head_hidden);
     opt::tanh_inplace(c.ah, m.head_hidden);
   }
   float mu[DTPPO_RT_ACT_DIM];
   linear(c.act_w2, c.act_b2, c.ah, 0, mu, 0, 1, DTPPO_RT_ACT_DIM, m.head_hidden);
-  obs(c, kFxMu, 0, mu, DTPPO_RT_ACT_DIM);
+  observe_site(c, kFxMu, 0, mu, DTPPO_RT_ACT_DIM);
   const float lim = c.bundle.action_clip;
   for (uint32_t i = 0; i < DTPPO_RT_ACT_DIM; ++i)
     action[i] = mu[i] > lim ? lim : (mu[i] < -lim ? -lim : mu[i]);

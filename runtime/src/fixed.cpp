@@ -1,5 +1,6 @@
 #include "fixed.h"
 
+#include "arena.h"
 #include "fixed_kernels.h"
 
 namespace dtppo::rt::fx {
@@ -8,41 +9,21 @@ namespace {
 
 using namespace formats;
 
-inline uint32_t max_u(uint32_t a, uint32_t b) {
-  return a > b ? a : b;
-}
-
-struct Bump {
-  uint8_t* base;
-  size_t off = 0;
-  template <class T>
-  T* take(size_t n) {
-    off = (off + 15u) & ~static_cast<size_t>(15u);
-    T* p = base != nullptr ? reinterpret_cast<T*>(base + off) : nullptr;
-    off += n * sizeof(T);
-    return p;
-  }
-};
-
-bool causal(const ModelConfig& c) {
-  return has_temporal_transformer(c) && c.temporal_mode == DTPPO_TEMPORAL_CAUSAL;
-}
-
-void obs(const QCore& c, uint32_t site, uint32_t layer, const int16_t* q, uint32_t n) {
+void observe_site(const QCore& c, uint32_t site, uint32_t layer, const int16_t* q, uint32_t n) {
   if (c.observe != nullptr) c.observe(c.observe_user, site, layer, nullptr, q, nullptr, c.fr[site], n);
 }
-void obs32(const QCore& c, uint32_t site, uint32_t layer, const int32_t* q, uint32_t n) {
+void observe_site32(const QCore& c, uint32_t site, uint32_t layer, const int32_t* q, uint32_t n) {
   if (c.observe != nullptr) c.observe(c.observe_user, site, layer, nullptr, nullptr, q, c.fr[site], n);
 }
-void obs_rows(const QCore& c, uint32_t site, uint32_t layer, const int16_t* q, uint32_t ld, uint32_t r0,
+void observe_rows(const QCore& c, uint32_t site, uint32_t layer, const int16_t* q, uint32_t ld, uint32_t r0,
               uint32_t r1, uint32_t n) {
   if (c.observe == nullptr) return;
-  for (uint32_t r = r0; r < r1; ++r) obs(c, site, layer, q + r * ld, n);
+  for (uint32_t r = r0; r < r1; ++r) observe_site(c, site, layer, q + r * ld, n);
 }
 void obs_rows32(const QCore& c, uint32_t site, uint32_t layer, const int32_t* q, uint32_t ld, uint32_t r0,
                 uint32_t r1, uint32_t n) {
   if (c.observe == nullptr) return;
-  for (uint32_t r = r0; r < r1; ++r) obs32(c, site, layer, q + r * ld, n);
+  for (uint32_t r = r0; r < r1; ++r) observe_site32(c, site, layer, q + r * ld, n);
 }
 
 // int16 outputs
@@ -71,9 +52,9 @@ void block_mlp(const QCore& c, const QBlock& B, const Sites& s, uint32_t layer, 
   const int fX = c.fr[s.X], fL = c.fr[s.Ln], fH = c.fr[s.Hid];
   opt::qlayernorm32(X + q0 * ld, ld, rows, w, fX, B.ln2g.v, B.ln2g.f, B.ln2b.v, B.ln2b.f, c.Y + q0 * ld, ld,
                     fL);
-  obs_rows(c, s.Ln, layer, c.Y, ld, q0, q1, w);
+  observe_rows(c, s.Ln, layer, c.Y, ld, q0, q1, w);
   lin(B.w1, c.Y + q0 * ld, ld, fL, c.H + q0 * c.hid, c.hid, fH, rows, hidden, w);
-  obs_rows(c, s.Hid, layer, c.H, c.hid, q0, q1, hidden);
+  observe_rows(c, s.Hid, layer, c.H, c.hid, q0, q1, hidden);
   for (uint32_t r = q0; r < q1; ++r) opt::gelu_inplace(c.H + r * c.hid, hidden, fH);
   lin32(B.w2, c.H + q0 * c.hid, c.hid, fH, X + q0 * ld, ld, fX, rows, w, hidden, true);
   obs_rows32(c, s.X, layer, X, ld, q0, q1, w);
@@ -84,13 +65,13 @@ void block(const QCore& c, const QBlock& B, const Sites& s, uint32_t layer, int3
   const uint32_t ld = c.W, in = c.inner;
   const int fX = c.fr[s.X], fL = c.fr[s.Ln], fQ = c.fr[s.Q], fK = c.fr[s.K], fV = c.fr[s.V];
   opt::qlayernorm32(X, ld, T, w, fX, B.ln1g.v, B.ln1g.f, B.ln1b.v, B.ln1b.f, c.Y, ld, fL);
-  obs_rows(c, s.Ln, layer, c.Y, ld, 0, T, w);
+  observe_rows(c, s.Ln, layer, c.Y, ld, 0, T, w);
   lin(B.q, c.Y + q0 * ld, ld, fL, c.Q + q0 * in, in, fQ, q1 - q0, in, w);
   lin(B.k, c.Y, ld, fL, c.K, in, fK, T, in, w);
   lin(B.v, c.Y, ld, fL, c.V, in, fV, T, in, w);
-  obs_rows(c, s.Q, layer, c.Q, in, q0, q1, in);
-  obs_rows(c, s.K, layer, c.K, in, 0, T, in);
-  obs_rows(c, s.V, layer, c.V, in, 0, T, in);
+  observe_rows(c, s.Q, layer, c.Q, in, q0, q1, in);
+  observe_rows(c, s.K, layer, c.K, in, 0, T, in);
+  observe_rows(c, s.V, layer, c.V, in, 0, T, in);
   for (uint32_t r = q0; r < q1; ++r)
     opt::qattend(c.Q + r * in, fQ, c.K, fK, c.V, in, T, mask, c.cfg.n_heads, c.cfg.head_dim, c.score_m, c.P,
                  c.O + r * in);
@@ -106,17 +87,17 @@ void block_causal(const QCore& c, const QBlock& B, uint32_t layer, int32_t* X) {
   int16_t* Kc = c.kv + static_cast<size_t>(layer) * 2u * L * in;
   int16_t* Vc = Kc + static_cast<size_t>(L) * in;
   opt::qlayernorm32(X, 0, 1, w, fX, B.ln1g.v, B.ln1g.f, B.ln1b.v, B.ln1b.f, c.Y, 0, fL);
-  obs(c, s.Ln, layer, c.Y, w);
+  observe_site(c, s.Ln, layer, c.Y, w);
   lin(B.q, c.Y, 0, fL, c.Q, 0, fQ, 1, in, w);
   lin(B.k, c.Y, 0, fL, Kc + c.slot * in, 0, fK, 1, in, w);
   lin(B.v, c.Y, 0, fL, Vc + c.slot * in, 0, fV, 1, in, w);
-  obs(c, s.Q, layer, c.Q, in);
-  obs(c, s.K, layer, Kc + c.slot * in, in);
-  obs(c, s.V, layer, Vc + c.slot * in, in);
+  observe_site(c, s.Q, layer, c.Q, in);
+  observe_site(c, s.K, layer, Kc + c.slot * in, in);
+  observe_site(c, s.V, layer, Vc + c.slot * in, in);
   const uint32_t nkeys = c.filled < L ? c.filled + 1u : L;
   opt::qattend(c.Q, fQ, Kc, fK, Vc, in, nkeys, nullptr, c.cfg.n_heads, c.cfg.head_dim, c.score_m, c.P, c.O);
   lin32(B.o, c.O, 0, fV, X, 0, fX, 1, w, in, true);
-  obs32(c, s.X, layer, X, w);
+  observe_site32(c, s.X, layer, X, w);
   block_mlp(c, B, s, layer, X, w, 0, 1);
 }
 
@@ -205,7 +186,7 @@ void spatial(QCore& c) {
   }
   opt::qlayernorm32(X, 0, 1, d, fX, c.sp_lnf_g.v, c.sp_lnf_g.f, c.sp_lnf_b.v, c.sp_lnf_b.f, c.h, 0,
                     c.fr[kFxH]);
-  obs(c, kFxH, 0, c.h, d);
+  observe_site(c, kFxH, 0, c.h, d);
 }
 
 QLin get_lin(const BlobView& v, const char* w, const char* b, bool* ok) {
@@ -252,14 +233,15 @@ size_t layout(const ModelConfig& m, uint8_t* base) {
   QCore tmp{};
   if (c == nullptr) c = &tmp;
   const uint32_t fd = feat_dim(m), na = n_agents(m), dt = m.d_temporal;
-  c->T = max_u(max_u(has_spatial(m) ? n_tokens(m) : 1u, has_temporal_transformer(m) ? m.window : 1u), 1u);
-  c->W = max_u(m.d_model, dt);
-  c->inner = inner_dim(m);
-  c->hid = max_u(m.mlp_ratio * c->W, 1u);
+  const Geometry g = geometry(m);
+  c->T = g.T;
+  c->W = g.W;
+  c->inner = g.inner;
+  c->hid = g.hid;
+  c->ring_w = g.ring_w;
   c->sp_blk = a.take<QBlock>(has_spatial(m) ? m.n_spatial_layers : 0);
   c->tp_blk = a.take<QBlock>(has_temporal_transformer(m) ? m.n_temporal_layers : 0);
   const bool gru = m.encoder == DTPPO_ENCODER_GRU_TEMPORAL;
-  c->ring_w = gru ? 3 * dt : (has_temporal_transformer(m) && !causal(m)) ? dt : 0u;
   c->ring = a.take<int16_t>(gru ? static_cast<size_t>(c->ring_w) * m.window : 0u);
   c->ring32 = a.take<int32_t>(gru ? 0u : static_cast<size_t>(c->ring_w) * m.window);
   c->kv =
@@ -289,7 +271,7 @@ size_t layout(const ModelConfig& m, uint8_t* base) {
   c->tmp3 = a.take<int16_t>(3u * dt);
   c->ah = a.take<int16_t>(max_u(m.head_hidden, m.d_model));
   c->in_q16 = a.take<int32_t>(static_cast<size_t>(na) * m.obs_dim);
-  return (a.off + 15u) & ~static_cast<size_t>(15u);
+  return a.bytes();
 }
 
 bool bind(QCore* c, const BlobView& v) {
@@ -362,14 +344,14 @@ void step(QCore* cp, const dtppo_rt_agent_q16* self, const dtppo_rt_agent_q16* n
     build_concat(c);
     const int fM = c.fr[kFxMlpHid];
     lin(c.mlp1, c.concat, 0, fi, c.ah, 0, fM, 1, m.d_model, concat_dim(m));
-    obs(c, kFxMlpHid, 0, c.ah, m.d_model);
+    observe_site(c, kFxMlpHid, 0, c.ah, m.d_model);
     opt::gelu_inplace(c.ah, m.d_model, fM);
     lin(c.mlp2, c.ah, 0, fM, c.y, 0, fY, 1, dt, m.d_model);
   } else {
     if (m.encoder == DTPPO_ENCODER_NO_SPATIAL) {
       build_concat(c);
       lin(c.ns, c.concat, 0, fi, c.h, 0, fH, 1, m.d_model, concat_dim(m));
-      obs(c, kFxH, 0, c.h, m.d_model);
+      observe_site(c, kFxH, 0, c.h, m.d_model);
     } else {
       spatial(c);
     }
@@ -377,7 +359,7 @@ void step(QCore* cp, const dtppo_rt_agent_q16* self, const dtppo_rt_agent_q16* n
       const int fG = c.fr[kFxGru];
       int16_t* gi_new = c.ring + c.slot * c.ring_w;
       lin(c.gru_ih, c.h, 0, fH, gi_new, 0, fG, 1, 3 * dt, m.d_model);
-      obs(c, kFxGru, 0, gi_new, 3 * dt);
+      observe_site(c, kFxGru, 0, gi_new, 3 * dt);
       const uint32_t n = c.filled < L ? c.filled + 1u : L;
       for (uint32_t i = 0; i < dt; ++i) {
         c.g16[i] = 0;
@@ -387,7 +369,7 @@ void step(QCore* cp, const dtppo_rt_agent_q16* self, const dtppo_rt_agent_q16* n
         const uint32_t s = (c.slot + L - (n - 1u - i)) % L;
         const int16_t* gi = c.ring + s * c.ring_w;
         lin(c.gru_hh, c.g14, 0, 14, c.tmp3, 0, fG, 1, 3 * dt, dt);
-        obs(c, kFxGru, 1, c.tmp3, 3 * dt);
+        observe_site(c, kFxGru, 1, c.tmp3, 3 * dt);
         for (uint32_t k = 0; k < dt; ++k) {
           const int64_t r = opt::sigmoid_q16(static_cast<int64_t>(gi[k]) + c.tmp3[k], fG);
           const int64_t zg = opt::sigmoid_q16(static_cast<int64_t>(gi[dt + k]) + c.tmp3[dt + k], fG);
@@ -403,7 +385,7 @@ void step(QCore* cp, const dtppo_rt_agent_q16* self, const dtppo_rt_agent_q16* n
       const int fX = c.fr[kFxTpX];
       lin32(c.tp_in, c.h, 0, fH, X, 0, fX, 1, dt, m.d_model, false);
       for (uint32_t i = 0; i < dt; ++i) X[i] = add32(X[i], vec_at(c.tp_pos, c.slot * dt + i, fX));
-      obs32(c, kFxTpX, 0, X, dt);
+      observe_site32(c, kFxTpX, 0, X, dt);
       for (uint32_t j = 0; j < m.n_temporal_layers; ++j) block_causal(c, c.tp_blk[j], j, X);
       opt::qlayernorm32(X, 0, 1, dt, fX, c.tp_lnf_g.v, c.tp_lnf_g.f, c.tp_lnf_b.v, c.tp_lnf_b.f, c.y, 0, fY);
     } else {
@@ -426,23 +408,23 @@ void step(QCore* cp, const dtppo_rt_agent_q16* self, const dtppo_rt_agent_q16* n
                         c.tp_lnf_b.f, c.y, 0, fY);
     }
   }
-  obs(c, kFxY, 0, c.y, dt);
+  observe_site(c, kFxY, 0, c.y, dt);
 
   if (m.residual != 0u) {
     lin(c.res, c.x, 0, fi, c.z, 0, fZ, 1, dt, m.obs_dim);
-    obs(c, kFxZ, 0, c.z, dt);
+    observe_site(c, kFxZ, 0, c.z, dt);
     for (uint32_t i = 0; i < dt; ++i) c.z[i] = sat16(static_cast<int64_t>(c.z[i]) + rescale(c.y[i], fY, fZ));
   } else {
     for (uint32_t i = 0; i < dt; ++i) c.z[i] = sat16(rescale(c.y[i], fY, fZ));
   }
-  obs(c, kFxZ, 1, c.z, dt);
+  observe_site(c, kFxZ, 1, c.z, dt);
   const int fA = c.fr[kFxA1], fMu = c.fr[kFxMu];
   lin(c.act1, c.z, 0, fZ, c.ah, 0, fA, 1, m.head_hidden, dt);
-  obs(c, kFxA1, 0, c.ah, m.head_hidden);
+  observe_site(c, kFxA1, 0, c.ah, m.head_hidden);
   for (uint32_t i = 0; i < m.head_hidden; ++i) c.ah[i] = sat16(rescale(opt::tanh_q16(c.ah[i], fA), 16, 14));
   int16_t mu[DTPPO_RT_ACT_DIM];
   lin(c.act2, c.ah, 0, 14, mu, 0, fMu, 1, DTPPO_RT_ACT_DIM, m.head_hidden);
-  obs(c, kFxMu, 0, mu, DTPPO_RT_ACT_DIM);
+  observe_site(c, kFxMu, 0, mu, DTPPO_RT_ACT_DIM);
   for (uint32_t i = 0; i < DTPPO_RT_ACT_DIM; ++i) {
     const int64_t a = rescale(mu[i], fMu, 16);
     action[i] = static_cast<int32_t>(a > 65536 ? 65536 : (a < -65536 ? -65536 : a));

@@ -132,18 +132,18 @@ inline void tile_c(const int8_t* w, uint32_t in, const int16_t* x, uint32_t ldx,
 
 // Where the outputs go: int16 (y16, sat16) or int32 (y32, sat32, added to
 // what it holds when acc).
-struct Sink {
+struct OutRows {
   int16_t* y16;
   int32_t* y32;
   bool acc;
   uint32_t ldy;
 };
-inline Sink row_of(const Sink& k, uint32_t r) {
+inline OutRows row_of(const OutRows& k, uint32_t r) {
   const size_t off = static_cast<size_t>(r) * k.ldy;
-  return Sink{k.y16 != nullptr ? k.y16 + off : nullptr, k.y32 != nullptr ? k.y32 + off : nullptr, k.acc,
+  return OutRows{k.y16 != nullptr ? k.y16 + off : nullptr, k.y32 != nullptr ? k.y32 + off : nullptr, k.acc,
               k.ldy};
 }
-inline void put(const Sink& k, uint32_t r, uint32_t o, int64_t acc, const OutQ& q) {
+inline void put(const OutRows& k, uint32_t r, uint32_t o, int64_t acc, const OutQ& q) {
   const size_t i = static_cast<size_t>(r) * k.ldy + o;
   if (k.y32 == nullptr) {
     k.y16[i] = finish(acc, q);
@@ -155,7 +155,7 @@ inline void put(const Sink& k, uint32_t r, uint32_t o, int64_t acc, const OutQ& 
 
 // put() with the shift inline for 0 < s < 62 (the reference's other
 // branches go through put()).
-inline void put_fast(const Sink& k, uint32_t r, uint32_t o, int64_t acc, const OutQ& q) {
+inline void put_fast(const OutRows& k, uint32_t r, uint32_t o, int64_t acc, const OutQ& q) {
   if (q.s <= 0 || q.s >= 62) {
     put(k, r, o, acc, q);
     return;
@@ -170,8 +170,8 @@ inline void put_fast(const Sink& k, uint32_t r, uint32_t o, int64_t acc, const O
 }
 
 template <int R>
-void rows_c(const int8_t* W, const int32_t* rec, const int32_t* bias, int fb, const int16_t* x, uint32_t ldx,
-            int fx, const Sink& y, int fy, uint32_t out, uint32_t in) {
+void lin_rows_portable(const int8_t* W, const int32_t* rec, const int32_t* bias, int fb, const int16_t* x, uint32_t ldx,
+            int fx, const OutRows& y, int fy, uint32_t out, uint32_t in) {
   uint32_t o = 0;
   for (; o + 2 <= out; o += 2) {
     int64_t acc[R][2];
@@ -194,7 +194,7 @@ void rows_c(const int8_t* W, const int32_t* rec, const int32_t* bias, int fb, co
 // outputs per pass; |products| < 2^30, exact.
 template <int R>
 void rows16(const int16_t* W, const int32_t* rec, const int32_t* bias, int fb, const int16_t* x, uint32_t ldx,
-            int fx, const Sink& y, int fy, uint32_t out, uint32_t in) {
+            int fx, const OutRows& y, int fy, uint32_t out, uint32_t in) {
   const uint32_t n2 = in & ~1u;
   const int16_t* x1 = x + (R > 1 ? ldx : 0u);
   uint32_t o = 0;
@@ -259,7 +259,7 @@ void rows16(const int16_t* W, const int32_t* rec, const int32_t* bias, int fb, c
 // Then |result| <= 2^30 and |bias term| <= 2^30 (else put() for that output)
 // keep the sum in int32: int16 outputs saturate it (SSAT), int32 outputs add
 // it to what they hold, saturating (QADD).
-struct Slow {  // what the reference epilogue needs
+struct EpilogueParams {  // what the reference epilogue needs
   const int32_t* rec;
   const int32_t* bias;
   int fb, fx, fy;
@@ -272,7 +272,7 @@ struct Epi {
   uint32_t lim;     // mode L: hi must be below it (0: put() for this output)
   int32_t bt;       // the bias term (mode L: minus 2^30; mode S: 0, it is in hh)
 };
-inline Epi epi_of(const Slow& c, uint32_t o, uint32_t in, int p_log2, int* mode) {
+inline Epi epi_of(const EpilogueParams& c, uint32_t o, uint32_t in, int p_log2, int* mode) {
   OutQ q = out_q(c.rec, c.bias, c.fb, c.fx, c.fy, o);
   if (q.m <= 0 || q.m >= 32768 || q.s <= 0 || q.s > 62 || in > kBlock || q.bt < -(int64_t{1} << 30) ||
       q.bt > (int64_t{1} << 30)) {
@@ -317,7 +317,7 @@ inline int32_t qadd32(int32_t a, int32_t b) {  // sat32(a + b)
 enum Kind { kY16, kY32, kY32Acc };
 
 // put() for one output (what the fast modes cannot do).
-__attribute__((noinline)) void epi_ref(const Sink& y, uint32_t r, uint32_t o, int64_t acc, const Slow& c) {
+__attribute__((noinline)) void epi_ref(const OutRows& y, uint32_t r, uint32_t o, int64_t acc, const EpilogueParams& c) {
   put(y, r, o, acc, out_q(c.rec, c.bias, c.fb, c.fx, c.fy, o));
 }
 
@@ -325,7 +325,7 @@ __attribute__((noinline)) void epi_ref(const Sink& y, uint32_t r, uint32_t o, in
 // chunk's mode M (kModeS: every output in mode S; kModeL: every output in mode
 // L; kModeMixed: any).
 template <int K, int M, class Acc>
-void epi_row(const Acc* S, const Epi* tab, const Slow& c, const Sink& y, uint32_t r, uint32_t o0,
+void epi_row(const Acc* S, const Epi* tab, const EpilogueParams& c, const OutRows& y, uint32_t r, uint32_t o0,
              uint32_t n) {
   const size_t off = static_cast<size_t>(r) * y.ldy + o0;
   int16_t* y16 = K == kY16 ? y.y16 + off : nullptr;
@@ -355,7 +355,7 @@ void epi_row(const Acc* S, const Epi* tab, const Slow& c, const Sink& y, uint32_
   }
 }
 template <int K, class Acc>
-void epi_row(int mode, const Acc* S, const Epi* tab, const Slow& c, const Sink& y, uint32_t r, uint32_t o0,
+void epi_row(int mode, const Acc* S, const Epi* tab, const EpilogueParams& c, const OutRows& y, uint32_t r, uint32_t o0,
              uint32_t n) {
   if (mode == kModeS)
     epi_row<K, kModeS>(S, tab, c, y, r, o0, n);
@@ -688,7 +688,7 @@ inline uint64_t udiv_small(uint64_t a, uint32_t d, uint32_t* rem) {
 // floor(2^45 / d) for 1 <= d < 2^31: floor(2^31 / d), then the other 14 bits
 // in digits of clz(d) >= 1 bits (the remainder, below d, times 2^clz(d) stays
 // below 2^32).
-inline uint64_t recip45(uint32_t d) {
+inline uint64_t recip_2pow45(uint32_t d) {
   uint32_t q = 0x80000000u / d, r = 0x80000000u - q * d;
   uint64_t acc = q;
   const int c = __builtin_clz(d);
@@ -743,18 +743,18 @@ inline int32_t exp_neg_q30_fast(int64_t d) {
 namespace {
 
 void lin_c(const int8_t* W, const int32_t* rec, const int32_t* bias, int fb, const int16_t* X, uint32_t ldx,
-           int fx, const Sink& Y, int fy, uint32_t rows, uint32_t out, uint32_t in) {
+           int fx, const OutRows& Y, int fy, uint32_t rows, uint32_t out, uint32_t in) {
   uint32_t r = 0;
   for (; r + 2 <= rows; r += 2)
-    rows_c<2>(W, rec, bias, fb, X + static_cast<size_t>(r) * ldx, ldx, fx, row_of(Y, r), fy, out, in);
+    lin_rows_portable<2>(W, rec, bias, fb, X + static_cast<size_t>(r) * ldx, ldx, fx, row_of(Y, r), fy, out, in);
   if (r < rows)
-    rows_c<1>(W, rec, bias, fb, X + static_cast<size_t>(r) * ldx, ldx, fx, row_of(Y, r), fy, out, in);
+    lin_rows_portable<1>(W, rec, bias, fb, X + static_cast<size_t>(r) * ldx, ldx, fx, row_of(Y, r), fy, out, in);
 }
 
 // lin_dsp / lin16 for one output kind K: outputs in chunks of kChunk (their
 // epilogue constants computed once per call), rows in pairs.
 template <int K, class Wt, class Acc, class Sums2, class Sums1>
-void lin_rows(const Wt* W, const Slow& c, const int16_t* X, uint32_t ldx, const Sink& Y, uint32_t rows,
+void lin_rows(const Wt* W, const EpilogueParams& c, const int16_t* X, uint32_t ldx, const OutRows& Y, uint32_t rows,
               uint32_t out, uint32_t in, int p_log2, Acc* S, Sums2 sums2, Sums1 sums1) {
   Epi tab[kChunk];
   for (uint32_t o0 = 0; o0 < out; o0 += kChunk) {
@@ -780,7 +780,7 @@ void lin_rows(const Wt* W, const Slow& c, const int16_t* X, uint32_t ldx, const 
 }
 
 template <int K>
-void lin_dsp_k(const int8_t* W, const Slow& c, const int16_t* X, uint32_t ldx, const Sink& Y, uint32_t rows,
+void lin_dsp_rows(const int8_t* W, const EpilogueParams& c, const int16_t* X, uint32_t ldx, const OutRows& Y, uint32_t rows,
                uint32_t out, uint32_t in) {
   alignas(8) int16_t xs[2 * kBlock];
   int32_t S[2 * kChunk];
@@ -795,22 +795,22 @@ void lin_dsp_k(const int8_t* W, const Slow& c, const int16_t* X, uint32_t ldx, c
 }
 
 void lin_dsp(const int8_t* W, const int32_t* rec, const int32_t* bias, int fb, const int16_t* X, uint32_t ldx,
-             int fx, const Sink& Y, int fy, uint32_t rows, uint32_t out, uint32_t in) {
+             int fx, const OutRows& Y, int fy, uint32_t rows, uint32_t out, uint32_t in) {
   if (in > kBlock) {
     lin_c(W, rec, bias, fb, X, ldx, fx, Y, fy, rows, out, in);
     return;
   }
-  const Slow c{rec, bias, fb, fx, fy};
+  const EpilogueParams c{rec, bias, fb, fx, fy};
   if (Y.y32 == nullptr)
-    lin_dsp_k<kY16>(W, c, X, ldx, Y, rows, out, in);
+    lin_dsp_rows<kY16>(W, c, X, ldx, Y, rows, out, in);
   else if (Y.acc)
-    lin_dsp_k<kY32Acc>(W, c, X, ldx, Y, rows, out, in);
+    lin_dsp_rows<kY32Acc>(W, c, X, ldx, Y, rows, out, in);
   else
-    lin_dsp_k<kY32>(W, c, X, ldx, Y, rows, out, in);
+    lin_dsp_rows<kY32>(W, c, X, ldx, Y, rows, out, in);
 }
 
 template <int K>
-void lin16_k(const int16_t* W, const Slow& c, const int16_t* X, uint32_t ldx, const Sink& Y, uint32_t rows,
+void lin16_k(const int16_t* W, const EpilogueParams& c, const int16_t* X, uint32_t ldx, const OutRows& Y, uint32_t rows,
              uint32_t out, uint32_t in) {
   alignas(8) uint32_t xi[kBlock];
   int64_t S[2 * kChunk];
@@ -825,7 +825,7 @@ void lin16_k(const int16_t* W, const Slow& c, const int16_t* X, uint32_t ldx, co
 }
 
 void lin16(const int16_t* W, const int32_t* rec, const int32_t* bias, int fb, const int16_t* X, uint32_t ldx,
-           int fx, const Sink& Y, int fy, uint32_t rows, uint32_t out, uint32_t in) {
+           int fx, const OutRows& Y, int fy, uint32_t rows, uint32_t out, uint32_t in) {
   if (in > kBlock) {  // the portable 2 x 2 loop
     uint32_t r = 0;
     for (; r + 2 <= rows; r += 2)
@@ -834,7 +834,7 @@ void lin16(const int16_t* W, const int32_t* rec, const int32_t* bias, int fb, co
       rows16<1>(W, rec, bias, fb, X + static_cast<size_t>(r) * ldx, ldx, fx, row_of(Y, r), fy, out, in);
     return;
   }
-  const Slow c{rec, bias, fb, fx, fy};
+  const EpilogueParams c{rec, bias, fb, fx, fy};
   if (Y.y32 == nullptr)
     lin16_k<kY16>(W, c, X, ldx, Y, rows, out, in);
   else if (Y.acc)
@@ -848,26 +848,26 @@ void lin16(const int16_t* W, const int32_t* rec, const int32_t* bias, int fb, co
 void qlinear_c(const int8_t* W, const int32_t* rec, const int32_t* bias, int fb, const int16_t* X,
                uint32_t ldx, int fx, int16_t* Y, uint32_t ldy, int fy, uint32_t rows, uint32_t out,
                uint32_t in) {
-  lin_c(W, rec, bias, fb, X, ldx, fx, Sink{Y, nullptr, false, ldy}, fy, rows, out, in);
+  lin_c(W, rec, bias, fb, X, ldx, fx, OutRows{Y, nullptr, false, ldy}, fy, rows, out, in);
 }
 
 void qlinear_dsp(const int8_t* W, const int32_t* rec, const int32_t* bias, int fb, const int16_t* X,
                  uint32_t ldx, int fx, int16_t* Y, uint32_t ldy, int fy, uint32_t rows, uint32_t out,
                  uint32_t in) {
-  lin_dsp(W, rec, bias, fb, X, ldx, fx, Sink{Y, nullptr, false, ldy}, fy, rows, out, in);
+  lin_dsp(W, rec, bias, fb, X, ldx, fx, OutRows{Y, nullptr, false, ldy}, fy, rows, out, in);
 }
 
 void qlinear_g_dsp(const int8_t* W8, const int32_t* rec, const int32_t* bias, int fb, const int16_t* X,
                    uint32_t ldx, int fx, int16_t* Y16, int32_t* Y32, bool acc32, uint32_t ldy, int fy,
                    uint32_t rows, uint32_t out, uint32_t in) {
-  lin_dsp(W8, rec, bias, fb, X, ldx, fx, Sink{Y32 != nullptr ? nullptr : Y16, Y32, acc32, ldy}, fy, rows, out,
+  lin_dsp(W8, rec, bias, fb, X, ldx, fx, OutRows{Y32 != nullptr ? nullptr : Y16, Y32, acc32, ldy}, fy, rows, out,
           in);
 }
 
 void qlinear_g(const int8_t* W8, const int16_t* W16, const int32_t* rec, const int32_t* bias, int fb,
                const int16_t* X, uint32_t ldx, int fx, int16_t* Y16, int32_t* Y32, bool acc32, uint32_t ldy,
                int fy, uint32_t rows, uint32_t out, uint32_t in) {
-  const Sink k{Y32 != nullptr ? nullptr : Y16, Y32, acc32, ldy};
+  const OutRows k{Y32 != nullptr ? nullptr : Y16, Y32, acc32, ldy};
   if (W16 != nullptr) {
     lin16(W16, rec, bias, fb, X, ldx, fx, k, fy, rows, out, in);
     return;
@@ -894,7 +894,7 @@ namespace {
 // bounds, nothing written). Per row: the mean and var by udiv_small, the
 // deviations e = shift_round(x - mean, 8) as (x >> 8) + (c >> 8) + (((x & 255) +
 // (c & 255)) >> 8) with c = 128 - mean (all within int32), sd by isqrt62, inv =
-// floor(2^45 / sd) by recip45; nrm = shift_round(e inv, 28) is the high word
+// floor(2^45 / sd) by recip_2pow45; nrm = shift_round(e inv, 28) is the high word
 // of e (16 inv) + 2^31 (SMLAL) when inv < 2^27. |nrm| <= sqrt(n) 2^17 + 1 <
 // 2^21 (|e| < sqrt(n (var + 1)) and sd >= 32 sqrt(var) - 1, or |e| < sqrt(n)
 // and inv <= 2^45 when var = 0), so with a + b = 32 - s_out, b = min(10, 32 -
@@ -942,7 +942,7 @@ bool ln32_fast(const int32_t* X, uint32_t ldx, uint32_t rows, uint32_t n, int64_
     const uint64_t var = udiv_small(static_cast<uint64_t>(ss), n, &rem);
     uint32_t sd = isqrt62((var + static_cast<uint64_t>(eps)) << 10);  // < 2^61
     if (sd < 1) sd = 1;
-    const uint64_t inv = recip45(sd);
+    const uint64_t inv = recip_2pow45(sd);
     if (inv < (uint64_t{1} << 27)) {
       const int32_t inv16 = static_cast<int32_t>(inv << 4);
       for (uint32_t i = 0; i < n; ++i) {

@@ -13,5 +13,5 @@ dtppo_add_test(NAME test_eval_outcomes SOURCES test_eval_outcomes.cpp LIBS)
 add_dependencies(test_eval_outcomes dtppo)
 # The CLI's MPI job as a build without MPI has it (the source compiled without DTPPO_HAVE_MPI).
 dtppo_add_test(NAME test_mpi_job SOURCES test_mpi_job.cpp ${CMAKE_SOURCE_DIR}/tools/cli/mpi_job.cpp
-               LIBS dtppo_config dtppo_ppo_core CLI11::CLI11)
+               LIBS dtppo_config dtppo_ppo_core dtppo_formats CLI11::CLI11)
 target_include_directories(test_mpi_job PRIVATE ${CMAKE_SOURCE_DIR}/tools/cli)

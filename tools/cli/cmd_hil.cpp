@@ -25,6 +25,7 @@
 #include <vector>
 
 #include "command.h"
+#include "dtppo/formats/primitives.h"
 #include "dtppo/fw/policy.h"
 #include "dtppo/fw/protocol.h"
 #include "dtppo/fw/runtime_policy.h"
@@ -113,13 +114,13 @@ struct LocalPolicy {
     while ((n = std::fread(chunk, 1, sizeof chunk, f)) > 0) bytes.insert(bytes.end(), chunk, chunk + n);
     std::fclose(f);
     blob.resize(bytes.size() + 16);
-    unsigned char* b = blob.data() + ((16u - reinterpret_cast<uintptr_t>(blob.data()) % 16u) % 16u);
+    unsigned char* b = dtppo::formats::align_ptr(blob.data(), 16);
     std::memcpy(b, bytes.data(), bytes.size());
     size_t need = 0;
     int rc = dtppo_rt_arena_size(b, bytes.size(), &need);
     if (rc == 0) {
       arena.resize(need + 16);
-      unsigned char* a = arena.data() + ((16u - reinterpret_cast<uintptr_t>(arena.data()) % 16u) % 16u);
+      unsigned char* a = dtppo::formats::align_ptr(arena.data(), 16);
       rc = rt.init(b, bytes.size(), a, need);
     }
     if (rc != 0) throw UsageError("hil: --blob '" + path + "': " + dtppo_rt_strerror(rc));

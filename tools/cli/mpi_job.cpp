@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "command.h"
+#include "dtppo/formats/primitives.h"
 #ifdef DTPPO_HAVE_MPI
 #include <mpi.h>
 
@@ -98,15 +99,11 @@ void MpiJob::abort(int code) {
 std::uint64_t executable_hash() {
   std::ifstream in("/proc/self/exe", std::ios::binary);
   if (!in) return 0;
-  std::uint64_t h = 1469598103934665603ull;
+  std::uint64_t h = formats::kFnv1aOffset;
   std::vector<char> buf(1 << 16);
   while (in) {
     in.read(buf.data(), static_cast<std::streamsize>(buf.size()));
-    const auto n = static_cast<std::size_t>(in.gcount());
-    for (std::size_t i = 0; i < n; ++i) {
-      h ^= static_cast<unsigned char>(buf[i]);
-      h *= 1099511628211ull;
-    }
+    h = formats::fnv1a64(h, buf.data(), static_cast<std::size_t>(in.gcount()));
   }
   return h;
 }

@@ -54,10 +54,7 @@ struct WorkspaceImpl {
   std::vector<int> seg_start, ep_lo;
   std::vector<int> dec_rows, sp_kbeg, sp_kend, tp_kbeg, tp_kend, tp_step, tp_pos, out_row, exists_idx;
   std::vector<int> sp_tok;  // [n_sp_rows] token index (0 = dec, 1 + 3k + j) of each spatial row
-  // Plain vector: no Eigen code reads these flags. As AVec<uint8_t>, when AVec still used Eigen's
-  // aligned_allocator, the release build's GRU training freed a corrupted block header at exit (SIGSEGV in
-  // ~WorkspaceImpl, not seen under ASan); with aligned.h's own allocator the same AVec<uint8_t> runs that
-  // case cleanly. Root cause not established, see docs/TRAINING.md.
+  // A plain vector: only scalar code reads these flags, so they need no vector alignment.
   std::vector<std::uint8_t> gru_valid;
   int n_sp_rows = 0, n_tp_rows = 0;
   // forward

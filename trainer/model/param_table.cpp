@@ -7,6 +7,7 @@
 
 #include "dtppo/formats/host/blob_writer.h"
 #include "dtppo/formats/tensors.h"
+#include "random.h"
 
 namespace dtppo::trainer {
 
@@ -24,7 +25,7 @@ void ParamTable::add(const std::string& name, std::vector<std::int64_t> shape, I
   e.offset = total_;
   e.init = init;
   e.init_scale = scale;
-  total_ += (e.size + 15) / 16 * 16;
+  total_ += formats::align_up(e.size, 16);
   index_[name] = entries_.size();
   entries_.push_back(std::move(e));
 }
@@ -71,7 +72,7 @@ ParamTable::ParamTable(const ModelConfig& c) {
             std::size_t& group = weight ? qkv_w : qkv_b;
             if (i == 0) {  // the group's first member allocates all three
               group = total_;
-              total_ += (3 * size + 15) / 16 * 16;
+              total_ += formats::align_up(3 * size, 16);
             }
             add_view(name, std::move(shape), group + static_cast<std::size_t>(i) * size, size, init, scale);
             return;
@@ -122,20 +123,9 @@ const ParamEntry& ParamTable::at(const std::string& name) const {
 
 namespace {
 
-// splitmix64 -> uniform -> Box-Muller: fully specified, identical on every standard library.
 struct Rng {
   std::uint64_t s;
-  std::uint64_t next() {
-    std::uint64_t z = (s += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-  }
-  double uniform() { return (static_cast<double>(next() >> 11) + 0.5) * (1.0 / 9007199254740992.0); }
-  double normal() {
-    const double u1 = uniform(), u2 = uniform();
-    return std::sqrt(-2.0 * std::log(u1)) * std::cos(6.283185307179586 * u2);
-  }
+  double normal() { return next_normal(s); }
 };
 
 // torch.nn.init.orthogonal_: QR of a (rows x cols) normal matrix (transposed when rows < cols),

@@ -5,6 +5,7 @@
 
 #include "dtppo/formats/blob.h"
 #include "dtppo/formats/policy_input.h"
+#include "dtppo/formats/primitives.h"
 
 namespace dtppo::policy {
 namespace {
@@ -12,7 +13,7 @@ namespace {
 constexpr std::size_t kAlign = DTPPO_RT_ARENA_ALIGN;
 
 std::size_t round_up(std::size_t n) {
-  return (n + kAlign - 1) / kAlign * kAlign;
+  return formats::align_up(n, kAlign);
 }
 
 }  // namespace
@@ -27,8 +28,7 @@ RuntimePolicy::RuntimePolicy(std::vector<std::uint8_t> blob, int drones, std::ui
   arena_per_drone_ = round_up(need);
   arena_storage_.assign(arena_per_drone_ * static_cast<std::size_t>(drones) + kAlign, 0);
   ctx_.resize(static_cast<std::size_t>(drones));
-  const auto base = reinterpret_cast<std::uintptr_t>(arena_storage_.data());
-  const std::size_t pad = (kAlign - base % kAlign) % kAlign;
+  std::uint8_t* const arenas = formats::align_ptr(arena_storage_.data(), kAlign);
 
   dtppo_rt_feed feed{};
   feed.obs_layout_version = formats::kObsLayoutVersion;
@@ -40,7 +40,7 @@ RuntimePolicy::RuntimePolicy(std::vector<std::uint8_t> blob, int drones, std::ui
   feed.max_neighbors = n_neighbors_;
   feed.decision_mhz = static_cast<std::uint32_t>(std::lround(decision_hz * 1000.0));
   for (int d = 0; d < drones; ++d) {
-    void* arena = arena_storage_.data() + pad + arena_per_drone_ * static_cast<std::size_t>(d);
+    void* arena = arenas + arena_per_drone_ * static_cast<std::size_t>(d);
     const int rc = dtppo_rt_init(&ctx_[static_cast<std::size_t>(d)], blob_.data(), blob_.size, arena,
                                  arena_per_drone_, &feed);
     if (rc != DTPPO_RT_OK) throw std::runtime_error(std::string("policy blob: ") + dtppo_rt_strerror(rc));

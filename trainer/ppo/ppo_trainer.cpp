@@ -12,6 +12,7 @@
 #include "model/layers.h"
 #include "model/optimizer.h"
 #include "model/param_table.h"
+#include "model/random.h"
 #include "policy/blob_export.h"
 #include "policy/runtime_policy.h"
 #include "ppo/gae.h"
@@ -31,31 +32,8 @@ double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
-// splitmix64: the trainer's one random stream (exploration noise, minibatch
-// order). Its whole state is one word, so a checkpoint restores it exactly.
-std::uint64_t next_u64(std::uint64_t& s) {
-  std::uint64_t z = (s += 0x9e3779b97f4a7c15ull);
-  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
-  z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
-  return z ^ (z >> 31);
-}
-double next_uniform(std::uint64_t& s) {
-  return (static_cast<double>(next_u64(s) >> 11) + 0.5) * 0x1.0p-53;
-}
-// Box-Muller without a cached second value (no hidden state).
-double next_normal(std::uint64_t& s) {
-  const double u1 = next_uniform(s), u2 = next_uniform(s);
-  return std::sqrt(-2.0 * std::log(u1)) * std::cos(6.283185307179586 * u2);
-}
-
-std::uint64_t fnv(std::uint64_t h, const void* p, std::size_t n) {
-  const auto* b = static_cast<const unsigned char*>(p);
-  for (std::size_t i = 0; i < n; ++i) {
-    h ^= b[i];
-    h *= 1099511628211ull;
-  }
-  return h;
-}
+// The trainer's one random stream (exploration noise, minibatch order): model/random.h.
+using trainer::next_normal;
 
 template <class V>
 bool all_finite(const V& v) {
@@ -614,7 +592,7 @@ UpdateStats PpoTrainer::run_update() {
     for (int e = 0; e < U_all; ++e) order[static_cast<std::size_t>(e)] = e;
     for (int e = U_all - 1; e > 0; --e)  // Fisher-Yates with the trainer's stream
       std::swap(order[static_cast<std::size_t>(e)],
-                order[next_u64(rng_state_) % static_cast<std::uint64_t>(e + 1)]);
+                order[formats::splitmix64(rng_state_) % static_cast<std::uint64_t>(e + 1)]);
   }
   auto local_units = [&](int epoch, int g) {
     const auto& order = orders[static_cast<std::size_t>(epoch)];
@@ -971,33 +949,33 @@ void PpoTrainer::load(const std::string& path) {
 }
 
 std::uint64_t PpoTrainer::state_hash() const {
-  std::uint64_t h = 1469598103934665603ull;
-  h = fnv(h, model_->params.data(), model_->params.size() * sizeof(float));
-  h = fnv(h, opt_.m.data(), opt_.m.size() * sizeof(float));
-  h = fnv(h, opt_.v.data(), opt_.v.size() * sizeof(float));
-  h = fnv(h, model_->norm_mean.data(), model_->norm_mean.size() * sizeof(float));
-  h = fnv(h, model_->norm_var.data(), model_->norm_var.size() * sizeof(float));
-  h = fnv(h, &rng_state_, sizeof rng_state_);
+  std::uint64_t h = formats::kFnv1aOffset;
+  h = formats::fnv1a64(h, model_->params.data(), model_->params.size() * sizeof(float));
+  h = formats::fnv1a64(h, opt_.m.data(), opt_.m.size() * sizeof(float));
+  h = formats::fnv1a64(h, opt_.v.data(), opt_.v.size() * sizeof(float));
+  h = formats::fnv1a64(h, model_->norm_mean.data(), model_->norm_mean.size() * sizeof(float));
+  h = formats::fnv1a64(h, model_->norm_var.data(), model_->norm_var.size() * sizeof(float));
+  h = formats::fnv1a64(h, &rng_state_, sizeof rng_state_);
   const auto& ep = impl_->env.episode_counters();
-  h = fnv(h, ep.data(), ep.size() * sizeof(std::uint64_t));
+  h = formats::fnv1a64(h, ep.data(), ep.size() * sizeof(std::uint64_t));
   return h;
 }
 
 std::uint64_t PpoTrainer::replica_hash() const {
-  std::uint64_t h = 1469598103934665603ull;
-  h = fnv(h, model_->params.data(), model_->params.size() * sizeof(float));
-  h = fnv(h, opt_.m.data(), opt_.m.size() * sizeof(float));
-  h = fnv(h, opt_.v.data(), opt_.v.size() * sizeof(float));
-  h = fnv(h, &opt_.step, sizeof opt_.step);
-  h = fnv(h, model_->norm_mean.data(), model_->norm_mean.size() * sizeof(float));
-  h = fnv(h, model_->norm_var.data(), model_->norm_var.size() * sizeof(float));
-  h = fnv(h, norm_stats_.mean().data(), norm_stats_.mean().size() * sizeof(double));
-  h = fnv(h, norm_stats_.var().data(), norm_stats_.var().size() * sizeof(double));
+  std::uint64_t h = formats::kFnv1aOffset;
+  h = formats::fnv1a64(h, model_->params.data(), model_->params.size() * sizeof(float));
+  h = formats::fnv1a64(h, opt_.m.data(), opt_.m.size() * sizeof(float));
+  h = formats::fnv1a64(h, opt_.v.data(), opt_.v.size() * sizeof(float));
+  h = formats::fnv1a64(h, &opt_.step, sizeof opt_.step);
+  h = formats::fnv1a64(h, model_->norm_mean.data(), model_->norm_mean.size() * sizeof(float));
+  h = formats::fnv1a64(h, model_->norm_var.data(), model_->norm_var.size() * sizeof(float));
+  h = formats::fnv1a64(h, norm_stats_.mean().data(), norm_stats_.mean().size() * sizeof(double));
+  h = formats::fnv1a64(h, norm_stats_.var().data(), norm_stats_.var().size() * sizeof(double));
   const double count = norm_stats_.count();
-  h = fnv(h, &count, sizeof count);
-  h = fnv(h, &rng_state_, sizeof rng_state_);
-  h = fnv(h, &update_, sizeof update_);
-  h = fnv(h, &env_steps_, sizeof env_steps_);
+  h = formats::fnv1a64(h, &count, sizeof count);
+  h = formats::fnv1a64(h, &rng_state_, sizeof rng_state_);
+  h = formats::fnv1a64(h, &update_, sizeof update_);
+  h = formats::fnv1a64(h, &env_steps_, sizeof env_steps_);
   return h;
 }
 

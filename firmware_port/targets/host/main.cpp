@@ -11,6 +11,7 @@
 #include <cstring>
 #include <vector>
 
+#include "dtppo/formats/primitives.h"
 #include "dtppo/fw/flight_app.h"
 #include "dtppo/fw/policy.h"
 #include "dtppo/fw/runtime_policy.h"
@@ -74,8 +75,7 @@ int main(int argc, char** argv) {
     blob_len = file.size();
   }
   std::vector<unsigned char> blob_store(blob_len + 16);
-  void* blob_aligned =
-      blob_store.data() + ((16u - reinterpret_cast<uintptr_t>(blob_store.data()) % 16u) % 16u);
+  void* blob_aligned = dtppo::formats::align_ptr(blob_store.data(), 16);
   if (blob_path) {
     std::memcpy(blob_aligned, file.data(), file.size());
     blob = blob_aligned;
@@ -87,7 +87,7 @@ int main(int argc, char** argv) {
     int rc = dtppo_rt_arena_size(blob, blob_len, &arena);
     if (rc == 0) {
       arena_store.resize(arena + 16);
-      void* a = arena_store.data() + ((16u - reinterpret_cast<uintptr_t>(arena_store.data()) % 16u) % 16u);
+      void* a = dtppo::formats::align_ptr(arena_store.data(), 16);
       rc = runtime.init(blob, blob_len, a, arena);
     }
     if (rc != 0) {
