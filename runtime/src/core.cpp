@@ -31,7 +31,7 @@ void observe_site(const Core& c, uint32_t site, uint32_t layer, const float* v, 
   if (c.observe != nullptr) c.observe(c.observe_user, site, layer, v, nullptr, nullptr, -1, n);
 }
 void observe_rows(const Core& c, uint32_t site, uint32_t layer, const float* v, uint32_t ld, uint32_t r0,
-              uint32_t r1, uint32_t n) {
+                  uint32_t r1, uint32_t n) {
   if (c.observe == nullptr) return;
   for (uint32_t r = r0; r < r1; ++r) observe_site(c, site, layer, v + r * ld, n);
 }

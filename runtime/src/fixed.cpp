@@ -16,7 +16,7 @@ void observe_site32(const QCore& c, uint32_t site, uint32_t layer, const int32_t
   if (c.observe != nullptr) c.observe(c.observe_user, site, layer, nullptr, nullptr, q, c.fr[site], n);
 }
 void observe_rows(const QCore& c, uint32_t site, uint32_t layer, const int16_t* q, uint32_t ld, uint32_t r0,
-              uint32_t r1, uint32_t n) {
+                  uint32_t r1, uint32_t n) {
   if (c.observe == nullptr) return;
   for (uint32_t r = r0; r < r1; ++r) observe_site(c, site, layer, q + r * ld, n);
 }

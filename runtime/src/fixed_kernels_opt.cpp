@@ -141,7 +141,7 @@ struct OutRows {
 inline OutRows row_of(const OutRows& k, uint32_t r) {
   const size_t off = static_cast<size_t>(r) * k.ldy;
   return OutRows{k.y16 != nullptr ? k.y16 + off : nullptr, k.y32 != nullptr ? k.y32 + off : nullptr, k.acc,
-              k.ldy};
+                 k.ldy};
 }
 inline void put(const OutRows& k, uint32_t r, uint32_t o, int64_t acc, const OutQ& q) {
   const size_t i = static_cast<size_t>(r) * k.ldy + o;
@@ -170,8 +170,8 @@ inline void put_fast(const OutRows& k, uint32_t r, uint32_t o, int64_t acc, cons
 }
 
 template <int R>
-void lin_rows_portable(const int8_t* W, const int32_t* rec, const int32_t* bias, int fb, const int16_t* x, uint32_t ldx,
-            int fx, const OutRows& y, int fy, uint32_t out, uint32_t in) {
+void lin_rows_portable(const int8_t* W, const int32_t* rec, const int32_t* bias, int fb, const int16_t* x,
+                       uint32_t ldx, int fx, const OutRows& y, int fy, uint32_t out, uint32_t in) {
   uint32_t o = 0;
   for (; o + 2 <= out; o += 2) {
     int64_t acc[R][2];
@@ -317,7 +317,8 @@ inline int32_t qadd32(int32_t a, int32_t b) {  // sat32(a + b)
 enum Kind { kY16, kY32, kY32Acc };
 
 // put() for one output (what the fast modes cannot do).
-__attribute__((noinline)) void epi_ref(const OutRows& y, uint32_t r, uint32_t o, int64_t acc, const EpilogueParams& c) {
+__attribute__((noinline)) void epi_ref(const OutRows& y, uint32_t r, uint32_t o, int64_t acc,
+                                       const EpilogueParams& c) {
   put(y, r, o, acc, out_q(c.rec, c.bias, c.fb, c.fx, c.fy, o));
 }
 
@@ -355,8 +356,8 @@ void epi_row(const Acc* S, const Epi* tab, const EpilogueParams& c, const OutRow
   }
 }
 template <int K, class Acc>
-void epi_row(int mode, const Acc* S, const Epi* tab, const EpilogueParams& c, const OutRows& y, uint32_t r, uint32_t o0,
-             uint32_t n) {
+void epi_row(int mode, const Acc* S, const Epi* tab, const EpilogueParams& c, const OutRows& y, uint32_t r,
+             uint32_t o0, uint32_t n) {
   if (mode == kModeS)
     epi_row<K, kModeS>(S, tab, c, y, r, o0, n);
   else if (mode == kModeL)
@@ -746,16 +747,18 @@ void lin_c(const int8_t* W, const int32_t* rec, const int32_t* bias, int fb, con
            int fx, const OutRows& Y, int fy, uint32_t rows, uint32_t out, uint32_t in) {
   uint32_t r = 0;
   for (; r + 2 <= rows; r += 2)
-    lin_rows_portable<2>(W, rec, bias, fb, X + static_cast<size_t>(r) * ldx, ldx, fx, row_of(Y, r), fy, out, in);
+    lin_rows_portable<2>(W, rec, bias, fb, X + static_cast<size_t>(r) * ldx, ldx, fx, row_of(Y, r), fy, out,
+                         in);
   if (r < rows)
-    lin_rows_portable<1>(W, rec, bias, fb, X + static_cast<size_t>(r) * ldx, ldx, fx, row_of(Y, r), fy, out, in);
+    lin_rows_portable<1>(W, rec, bias, fb, X + static_cast<size_t>(r) * ldx, ldx, fx, row_of(Y, r), fy, out,
+                         in);
 }
 
 // lin_dsp / lin16 for one output kind K: outputs in chunks of kChunk (their
 // epilogue constants computed once per call), rows in pairs.
 template <int K, class Wt, class Acc, class Sums2, class Sums1>
-void lin_rows(const Wt* W, const EpilogueParams& c, const int16_t* X, uint32_t ldx, const OutRows& Y, uint32_t rows,
-              uint32_t out, uint32_t in, int p_log2, Acc* S, Sums2 sums2, Sums1 sums1) {
+void lin_rows(const Wt* W, const EpilogueParams& c, const int16_t* X, uint32_t ldx, const OutRows& Y,
+              uint32_t rows, uint32_t out, uint32_t in, int p_log2, Acc* S, Sums2 sums2, Sums1 sums1) {
   Epi tab[kChunk];
   for (uint32_t o0 = 0; o0 < out; o0 += kChunk) {
     const uint32_t oc = out - o0 < kChunk ? out - o0 : kChunk;
@@ -780,8 +783,8 @@ void lin_rows(const Wt* W, const EpilogueParams& c, const int16_t* X, uint32_t l
 }
 
 template <int K>
-void lin_dsp_rows(const int8_t* W, const EpilogueParams& c, const int16_t* X, uint32_t ldx, const OutRows& Y, uint32_t rows,
-               uint32_t out, uint32_t in) {
+void lin_dsp_rows(const int8_t* W, const EpilogueParams& c, const int16_t* X, uint32_t ldx, const OutRows& Y,
+                  uint32_t rows, uint32_t out, uint32_t in) {
   alignas(8) int16_t xs[2 * kBlock];
   int32_t S[2 * kChunk];
   lin_rows<K>(
@@ -810,8 +813,8 @@ void lin_dsp(const int8_t* W, const int32_t* rec, const int32_t* bias, int fb, c
 }
 
 template <int K>
-void lin16_k(const int16_t* W, const EpilogueParams& c, const int16_t* X, uint32_t ldx, const OutRows& Y, uint32_t rows,
-             uint32_t out, uint32_t in) {
+void lin16_k(const int16_t* W, const EpilogueParams& c, const int16_t* X, uint32_t ldx, const OutRows& Y,
+             uint32_t rows, uint32_t out, uint32_t in) {
   alignas(8) uint32_t xi[kBlock];
   int64_t S[2 * kChunk];
   lin_rows<K>(
@@ -860,8 +863,8 @@ void qlinear_dsp(const int8_t* W, const int32_t* rec, const int32_t* bias, int f
 void qlinear_g_dsp(const int8_t* W8, const int32_t* rec, const int32_t* bias, int fb, const int16_t* X,
                    uint32_t ldx, int fx, int16_t* Y16, int32_t* Y32, bool acc32, uint32_t ldy, int fy,
                    uint32_t rows, uint32_t out, uint32_t in) {
-  lin_dsp(W8, rec, bias, fb, X, ldx, fx, OutRows{Y32 != nullptr ? nullptr : Y16, Y32, acc32, ldy}, fy, rows, out,
-          in);
+  lin_dsp(W8, rec, bias, fb, X, ldx, fx, OutRows{Y32 != nullptr ? nullptr : Y16, Y32, acc32, ldy}, fy, rows,
+          out, in);
 }
 
 void qlinear_g(const int8_t* W8, const int16_t* W16, const int32_t* rec, const int32_t* bias, int fb,

@@ -401,8 +401,8 @@ TEST(trainer_LayerAttention, ChunkedKernelsMatchReference) {
       std::vector<double> g1(n * 3 * I, 0.0), g2(n * 3 * I, 0.0);
       attention_forward(o1.data(), p1.data(), qkv.data(), kb.data(), ke.data(), okp, n, H, hd, maxk, 0, nq,
                         qr);
-      attention_forward_reference(o2.data(), p2.data(), qkv.data(), kb.data(), ke.data(), okp, n, H, hd, maxk, 0,
-                            nq, qr);
+      attention_forward_reference(o2.data(), p2.data(), qkv.data(), kb.data(), ke.data(), okp, n, H, hd, maxk,
+                                  0, nq, qr);
       attention_backward(g1.data(), dout.data(), p1.data(), qkv.data(), kb.data(), ke.data(), n, H, hd, maxk,
                          0, nq, qr);
       attention_backward_ref(g2.data(), dout.data(), p2.data(), qkv.data(), kb.data(), ke.data(), n, H, hd,

@@ -208,8 +208,8 @@ using CVecH = Eigen::Map<const Eigen::Matrix<T, 1, HD>>;
 
 template <class T, int HD>
 void attention_forward_reference_hd(T* out, T* probs, const T* qkv, const int* kbeg, const int* kend,
-                         const std::uint8_t* key_ok, int n, int n_heads, int head_dim, int maxk, int r0,
-                         int r1, const int* qrows) {
+                                    const std::uint8_t* key_ok, int n, int n_heads, int head_dim, int maxk,
+                                    int r0, int r1, const int* qrows) {
   if (r1 < 0) r1 = n;
   const int inner = n_heads * head_dim, stride = 3 * inner;
   const T scale = T(1) / std::sqrt(T(head_dim));
@@ -298,17 +298,17 @@ void attention_backward_k(T* dqkv, const T* dout, const T* probs, const T* qkv, 
 // are tested against, and their fallback for key spans or head widths beyond their buffers.
 template <class T>
 void attention_forward_reference(T* out, T* probs, const T* qkv, const int* kbeg, const int* kend,
-                           const std::uint8_t* key_ok, int n, int n_heads, int head_dim, int maxk, int r0 = 0,
-                           int r1 = -1, const int* qrows = nullptr) {
+                                 const std::uint8_t* key_ok, int n, int n_heads, int head_dim, int maxk,
+                                 int r0 = 0, int r1 = -1, const int* qrows = nullptr) {
   if (head_dim == 16)
-    attention_forward_reference_hd<T, 16>(out, probs, qkv, kbeg, kend, key_ok, n, n_heads, head_dim, maxk, r0, r1,
-                               qrows);
+    attention_forward_reference_hd<T, 16>(out, probs, qkv, kbeg, kend, key_ok, n, n_heads, head_dim, maxk, r0,
+                                          r1, qrows);
   else if (head_dim == 25)
-    attention_forward_reference_hd<T, 25>(out, probs, qkv, kbeg, kend, key_ok, n, n_heads, head_dim, maxk, r0, r1,
-                               qrows);
+    attention_forward_reference_hd<T, 25>(out, probs, qkv, kbeg, kend, key_ok, n, n_heads, head_dim, maxk, r0,
+                                          r1, qrows);
   else
-    attention_forward_reference_hd<T, Eigen::Dynamic>(out, probs, qkv, kbeg, kend, key_ok, n, n_heads, head_dim, maxk,
-                                           r0, r1, qrows);
+    attention_forward_reference_hd<T, Eigen::Dynamic>(out, probs, qkv, kbeg, kend, key_ok, n, n_heads,
+                                                      head_dim, maxk, r0, r1, qrows);
 }
 template <class T>
 void attention_backward_ref(T* dqkv, const T* dout, const T* probs, const T* qkv, const int* kbeg,
@@ -383,8 +383,8 @@ inline void attention_transpose(T* kt, int ldk, const T* qkv, int stride, int co
 
 template <class T, int HD>
 void attention_forward_chunked(T* out, T* probs, const T* qkv, const int* kbeg, const int* kend,
-                         const std::uint8_t* key_ok, int n, int n_heads, int head_dim, int maxk, int r0,
-                         int r1, const int* qrows) {
+                               const std::uint8_t* key_ok, int n, int n_heads, int head_dim, int maxk, int r0,
+                               int r1, const int* qrows) {
   if (r1 < 0) r1 = n;
   const int hd = HD > 0 ? HD : head_dim;
   const int inner = n_heads * hd, stride = 3 * inner;
@@ -402,7 +402,8 @@ void attention_forward_chunked(T* out, T* probs, const T* qkv, const int* kbeg, 
     int qe, ub, ue;
     attention_chunk(kbeg, kend, qrows, qi, r1, qe, ub, ue);
     if (qe == qi) {
-      attention_forward_reference(out, probs, qkv, kbeg, kend, key_ok, n, n_heads, hd, maxk, qi, qi + 1, qrows);
+      attention_forward_reference(out, probs, qkv, kbeg, kend, key_ok, n, n_heads, hd, maxk, qi, qi + 1,
+                                  qrows);
       ++qi;
       continue;
     }
@@ -512,14 +513,16 @@ void attention_forward(T* out, T* probs, const T* qkv, const int* kbeg, const in
                        int r1 = -1, const int* qrows = nullptr) {
   if (head_dim == 16)
     attention_forward_chunked<T, 16>(out, probs, qkv, kbeg, kend, key_ok, n, n_heads, head_dim, maxk, r0, r1,
-                               qrows);
+                                     qrows);
   else if (head_dim == 25)
     attention_forward_chunked<T, 25>(out, probs, qkv, kbeg, kend, key_ok, n, n_heads, head_dim, maxk, r0, r1,
-                               qrows);
+                                     qrows);
   else if (head_dim <= kAttnMaxHd)
-    attention_forward_chunked<T, 0>(out, probs, qkv, kbeg, kend, key_ok, n, n_heads, head_dim, maxk, r0, r1, qrows);
+    attention_forward_chunked<T, 0>(out, probs, qkv, kbeg, kend, key_ok, n, n_heads, head_dim, maxk, r0, r1,
+                                    qrows);
   else
-    attention_forward_reference(out, probs, qkv, kbeg, kend, key_ok, n, n_heads, head_dim, maxk, r0, r1, qrows);
+    attention_forward_reference(out, probs, qkv, kbeg, kend, key_ok, n, n_heads, head_dim, maxk, r0, r1,
+                                qrows);
 }
 template <class T>
 void attention_backward(T* dqkv, const T* dout, const T* probs, const T* qkv, const int* kbeg,
