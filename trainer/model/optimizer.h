@@ -12,7 +12,7 @@
 namespace dtppo::trainer {
 
 struct AdamConfig {
-  double lr = 5e-4;  // DESIGN.md (paper table)
+  double lr = 5e-4;  // the paper's table
   double beta1 = 0.9;
   double beta2 = 0.999;
   double eps = 1e-5;  // CleanRL's PPO

@@ -58,8 +58,11 @@ class NameBuf {
   unsigned n_ = 0;
 };
 
-// The name of tensor `suffix` of block j of a stack (tn::kSpBlocks or tn::kTpBlocks).
-inline void block_tensor_name(TensorSpec& s, const char* stack, std::uint32_t j, const char* suffix) {
+// The name of tensor `suffix` of block j of a stack (tn::kSpBlocks or tn::kTpBlocks). Out of line: the
+// runtime's binders call it once per block tensor, and inlined 16 to 20 times it costs a Cortex-M image
+// about 3 KB of flash.
+__attribute__((noinline)) inline void block_tensor_name(TensorSpec& s, const char* stack, std::uint32_t j,
+                                                        const char* suffix) {
   NameBuf(s).str(stack).num(j).str(".").str(suffix);
 }
 
