@@ -258,7 +258,7 @@ TEST_F(NoLostWork, PolicyContractIsCheckedInEvalAndHil) {
       run("hil --blob " + dir + "/p.blob --config " + cfg + " --set sim.shield.enabled=false --fw host"),
       "sim.shield.enabled");
   expect_refusal(run("eval " + dir + "/p.blob --config " + cfg +
-                     " --maps I-10 --episodes 1 --set sim.sensing.ray_tilt=15"),
+                     " --maps I-10 --episodes 1 --set sim.sensing.ray_tilt=10"),
                  "ray directions");
   const auto hil =
       run("hil --blob " + dir + "/p.blob --config " + cfg + " --fw host --drones 2 --max-steps 6 --compare");

@@ -79,6 +79,12 @@ uint32_t dtppo_crc32(uint32_t crc, const void* data, size_t len);
 
 namespace dtppo::formats {
 
+// The observation offsets the C macros above spell for the shield's inputs are the contract's
+// (policy_input.h, through model_config.h).
+static_assert(DTPPO_OBS_RANGE_SCAN == static_cast<unsigned>(kObsRangeScan) &&
+                  DTPPO_OBS_VEL == static_cast<unsigned>(kObsVel),
+              "blob.h's observation offsets are policy_input.h's");
+
 struct BlobBundle {
   std::uint32_t obs_layout_version;          // sim observation layout version (1)
   std::uint32_t decision_mhz;                // decision rate in millihertz (48 Hz = 48000)
