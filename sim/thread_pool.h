@@ -1,8 +1,7 @@
-// The project's one worker pool (the sim's batched envs, the trainer's model and rollouts): the caller
-// creates it and passes it to whatever should run in parallel (no hidden threads). parallel_for hands
-// out indices dynamically; callers make each index's work independent, so results do not depend on
-// which thread ran an index (the trainer's splits depend only on the thread count). Dispatch allocates
-// nothing.
+// An explicit worker pool: the caller creates it and passes it to whatever
+// should run in parallel (no hidden threads). parallel_for hands out indices
+// dynamically; callers make each index's work independent so results do not
+// depend on the thread count. Dispatch allocates nothing.
 #pragma once
 
 #include <atomic>
@@ -10,7 +9,6 @@
 #include <cstdint>
 #include <mutex>
 #include <thread>
-#include <type_traits>
 #include <vector>
 
 namespace dtppo::sim {
@@ -28,13 +26,10 @@ class ThreadPool {
   // Calls fn(ctx, i) for i in [0, n) on the workers and the calling thread; returns when all are done.
   void parallel_for(int n, void (*fn)(void*, int), void* ctx);
 
-  // Calls f(i) for i in [0, n) the same way (f is any callable, also a temporary lambda).
   template <typename F>
-  void parallel_for(int n, F&& f) {
-    using Fn = std::remove_reference_t<F>;
+  void parallel_for(int n, F& f) {
     parallel_for(
-        n, [](void* c, int i) { (*static_cast<Fn*>(c))(i); },
-        const_cast<void*>(static_cast<const void*>(&f)));
+        n, [](void* c, int i) { (*static_cast<F*>(c))(i); }, &f);
   }
 
  private:
