@@ -10,6 +10,7 @@
 #include <iterator>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "../support/run_dtppo.h"
@@ -36,13 +37,16 @@ dtppo::sim::SimDef quick_flight() {
   return d;
 }
 
-TEST(PlannerTeacher, ItsLabelsFlownAsActionsReachTheGoalsCollisionFree) {
+// The teacher's labels flown as the actions on I-10, II-25 and III-50 (4 episodes x 4 drones): how many
+// of the 48 flights arrive collision-free.
+template <class MakeTeacher>
+std::pair<double, double> teacher_flights(const dtppo::sim::SimDef& def, MakeTeacher make) {
   std::vector<dtppo::sim::MapDef> maps;
   dtppo::sim::MapDef base = dtppo::sim::DefaultMapDef();
   base.drones = 4;
   for (const char* name : {"I-10", "II-25", "III-50"}) maps.push_back(dtppo::sim::preset_map(name, base));
-  dtppo::sim::BatchedEnv env(quick_flight(), maps, /*auto_reset=*/false);
-  dtppo::ppo::PlannerTeacher teacher(dtppo::ppo::teacher_def(), env);
+  dtppo::sim::BatchedEnv env(def, maps, /*auto_reset=*/false);
+  dtppo::ppo::PlannerTeacher teacher = make(env);
   double cf = 0, flights = 0;
   for (int episode = 0; episode < 4; ++episode) {
     env.reset();
@@ -64,6 +68,13 @@ TEST(PlannerTeacher, ItsLabelsFlownAsActionsReachTheGoalsCollisionFree) {
         }
     }
   }
+  return {cf, flights};
+}
+
+TEST(PlannerTeacher, ItsLabelsFlownAsActionsReachTheGoalsCollisionFree) {
+  const auto [cf, flights] = teacher_flights(quick_flight(), [](const dtppo::sim::BatchedEnv& env) {
+    return dtppo::ppo::PlannerTeacher(dtppo::ppo::teacher_def(), env);
+  });
   // Measured: 46 of 48 flights (0.96); without dodging other drones (yielding only to arrived ones)
   // 36 of 48, nearly all the crashes drone-drone. Blind straight flight crashes most flights here.
   std::cout << "teacher: " << cf << " of " << flights << " flights collision-free\n";
@@ -71,36 +82,12 @@ TEST(PlannerTeacher, ItsLabelsFlownAsActionsReachTheGoalsCollisionFree) {
 }
 
 TEST(PlannerTeacher, GoalFieldLabelsFlownBehindTheShieldReachTheGoalsCollisionFree) {
-  std::vector<dtppo::sim::MapDef> maps;
-  dtppo::sim::MapDef base = dtppo::sim::DefaultMapDef();
-  base.drones = 4;
-  for (const char* name : {"I-10", "II-25", "III-50"}) maps.push_back(dtppo::sim::preset_map(name, base));
   dtppo::sim::SimDef def = quick_flight();
   def.shield.enabled = true;
-  dtppo::sim::BatchedEnv env(def, maps, /*auto_reset=*/false);
-  dtppo::ppo::PlannerTeacher teacher =
-      dtppo::ppo::PlannerTeacher::goal_field(dtppo::sim::DefaultPlannerDef(), env);
-  double cf = 0, flights = 0;
-  for (int episode = 0; episode < 4; ++episode) {
-    env.reset();
-    for (int b = 0; b < env.num_envs(); ++b) teacher.reset(b);
-    std::vector<double> act(static_cast<std::size_t>(env.total_drones()) * 4);
-    std::vector<unsigned char> has(static_cast<std::size_t>(env.total_drones()));
-    std::vector<bool> ended(static_cast<std::size_t>(env.num_envs()), false);
-    for (int left = env.num_envs(); left > 0;) {
-      for (int b = 0; b < env.num_envs(); ++b)
-        teacher.label(b, env.model(b), env.data(b), act.data() + 4 * env.drone_offset(b),
-                      has.data() + env.drone_offset(b));
-      env.step(act.data());
-      for (int b = 0; b < env.num_envs(); ++b)
-        if (!ended[static_cast<std::size_t>(b)] && env.episode_ended(b)) {
-          ended[static_cast<std::size_t>(b)] = true;
-          --left;
-          cf += env.episode_metrics(b).collision_free_success_rate * env.drones(b);
-          flights += env.drones(b);
-        }
-    }
-  }
+  const auto [cf, flights] = teacher_flights(def, [](const dtppo::sim::BatchedEnv& env) {
+    return dtppo::ppo::PlannerTeacher::goal_field(dtppo::sim::DefaultPlannerDef(), env);
+  });
+  // Measured: 43 of 48 flights (flat ring).
   std::cout << "goal-field teacher behind the shield: " << cf << " of " << flights
             << " flights collision-free\n";
   EXPECT_GE(cf / flights, 0.85) << cf << " of " << flights;
