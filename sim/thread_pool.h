@@ -1,7 +1,8 @@
-// An explicit worker pool: the caller creates it and passes it to whatever
-// should run in parallel (no hidden threads). parallel_for hands out indices
-// dynamically; callers make each index's work independent so results do not
-// depend on the thread count. Dispatch allocates nothing.
+// The project's one worker pool (the sim's batched envs, the trainer's model and rollouts): the caller
+// creates it and passes it to whatever should run in parallel (no hidden threads). parallel_for hands
+// out indices dynamically; callers make each index's work independent, so results do not depend on
+// which thread ran an index (the trainer's splits depend only on the thread count). Dispatch allocates
+// nothing.
 #pragma once
 
 #include <atomic>
@@ -9,6 +10,7 @@
 #include <cstdint>
 #include <mutex>
 #include <thread>
+#include <type_traits>
 #include <vector>
 
 namespace dtppo::sim {
@@ -26,10 +28,13 @@ class ThreadPool {
   // Calls fn(ctx, i) for i in [0, n) on the workers and the calling thread; returns when all are done.
   void parallel_for(int n, void (*fn)(void*, int), void* ctx);
 
+  // Calls f(i) for i in [0, n) the same way (f is any callable, also a temporary lambda).
   template <typename F>
-  void parallel_for(int n, F& f) {
+  void parallel_for(int n, F&& f) {
+    using Fn = std::remove_reference_t<F>;
     parallel_for(
-        n, [](void* c, int i) { (*static_cast<F*>(c))(i); }, &f);
+        n, [](void* c, int i) { (*static_cast<Fn*>(c))(i); },
+        const_cast<void*>(static_cast<const void*>(&f)));
   }
 
  private:

@@ -16,10 +16,9 @@ add_library(dtppo_model
   model/param_table.cpp
   model/model.cpp
   model/optimizer.cpp
-  model/checkpoint.cpp
-  model/thread_pool.cpp)
+  model/checkpoint.cpp)
 target_include_directories(dtppo_model PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(dtppo_model PUBLIC dtppo_formats Eigen3::Eigen Threads::Threads PRIVATE dtppo_formats_host dtppo_safetensors nlohmann_json::nlohmann_json)
+target_link_libraries(dtppo_model PUBLIC dtppo_formats dtppo_sim Eigen3::Eigen Threads::Threads PRIVATE dtppo_formats_host dtppo_safetensors nlohmann_json::nlohmann_json)
 dtppo_eigen_target(dtppo_model)
 
 # Google Benchmark of the model (not run by ctest): model_train_step next to an Eigen GEMM.

@@ -96,7 +96,7 @@ void par_attention_forward(ThreadPool* pool, T* out, T* probs, const T* qkv, con
   if (pool == nullptr || m.splits == nullptr || m.n_splits <= 1)
     return layers::attention_forward(out, probs, qkv, m.kbeg, m.kend, m.key_ok, n, d.n_heads, d.head_dim,
                                      m.maxk);
-  pool->run(m.n_splits, [&](int t) {
+  pool->parallel_for(m.n_splits, [&](int t) {
     layers::attention_forward(out, probs, qkv, m.kbeg, m.kend, m.key_ok, n, d.n_heads, d.head_dim, m.maxk,
                               m.splits[t], m.splits[t + 1]);
   });
@@ -107,7 +107,7 @@ void par_attention_backward(ThreadPool* pool, T* dqkv, const T* dout, const T* p
   if (pool == nullptr || m.splits == nullptr || m.n_splits <= 1)
     return layers::attention_backward(dqkv, dout, probs, qkv, m.kbeg, m.kend, n, d.n_heads, d.head_dim,
                                       m.maxk);
-  pool->run(m.n_splits, [&](int t) {
+  pool->parallel_for(m.n_splits, [&](int t) {
     layers::attention_backward(dqkv, dout, probs, qkv, m.kbeg, m.kend, n, d.n_heads, d.head_dim, m.maxk,
                                m.splits[t], m.splits[t + 1]);
   });

@@ -19,9 +19,11 @@
 
 #include "layers.h"
 #include "parallel.h"
-#include "thread_pool.h"
+#include "sim/thread_pool.h"
 
 namespace dtppo::trainer {
+
+using ThreadPool = sim::ThreadPool;
 
 struct FoldedDims {
   int w = 0;  // key row width (LN1 output)
@@ -85,7 +87,7 @@ void par_folded_attention_forward(ThreadPool* pool, T* ao, T* qt, T* probs, T* l
   const int nt = n_par(pool, nr, 16);
   if (nt == 1)
     return folded_attention_forward(ao, qt, probs, lbar, qq, ln, wk, wv, bv, kbeg, kend, rows, d, 0, nr);
-  pool->run(nt, [&](int t) {
+  pool->parallel_for(nt, [&](int t) {
     folded_attention_forward(ao, qt, probs, lbar, qq, ln, wk, wv, bv, kbeg, kend, rows, d, nr * t / nt,
                              nr * (t + 1) / nt);
   });
@@ -105,7 +107,7 @@ void folded_attention_backward(ThreadPool* pool, T* dln, T* dqq, T* dwk, T* dwv,
   const int w = d.w, H = d.n_heads, hd = d.head_dim, I = d.inner(), HW = d.hw();
   if (nr <= 0) return;
   const T scale = T(1) / std::sqrt(T(hd));
-  const int nt = pool == nullptr ? 1 : std::min(pool->size(), H);
+  const int nt = pool == nullptr ? 1 : std::min(pool->threads(), H);
   auto heads = [&](int t, auto&& f) {
     for (int h = H * t / nt; h < H * (t + 1) / nt; ++h) f(h);
   };
@@ -113,7 +115,7 @@ void folded_attention_backward(ThreadPool* pool, T* dln, T* dqq, T* dwk, T* dwv,
     if (nt == 1)
       heads(0, f);
     else
-      pool->run(nt, [&](int t) { heads(t, f); });
+      pool->parallel_for(nt, [&](int t) { heads(t, f); });
   };
   // ao_h = lbar_h W_v,h^T + b_v,h
   run([&](int h) {

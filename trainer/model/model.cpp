@@ -9,9 +9,11 @@
 #include "dtppo/formats/tensor_names.h"
 #include "layers.h"
 #include "parallel.h"
-#include "thread_pool.h"
+#include "sim/thread_pool.h"
 
 namespace dtppo::trainer {
+
+using ThreadPool = sim::ThreadPool;
 
 using namespace layers;
 

@@ -8,13 +8,15 @@
 
 #include "aligned.h"
 #include "layers.h"
-#include "thread_pool.h"
+#include "sim/thread_pool.h"
 
 namespace dtppo::trainer {
 
+using ThreadPool = sim::ThreadPool;
+
 inline int n_par(const ThreadPool* p, long rows, long min_rows = 32) {
-  if (p == nullptr || p->size() == 1 || rows < 2 * min_rows) return 1;
-  return static_cast<int>(std::min<long>(p->size(), rows / min_rows));
+  if (p == nullptr || p->threads() == 1 || rows < 2 * min_rows) return 1;
+  return static_cast<int>(std::min<long>(p->threads(), rows / min_rows));
 }
 
 // ldy: row stride of y (forward) / dy (backward), 0 = contiguous.
@@ -24,7 +26,7 @@ void par_linear_forward(ThreadPool* p, T* y, const T* x, const T* w, const T* b,
   const int nt = n_par(p, n);
   if (nt == 1) return layers::linear_forward(y, x, w, b, n, in, out, accumulate, ldy);
   const int ly = ldy > 0 ? ldy : out;
-  p->run(nt, [&](int t) {
+  p->parallel_for(nt, [&](int t) {
     const int r0 = static_cast<int>(static_cast<long>(n) * t / nt),
               r1 = static_cast<int>(static_cast<long>(n) * (t + 1) / nt);
     layers::linear_forward(y + static_cast<std::size_t>(r0) * ly, x + static_cast<std::size_t>(r0) * in, w, b,
@@ -39,7 +41,7 @@ void par_linear_backward(ThreadPool* p, T* dx, T* dw, T* db, const T* dy, const 
   if (nt == 1) return layers::linear_backward(dx, dw, db, dy, x, w, n, in, out, accumulate_dx, ldy);
   using namespace layers;
   const int ly = ldy > 0 ? ldy : out;
-  p->run(nt, [&](int t) {
+  p->parallel_for(nt, [&](int t) {
     const int o0 = out * t / nt, o1 = out * (t + 1) / nt;
     CMapMS<T> dYc(dy + o0, n, o1 - o0, Eigen::OuterStride<>(ly));
     if (dw != nullptr)
@@ -64,7 +66,7 @@ void par_layernorm_forward(ThreadPool* p, T* y, T* mean, T* rstd, const T* x, co
                            int w) {
   const int nt = n_par(p, n, 64);
   if (nt == 1) return layers::layernorm_forward(y, mean, rstd, x, g, b, n, w);
-  p->run(nt, [&](int t) {
+  p->parallel_for(nt, [&](int t) {
     const int r0 = n * t / nt, r1 = n * (t + 1) / nt;
     const std::size_t o = static_cast<std::size_t>(r0) * w;
     layers::layernorm_forward(y + o, mean + r0, rstd + r0, x + o, g, b, r1 - r0, w);
@@ -80,7 +82,7 @@ void par_layernorm_backward(ThreadPool* p, AVec<T>& scratch, T* dx, T* dg, T* db
   if (scratch.size() < static_cast<std::size_t>(nt) * 2 * w)
     scratch.resize(static_cast<std::size_t>(nt) * 2 * w);
   std::fill(scratch.begin(), scratch.begin() + static_cast<std::ptrdiff_t>(nt) * 2 * w, T(0));
-  p->run(nt, [&](int t) {
+  p->parallel_for(nt, [&](int t) {
     const int r0 = n * t / nt, r1 = n * (t + 1) / nt;
     const std::size_t o = static_cast<std::size_t>(r0) * w;
     T* pg = scratch.data() + static_cast<std::size_t>(t) * 2 * w;
@@ -98,7 +100,7 @@ template <class T, class F>
 void par_elementwise(ThreadPool* p, std::size_t n, F&& f) {  // f(begin, count)
   const int nt = n_par(p, static_cast<long>(n / 256), 16);
   if (nt == 1) return f(std::size_t{0}, n);
-  p->run(nt, [&](int t) {
+  p->parallel_for(nt, [&](int t) {
     const std::size_t a = n * t / nt / 16 * 16, b = (t + 1 == nt) ? n : n * (t + 1) / nt / 16 * 16;
     f(a, b - a);
   });

@@ -14,9 +14,11 @@
 #include "aligned.h"
 #include "layers.h"
 #include "parallel.h"
-#include "thread_pool.h"
+#include "sim/thread_pool.h"
 
 namespace dtppo::trainer {
+
+using ThreadPool = sim::ThreadPool;
 
 template <class T>
 struct SharedRows {
@@ -91,7 +93,7 @@ void shared_rows_qkv_forward(ThreadPool* pool, T* qkv, T* mean, T* rstd, SharedR
   if (nt == 1)
     rows(0, n);
   else
-    pool->run(nt, [&](int t) { rows(n * t / nt, n * (t + 1) / nt); });
+    pool->parallel_for(nt, [&](int t) { rows(n * t / nt, n * (t + 1) / nt); });
 }
 
 // dqkv [n, O] in. dx [n, w] ACCUMULATES the gradient through rstd_r, du [nu, w] and dv [nv, w] the gradient
@@ -111,7 +113,7 @@ void shared_rows_qkv_backward(ThreadPool* pool, T* dx, T* du, T* dv, T* dg, T* d
   auto par = [&](int count, int min_count, auto&& f) {  // f(begin, end) over [0, count)
     const int k = n_par(pool, count, min_count);
     if (k == 1) return f(0, count);
-    pool->run(k, [&](int t) { f(count * t / k, count * (t + 1) / k); });
+    pool->parallel_for(k, [&](int t) { f(count * t / k, count * (t + 1) / k); });
   };
   // d rstd_r = dqkv_r . (A + B); the same rows' dx gets d var_r * 2 (x_r - mean_r) / w.
   par(n, 64, [&](int r0, int r1) {
