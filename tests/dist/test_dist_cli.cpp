@@ -15,6 +15,7 @@
 #include <sstream>
 #include <thread>
 
+#include "../support/temp_dir.h"
 #include "model/checkpoint.h"
 
 namespace fs = std::filesystem;
@@ -135,11 +136,7 @@ bool running(pid_t pid) {
 }
 
 std::string setup_dir(const std::string& name) {
-  const auto dir = fs::temp_directory_path() / name;
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  std::ofstream(dir / "tiny.yaml") << kTiny;
-  return dir.string();
+  return dtppo_test::fresh_dir_with_file(name, "tiny.yaml", kTiny);
 }
 
 long last_update(const std::string& csv) {

@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "../support/temp_dir.h"
 #include "model/checkpoint.h"
 
 namespace fs = std::filesystem;
@@ -49,11 +50,7 @@ int wait_exit(pid_t pid) {
 }
 
 std::string setup_dir(const std::string& name) {
-  const auto dir = fs::temp_directory_path() / name;
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  std::ofstream(dir / "tiny.yaml") << kTiny;
-  return dir.string();
+  return dtppo_test::fresh_dir_with_file(name, "tiny.yaml", kTiny);
 }
 
 }  // namespace

@@ -15,6 +15,8 @@
 #include <sstream>
 #include <thread>
 
+#include "../support/temp_dir.h"
+
 namespace fs = std::filesystem;
 
 namespace {
@@ -67,11 +69,7 @@ std::vector<std::string> lines_of(const std::string& p) {
 }
 
 std::string setup_dir(const std::string& name) {
-  const auto dir = fs::temp_directory_path() / name;
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  std::ofstream(dir / "tiny.yaml") << kTiny;
-  return dir.string();
+  return dtppo_test::fresh_dir_with_file(name, "tiny.yaml", kTiny);
 }
 
 std::vector<std::string> reward_args(const std::string& base, const std::string& run, int trials) {
