@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <filesystem>
 
+#include "../support/tiny_train_def.h"
 #include "dist/mpi_collective.h"
 #include "ppo/ppo_trainer.h"
 
@@ -19,21 +20,12 @@ namespace {
 
 // 3 maps on 2 ranks: an uneven split (2 maps and 1), with the imitation teacher and the normaliser on.
 ppo::TrainDef tiny_def() {
-  ppo::TrainDef d;
-  d.sim.flight.rates.decision_hz = 12;
-  d.sim.flight.speed_limit = 1.0;
-  d.sim.episode.max_seconds = 1.5;  // 18 decision steps
+  ppo::TrainDef d = dtppo_test::tiny_train_def();
   d.sim.episode.random_starts = true;
-  d.map_base.arena = {6, 6, 3};
-  d.map_base.drones = 2;
   d.maps = {"I-10", "II-25", "III-10"};
-  d.model = trainer::model_preset("mcu");
-  d.ppo.epochs = 2;
   d.ppo.minibatches = 3;
   d.ppo.imitation_coef = 0.5;
   d.total_updates = 10;
-  d.threads = 1;
-  d.seed = 5;
   return d;
 }
 

@@ -4,6 +4,7 @@
 
 #include <filesystem>
 
+#include "../support/tiny_train_def.h"
 #include "ppo/ppo_trainer.h"
 #include "sim/map_presets.h"
 
@@ -12,20 +13,7 @@ using namespace dtppo;
 namespace {
 
 ppo::TrainDef tiny_def() {
-  ppo::TrainDef d;
-  d.sim.flight.rates.decision_hz = 12;
-  d.sim.flight.speed_limit = 1.0;
-  d.sim.episode.max_seconds = 1.5;  // 18 decision steps
-  d.map_base.arena = {6, 6, 3};
-  d.map_base.drones = 2;
-  d.maps = {"I-10", "II-25"};
-  d.model = trainer::model_preset("mcu");
-  d.ppo.epochs = 2;
-  d.ppo.minibatches = 2;
-  d.total_updates = 3;
-  d.threads = 1;
-  d.seed = 5;
-  return d;
+  return dtppo_test::tiny_train_def();
 }
 
 std::string temp_path(const std::string& name) {
