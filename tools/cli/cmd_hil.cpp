@@ -237,10 +237,10 @@ int run_hil(const HilOptions& o, const config::Config& cfg) {
     if (!in) throw UsageError("hil: cannot read --blob '" + o.blob + "'");
     const std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(in)),
                                           std::istreambuf_iterator<char>());
-    check_blob_contract(bytes, def, "hil: --blob " + o.blob);
+    const formats::BlobBundle bundle = check_blob_contract(bytes, def, "hil: --blob " + o.blob);
     // The firmware flies the blob's own range shield (firmware_port/src/runtime_policy.cpp), as the
     // drone would: the sim's flight stack must not filter its setpoints a second time.
-    firmware_shield = blob_has_shield(bytes);
+    firmware_shield = bundle.shield == DTPPO_SHIELD_RANGE;
     if (firmware_shield) def.shield.enabled = false;
   }
   const sim::WorldModel model(def, sim::generate_map(md));
@@ -265,7 +265,7 @@ int run_hil(const HilOptions& o, const config::Config& cfg) {
   std::cerr << "dtppo hil: map " << map_name << ", " << n << " drones, firmware " << o.fw << " x " << n
             << (faults ? ", faults on" : "") << "\n";
   std::cerr << "dtppo hil: shield: "
-            << (firmware_shield     ? "the firmware's (the blob asks for the range shield)"
+            << (firmware_shield      ? "the firmware's (the blob asks for the range shield)"
                 : def.shield.enabled ? "the sim's flight stack (sim.shield.enabled)"
                                      : "none")
             << "\n";

@@ -29,8 +29,8 @@ std::string num(double v) {
 
 }  // namespace
 
-void check_blob_contract(const std::vector<std::uint8_t>& blob, const sim::SimDef& sim,
-                         const std::string& what, bool check_mapping) {
+formats::BlobBundle check_blob_contract(const std::vector<std::uint8_t>& blob, const sim::SimDef& sim,
+                                        const std::string& what, bool check_mapping) {
   const formats::AlignedBlob a = formats::aligned_copy(blob.data(), blob.size());
   formats::BlobView v;
   if (const int rc = v.open(a.data(), a.size); rc != DTPPO_FMT_OK)
@@ -66,12 +66,7 @@ void check_blob_contract(const std::vector<std::uint8_t>& blob, const sim::SimDe
     mismatch(what, "sim.sensing (rays)",
              std::to_string(sim.sensing.rays()) + " rays (obs_dim " + std::to_string(od) + ")",
              "obs_dim " + std::to_string(v.config().obs_dim));
-}
-
-bool blob_has_shield(const std::vector<std::uint8_t>& blob) {
-  const formats::AlignedBlob a = formats::aligned_copy(blob.data(), blob.size());
-  formats::BlobView v;
-  return v.open(a.data(), a.size) == DTPPO_FMT_OK && v.bundle().shield == DTPPO_SHIELD_RANGE;
+  return b;
 }
 
 const std::vector<std::string>& contract_keys() {

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "config/config.h"
+#include "dtppo/formats/blob.h"
 #include "sim/sim_def.h"
 
 namespace dtppo::cli {
@@ -16,12 +17,10 @@ namespace dtppo::cli {
 // the observation (layout version 1; obs_dim, i.e. sim.sensing.horizontal_rays / vertical_rays). Throws
 // UsageError("<what>: sim.speed_limit is 0.25 here, the policy was trained with 1 ...") on a mismatch.
 // check_mapping = false leaves the action mapping to the caller (eval flies a blob the way its bundle
-// maps actions, and says so).
-void check_blob_contract(const std::vector<std::uint8_t>& blob, const sim::SimDef& sim,
-                         const std::string& what, bool check_mapping = true);
-
-// Whether a (valid) blob asks for the range shield (formats/SPEC.md): the firmware then flies it.
-bool blob_has_shield(const std::vector<std::uint8_t>& blob);
+// maps actions, and says so). A blob that asks for the range shield (formats/SPEC.md) needs
+// sim.shield.enabled and the rays it was trained with. Returns the blob's bundle.
+formats::BlobBundle check_blob_contract(const std::vector<std::uint8_t>& blob, const sim::SimDef& sim,
+                                        const std::string& what, bool check_mapping = true);
 
 // The sim keys of a training config that are part of the contract (the blob's keys above, plus what the
 // blob cannot carry: the ray range, the neighbour sensing range, the arena, the physics and control rates).
