@@ -133,7 +133,7 @@ TEST(RuntimeShield, FiltersActionsAsTheSimulatorDoesOnFlightsThroughADenseMap) {
   std::cout << compared << " decisions, " << filtered << " filtered, worst |action difference| " << worst
             << "\n";
   EXPECT_GT(filtered, 20) << "the flights never came near anything: the comparison says little";
-  EXPECT_LE(worst, 2e-5);
+  EXPECT_LE(worst, 1e-6);  // measured 2.1e-7: float against double on the same row
 }
 
 TEST(RuntimeShield, NonFiniteInputStopsTheDroneAndABlobWithoutAShieldLeavesTheActionAlone) {
