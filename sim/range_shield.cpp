@@ -24,6 +24,8 @@ void validate(const RangeShieldDef& d) {
     throw std::invalid_argument("sim.shield.reaction_time must be finite and > 0");
   if (!finite_at_least(d.lag, 0)) throw std::invalid_argument("sim.shield.lag must be finite and >= 0");
   if (d.passes < 1 || d.passes > 1000) throw std::invalid_argument("sim.shield.passes must be in [1, 1000]");
+  if (!(finite_at_least(d.face_tolerance, 0) && d.face_tolerance <= 1))
+    throw std::invalid_argument("sim.shield.face_tolerance must be in [0, 1] m");
 }
 
 formats::RangeShieldParams<double> shield_params(const RangeShieldDef& def, double radius, int n_rays,
@@ -38,7 +40,8 @@ formats::RangeShieldParams<double> shield_params(const RangeShieldDef& def, doub
           range,
           speed_limit,
           n_rays,
-          ray_dirs};
+          ray_dirs,
+          def.face_tolerance};
 }
 
 double shield_stop_speed(const RangeShieldDef& def, double gap) {

@@ -27,6 +27,10 @@ struct RangeShieldDef {
   double reaction_time = 1.0 / 3;  // s: the command is held one decision (1/6 s at 6 Hz) + controller lag
   double lag = 0.2;                // s the present velocity is assumed to carry on before braking
   int passes = 16;                 // cyclic projection passes
+  // m; > 0: a ring ray's hit in line (within this) with two neighbouring hits lies on a face, and the
+  // face's line holds the drone off instead of a wall square to the ray, so a drone flying along a wall
+  // is not braked by the rays that meet it at a slant (SIM.md). 0: every ray is a wall square to it.
+  double face_tolerance = 0.0;
 };
 
 RangeShieldDef DefaultRangeShieldDef();

@@ -50,7 +50,11 @@ std::vector<std::uint8_t> write_blob(const BlobContents& in) {
     TensorSpec ps{}, rs{};
     detail::NameBuf(ps).str(kShieldParamsName);
     ps.ndim = 1;
-    ps.shape[0] = DTPPO_SHIELD_PARAMS;
+    // 9 values; 8 writes a blob as it was before face_tolerance (readers take it as 0), for tests.
+    const auto given = in.tensors.find(kShieldParamsName);
+    ps.shape[0] = given != in.tensors.end() && given->second.size() == DTPPO_SHIELD_PARAMS_V1
+                      ? DTPPO_SHIELD_PARAMS_V1
+                      : DTPPO_SHIELD_PARAMS;
     detail::NameBuf(rs).str(kShieldRaysName);
     rs.ndim = 2;
     rs.shape[0] = in.config.obs_dim - DTPPO_OBS_RANGE_SCAN;

@@ -52,16 +52,18 @@ bool name_equal(const std::uint8_t* field, const char* expect) {
 // The shield's numbers mean what SPEC.md says: margins and lag >= 0, braking and reaction > 0, passes a
 // whole number in [1, 1000], radius and range > 0, every ray a unit vector. (Finite: checked with the
 // tensor.)
-bool shield_values_ok(const std::uint8_t* b, std::uint32_t first, std::uint32_t n_rays) {
+bool shield_values_ok(const std::uint8_t* b, std::uint32_t first, std::uint32_t n_params,
+                      std::uint32_t n_rays) {
   auto data = [&](std::uint32_t i) {
     const std::uint8_t* e =
         b + DTPPO_BLOB_HEADER_BYTES + static_cast<std::size_t>(i) * DTPPO_BLOB_ENTRY_BYTES;
     return b + load_u32(e + 52);
   };
-  float p[DTPPO_SHIELD_PARAMS];
-  for (std::uint32_t k = 0; k < DTPPO_SHIELD_PARAMS; ++k) p[k] = f32_from_bits(load_u32(data(first) + 4 * k));
+  float p[DTPPO_SHIELD_PARAMS] = {};
+  for (std::uint32_t k = 0; k < n_params; ++k) p[k] = f32_from_bits(load_u32(data(first) + 4 * k));
   const float passes = p[5];
   if (!(p[0] >= 0 && p[1] >= 0 && p[2] > 0 && p[3] > 0 && p[4] >= 0 && p[6] > 0 && p[7] > 0)) return false;
+  if (!(p[8] >= 0 && p[8] <= 1)) return false;
   if (!(passes >= 1 && passes <= 1000 && passes == static_cast<float>(static_cast<int>(passes))))
     return false;
   const std::uint8_t* r = data(first + 1);
@@ -252,7 +254,10 @@ int BlobView::open(const void* blob, std::size_t len) {
     TensorSpec ps{}, rs{};
     detail::NameBuf(ps).str(kShieldParamsName);
     ps.ndim = 1;
-    ps.shape[0] = DTPPO_SHIELD_PARAMS;
+    // 9 values, or the 8 of a blob written before face_tolerance (which then reads as 0).
+    const std::uint8_t* pe =
+        b + DTPPO_BLOB_HEADER_BYTES + static_cast<std::size_t>(n_model) * DTPPO_BLOB_ENTRY_BYTES;
+    ps.shape[0] = load_u32(pe + 36) == DTPPO_SHIELD_PARAMS_V1 ? DTPPO_SHIELD_PARAMS_V1 : DTPPO_SHIELD_PARAMS;
     check(n_model, ps);
     detail::NameBuf(rs).str(kShieldRaysName);
     rs.ndim = 2;
@@ -260,7 +265,7 @@ int BlobView::open(const void* blob, std::size_t len) {
     rs.shape[1] = 3;
     check(n_model + 1, rs);
     if (err != DTPPO_FMT_OK) return err;
-    if (!shield_values_ok(b, n_model, rs.shape[0])) return DTPPO_FMT_E_VALUE;
+    if (!shield_values_ok(b, n_model, ps.shape[0], rs.shape[0])) return DTPPO_FMT_E_VALUE;
   }
 
   base_ = b;

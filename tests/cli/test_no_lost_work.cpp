@@ -260,6 +260,13 @@ TEST_F(NoLostWork, PolicyContractIsCheckedInEvalAndHil) {
   expect_refusal(run("eval " + dir + "/p.blob --config " + cfg +
                      " --maps I-10 --episodes 1 --set sim.sensing.ray_tilt=10"),
                  "ray directions");
+  // The firmware flies the blob's shield parameters: a sim with other ones would measure another flight.
+  expect_refusal(run("eval " + dir + "/p.blob --config " + cfg +
+                     " --maps I-10 --episodes 1 --set sim.shield.face_tolerance=0.5"),
+                 "sim.shield.face_tolerance");
+  expect_refusal(
+      run("eval " + dir + "/p.blob --config " + cfg + " --maps I-10 --episodes 1 --set sim.shield.lag=0.1"),
+      "sim.shield.lag");
   const auto hil =
       run("hil --blob " + dir + "/p.blob --config " + cfg + " --fw host --drones 2 --max-steps 6 --compare");
   EXPECT_EQ(hil.code, 0) << hil.out;

@@ -242,7 +242,7 @@ TEST(Blob, EveryBadInputHasItsOwnError) {
 // A blob that asks for the range shield (SPEC.md "Range shield"): its parameters and ray directions.
 BlobContents with_shield(BlobContents bc) {
   bc.bundle.shield = DTPPO_SHIELD_RANGE;
-  bc.tensors[kShieldParamsName] = {0.04f, 0.08f, 2.0f, 1.0f / 3, 0.2f, 16.0f, 0.06f, 2.0f};
+  bc.tensors[kShieldParamsName] = {0.04f, 0.08f, 2.0f, 1.0f / 3, 0.2f, 16.0f, 0.06f, 2.0f, 0.001f};
   const std::uint32_t n_rays = bc.config.obs_dim - DTPPO_OBS_RANGE_SCAN;
   std::vector<float> rays;
   for (std::uint32_t k = 0; k < n_rays; ++k) {
@@ -279,9 +279,26 @@ TEST(Blob, ShieldRoundTripsAndItsBadValuesAreErrors) {
   put_u32(claims, 120, 2);
   fix_crc(claims);
   EXPECT_EQ(open_bytes(claims), DTPPO_FMT_E_BUNDLE);
+  // A blob written before face_tolerance (8 parameters) still opens; 7 or 10 do not.
+  for (const std::size_t n : {std::size_t{8}, std::size_t{7}, std::size_t{10}}) {
+    BlobContents b = bc;
+    b.tensors[kShieldParamsName].resize(n, 0.0f);
+    if (n == 8) {
+      EXPECT_EQ(open_bytes(write_blob(b)), DTPPO_FMT_OK);
+    } else {
+      EXPECT_THROW(write_blob(b), std::runtime_error) << n << " parameters";
+    }
+  }
   // Values outside SPEC.md's table.
-  for (const auto& bad : std::vector<std::pair<int, float>>{
-           {5, 0.5f}, {5, 0.0f}, {2, 0.0f}, {3, -1.0f}, {0, -0.01f}, {6, 0.0f}, {7, 0.0f}}) {
+  for (const auto& bad : std::vector<std::pair<int, float>>{{5, 0.5f},
+                                                            {5, 0.0f},
+                                                            {2, 0.0f},
+                                                            {3, -1.0f},
+                                                            {0, -0.01f},
+                                                            {6, 0.0f},
+                                                            {7, 0.0f},
+                                                            {8, -0.001f},
+                                                            {8, 2.0f}}) {
     BlobContents b = bc;
     b.tensors[kShieldParamsName][static_cast<std::size_t>(bad.first)] = bad.second;
     EXPECT_EQ(open_bytes(write_blob(b)), DTPPO_FMT_E_VALUE) << "param " << bad.first << " = " << bad.second;

@@ -19,8 +19,9 @@ namespace {
 
 using namespace dtppo;
 
-sim::SimDef quick_flight() {
+sim::SimDef quick_flight(double face_tolerance = 0) {
   sim::SimDef d = sim::DefaultSimDef();
+  d.shield.face_tolerance = face_tolerance;
   d.flight.rates.ctrl_hz = 240;
   d.flight.rates.decision_hz = 6;
   d.flight.speed_limit = 1.0;
@@ -30,8 +31,9 @@ sim::SimDef quick_flight() {
   return d;
 }
 
-// A blob of the mcu model (weights do not matter here) that asks for the sim's shield.
-formats::AlignedBlob shield_blob(const sim::WorldModel& m, bool with_shield = true) {
+// A blob of the mcu model (weights do not matter here) that asks for the sim's shield; v1_params:
+// written as before face_tolerance (8 parameters).
+formats::AlignedBlob shield_blob(const sim::WorldModel& m, bool with_shield = true, bool v1_params = false) {
   formats::ModelConfig cfg{};
   EXPECT_TRUE(formats::config_preset("mcu", &cfg));
   EXPECT_EQ(static_cast<int>(cfg.obs_dim), m.obs_dim());
@@ -56,7 +58,9 @@ formats::AlignedBlob shield_blob(const sim::WorldModel& m, bool with_shield = tr
                                             static_cast<float>(d.lag),
                                             static_cast<float>(d.passes),
                                             static_cast<float>(m.def().flight.drone.collision_radius),
-                                            static_cast<float>(m.def().sensing.ray_range)};
+                                            static_cast<float>(m.def().sensing.ray_range),
+                                            static_cast<float>(d.face_tolerance)};
+  if (v1_params) bc.tensors[formats::kShieldParamsName].pop_back();
   std::vector<float> rays;
   for (const auto& r : m.ray_dirs())
     for (int a = 0; a < 3; ++a) rays.push_back(static_cast<float>(r[a]));
@@ -65,26 +69,34 @@ formats::AlignedBlob shield_blob(const sim::WorldModel& m, bool with_shield = tr
   return formats::aligned_copy(bytes.data(), bytes.size());
 }
 
-TEST(RuntimeShield, FiltersActionsAsTheSimulatorDoesOnFlightsThroughADenseMap) {
-  sim::MapDef md = sim::preset_map("II-50");
+// Blind flights at the goal through `map`, each decision's action filtered by the sim's shield (with
+// `sim_face`) and by the runtime's (a blob of `blob_face`, or of 8 parameters: v1); returns the worst
+// difference and counts the decisions the sim's shield changed.
+double worst_against_sim(const char* map, double sim_face, double blob_face, bool v1, int* filtered,
+                         int* compared) {
+  sim::MapDef md = sim::preset_map(map);
   md.drones = 4;
-  sim::BatchedEnv env(quick_flight(), {md}, /*auto_reset=*/false);
+  sim::BatchedEnv env(quick_flight(sim_face), {md}, /*auto_reset=*/false);
   env.reset();
   const sim::WorldModel& m = env.model(0);
-  formats::AlignedBlob blob = shield_blob(m);
+  sim::BatchedEnv blob_env(quick_flight(blob_face), {md}, /*auto_reset=*/false);
+  formats::AlignedBlob blob = shield_blob(blob_env.model(0), true, v1);
   size_t need = 0;
-  ASSERT_EQ(dtppo_rt_arena_size(blob.data(), blob.size, &need), DTPPO_RT_OK);
+  EXPECT_EQ(dtppo_rt_arena_size(blob.data(), blob.size, &need), DTPPO_RT_OK);
   std::vector<unsigned char> arena(need + 16);
   void* a16 = arena.data() + ((16u - reinterpret_cast<uintptr_t>(arena.data()) % 16u) % 16u);
   dtppo_rt_ctx ctx;
   const dtppo_rt_feed feed{1u, static_cast<uint32_t>(m.obs_dim()), 4u, 6000u};
-  ASSERT_EQ(dtppo_rt_init(&ctx, blob.data(), blob.size, a16, need, &feed), DTPPO_RT_OK);
-  ASSERT_EQ(dtppo_rt_has_shield(&ctx), 1);
+  if (dtppo_rt_init(&ctx, blob.data(), blob.size, a16, need, &feed) != DTPPO_RT_OK ||
+      dtppo_rt_has_shield(&ctx) != 1) {
+    ADD_FAILURE() << "the shield blob does not load";
+    return 1e9;
+  }
 
   const int n = m.drones(), fd = m.feature_dim(), sd = sim::slot_dim(m.rays());
   std::vector<double> act(static_cast<size_t>(n) * 4);
   double worst = 0;
-  int filtered = 0, compared = 0;
+  *filtered = *compared = 0;
   for (int step = 0; step < 48 && !env.episode_ended(0); ++step) {
     const sim::EnvData& d = env.data(0);
     for (int i = 0; i < n; ++i) {
@@ -122,18 +134,36 @@ TEST(RuntimeShield, FiltersActionsAsTheSimulatorDoesOnFlightsThroughADenseMap) {
       }
       float got[4] = {static_cast<float>(a[0]), static_cast<float>(a[1]), static_cast<float>(a[2]),
                       static_cast<float>(a[3])};
-      ASSERT_EQ(dtppo_rt_shield(&ctx, &self, k ? nb : nullptr, k, got), DTPPO_RT_OK);
+      EXPECT_EQ(dtppo_rt_shield(&ctx, &self, k ? nb : nullptr, k, got), DTPPO_RT_OK);
       for (int c = 0; c < 4; ++c) worst = std::fmax(worst, std::fabs(got[c] - want[c]));
       if (std::fabs(want[0] - a[0]) + std::fabs(want[1] - a[1]) + std::fabs(want[2] - a[2]) > 0.05)
-        ++filtered;
-      ++compared;
+        ++*filtered;
+      ++*compared;
     }
     env.step(act.data());
   }
-  std::cout << compared << " decisions, " << filtered << " filtered, worst |action difference| " << worst
-            << "\n";
-  EXPECT_GT(filtered, 20) << "the flights never came near anything: the comparison says little";
-  EXPECT_LE(worst, 1e-6);  // measured 2.1e-7: float against double on the same row
+  std::cout << map << ": " << *compared << " decisions, " << *filtered
+            << " filtered, worst |action difference| " << worst << "\n";
+  return worst;
+}
+
+TEST(RuntimeShield, FiltersActionsAsTheSimulatorDoesOnFlightsThroughADenseMap) {
+  for (const char* map : {"II-50", "I-50"}) {
+    for (const double face : {0.0, 0.001}) {
+      int filtered = 0, compared = 0;
+      const double worst = worst_against_sim(map, face, face, false, &filtered, &compared);
+      EXPECT_GT(filtered, 20) << map << ": the flights never came near anything: the comparison says little";
+      EXPECT_LE(worst, 1e-6) << map << " face_tolerance " << face;  // measured 2.1e-7: float against double
+    }
+  }
+}
+
+TEST(RuntimeShield, ABlobOfEightParametersFliesWithoutFaceLines) {
+  int filtered = 0, compared = 0;
+  // Written before face_tolerance: flies as face_tolerance 0 ...
+  EXPECT_LE(worst_against_sim("I-50", 0.0, 0.0, /*v1=*/true, &filtered, &compared), 1e-6);
+  // ... which differs from the face lines on the same flights (else the line above says nothing).
+  EXPECT_GT(worst_against_sim("I-50", 0.001, 0.0, /*v1=*/true, &filtered, &compared), 0.05);
 }
 
 TEST(RuntimeShield, NonFiniteInputStopsTheDroneAndABlobWithoutAShieldLeavesTheActionAlone) {

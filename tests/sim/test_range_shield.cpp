@@ -110,9 +110,10 @@ TEST(simRangeShield, BadDefinitionsAreClearErrors) {
 
 // Flown blind (full speed at the goal) on the pillar maps, which the horizontal rays see whole: with the
 // shield no drone touches an obstacle; without it they do. Counted: obstacle contacts (not drone-drone).
-int obstacle_crashes(const std::string& preset, bool shield, double ray_tilt = 0) {
+int obstacle_crashes(const std::string& preset, bool shield, double ray_tilt = 0, double face_tolerance = 0) {
   SimDef def = DefaultSimDef();
   def.sensing.ray_tilt = ray_tilt;
+  def.shield.face_tolerance = face_tolerance;
   def.episode.response = CollisionResponse::Terminate;
   def.flight.speed_limit = 1.0;
   def.flight.action_mapping = ActionMapping::PerAxis;
@@ -136,13 +137,18 @@ int obstacle_crashes(const std::string& preset, bool shield, double ray_tilt = 0
   return n;
 }
 
+// With face lines the blind drones fly faster along the walls and one of the 24 flights, bouncing
+// between the walls of a dead end on I-50 at twice the speed limit (the velocity loop's overshoot),
+// touches a pillar's corner: at most 1 is the measured bound.
 TEST(simRangeShield, BlindFlightsTouchNoPillarBehindTheShield) {
-  int without = 0;
+  int without = 0, faces = 0;
   for (const char* p : {"I-50", "II-50", "I-25"}) {
     without += obstacle_crashes(p, false);
     EXPECT_EQ(obstacle_crashes(p, true), 0) << p;
+    faces += obstacle_crashes(p, true, 0, 0.001);
   }
   EXPECT_GT(without, 0);
+  EXPECT_LE(faces, 1) << "with face lines";
 }
 
 // Scene III's shapes stop short of the floor or the ceiling, so a flat ring at the drone's height misses
@@ -157,6 +163,50 @@ TEST(simRangeShield, ATiltedRingSeesSceneIIIsEdges) {
   }
   EXPECT_LT(tilted, flat);
   EXPECT_LE(tilted, 3);
+  int faces = 0;
+  for (const char* p : {"III-10", "III-25", "III-50"}) faces += obstacle_crashes(p, true, 15, 0.001);
+  EXPECT_LE(faces, 3) << "face lines (face_tolerance 0.001)";
+}
+
+// A corridor along +x, walls at y = +-0.13 (the maps' 0.24 m minimum corridor, a little wider), the
+// drone in its middle flying at 1 m/s along it: the rays that meet the walls at a slant read 0.34 m at
+// 22.5 degrees. As walls square to those rays they brake the drone to a crawl; the face lines (three
+// hits on one line) see the walls it flies along and leave the command alone.
+TEST(simRangeShield, FaceLinesLetADroneFlyAlongACorridorAndStillBrakeHeadOn) {
+  const auto dirs = ray_dirs();
+  auto corridor = open_row();
+  for (int k = 0; k < 16; ++k) {
+    const double s = std::fabs(dirs[static_cast<size_t>(3 * k + 1)]);
+    corridor[static_cast<size_t>(kSlotObs + kObsRangeScan + k)] = s > 1e-9 ? std::fmin(2.0, 0.13 / s) : 2.0;
+  }
+  corridor[kSlotObs + kObsVel] = 1.0;  // flying along it already
+  RangeShieldDef rays = DefaultRangeShieldDef(), faces = rays;
+  faces.face_tolerance = 0.001;
+  double slow[3] = {1.0, 0.0, 0.0}, fast[3] = {1.0, 0.0, 0.0};
+  shield_velocity(rays, kRadius, corridor.data(), kRays, dirs.data(), 2.0, 1.0, slow);
+  shield_velocity(faces, kRadius, corridor.data(), kRays, dirs.data(), 2.0, 1.0, fast);
+  EXPECT_LT(slow[0], 0.5);
+  EXPECT_NEAR(fast[0], 1.0, 1e-12);
+  EXPECT_NEAR(fast[1], 0.0, 1e-12);
+  // Towards a wall the face line is the wall itself: sideways into the corridor's wall is cut to what
+  // its 0.13 m allow, and a wall 0.3 m ahead brakes as the ray square to it does.
+  double side[3] = {0.0, 0.8, 0.0};
+  corridor[kSlotObs + kObsVel] = 0.0;
+  shield_velocity(faces, kRadius, corridor.data(), kRays, dirs.data(), 2.0, 1.0, side);
+  EXPECT_LE(side[1], shield_stop_speed(faces, 0.13 - kRadius - faces.obstacle_margin) + 1e-12);
+  auto ahead = open_row();
+  for (int k = 0; k < 16; ++k) {
+    const double c = dirs[static_cast<size_t>(3 * k)];
+    if (c > 0.2) ahead[static_cast<size_t>(kSlotObs + kObsRangeScan + k)] = std::fmin(2.0, 0.3 / c);
+  }
+  double a[3] = {0.9, 0.0, 0.0}, b[3] = {0.9, 0.0, 0.0};
+  shield_velocity(rays, kRadius, ahead.data(), kRays, dirs.data(), 2.0, 1.0, a);
+  shield_velocity(faces, kRadius, ahead.data(), kRays, dirs.data(), 2.0, 1.0, b);
+  EXPECT_NEAR(a[0], shield_stop_speed(rays, 0.3 - kRadius - rays.obstacle_margin), 1e-12);
+  EXPECT_NEAR(b[0], a[0], 1e-12);
+  // A bad tolerance is a clear error.
+  faces.face_tolerance = -0.01;
+  EXPECT_THROW(validate(faces), std::invalid_argument);
 }
 
 TEST(simRangeShield, RayDirectionsOfATiltedRing) {

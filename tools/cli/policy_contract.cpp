@@ -3,6 +3,7 @@
 #include <cmath>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <utility>
 
 #include "command.h"
 #include "dtppo/formats/blob.h"
@@ -60,6 +61,24 @@ formats::BlobBundle check_blob_contract(const std::vector<std::uint8_t>& blob, c
     for (std::size_t k = 0; same && k < n; ++k)
       for (int c = 0; c < 3; ++c) same = same && std::fabs(dirs[k][c] - rays[3 * k + c]) < 1e-6;
     if (!same) mismatch(what, "sim.sensing (ray directions)", "other directions", "the blob's shield.rays");
+  }
+  // The firmware flies the blob's own shield parameters: a sim flying other ones would measure another
+  // flight stack (compared at float precision, as the blob stores them).
+  formats::BlobTensor pt{};
+  if (b.shield == DTPPO_SHIELD_RANGE && sim.shield.enabled && v.find(formats::kShieldParamsName, &pt)) {
+    const float* p = v.find_f32(formats::kShieldParamsName);
+    const sim::RangeShieldDef& s = sim.shield;
+    const float face = pt.shape[0] == DTPPO_SHIELD_PARAMS ? p[8] : 0.0f;
+    const std::pair<const char*, std::pair<double, float>> params[] = {
+        {"sim.shield.obstacle_margin", {s.obstacle_margin, p[0]}},
+        {"sim.shield.drone_margin", {s.drone_margin, p[1]}},
+        {"sim.shield.brake_accel", {s.brake_accel, p[2]}},
+        {"sim.shield.reaction_time", {s.reaction_time, p[3]}},
+        {"sim.shield.lag", {s.lag, p[4]}},
+        {"sim.shield.face_tolerance", {s.face_tolerance, face}}};
+    for (const auto& [key, vals] : params)
+      if (static_cast<float>(vals.first) != vals.second)
+        mismatch(what, key, num(vals.first), num(vals.second));
   }
   const int od = sim::obs_dim(sim.sensing.rays());
   if (static_cast<int>(v.config().obs_dim) != od)

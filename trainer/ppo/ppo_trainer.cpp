@@ -922,6 +922,7 @@ void PpoTrainer::save(const std::string& path) const {
         {"reaction_time", sh.reaction_time},
         {"lag", sh.lag},
         {"passes", sh.passes},
+        {"face_tolerance", sh.face_tolerance},
         {"radius", def_.sim.flight.drone.collision_radius},
         {"range", def_.sim.sensing.ray_range},
         {"rays", rays}}.dump();

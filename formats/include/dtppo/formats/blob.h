@@ -27,7 +27,8 @@ extern "C" {
 /* Bundle shield (header offset 120; SPEC.md "Range shield"): what filters the velocity setpoint. */
 #define DTPPO_SHIELD_NONE 0u
 #define DTPPO_SHIELD_RANGE 1u    /* the range shield; tensors shield.params and shield.rays follow */
-#define DTPPO_SHIELD_PARAMS 8u   /* shield.params: the f32 values of SPEC.md's table */
+#define DTPPO_SHIELD_PARAMS 9u   /* shield.params: the f32 values of SPEC.md's table */
+#define DTPPO_SHIELD_PARAMS_V1 8u /* ... as written before face_tolerance (index 8, read as 0) */
 #define DTPPO_OBS_RANGE_SCAN 73u /* obs layout 1: the range scan's first index; n_rays = obs_dim - 73 */
 #define DTPPO_OBS_VEL 6u         /* obs layout 1: the drone's velocity (3, m/s, ENU) */
 #define DTPPO_SCALE_NONE 0u

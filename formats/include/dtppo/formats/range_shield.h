@@ -13,9 +13,17 @@
 // already closed (s < 0) asks for s / T, i.e. backing away. v_0 is the drone's present velocity: the
 // velocity loop lags a new command and overshoots it, so the distance it carries the drone before braking
 // is taken off the gap. Between two neighbouring horizontal rays that both hit, the chord between the hit
-// points adds one more constraint (a wall at an angle to both rays is nearer than either reading). The
-// filtered command is the point nearest v that meets the constraints and the speed limit, by cyclic
-// projection (at most `passes` passes over the half-spaces).
+// points adds one more constraint (a wall at an angle to both rays is nearer than either reading).
+// Face lines (face_tolerance > 0): a ring ray's hit that lies on one line with two hits of its
+// neighbours (within face_tolerance, seen from above) is on a flat face, and its constraint becomes the
+// face's line instead of a wall square to the ray,
+//   v . n <= c(dist - radius - obstacle_margin - lag max(0, v_0 . n))   (n, dist: the line's normal
+//   and distance)
+// Any line through a hit keeps the drone off that hit; the face's line is the one that does not brake a
+// drone flying along the face (a corridor), where rays meeting the wall at a slant read short. A small
+// tolerance keeps curved faces out: a tangent of a cylinder blocks the way past it. The filtered command
+// is the point nearest v that meets the constraints and the speed limit, by cyclic projection (at most
+// `passes` passes over the half-spaces).
 #pragma once
 
 namespace dtppo::formats {
@@ -33,6 +41,9 @@ struct RangeShieldParams {
   Real speed_limit;      // m/s, the largest commanded speed
   int n_rays;            // readings of the range scan; the horizontal rays first
   const Real* ray_dirs;  // n_rays unit vectors, 3 each (world frame, as the scan was taken)
+  // m; > 0: a ring ray's hit on a straight face (see range_shield) is held off that face's line instead
+  // of a wall square to the ray; 0: every ray is a wall square to it.
+  Real face_tolerance;
 };
 
 // What the drone knows when it filters: its own scan and velocity, and its neighbours' relative
@@ -87,18 +98,77 @@ void range_shield(const RangeShieldParams<Real>& p, const RangeShieldInput<Real>
     const Real along = dot(in.velocity, u);
     return p.lag * (along > 0 ? along : Real(0));
   };
+  // The ring's rays (horizontal, or tilted less than 30 degrees) come first, evenly spaced
+  // counter-clockwise, so ray k's neighbour is k + 1 (mod their count); they pair up only when they are
+  // at most 60 degrees apart (6 or more rays).
+  int h = 0;
+  while (h < p.n_rays && p.ray_dirs[3 * h + 2] < Real(0.5) && p.ray_dirs[3 * h + 2] > Real(-0.5)) ++h;
+  const bool ring = h >= 6;
+  // Hit point of ring ray k seen from above (z = 0): on a vertical face, the face itself.
+  auto hit_xy = [&](int k, Real out[3]) {
+    const Real d = in.range_scan[k];
+    out[0] = d * p.ray_dirs[3 * k];
+    out[1] = d * p.ray_dirs[3 * k + 1];
+    out[2] = 0;
+    return d < p.range;
+  };
+  // The half-space that keeps the drone off the line through a along e (seen from above), or false when
+  // the drone is on it.
+  auto line_constraint = [&](const Real* a, const Real* e, shield_detail::HalfSpace<Real>& out) {
+    const Real len = root(e[0] * e[0] + e[1] * e[1]);
+    if (len <= Real(1e-9)) return false;
+    Real n[3] = {-e[1] / len, e[0] / len, 0};
+    Real dist = dot(n, a);
+    if (dist < 0) {
+      for (Real& x : n) x = -x;
+      dist = -dist;
+    }
+    const Real gap = dist - p.radius - p.obstacle_margin - lag_distance(n);
+    out = {{n[0], n[1], n[2]}, shield_stop_speed(p, gap)};
+    return true;
+  };
+  // Distance (seen from above) of c from the line through a and b.
+  auto off_line = [&](const Real* a, const Real* b, const Real* c) {
+    const Real e[3] = {b[0] - a[0], b[1] - a[1], 0};
+    const Real len = root(dot(e, e));
+    if (len <= Real(1e-9)) return Real(1e30);
+    const Real cross = e[0] * (c[1] - a[1]) - e[1] * (c[0] - a[0]);
+    return (cross < 0 ? -cross : cross) / len;
+  };
   for (int k = 0; k < p.n_rays && m < kMaxConstraints; ++k) {
     const Real* u = p.ray_dirs + 3 * k;
+    // A ring ray whose hit lies on one line with two more hits of its neighbours (within face_tolerance)
+    // is on a straight face: the face's line holds the drone off, so flying along a wall (a corridor)
+    // is not braked by the rays that meet it at a slant. Any line through the hit keeps the drone off
+    // the hit point itself; three collinear hits say the surface around it lies on that line too.
+    if (ring && k < h && p.face_tolerance > 0) {
+      Real a[3], b[3], c[3];
+      const int km1 = (k + h - 1) % h, km2 = (k + h - 2) % h, kp1 = (k + 1) % h, kp2 = (k + 2) % h;
+      // The face's direction at the hit: from the hits on both sides, else from the two on one side
+      // (the end of a face).
+      const int pairs[3][2] = {{km1, kp1}, {kp1, kp2}, {km1, km2}};
+      bool face = false;
+      if (hit_xy(k, a)) {
+        for (const auto& pr : pairs) {
+          if (!hit_xy(pr[0], b) || !hit_xy(pr[1], c)) continue;
+          const bool both_sides = pr[0] == km1 && pr[1] == kp1;
+          if ((both_sides ? off_line(b, c, a) : off_line(a, b, c)) > p.face_tolerance) continue;
+          const Real e[2] = {both_sides ? c[0] - b[0] : b[0] - a[0], both_sides ? c[1] - b[1] : b[1] - a[1]};
+          face = line_constraint(a, e, hs[m]);
+          if (face) break;
+        }
+      }
+      if (face) {
+        ++m;
+        continue;
+      }
+    }
     const Real gap = in.range_scan[k] - p.radius - p.obstacle_margin;
     hs[m++] = {{u[0], u[1], u[2]}, shield_stop_speed(p, gap - lag_distance(u))};
   }
-  // The ring's rays (horizontal, or tilted less than 30 degrees) come first, evenly spaced
-  // counter-clockwise, so ray k's neighbour is k + 1 (mod their count); they pair up only when they are
-  // at most 60 degrees apart (6 or more rays). The chord joins the hit points seen from above, which is
-  // the wall itself for a vertical one.
-  int h = 0;
-  while (h < p.n_rays && p.ray_dirs[3 * h + 2] < Real(0.5) && p.ray_dirs[3 * h + 2] > Real(-0.5)) ++h;
-  for (int k = 0; h >= 6 && k < h && m < kMaxConstraints; ++k) {
+  // Between two neighbouring ring rays that both hit, the chord between the hit points seen from above
+  // (the wall itself for a vertical one).
+  for (int k = 0; ring && k < h && m < kMaxConstraints; ++k) {
     const Real* u = p.ray_dirs + 3 * k;
     const int next = (k + 1) % h;
     const Real da = in.range_scan[k], db = in.range_scan[next];
