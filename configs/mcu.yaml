@@ -28,6 +28,7 @@ sim:
     ray_tilt: 15.0
   shield:
     enabled: true
+    face_tolerance: 0.001
 train:
   updates: 400
   checkpoint_every: 5

@@ -23,16 +23,18 @@
 #   oscillating (docs/TRAINING.md).
 # - obstacle avoidance (docs/TRAINING.md, "Obstacle avoidance"): the range shield on (sim.shield.*,
 #   docs/SIM.md: onboard collision prevention between the action and the velocity controller, from the
-#   drone's own range scan and neighbours; the blob carries it and the firmware flies it), the ring's rays
-#   tilted 15 degrees alternately up and down (sim.sensing.ray_tilt, so the shield and the policy see the
-#   edges of Scene III's shapes just above and below), crash semantics in training (a contact ends that
-#   drone's flight, as in `dtppo eval --crash`), and imitation of the privileged planner's goal field for
-#   the whole run (ppo.teacher_field, DAgger-style: the policy flies, the teacher labels each visited
-#   state with the direction of the cheapest route from there, docs/PLANNER.md; braking and other drones
-#   are the shield's), with little exploration noise (log-std -2) and a unit-gain actor head so the
-#   imitation fits in the budget. Measured at 400 updates, seed 1, 64 flights per unseen map with crash
-#   semantics: collision-free success 0.98 / 1.00 / 1.00 on the 10% maps, 0.78 / 0.81 / 0.64 on the 50%
-#   maps. The paper's setting is configs/paper.yaml.
+#   drone's own range scan and neighbours; the blob carries it and the firmware flies it) with face lines
+#   (sim.shield.face_tolerance: a ray hitting a flat face is held off the face, not a wall square to the
+#   ray, so flying along a wall is not braked), the ring's rays tilted 15 degrees alternately up and down
+#   (sim.sensing.ray_tilt, so the shield and the policy see the edges of Scene III's shapes just above and
+#   below), crash semantics in training (a contact ends that drone's flight, as in `dtppo eval --crash`),
+#   and imitation of the privileged planner's goal field for the whole run (ppo.teacher_field,
+#   DAgger-style: the policy flies, the teacher labels each visited state with the direction of the
+#   cheapest route from there, docs/PLANNER.md; braking and other drones are the shield's), with little
+#   exploration noise (log-std -2) and a unit-gain actor head so the imitation fits in the budget.
+#   Measured at 400 updates, seed 1, 64 flights per unseen map with crash semantics: collision-free
+#   success 1.00 / 0.98 / 0.98 on the 10% maps, 0.94 / 0.83 / 0.91 on the 50% maps. The paper's setting
+#   is configs/paper.yaml.
 seed: 1
 threads: 2
 run:
@@ -57,6 +59,7 @@ sim:
     ray_tilt: 15.0
   shield:
     enabled: true
+    face_tolerance: 0.001
 train:
   updates: 400
   checkpoint_every: 5
