@@ -286,320 +286,83 @@ int PpoTrainer::drones() const {
   return impl_->env.total_drones();
 }
 
-UpdateStats PpoTrainer::run_update() {
-  const auto t_start = Clock::now();
-  // The crash curriculum switches the envs once; every rollout starts from a reset, so nothing else of
-  // the envs carries over.
-  const bool crash =
-      static_cast<double>(update_) >= def_.ppo.crash_from * static_cast<double>(def_.total_updates) &&
-      def_.ppo.crash_from < 1;
-  if (crash != impl_->crash) {
-    // The episode counters seed the random starts: they carry over, so a run resumed after the switch
-    // draws what the uninterrupted run draws.
-    const auto counters = impl_->env.episode_counters();
-    impl_ = std::make_unique<Impl>(def_, make_maps(def_, shard_), shard_.begin, crash);
-    impl_->env.set_episode_counters(counters);
-  }
-  Impl& I = *impl_;
-  sim::BatchedEnv& env = I.env;
+// ---- One update -----------------------------------------------------------------------------------------
+// run_update() is a sequence of phases, each a member function below, in the order they run. What one phase
+// hands the next lives in an Update (the rollout itself lives in Impl::store).
+
+namespace {
+
+// A state to bootstrap a value from that is not a row of a track: the final state of an episode cut by its
+// time limit, or the state the rollout ended in. (t, e): the step and drone it follows.
+struct Bootstrap {
+  int t, e;
+  StepRow row;
+};
+
+}  // namespace
+
+struct PpoTrainer::MinibatchLoss {
+  PpoLossResult ppo;          // this rank's share of the PPO loss
+  double pred = 0, imit = 0;  // predictor and imitation losses
+};
+
+struct PpoTrainer::Update {
   UpdateStats st;
-  const PpoDef& P = def_.ppo;
-  const int T = P.rollout_steps > 0 ? P.rollout_steps : def_.sim.max_decision_steps();
-  const int E = env.total_drones(), A = def_.model.act_dim;
-  // This rank's drones are rows [e0, e0 + E) of the run's E_all (env-major over sim.map.train).
-  const int E_all = all_drones(), e0 = shard_.begin * def_.map_base.drones;
-  Collective& peers = *peers_;
+  // Sizes: T steps of E drones on this rank, A action components. This rank's drones are rows [e0, e0 + E)
+  // of the run's E_all (env-major over sim.map.train).
+  int T = 0, E = 0, A = 0, F = 0, E_all = 0, e0 = 0;
+  // The action components the drone flies: per_axis ignores a[3], so it is not part of the policy's
+  // likelihood or entropy (otherwise its noise enters every PPO ratio and the entropy bonus inflates it).
+  int flown = 0;
+  // Units of a batch: (drone, chunk) pairs; one chunk per drone (the whole rollout) unless
+  // ppo.chunk_steps. The values pass and the epochs use the same units, so rollout_mu_gap also checks
+  // that a chunk's context rows reproduce the runtime's full history. U: this rank's units; U_all: the
+  // run's (the epochs' minibatches are drawn over all of them).
+  int chunk = 0, n_chunks = 0, U = 0, U_all = 0, groups = 0;
+  int context = 0;  // history rows the model reads before a chunk or a bootstrap state
+
+  // ---- the rollout, beside what RolloutStorage keeps
+  std::unique_ptr<policy::RuntimePolicy> pol;  // the policy as it flies, one runtime context per drone
+  std::vector<float> mu;                       // [E][4] the runtime's means at this step
+  std::vector<double> act;                     // [E][4] the clipped actions the envs fly
+  std::vector<int> env_of;                     // [E] the env of each drone
+  std::vector<double> teacher_act;             // [E][4] the teacher's labels at this step (with a teacher)
+  std::vector<unsigned char> teacher_has;      // [E]
+  std::vector<float> mu_rollout;               // [T][E][4] the means the runtime chose from
+  std::vector<Bootstrap> boots;
+  // Sums over the episodes that ended (this rank's, then every rank's).
+  double sum_reward = 0, sum_success = 0, sum_trans = 0, sum_col = 0, sum_free = 0, sum_cf = 0, sum_crash = 0;
+  long active_steps = 0;  // flying steps (the teacher labels a fraction of them)
+
+  // ---- advantages
+  std::vector<double> adv, ret;  // [T][E]
+
+  // ---- epochs
+  double lr = 0, imit = 0;  // this update's learning rate and imitation weight
+  // Per epoch, the order of the run's units: minibatch (epoch, g) is the units order[g], order[g + groups],
+  // ... of the run; each rank holds those of its drones.
+  std::vector<std::vector<int>> orders;
+  // Per minibatch step q = epoch * groups + g, over all ranks: samples, sum of advantages, teacher labels,
+  // predictor pairs (mb_stats[4 q ..]), then the advantages' spread; mb_pairs: this rank's pairs.
+  std::vector<double> mb_stats, mb_spread;
+  std::vector<long> mb_pairs;
+  int n_mb = 0;  // minibatch steps taken
+
+  // ---- minibatch scratch: the batch's samples (rollout indices, in batch order), their stored actions and
+  // log-probabilities under the last forward's mu, and the loss gradient at the model's outputs.
+  std::vector<std::size_t> idx;
+  std::vector<float> a, lp;
+  trainer::OutputGrads<float> d;
+
   // Every collective of the update goes through here, so its time is counted.
-  auto timed = [&](auto&& op) {
+  template <class Op>
+  void timed(Op&& op) {
     const auto tc = Clock::now();
     op();
     st.seconds_comm += seconds_since(tc);
-  };
-  const int F = env.feature_dim();
-  // The action components the drone flies: per_axis ignores a[3], so it is not part of the policy's
-  // likelihood or entropy (otherwise its noise enters every PPO ratio and the entropy bonus inflates it).
-  const int flown = def_.sim.flight.action_mapping == sim::ActionMapping::PerAxis ? 3 : A;
-
-  // ---- Rollout --------------------------------------------------------------------------------------
-  policy::BundleDef bundle;
-  bundle.decision_hz = def_.sim.flight.rates.decision_hz;
-  bundle.speed_limit = def_.sim.flight.speed_limit;
-  bundle.action_mapping = static_cast<std::uint32_t>(def_.sim.flight.action_mapping);
-  bundle.action_clip = 1e30;  // rollouts need the unclipped mean: the env clips the sampled action
-  policy::RuntimePolicy pol(policy::export_blob(*model_, bundle), E,
-                            static_cast<std::uint32_t>(env.obs_dim()), bundle.decision_hz);
-  RolloutStorage& S = I.store;
-  S.resize(T, E);
-  for (auto& tr : S.tracks) tr.rows.clear();
-  I.ep_step.assign(static_cast<std::size_t>(E), 0);
-  auto t0 = Clock::now();
-  env.reset(&I.pool);
-  if (I.teacher)
-    for (int b = 0; b < env.num_envs(); ++b) I.teacher->reset(b);
-  std::vector<double> teacher_act(I.teacher ? static_cast<std::size_t>(E) * 4 : 0);
-  std::vector<unsigned char> teacher_has(I.teacher ? static_cast<std::size_t>(E) : 0);
-  long active_steps = 0;
-  st.seconds_sim += seconds_since(t0);
-  for (int e = 0; e < E; ++e) pol.reset(e);
-
-  std::vector<float> mu(static_cast<std::size_t>(E) * 4);
-  std::vector<float> mu_rollout(static_cast<std::size_t>(T) * E * 4);  // what the runtime chose from
-  std::vector<double> act(static_cast<std::size_t>(E) * 4);
-  std::vector<int> env_of(static_cast<std::size_t>(E));
-  for (int b = 0; b < env.num_envs(); ++b)
-    for (int i = 0; i < env.drones(b); ++i) env_of[static_cast<std::size_t>(env.drone_offset(b) + i)] = b;
-  // Bootstrap states that are not rows of a track: (t, e, feature row).
-  struct Bootstrap {
-    int t, e;
-    StepRow row;
-  };
-  std::vector<Bootstrap> boots;
-  const float* log_std = model_->log_std();
-  double sum_reward = 0, sum_success = 0, sum_trans = 0, sum_col = 0, sum_free = 0, sum_cf = 0, sum_crash = 0;
-
-  for (int t = 0; t < T; ++t) {
-    t0 = Clock::now();
-    for (int e = 0; e < E; ++e) {
-      auto& tr = S.tracks[static_cast<std::size_t>(e)];
-      tr.rows.emplace_back();
-      features_to_row(I.layout, env.features() + static_cast<std::size_t>(e) * F,
-                      I.ep_step[static_cast<std::size_t>(e)], tr.rows.back());
-      const int b = env_of[static_cast<std::size_t>(e)];
-      S.active[S.at(t, e)] =
-          env.data(b).drones[static_cast<std::size_t>(e - env.drone_offset(b))].active ? 1 : 0;
-    }
-    // Policy: every drone's runtime context is its own; envs run in parallel.
-    auto policy_task = [&](int b) {
-      for (int i = 0; i < env.drones(b); ++i) {
-        const int e = env.drone_offset(b) + i;
-        pol.step(e, env.features() + static_cast<std::size_t>(e) * F, mu.data() + 4 * e);
-      }
-    };
-    I.pool.parallel_for(env.num_envs(), policy_task);
-    st.seconds_policy += seconds_since(t0);
-    if (I.teacher) {
-      t0 = Clock::now();
-      auto label_task = [&](int b) {
-        const int o = env.drone_offset(b);
-        I.teacher->label(b, env.model(b), env.data(b), teacher_act.data() + 4 * o, teacher_has.data() + o);
-      };
-      I.pool.parallel_for(env.num_envs(), label_task);
-      for (int e = 0; e < E; ++e) {
-        S.has_teacher[S.at(t, e)] = teacher_has[static_cast<std::size_t>(e)];
-        for (int j = 0; j < 4; ++j)
-          S.teacher[S.at(t, e) * 4 + static_cast<std::size_t>(j)] =
-              static_cast<float>(teacher_act[static_cast<std::size_t>(4 * e + j)]);
-      }
-      for (int e = 0; e < E; ++e)
-        if (S.active[S.at(t, e)]) {
-          st.imitation_labelled += teacher_has[static_cast<std::size_t>(e)];
-          st.teacher_speed += teacher_has[static_cast<std::size_t>(e)]
-                                  ? std::sqrt(teacher_act[4 * e] * teacher_act[4 * e] +
-                                              teacher_act[4 * e + 1] * teacher_act[4 * e + 1] +
-                                              teacher_act[4 * e + 2] * teacher_act[4 * e + 2])
-                                  : 0.0;
-          ++active_steps;
-        }
-      st.seconds_teacher += seconds_since(t0);
-    }
-    // The one stream draws the noise of every drone of the run in order and this rank keeps its own: a
-    // drone's noise does not depend on the split, and the stream stays the same on every rank.
-    for (int eg = 0; eg < E_all; ++eg)
-      for (int j = 0; j < A; ++j) {
-        const double z = next_normal(rng_state_);
-        const int e = eg - e0;
-        if (e < 0 || e >= E) continue;
-        const double a =
-            mu[static_cast<std::size_t>(4 * e + j)] + std::exp(static_cast<double>(log_std[j])) * z;
-        S.actions[S.at(t, e) * 4 + static_cast<std::size_t>(j)] = static_cast<float>(a);
-        mu_rollout[S.at(t, e) * 4 + static_cast<std::size_t>(j)] = mu[static_cast<std::size_t>(4 * e + j)];
-        act[static_cast<std::size_t>(4 * e + j)] = std::clamp(a, -1.0, 1.0);
-      }
-    t0 = Clock::now();
-    env.step(act.data(), &I.pool);
-    st.seconds_sim += seconds_since(t0);
-    for (int e = 0; e < E; ++e) {
-      const std::size_t k = S.at(t, e);
-      S.rewards[k] = env.rewards()[e];
-      S.terminated[k] = env.terminated()[e];
-      S.truncated[k] = env.truncated()[e];
-      if (!S.active[k]) S.terminated[k] = 1;  // a landed drone's rows are not samples and chain nothing
-    }
-    for (int b = 0; b < env.num_envs(); ++b) {
-      const bool ended = env.episode_ended(b);
-      if (ended) {
-        const auto& m = env.episode_metrics(b);
-        ++st.episodes;
-        sum_reward += m.mean_reward;
-        sum_success += m.success_rate;
-        sum_cf += m.collision_free_success_rate;
-        sum_crash += m.crash_rate;
-        sum_trans += m.mean_r_trans;
-        sum_col += m.mean_abs_r_col;
-        sum_free += m.mean_r_free;
-      }
-      for (int i = 0; i < env.drones(b); ++i) {
-        const int e = env.drone_offset(b) + i;
-        const std::size_t k = S.at(t, e);
-        int& es = I.ep_step[static_cast<std::size_t>(e)];
-        // Still flying when the episode hit its time limit, or when the rollout ends: bootstrap from the
-        // state reached (the final state of the episode, or the current one).
-        const bool flying = S.active[k] && !S.terminated[k];
-        if (flying && (ended || t == T - 1)) {
-          Bootstrap bs{t, e, {}};
-          const double* f = (ended ? env.final_features() : env.features()) + static_cast<std::size_t>(e) * F;
-          features_to_row(I.layout, f, es + 1, bs.row);
-          boots.push_back(std::move(bs));
-          if (ended) S.truncated[k] = 1;
-        }
-        if (ended) {
-          es = 0;
-          pol.reset(e);
-          if (I.teacher && i == 0) I.teacher->reset(b);
-        } else {
-          ++es;
-        }
-      }
-    }
   }
-  env_steps_ += static_cast<long>(T) * E_all;
-  {  // the rollout's episode metrics and teacher labels, over every rank
-    double r[] = {static_cast<double>(st.episodes),
-                  sum_reward,
-                  sum_success,
-                  sum_cf,
-                  sum_crash,
-                  sum_trans,
-                  sum_col,
-                  sum_free,
-                  st.imitation_labelled,
-                  st.teacher_speed,
-                  static_cast<double>(active_steps)};
-    timed([&] { peers.sum(r, std::size(r)); });
-    st.episodes = static_cast<int>(r[0]);
-    sum_reward = r[1];
-    sum_success = r[2];
-    sum_cf = r[3];
-    sum_crash = r[4];
-    sum_trans = r[5];
-    sum_col = r[6];
-    sum_free = r[7];
-    st.imitation_labelled = r[8];
-    st.teacher_speed = r[9];
-    active_steps = static_cast<long>(r[10]);
-  }
-  if (st.imitation_labelled > 0) st.teacher_speed /= st.imitation_labelled;
-  if (active_steps > 0) st.imitation_labelled /= static_cast<double>(active_steps);
-
-  // Units of a batch: (drone, chunk) pairs; one chunk per drone (the whole rollout) unless
-  // ppo.chunk_steps. The values pass and the epochs use the same units, so rollout_mu_gap also checks
-  // that a chunk's context rows reproduce the runtime's full history.
-  const BatchGeometry geo = batch_geometry(def_);
-  const int chunk = geo.chunk;
-  // U: this rank's units; U_all: the run's (the epochs' minibatches are drawn over all of them).
-  const int n_chunks = geo.n_chunks, U = E * n_chunks, U_all = E_all * n_chunks;
-  const int groups = std::min(geo.groups, U_all);
-  const int context = def_.model.temporal_mode == trainer::TemporalMode::Causal
-                          ? def_.model.n_temporal_layers * (def_.model.window - 1)
-                          : def_.model.window - 1;
-  // Batch of `units` into I.batch; idx = their samples' rollout indices in batch order (unit by unit,
-  // active steps in time order).
-  auto build_unit_batch = [&](const std::vector<int>& units, std::vector<std::size_t>& idx) {
-    clear_batch(I.batch);
-    idx.clear();
-    std::vector<int> rows;
-    for (int u : units) {
-      const int e = u / n_chunks, c0 = (u % n_chunks) * chunk, c1 = std::min(T, c0 + chunk);
-      rows.clear();
-      for (int t = c0; t < c1; ++t)
-        if (S.active[S.at(t, e)]) {
-          rows.push_back(t);
-          idx.push_back(S.at(t, e));
-        }
-      if (rows.empty()) continue;
-      // Context rows before the chunk (rows of an earlier episode are masked by the model).
-      append_segment(S.tracks[static_cast<std::size_t>(e)], std::max(0, c0 - context), c1, rows, I.batch);
-    }
-  };
-  std::vector<std::size_t> idx;
-
-  // ---- Values and old log-probabilities: one forward over the rollout ------------------------------
-  // The stored actions of `samples` and their log-probability under the last forward's mu.
-  std::vector<float> a, lp;
-  auto sample_logp = [&](const std::vector<std::size_t>& samples, const float* log_std_now) {
-    a.resize(samples.size() * 4);
-    lp.resize(samples.size());
-    for (std::size_t i = 0; i < samples.size(); ++i)
-      std::copy_n(S.actions.data() + samples[i] * 4, 4, a.data() + 4 * i);
-    trainer::layers::gaussian_log_prob(lp.data(), I.out.mu.data(), log_std_now, a.data(),
-                                       static_cast<int>(samples.size()), A, flown);
-  };
-  t0 = Clock::now();
-
-  for (int g = 0; g < groups; ++g) {
-    std::vector<int> ds;
-    for (int u = g; u < U; u += groups) ds.push_back(u);
-    build_unit_batch(ds, idx);
-    if (idx.empty()) continue;
-    I.batch.validate(def_.model);
-    model_->forward(I.batch, I.ws, I.out);
-    sample_logp(idx, log_std);
-    for (std::size_t i = 0; i < idx.size(); ++i) {
-      S.values[idx[i]] = I.out.value[i];
-      S.logp[idx[i]] = lp[i];
-      for (int j = 0; j < A; ++j)
-        st.rollout_mu_gap = std::max(
-            st.rollout_mu_gap, static_cast<double>(std::fabs(
-                                   I.out.mu[i * static_cast<std::size_t>(A) + static_cast<std::size_t>(j)] -
-                                   mu_rollout[idx[i] * 4 + static_cast<std::size_t>(j)])));
-    }
-  }
-  // Bootstrap values.
-  std::vector<double> boot_value(boots.size(), 0.0);
-  if (!boots.empty()) {
-    clear_batch(I.batch);
-    const int history = def_.model.temporal_mode == trainer::TemporalMode::Causal
-                            ? def_.model.n_temporal_layers * (def_.model.window - 1)
-                            : def_.model.window - 1;
-    for (const auto& bs : boots)
-      append_bootstrap_segment(S.tracks[static_cast<std::size_t>(bs.e)], bs.t + 1, history, bs.row, I.batch);
-    I.batch.validate(def_.model);
-    model_->forward(I.batch, I.ws, I.out);
-    for (std::size_t i = 0; i < boots.size(); ++i) boot_value[i] = I.out.value[i];
-  }
-  st.seconds_forward += seconds_since(t0);
-  for (int t = 0; t < T; ++t)
-    for (int e = 0; e < E; ++e)
-      if (t + 1 < T) S.next_values[S.at(t, e)] = S.values[S.at(t + 1, e)];
-  for (std::size_t i = 0; i < boots.size(); ++i) S.next_values[S.at(boots[i].t, boots[i].e)] = boot_value[i];
-
-  std::vector<double> adv, ret;
-  GaeInput gi{
-      T, E, S.rewards.data(), S.values.data(), S.next_values.data(), S.terminated.data(), S.truncated.data()};
-  compute_gae(gi, GaeParams{P.gamma, P.gae_lambda}, adv, ret);
-
-  // ---- PPO epochs ------------------------------------------------------------------------------------
-  const double lr = P.anneal_lr ? annealed_lr(P.lr, update_, def_.total_updates, P.anneal_from) : P.lr;
-  st.lr = lr;
-  // The imitation weight falls linearly from imitation_coef to 0 at imitation_until of the run.
-  const double imit =
-      I.teacher ? P.imitation_coef *
-                      std::max(0.0, 1.0 - static_cast<double>(update_) /
-                                              (P.imitation_until * static_cast<double>(def_.total_updates)))
-                : 0.0;
-  st.imitation_coef = imit;
-  // Every epoch's order is drawn up front from the one stream (nothing else draws from it until the next
-  // rollout), so the ranks can agree on each minibatch's statistics before the first step: minibatch
-  // (epoch, g) is the units order[g], order[g + groups], ... of the run; each rank holds those of its drones.
-  std::vector<std::vector<int>> orders(static_cast<std::size_t>(P.epochs),
-                                       std::vector<int>(static_cast<std::size_t>(U_all)));
-  for (auto& order : orders) {
-    for (int e = 0; e < U_all; ++e) order[static_cast<std::size_t>(e)] = e;
-    for (int e = U_all - 1; e > 0; --e)  // Fisher-Yates with the trainer's stream
-      std::swap(order[static_cast<std::size_t>(e)],
-                order[formats::splitmix64(rng_state_) % static_cast<std::uint64_t>(e + 1)]);
-  }
-  auto local_units = [&](int epoch, int g) {
+  // This rank's units of minibatch (epoch, g), in increasing order.
+  std::vector<int> local_units(int epoch, int g) const {
     const auto& order = orders[static_cast<std::size_t>(epoch)];
     std::vector<int> ds;
     for (int k = g; k < U_all; k += groups) {
@@ -608,159 +371,389 @@ UpdateStats PpoTrainer::run_update() {
     }
     std::sort(ds.begin(), ds.end());
     return ds;
-  };
-  // Per minibatch, over all ranks: samples, sum of advantages, teacher labels, predictor pairs (the model
-  // pairs consecutive samples of a unit that do not start an episode); then the advantages' spread.
-  const int n_steps_total = P.epochs * groups;
-  std::vector<double> mb_stats(static_cast<std::size_t>(n_steps_total) * 4, 0.0),
-      mb_spread(static_cast<std::size_t>(n_steps_total), 0.0);
-  std::vector<long> mb_pairs(static_cast<std::size_t>(n_steps_total), 0);  // this rank's
-  auto unit_rows = [&](int u, auto&& visit) {
+  }
+  // visit(e, t) for every active step of unit u, in time order.
+  template <class Visit>
+  void unit_rows(const RolloutStorage& S, int u, Visit&& visit) const {
     const int e = u / n_chunks, c0 = (u % n_chunks) * chunk, c1 = std::min(T, c0 + chunk);
     for (int t = c0; t < c1; ++t)
       if (S.active[S.at(t, e)]) visit(e, t);
-  };
-  for (int epoch = 0; epoch < P.epochs; ++epoch)
-    for (int g = 0; g < groups; ++g) {
-      const std::size_t q = static_cast<std::size_t>(epoch * groups + g);
-      double* m = mb_stats.data() + 4 * q;
-      for (int u : local_units(epoch, g))
-        unit_rows(u, [&](int e, int t) {
-          const std::size_t k = S.at(t, e);
-          m[0] += 1;
-          m[1] += adv[k];
-          m[2] += S.has_teacher.empty() ? 0 : S.has_teacher[k];
-          const int c0 = (u % n_chunks) * chunk;
-          if (t > c0 && S.active[S.at(t - 1, e)] &&
-              S.tracks[static_cast<std::size_t>(e)].rows[static_cast<std::size_t>(t)].ep_step != 0)
-            ++mb_pairs[q];
-        });
-      m[3] = static_cast<double>(mb_pairs[q]);
-    }
-  timed([&] { peers.sum(mb_stats.data(), mb_stats.size()); });
-  for (int epoch = 0; epoch < P.epochs; ++epoch)
-    for (int g = 0; g < groups; ++g) {
-      const std::size_t q = static_cast<std::size_t>(epoch * groups + g);
-      const double mean = mb_stats[4 * q + 1] * (1.0 / mb_stats[4 * q]);
-      for (int u : local_units(epoch, g))
-        unit_rows(u, [&](int e, int t) {
-          const double dev = adv[S.at(t, e)] - mean;
-          mb_spread[q] += dev * dev;
-        });
-    }
-  timed([&] { peers.sum(mb_spread.data(), mb_spread.size()); });
+  }
+};
 
-  int n_mb = 0;
-  trainer::OutputGrads<float> d;
-  for (int epoch = 0; epoch < P.epochs; ++epoch) {
-    for (int g = 0; g < groups; ++g) {
-      const std::size_t q = static_cast<std::size_t>(epoch * groups + g);
-      const double n_all = mb_stats[4 * q], labelled = mb_stats[4 * q + 2], pairs_all = mb_stats[4 * q + 3];
-      if (n_all == 0) continue;  // on every rank alike
-      build_unit_batch(local_units(epoch, g), idx);
-      const int n = static_cast<int>(idx.size());
-      const double ent = trainer::layers::gaussian_entropy(model_->log_std(), flown);
-      PpoLossResult L;
-      double pred_loss = 0, imit_loss = 0;
-      model_->zero_grad();
-      if (n > 0) {  // this rank's part of the minibatch (it may hold none of it)
-        t0 = Clock::now();
-        model_->forward(I.batch, I.ws, I.out);
-        st.seconds_forward += seconds_since(t0);
-        if (I.out.n_pairs() != mb_pairs[q])
-          throw std::logic_error("PpoTrainer: the model formed " + std::to_string(I.out.n_pairs()) +
-                                 " predictor pairs, the trainer counted " + std::to_string(mb_pairs[q]));
+UpdateStats PpoTrainer::run_update() {
+  const auto t_start = Clock::now();
+  apply_crash_curriculum();
+  Update u = begin_update();
+  collect_rollout(u);
+  sum_rollout_metrics(u);
+  compute_values(u);
+  compute_advantages(u);
+  run_epochs(u);
+  explained_variance(u);
+  u.timed([&] { peers_->max(&u.st.rollout_mu_gap, 1); });
+  update_normaliser(u);
+  ++update_;
+  average_episode_metrics(u);
+  u.st.seconds_total = seconds_since(t_start);
+  check_replicas();
+  return u.st;
+}
 
-        sample_logp(idx, model_->log_std());
-        std::vector<double> lpd(idx.size()), lpo(idx.size()), ad(idx.size()), vd(idx.size()), vo(idx.size()),
-            rd(idx.size());
-        for (std::size_t i = 0; i < idx.size(); ++i) {
-          lpd[i] = lp[i];
-          lpo[i] = S.logp[idx[i]];
-          ad[i] = adv[idx[i]];
-          vd[i] = I.out.value[i];
-          vo[i] = S.values[idx[i]];
-          rd[i] = ret[idx[i]];
-        }
-        PpoLossParams lp_params{P.clip, P.actor_coef, P.critic_coef, P.clip_value, P.norm_adv};
-        PpoMinibatch mb{n, lpd.data(), lpo.data(), ad.data(), vd.data(), vo.data(), rd.data()};
-        mb.total_size = static_cast<int>(n_all);
-        mb.adv_mean = mb_stats[4 * q + 1] * (1.0 / n_all);
-        mb.adv_std = n_all > 1 ? std::sqrt(mb_spread[q] / (n_all - 1)) : 0.0;  // torch .std(): unbiased
-        L = ppo_loss(mb, lp_params);
-        const int np = I.out.n_pairs(), dt = def_.model.d_temporal;
-        d.dpred.assign(static_cast<std::size_t>(np) * dt, 0.0f);
-        for (std::size_t k = 0; k < d.dpred.size(); ++k) {
-          const double diff = I.out.pred[k] - I.out.pred_target[k];
-          pred_loss += diff * diff;
-          d.dpred[k] = static_cast<float>(P.pred_coef * 2.0 * diff / (pairs_all * dt));
-        }
-        if (pairs_all > 0) pred_loss /= pairs_all * dt;
-        const double total = L.total + P.pred_coef * pred_loss - P.ent_coef * ent;
-        if (!std::isfinite(total))
-          throw NonFiniteError("loss is " + std::to_string(total) + " at update " +
-                               std::to_string(update_ + 1) + " (actor " + std::to_string(L.actor_loss) +
-                               ", critic " + std::to_string(L.critic_loss) + ")");
+void PpoTrainer::apply_crash_curriculum() {
+  // The crash curriculum switches the envs once; every rollout starts from a reset, so nothing else of
+  // the envs carries over.
+  const bool crash =
+      static_cast<double>(update_) >= def_.ppo.crash_from * static_cast<double>(def_.total_updates) &&
+      def_.ppo.crash_from < 1;
+  if (crash == impl_->crash) return;
+  // The episode counters seed the random starts: they carry over, so a run resumed after the switch
+  // draws what the uninterrupted run draws.
+  const auto counters = impl_->env.episode_counters();
+  impl_ = std::make_unique<Impl>(def_, make_maps(def_, shard_), shard_.begin, crash);
+  impl_->env.set_episode_counters(counters);
+}
 
-        d.dmu.assign(static_cast<std::size_t>(n) * A, 0.0f);
-        d.dvalue.assign(static_cast<std::size_t>(n), 0.0f);
-        d.dlog_std.assign(static_cast<std::size_t>(A), 0.0f);
-        std::vector<float> dlogp(idx.size());
-        for (std::size_t i = 0; i < idx.size(); ++i) {
-          dlogp[i] = static_cast<float>(L.d_logp[i]);
-          d.dvalue[i] = static_cast<float>(L.d_value[i]);
-        }
-        trainer::layers::gaussian_log_prob_backward(d.dmu.data(), d.dlog_std.data(), dlogp.data(),
-                                                    I.out.mu.data(), model_->log_std(), a.data(), n, A,
-                                                    flown);
-        if (imit > 0 && labelled > 0) {
-          // 0.5 mean over the minibatch's labelled samples of |mu - a_teacher|^2 on the flown components.
-          for (std::size_t i = 0; i < idx.size(); ++i) {
-            if (!S.has_teacher[idx[i]]) continue;
-            for (int j = 0; j < flown; ++j) {
-              const std::size_t k = i * static_cast<std::size_t>(A) + static_cast<std::size_t>(j);
-              const double diff =
-                  static_cast<double>(I.out.mu[k]) - S.teacher[idx[i] * 4 + static_cast<std::size_t>(j)];
-              imit_loss += 0.5 * diff * diff / labelled;
-              d.dmu[k] += static_cast<float>(imit * diff / labelled);
-            }
-          }
-        }
-        t0 = Clock::now();
-        model_->backward(I.batch, I.ws, d);
-        st.seconds_backward += seconds_since(t0);
+PpoTrainer::Update PpoTrainer::begin_update() const {
+  const PpoDef& P = def_.ppo;
+  Update u;
+  u.T = P.rollout_steps > 0 ? P.rollout_steps : def_.sim.max_decision_steps();
+  u.E = impl_->env.total_drones();
+  u.A = def_.model.act_dim;
+  u.F = impl_->env.feature_dim();
+  u.E_all = all_drones();
+  u.e0 = shard_.begin * def_.map_base.drones;
+  u.flown = def_.sim.flight.action_mapping == sim::ActionMapping::PerAxis ? 3 : u.A;
+  const BatchGeometry geo = batch_geometry(def_);
+  u.chunk = geo.chunk;
+  u.n_chunks = geo.n_chunks;
+  u.U = u.E * u.n_chunks;
+  u.U_all = u.E_all * u.n_chunks;
+  u.groups = std::min(geo.groups, u.U_all);
+  u.context = def_.model.temporal_mode == trainer::TemporalMode::Causal
+                  ? def_.model.n_temporal_layers * (def_.model.window - 1)
+                  : def_.model.window - 1;
+  return u;
+}
+
+// ---- Rollout: every env is reset, then stepped T decision steps through the runtime policy -------------
+
+void PpoTrainer::collect_rollout(Update& u) {
+  Impl& I = *impl_;
+  sim::BatchedEnv& env = I.env;
+  UpdateStats& st = u.st;
+  const int T = u.T, E = u.E;
+  policy::BundleDef bundle;
+  bundle.decision_hz = def_.sim.flight.rates.decision_hz;
+  bundle.speed_limit = def_.sim.flight.speed_limit;
+  bundle.action_mapping = static_cast<std::uint32_t>(def_.sim.flight.action_mapping);
+  bundle.action_clip = 1e30;  // rollouts need the unclipped mean: the env clips the sampled action
+  u.pol = std::make_unique<policy::RuntimePolicy>(
+      policy::export_blob(*model_, bundle), E, static_cast<std::uint32_t>(env.obs_dim()), bundle.decision_hz);
+  RolloutStorage& S = I.store;
+  S.resize(T, E);
+  for (auto& tr : S.tracks) tr.rows.clear();
+  I.ep_step.assign(static_cast<std::size_t>(E), 0);
+  auto t0 = Clock::now();
+  env.reset(&I.pool);
+  if (I.teacher)
+    for (int b = 0; b < env.num_envs(); ++b) I.teacher->reset(b);
+  u.teacher_act.assign(I.teacher ? static_cast<std::size_t>(E) * 4 : 0, 0.0);
+  u.teacher_has.assign(I.teacher ? static_cast<std::size_t>(E) : 0, 0);
+  st.seconds_sim += seconds_since(t0);
+  for (int e = 0; e < E; ++e) u.pol->reset(e);
+
+  u.mu.assign(static_cast<std::size_t>(E) * 4, 0.0f);
+  u.mu_rollout.assign(static_cast<std::size_t>(T) * E * 4, 0.0f);
+  u.act.assign(static_cast<std::size_t>(E) * 4, 0.0);
+  u.env_of.assign(static_cast<std::size_t>(E), 0);
+  for (int b = 0; b < env.num_envs(); ++b)
+    for (int i = 0; i < env.drones(b); ++i) u.env_of[static_cast<std::size_t>(env.drone_offset(b) + i)] = b;
+
+  for (int t = 0; t < T; ++t) {
+    t0 = Clock::now();
+    store_step_inputs(u, t);
+    // Policy: every drone's runtime context is its own; envs run in parallel.
+    auto policy_task = [&](int b) {
+      for (int i = 0; i < env.drones(b); ++i) {
+        const int e = env.drone_offset(b) + i;
+        u.pol->step(e, env.features() + static_cast<std::size_t>(e) * u.F, u.mu.data() + 4 * e);
       }
-      // The entropy bonus is a term of the whole minibatch, not of its samples: rank 0 adds it once.
-      if (peers.rank() == 0)
-        trainer::layers::gaussian_entropy_backward(model_->grad("actor.log_std"),
-                                                   static_cast<float>(-P.ent_coef), flown);
-      // The one allreduce of the step: the flat gradient buffer, summed (each rank's part is already
-      // divided by the whole minibatch's counts).
-      timed([&] { peers.sum(model_->grads.data(), model_->grads.size()); });
+    };
+    I.pool.parallel_for(env.num_envs(), policy_task);
+    st.seconds_policy += seconds_since(t0);
+    if (I.teacher) label_with_teacher(u, t);
+    draw_actions(u, t);
+    t0 = Clock::now();
+    env.step(u.act.data(), &I.pool);
+    st.seconds_sim += seconds_since(t0);
+    store_step_outcome(u, t);
+    end_episodes(u, t);
+  }
+  env_steps_ += static_cast<long>(T) * u.E_all;
+}
 
-      t0 = Clock::now();
-      const double norm =
-          trainer::clip_grad_norm(model_->grads.data(), model_->grads.size(), P.max_grad_norm);
-      if (!std::isfinite(norm))
-        throw NonFiniteError("gradient norm is not finite at update " + std::to_string(update_ + 1));
-      trainer::adam_step(model_->params.data(), model_->grads.data(), opt_, adam_config(P), lr);
-      st.seconds_optim += seconds_since(t0);
+void PpoTrainer::store_step_inputs(Update& u, int t) {
+  Impl& I = *impl_;
+  RolloutStorage& S = I.store;
+  for (int e = 0; e < u.E; ++e) {
+    auto& tr = S.tracks[static_cast<std::size_t>(e)];
+    tr.rows.emplace_back();
+    features_to_row(I.layout, I.env.features() + static_cast<std::size_t>(e) * u.F,
+                    I.ep_step[static_cast<std::size_t>(e)], tr.rows.back());
+    const int b = u.env_of[static_cast<std::size_t>(e)];
+    S.active[S.at(t, e)] =
+        I.env.data(b).drones[static_cast<std::size_t>(e - I.env.drone_offset(b))].active ? 1 : 0;
+  }
+}
 
-      ++n_mb;
-      st.actor_loss += L.actor_loss;  // this rank's share: the ranks' shares sum to the minibatch's
-      st.critic_loss += L.critic_loss;
-      st.pred_loss += pred_loss;
-      st.entropy += ent;
-      st.approx_kl += L.approx_kl;
-      st.clip_fraction += L.clip_fraction;
-      st.grad_norm += norm;
-      st.imitation_loss += imit_loss;
+void PpoTrainer::label_with_teacher(Update& u, int t) {
+  Impl& I = *impl_;
+  sim::BatchedEnv& env = I.env;
+  RolloutStorage& S = I.store;
+  UpdateStats& st = u.st;
+  const auto t0 = Clock::now();
+  auto label_task = [&](int b) {
+    const int o = env.drone_offset(b);
+    I.teacher->label(b, env.model(b), env.data(b), u.teacher_act.data() + 4 * o, u.teacher_has.data() + o);
+  };
+  I.pool.parallel_for(env.num_envs(), label_task);
+  const std::vector<double>& ta = u.teacher_act;
+  for (int e = 0; e < u.E; ++e) {
+    S.has_teacher[S.at(t, e)] = u.teacher_has[static_cast<std::size_t>(e)];
+    for (int j = 0; j < 4; ++j)
+      S.teacher[S.at(t, e) * 4 + static_cast<std::size_t>(j)] =
+          static_cast<float>(ta[static_cast<std::size_t>(4 * e + j)]);
+  }
+  for (int e = 0; e < u.E; ++e)
+    if (S.active[S.at(t, e)]) {
+      st.imitation_labelled += u.teacher_has[static_cast<std::size_t>(e)];
+      st.teacher_speed += u.teacher_has[static_cast<std::size_t>(e)]
+                              ? std::sqrt(ta[4 * e] * ta[4 * e] + ta[4 * e + 1] * ta[4 * e + 1] +
+                                          ta[4 * e + 2] * ta[4 * e + 2])
+                              : 0.0;
+      ++u.active_steps;
+    }
+  st.seconds_teacher += seconds_since(t0);
+}
+
+void PpoTrainer::draw_actions(Update& u, int t) {
+  RolloutStorage& S = impl_->store;
+  const float* log_std = model_->log_std();
+  // The one stream draws the noise of every drone of the run in order and this rank keeps its own: a
+  // drone's noise does not depend on the split, and the stream stays the same on every rank.
+  for (int eg = 0; eg < u.E_all; ++eg)
+    for (int j = 0; j < u.A; ++j) {
+      const double z = next_normal(rng_state_);
+      const int e = eg - u.e0;
+      if (e < 0 || e >= u.E) continue;
+      const double a =
+          u.mu[static_cast<std::size_t>(4 * e + j)] + std::exp(static_cast<double>(log_std[j])) * z;
+      S.actions[S.at(t, e) * 4 + static_cast<std::size_t>(j)] = static_cast<float>(a);
+      u.mu_rollout[S.at(t, e) * 4 + static_cast<std::size_t>(j)] = u.mu[static_cast<std::size_t>(4 * e + j)];
+      u.act[static_cast<std::size_t>(4 * e + j)] = std::clamp(a, -1.0, 1.0);
+    }
+}
+
+void PpoTrainer::store_step_outcome(Update& u, int t) {
+  const sim::BatchedEnv& env = impl_->env;
+  RolloutStorage& S = impl_->store;
+  for (int e = 0; e < u.E; ++e) {
+    const std::size_t k = S.at(t, e);
+    S.rewards[k] = env.rewards()[e];
+    S.terminated[k] = env.terminated()[e];
+    S.truncated[k] = env.truncated()[e];
+    if (!S.active[k]) S.terminated[k] = 1;  // a landed drone's rows are not samples and chain nothing
+  }
+}
+
+void PpoTrainer::end_episodes(Update& u, int t) {
+  Impl& I = *impl_;
+  sim::BatchedEnv& env = I.env;
+  RolloutStorage& S = I.store;
+  for (int b = 0; b < env.num_envs(); ++b) {
+    const bool ended = env.episode_ended(b);
+    if (ended) {
+      const auto& m = env.episode_metrics(b);
+      ++u.st.episodes;
+      u.sum_reward += m.mean_reward;
+      u.sum_success += m.success_rate;
+      u.sum_cf += m.collision_free_success_rate;
+      u.sum_crash += m.crash_rate;
+      u.sum_trans += m.mean_r_trans;
+      u.sum_col += m.mean_abs_r_col;
+      u.sum_free += m.mean_r_free;
+    }
+    for (int i = 0; i < env.drones(b); ++i) {
+      const int e = env.drone_offset(b) + i;
+      const std::size_t k = S.at(t, e);
+      int& es = I.ep_step[static_cast<std::size_t>(e)];
+      // Still flying when the episode hit its time limit, or when the rollout ends: bootstrap from the
+      // state reached (the final state of the episode, or the current one).
+      const bool flying = S.active[k] && !S.terminated[k];
+      if (flying && (ended || t == u.T - 1)) {
+        Bootstrap bs{t, e, {}};
+        const double* f = (ended ? env.final_features() : env.features()) + static_cast<std::size_t>(e) * u.F;
+        features_to_row(I.layout, f, es + 1, bs.row);
+        u.boots.push_back(std::move(bs));
+        if (ended) S.truncated[k] = 1;
+      }
+      if (ended) {
+        es = 0;
+        u.pol->reset(e);
+        if (I.teacher && i == 0) I.teacher->reset(b);
+      } else {
+        ++es;
+      }
     }
   }
+}
+
+void PpoTrainer::sum_rollout_metrics(Update& u) {
+  UpdateStats& st = u.st;
+  // The rollout's episode metrics and teacher labels, over every rank.
+  double r[] = {static_cast<double>(st.episodes),
+                u.sum_reward,
+                u.sum_success,
+                u.sum_cf,
+                u.sum_crash,
+                u.sum_trans,
+                u.sum_col,
+                u.sum_free,
+                st.imitation_labelled,
+                st.teacher_speed,
+                static_cast<double>(u.active_steps)};
+  u.timed([&] { peers_->sum(r, std::size(r)); });
+  st.episodes = static_cast<int>(r[0]);
+  u.sum_reward = r[1];
+  u.sum_success = r[2];
+  u.sum_cf = r[3];
+  u.sum_crash = r[4];
+  u.sum_trans = r[5];
+  u.sum_col = r[6];
+  u.sum_free = r[7];
+  st.imitation_labelled = r[8];
+  st.teacher_speed = r[9];
+  u.active_steps = static_cast<long>(r[10]);
+  if (st.imitation_labelled > 0) st.teacher_speed /= st.imitation_labelled;
+  if (u.active_steps > 0) st.imitation_labelled /= static_cast<double>(u.active_steps);
+}
+
+// ---- Values, old log-probabilities and advantages ------------------------------------------------------
+
+void PpoTrainer::build_unit_batch(Update& u, const std::vector<int>& units) {
+  Impl& I = *impl_;
+  const RolloutStorage& S = I.store;
+  clear_batch(I.batch);
+  u.idx.clear();
+  std::vector<int> rows;
+  for (int unit : units) {
+    const int e = unit / u.n_chunks, c0 = (unit % u.n_chunks) * u.chunk, c1 = std::min(u.T, c0 + u.chunk);
+    rows.clear();
+    for (int t = c0; t < c1; ++t)
+      if (S.active[S.at(t, e)]) {
+        rows.push_back(t);
+        u.idx.push_back(S.at(t, e));
+      }
+    if (rows.empty()) continue;
+    // Context rows before the chunk (rows of an earlier episode are masked by the model).
+    append_segment(S.tracks[static_cast<std::size_t>(e)], std::max(0, c0 - u.context), c1, rows, I.batch);
+  }
+}
+
+void PpoTrainer::sample_logp(Update& u, const float* log_std_now) const {
+  const RolloutStorage& S = impl_->store;
+  u.a.resize(u.idx.size() * 4);
+  u.lp.resize(u.idx.size());
+  for (std::size_t i = 0; i < u.idx.size(); ++i)
+    std::copy_n(S.actions.data() + u.idx[i] * 4, 4, u.a.data() + 4 * i);
+  trainer::layers::gaussian_log_prob(u.lp.data(), impl_->out.mu.data(), log_std_now, u.a.data(),
+                                     static_cast<int>(u.idx.size()), u.A, u.flown);
+}
+
+void PpoTrainer::compute_values(Update& u) {
+  Impl& I = *impl_;
+  RolloutStorage& S = I.store;
+  const auto t0 = Clock::now();
+  // One forward over the rollout, in the units the epochs use.
+  for (int g = 0; g < u.groups; ++g) {
+    std::vector<int> ds;
+    for (int unit = g; unit < u.U; unit += u.groups) ds.push_back(unit);
+    build_unit_batch(u, ds);
+    if (u.idx.empty()) continue;
+    I.batch.validate(def_.model);
+    model_->forward(I.batch, I.ws, I.out);
+    sample_logp(u, model_->log_std());
+    for (std::size_t i = 0; i < u.idx.size(); ++i) {
+      S.values[u.idx[i]] = I.out.value[i];
+      S.logp[u.idx[i]] = u.lp[i];
+      for (int j = 0; j < u.A; ++j)
+        u.st.rollout_mu_gap =
+            std::max(u.st.rollout_mu_gap,
+                     static_cast<double>(
+                         std::fabs(I.out.mu[i * static_cast<std::size_t>(u.A) + static_cast<std::size_t>(j)] -
+                                   u.mu_rollout[u.idx[i] * 4 + static_cast<std::size_t>(j)])));
+    }
+  }
+  const std::vector<double> boot_value = bootstrap_values(u);
+  u.st.seconds_forward += seconds_since(t0);
+  for (int t = 0; t < u.T; ++t)
+    for (int e = 0; e < u.E; ++e)
+      if (t + 1 < u.T) S.next_values[S.at(t, e)] = S.values[S.at(t + 1, e)];
+  for (std::size_t i = 0; i < u.boots.size(); ++i)
+    S.next_values[S.at(u.boots[i].t, u.boots[i].e)] = boot_value[i];
+}
+
+std::vector<double> PpoTrainer::bootstrap_values(const Update& u) {
+  Impl& I = *impl_;
+  std::vector<double> boot_value(u.boots.size(), 0.0);
+  if (u.boots.empty()) return boot_value;
+  clear_batch(I.batch);
+  for (const auto& bs : u.boots)
+    append_bootstrap_segment(I.store.tracks[static_cast<std::size_t>(bs.e)], bs.t + 1, u.context, bs.row,
+                             I.batch);
+  I.batch.validate(def_.model);
+  model_->forward(I.batch, I.ws, I.out);
+  for (std::size_t i = 0; i < u.boots.size(); ++i) boot_value[i] = I.out.value[i];
+  return boot_value;
+}
+
+void PpoTrainer::compute_advantages(Update& u) const {
+  const RolloutStorage& S = impl_->store;
+  GaeInput gi{u.T,
+              u.E,
+              S.rewards.data(),
+              S.values.data(),
+              S.next_values.data(),
+              S.terminated.data(),
+              S.truncated.data()};
+  compute_gae(gi, GaeParams{def_.ppo.gamma, def_.ppo.gae_lambda}, u.adv, u.ret);
+}
+
+// ---- PPO epochs: minibatch SGD over groups of (drone, chunk) units -------------------------------------
+
+void PpoTrainer::run_epochs(Update& u) {
+  const PpoDef& P = def_.ppo;
+  UpdateStats& st = u.st;
+  u.lr = P.anneal_lr ? annealed_lr(P.lr, update_, def_.total_updates, P.anneal_from) : P.lr;
+  st.lr = u.lr;
+  // The imitation weight falls linearly from imitation_coef to 0 at imitation_until of the run.
+  u.imit = impl_->teacher
+               ? P.imitation_coef *
+                     std::max(0.0, 1.0 - static_cast<double>(update_) /
+                                             (P.imitation_until * static_cast<double>(def_.total_updates)))
+               : 0.0;
+  st.imitation_coef = u.imit;
+  draw_minibatch_orders(u);
+  minibatch_statistics(u);
+  for (int epoch = 0; epoch < P.epochs; ++epoch)
+    for (int g = 0; g < u.groups; ++g)
+      if (u.mb_stats[4 * static_cast<std::size_t>(epoch * u.groups + g)] != 0)  // on every rank alike
+        minibatch_step(u, epoch, g);
   {  // the shares of the minibatch losses, over every rank
     double r[] = {st.actor_loss, st.critic_loss,   st.pred_loss,
                   st.approx_kl,  st.clip_fraction, st.imitation_loss};
-    timed([&] { peers.sum(r, std::size(r)); });
+    u.timed([&] { peers_->sum(r, std::size(r)); });
     st.actor_loss = r[0];
     st.critic_loss = r[1];
     st.pred_loss = r[2];
@@ -770,119 +763,299 @@ UpdateStats PpoTrainer::run_update() {
   }
   if (!all_finite(model_->params))
     throw NonFiniteError("parameters became non-finite at update " + std::to_string(update_ + 1));
-  if (n_mb > 0) {
-    st.actor_loss /= n_mb;
-    st.critic_loss /= n_mb;
-    st.pred_loss /= n_mb;
-    st.entropy /= n_mb;
-    st.approx_kl /= n_mb;
-    st.clip_fraction /= n_mb;
-    st.grad_norm /= n_mb;
-    st.imitation_loss /= n_mb;
+  if (u.n_mb > 0) {
+    st.actor_loss /= u.n_mb;
+    st.critic_loss /= u.n_mb;
+    st.pred_loss /= u.n_mb;
+    st.entropy /= u.n_mb;
+    st.approx_kl /= u.n_mb;
+    st.clip_fraction /= u.n_mb;
+    st.grad_norm /= u.n_mb;
+    st.imitation_loss /= u.n_mb;
   }
+}
 
-  // Explained variance of the rollout's values (a critic health check).
-  {
-    double sums[] = {0, 0};  // returns, samples
-    for (std::size_t k = 0; k < ret.size(); ++k)
-      if (S.active[k]) {
-        sums[0] += ret[k];
-        ++sums[1];
+void PpoTrainer::draw_minibatch_orders(Update& u) {
+  // Every epoch's order is drawn up front from the one stream (nothing else draws from it until the next
+  // rollout), so the ranks can agree on each minibatch's statistics before the first step.
+  u.orders.assign(static_cast<std::size_t>(def_.ppo.epochs),
+                  std::vector<int>(static_cast<std::size_t>(u.U_all)));
+  for (auto& order : u.orders) {
+    for (int e = 0; e < u.U_all; ++e) order[static_cast<std::size_t>(e)] = e;
+    for (int e = u.U_all - 1; e > 0; --e)  // Fisher-Yates with the trainer's stream
+      std::swap(order[static_cast<std::size_t>(e)],
+                order[formats::splitmix64(rng_state_) % static_cast<std::uint64_t>(e + 1)]);
+  }
+}
+
+void PpoTrainer::minibatch_statistics(Update& u) {
+  const RolloutStorage& S = impl_->store;
+  const int epochs = def_.ppo.epochs, groups = u.groups;
+  const int n_steps_total = epochs * groups;
+  u.mb_stats.assign(static_cast<std::size_t>(n_steps_total) * 4, 0.0);
+  u.mb_spread.assign(static_cast<std::size_t>(n_steps_total), 0.0);
+  u.mb_pairs.assign(static_cast<std::size_t>(n_steps_total), 0);
+  // The model pairs consecutive samples of a unit that do not start an episode.
+  for (int epoch = 0; epoch < epochs; ++epoch)
+    for (int g = 0; g < groups; ++g) {
+      const std::size_t q = static_cast<std::size_t>(epoch * groups + g);
+      double* m = u.mb_stats.data() + 4 * q;
+      for (int unit : u.local_units(epoch, g))
+        u.unit_rows(S, unit, [&](int e, int t) {
+          const std::size_t k = S.at(t, e);
+          m[0] += 1;
+          m[1] += u.adv[k];
+          m[2] += S.has_teacher.empty() ? 0 : S.has_teacher[k];
+          const int c0 = (unit % u.n_chunks) * u.chunk;
+          if (t > c0 && S.active[S.at(t - 1, e)] &&
+              S.tracks[static_cast<std::size_t>(e)].rows[static_cast<std::size_t>(t)].ep_step != 0)
+            ++u.mb_pairs[q];
+        });
+      m[3] = static_cast<double>(u.mb_pairs[q]);
+    }
+  u.timed([&] { peers_->sum(u.mb_stats.data(), u.mb_stats.size()); });
+  for (int epoch = 0; epoch < epochs; ++epoch)
+    for (int g = 0; g < groups; ++g) {
+      const std::size_t q = static_cast<std::size_t>(epoch * groups + g);
+      const double mean = u.mb_stats[4 * q + 1] * (1.0 / u.mb_stats[4 * q]);
+      for (int unit : u.local_units(epoch, g))
+        u.unit_rows(S, unit, [&](int e, int t) {
+          const double dev = u.adv[S.at(t, e)] - mean;
+          u.mb_spread[q] += dev * dev;
+        });
+    }
+  u.timed([&] { peers_->sum(u.mb_spread.data(), u.mb_spread.size()); });
+}
+
+void PpoTrainer::minibatch_step(Update& u, int epoch, int g) {
+  const PpoDef& P = def_.ppo;
+  UpdateStats& st = u.st;
+  build_unit_batch(u, u.local_units(epoch, g));
+  const double ent = trainer::layers::gaussian_entropy(model_->log_std(), u.flown);
+  MinibatchLoss loss;
+  model_->zero_grad();
+  // This rank's part of the minibatch (it may hold none of it).
+  if (!u.idx.empty()) loss = minibatch_gradients(u, static_cast<std::size_t>(epoch * u.groups + g), ent);
+  // The entropy bonus is a term of the whole minibatch, not of its samples: rank 0 adds it once.
+  if (peers_->rank() == 0)
+    trainer::layers::gaussian_entropy_backward(model_->grad("actor.log_std"), static_cast<float>(-P.ent_coef),
+                                               u.flown);
+  // The one allreduce of the step: the flat gradient buffer, summed (each rank's part is already
+  // divided by the whole minibatch's counts).
+  u.timed([&] { peers_->sum(model_->grads.data(), model_->grads.size()); });
+
+  const auto t0 = Clock::now();
+  const double norm = trainer::clip_grad_norm(model_->grads.data(), model_->grads.size(), P.max_grad_norm);
+  if (!std::isfinite(norm))
+    throw NonFiniteError("gradient norm is not finite at update " + std::to_string(update_ + 1));
+  trainer::adam_step(model_->params.data(), model_->grads.data(), opt_, adam_config(P), u.lr);
+  st.seconds_optim += seconds_since(t0);
+
+  ++u.n_mb;
+  st.actor_loss += loss.ppo.actor_loss;  // this rank's share: the ranks' shares sum to the minibatch's
+  st.critic_loss += loss.ppo.critic_loss;
+  st.pred_loss += loss.pred;
+  st.entropy += ent;
+  st.approx_kl += loss.ppo.approx_kl;
+  st.clip_fraction += loss.ppo.clip_fraction;
+  st.grad_norm += norm;
+  st.imitation_loss += loss.imit;
+}
+
+PpoTrainer::MinibatchLoss PpoTrainer::minibatch_gradients(Update& u, std::size_t q, double ent) {
+  Impl& I = *impl_;
+  const RolloutStorage& S = I.store;
+  const PpoDef& P = def_.ppo;
+  const std::vector<std::size_t>& idx = u.idx;
+  const int n = static_cast<int>(idx.size()), A = u.A;
+  const double n_all = u.mb_stats[4 * q], labelled = u.mb_stats[4 * q + 2], pairs_all = u.mb_stats[4 * q + 3];
+  MinibatchLoss loss;
+  auto t0 = Clock::now();
+  model_->forward(I.batch, I.ws, I.out);
+  u.st.seconds_forward += seconds_since(t0);
+  if (I.out.n_pairs() != u.mb_pairs[q])
+    throw std::logic_error("PpoTrainer: the model formed " + std::to_string(I.out.n_pairs()) +
+                           " predictor pairs, the trainer counted " + std::to_string(u.mb_pairs[q]));
+
+  // PPO loss (clipped ratio, value loss) over the whole minibatch's advantage statistics.
+  sample_logp(u, model_->log_std());
+  std::vector<double> lpd(idx.size()), lpo(idx.size()), ad(idx.size()), vd(idx.size()), vo(idx.size()),
+      rd(idx.size());
+  for (std::size_t i = 0; i < idx.size(); ++i) {
+    lpd[i] = u.lp[i];
+    lpo[i] = S.logp[idx[i]];
+    ad[i] = u.adv[idx[i]];
+    vd[i] = I.out.value[i];
+    vo[i] = S.values[idx[i]];
+    rd[i] = u.ret[idx[i]];
+  }
+  PpoLossParams lp_params{P.clip, P.actor_coef, P.critic_coef, P.clip_value, P.norm_adv};
+  PpoMinibatch mb{n, lpd.data(), lpo.data(), ad.data(), vd.data(), vo.data(), rd.data()};
+  mb.total_size = static_cast<int>(n_all);
+  mb.adv_mean = u.mb_stats[4 * q + 1] * (1.0 / n_all);
+  mb.adv_std = n_all > 1 ? std::sqrt(u.mb_spread[q] / (n_all - 1)) : 0.0;  // torch .std(): unbiased
+  loss.ppo = ppo_loss(mb, lp_params);
+
+  // Predictor loss: mean squared error over the minibatch's pairs.
+  trainer::OutputGrads<float>& d = u.d;
+  const int np = I.out.n_pairs(), dt = def_.model.d_temporal;
+  d.dpred.assign(static_cast<std::size_t>(np) * dt, 0.0f);
+  for (std::size_t k = 0; k < d.dpred.size(); ++k) {
+    const double diff = I.out.pred[k] - I.out.pred_target[k];
+    loss.pred += diff * diff;
+    d.dpred[k] = static_cast<float>(P.pred_coef * 2.0 * diff / (pairs_all * dt));
+  }
+  if (pairs_all > 0) loss.pred /= pairs_all * dt;
+  const double total = loss.ppo.total + P.pred_coef * loss.pred - P.ent_coef * ent;
+  if (!std::isfinite(total))
+    throw NonFiniteError("loss is " + std::to_string(total) + " at update " + std::to_string(update_ + 1) +
+                         " (actor " + std::to_string(loss.ppo.actor_loss) + ", critic " +
+                         std::to_string(loss.ppo.critic_loss) + ")");
+
+  d.dmu.assign(static_cast<std::size_t>(n) * A, 0.0f);
+  d.dvalue.assign(static_cast<std::size_t>(n), 0.0f);
+  d.dlog_std.assign(static_cast<std::size_t>(A), 0.0f);
+  std::vector<float> dlogp(idx.size());
+  for (std::size_t i = 0; i < idx.size(); ++i) {
+    dlogp[i] = static_cast<float>(loss.ppo.d_logp[i]);
+    d.dvalue[i] = static_cast<float>(loss.ppo.d_value[i]);
+  }
+  trainer::layers::gaussian_log_prob_backward(d.dmu.data(), d.dlog_std.data(), dlogp.data(), I.out.mu.data(),
+                                              model_->log_std(), u.a.data(), n, A, u.flown);
+  if (u.imit > 0 && labelled > 0) {
+    // 0.5 mean over the minibatch's labelled samples of |mu - a_teacher|^2 on the flown components.
+    for (std::size_t i = 0; i < idx.size(); ++i) {
+      if (!S.has_teacher[idx[i]]) continue;
+      for (int j = 0; j < u.flown; ++j) {
+        const std::size_t k = i * static_cast<std::size_t>(A) + static_cast<std::size_t>(j);
+        const double diff =
+            static_cast<double>(I.out.mu[k]) - S.teacher[idx[i] * 4 + static_cast<std::size_t>(j)];
+        loss.imit += 0.5 * diff * diff / labelled;
+        d.dmu[k] += static_cast<float>(u.imit * diff / labelled);
       }
-    timed([&] { peers.sum(sums, 2); });
-    if (sums[1] > 1) {
-      const double mr = sums[0] / sums[1];
-      double var[] = {0, 0};  // of the returns, of the value errors
-      for (std::size_t k = 0; k < ret.size(); ++k)
-        if (S.active[k]) {
-          var[0] += (ret[k] - mr) * (ret[k] - mr);
-          var[1] += (ret[k] - S.values[k]) * (ret[k] - S.values[k]);
-        }
-      timed([&] { peers.sum(var, 2); });
-      st.explained_variance = var[0] > 0 ? 1.0 - var[1] / var[0] : 0.0;
     }
   }
-  timed([&] { peers.max(&st.rollout_mu_gap, 1); });
+  t0 = Clock::now();
+  model_->backward(I.batch, I.ws, d);
+  u.st.seconds_backward += seconds_since(t0);
+  return loss;
+}
 
-  // ---- Observation normaliser: merge this rollout's present agents ----------------------------------
-  if (P.obs_norm) {
-    const int fd = def_.model.feat_dim(), na = def_.model.n_agents(), od = def_.model.obs_dim;
-    std::vector<double> rows;
-    for (const auto& tr : S.tracks)
-      for (const auto& r : tr.rows)
-        for (int k = 0; k < na; ++k) {
-          if (r.exists[static_cast<std::size_t>(k)] == 0.0f) continue;
-          const float* f = r.feat.data() + k * fd;
-          for (int j = 0; j < fd; ++j) rows.push_back(f[j]);
-          // The self agent's relative entries are 0 by definition and not normalised: do not let them
-          // pull the neighbour statistics toward zero.
-          if (k == 0) {
-            const std::size_t base = rows.size() - static_cast<std::size_t>(fd);
-            for (int j = od; j < fd; ++j) rows[base + static_cast<std::size_t>(j)] = std::nan("");
-          }
+// ---- After the epochs: the critic's health, the normaliser, the logged means ---------------------------
+
+void PpoTrainer::explained_variance(Update& u) {
+  const RolloutStorage& S = impl_->store;
+  const std::vector<double>& ret = u.ret;
+  double sums[] = {0, 0};  // returns, samples
+  for (std::size_t k = 0; k < ret.size(); ++k)
+    if (S.active[k]) {
+      sums[0] += ret[k];
+      ++sums[1];
+    }
+  u.timed([&] { peers_->sum(sums, 2); });
+  if (sums[1] <= 1) return;
+  const double mr = sums[0] / sums[1];
+  double var[] = {0, 0};  // of the returns, of the value errors
+  for (std::size_t k = 0; k < ret.size(); ++k)
+    if (S.active[k]) {
+      var[0] += (ret[k] - mr) * (ret[k] - mr);
+      var[1] += (ret[k] - S.values[k]) * (ret[k] - S.values[k]);
+    }
+  u.timed([&] { peers_->sum(var, 2); });
+  u.st.explained_variance = var[0] > 0 ? 1.0 - var[1] / var[0] : 0.0;
+}
+
+namespace {
+
+// The feature rows of every present agent of the rollout, [rows][fd]; the self agent's relative entries
+// (columns [obs_dim, fd)) are NaN placeholders: they are 0 by definition and not normalised, and must
+// not pull the neighbour statistics toward zero.
+std::vector<double> normaliser_rows(const RolloutStorage& S, int fd, int na, int od) {
+  std::vector<double> rows;
+  for (const auto& tr : S.tracks)
+    for (const auto& r : tr.rows)
+      for (int k = 0; k < na; ++k) {
+        if (r.exists[static_cast<std::size_t>(k)] == 0.0f) continue;
+        const float* f = r.feat.data() + k * fd;
+        for (int j = 0; j < fd; ++j) rows.push_back(f[j]);
+        if (k == 0) {
+          const std::size_t base = rows.size() - static_cast<std::size_t>(fd);
+          for (int j = od; j < fd; ++j) rows[base + static_cast<std::size_t>(j)] = std::nan("");
         }
-    // Merge per column, skipping the NaN placeholders.
-    const std::size_t n_rows = rows.size() / static_cast<std::size_t>(fd);
-    std::vector<double> bm(static_cast<std::size_t>(fd), 0.0), bv(static_cast<std::size_t>(fd), 0.0),
-        bc(static_cast<std::size_t>(fd), 0.0);
-    for (std::size_t r = 0; r < n_rows; ++r)
-      for (int j = 0; j < fd; ++j) {
-        const double x = rows[r * static_cast<std::size_t>(fd) + static_cast<std::size_t>(j)];
-        if (std::isnan(x)) continue;
-        bm[static_cast<std::size_t>(j)] += x;
-        bc[static_cast<std::size_t>(j)] += 1;
       }
-    timed([&] {  // sums and counts over every rank's rows
-      peers.sum(bm.data(), bm.size());
-      peers.sum(bc.data(), bc.size());
-    });
-    for (int j = 0; j < fd; ++j)
-      bm[static_cast<std::size_t>(j)] /= std::max(1.0, bc[static_cast<std::size_t>(j)]);
-    for (std::size_t r = 0; r < n_rows; ++r)
-      for (int j = 0; j < fd; ++j) {
-        const double x = rows[r * static_cast<std::size_t>(fd) + static_cast<std::size_t>(j)];
-        if (std::isnan(x)) continue;
-        const double dx = x - bm[static_cast<std::size_t>(j)];
-        bv[static_cast<std::size_t>(j)] += dx * dx;
-      }
-    timed([&] { peers.sum(bv.data(), bv.size()); });
-    for (int j = 0; j < fd; ++j)
-      bv[static_cast<std::size_t>(j)] /= std::max(1.0, bc[static_cast<std::size_t>(j)]);
-    // Columns see different counts (neighbour entries are rarer); merge with the obs count, which is
-    // the larger, so every column's statistics move at the same rate.
-    norm_stats_.merge(bm, bv, static_cast<double>(bc[0]));
+  return rows;
+}
+
+}  // namespace
+
+void PpoTrainer::update_normaliser(Update& u) {
+  if (!def_.ppo.obs_norm) return;
+  // Merge this rollout's present agents, per column, skipping the NaN placeholders.
+  const int fd = def_.model.feat_dim();
+  const std::vector<double> rows =
+      normaliser_rows(impl_->store, fd, def_.model.n_agents(), def_.model.obs_dim);
+  const std::size_t n_rows = rows.size() / static_cast<std::size_t>(fd);
+  std::vector<double> bm(static_cast<std::size_t>(fd), 0.0), bv(static_cast<std::size_t>(fd), 0.0),
+      bc(static_cast<std::size_t>(fd), 0.0);
+  for (std::size_t r = 0; r < n_rows; ++r)
     for (int j = 0; j < fd; ++j) {
-      model_->norm_mean[static_cast<std::size_t>(j)] =
-          static_cast<float>(norm_stats_.mean()[static_cast<std::size_t>(j)]);
-      model_->norm_var[static_cast<std::size_t>(j)] =
-          static_cast<float>(norm_stats_.var()[static_cast<std::size_t>(j)]);
+      const double x = rows[r * static_cast<std::size_t>(fd) + static_cast<std::size_t>(j)];
+      if (std::isnan(x)) continue;
+      bm[static_cast<std::size_t>(j)] += x;
+      bc[static_cast<std::size_t>(j)] += 1;
     }
+  u.timed([&] {  // sums and counts over every rank's rows
+    peers_->sum(bm.data(), bm.size());
+    peers_->sum(bc.data(), bc.size());
+  });
+  for (int j = 0; j < fd; ++j)
+    bm[static_cast<std::size_t>(j)] /= std::max(1.0, bc[static_cast<std::size_t>(j)]);
+  for (std::size_t r = 0; r < n_rows; ++r)
+    for (int j = 0; j < fd; ++j) {
+      const double x = rows[r * static_cast<std::size_t>(fd) + static_cast<std::size_t>(j)];
+      if (std::isnan(x)) continue;
+      const double dx = x - bm[static_cast<std::size_t>(j)];
+      bv[static_cast<std::size_t>(j)] += dx * dx;
+    }
+  u.timed([&] { peers_->sum(bv.data(), bv.size()); });
+  for (int j = 0; j < fd; ++j)
+    bv[static_cast<std::size_t>(j)] /= std::max(1.0, bc[static_cast<std::size_t>(j)]);
+  // Columns see different counts (neighbour entries are rarer); merge with the obs count, which is
+  // the larger, so every column's statistics move at the same rate.
+  norm_stats_.merge(bm, bv, static_cast<double>(bc[0]));
+  for (int j = 0; j < fd; ++j) {
+    model_->norm_mean[static_cast<std::size_t>(j)] =
+        static_cast<float>(norm_stats_.mean()[static_cast<std::size_t>(j)]);
+    model_->norm_var[static_cast<std::size_t>(j)] =
+        static_cast<float>(norm_stats_.var()[static_cast<std::size_t>(j)]);
   }
+}
 
-  ++update_;
+void PpoTrainer::average_episode_metrics(Update& u) const {
+  UpdateStats& st = u.st;
   st.update = update_;
   st.env_steps = env_steps_;
-  if (st.episodes > 0) {
-    st.mean_reward = sum_reward / st.episodes;
-    st.success_rate = sum_success / st.episodes;
-    st.cf_success_rate = sum_cf / st.episodes;
-    st.crash_rate = sum_crash / st.episodes;
-    st.r_trans = sum_trans / st.episodes;
-    st.abs_r_col = sum_col / st.episodes;
-    st.r_free = sum_free / st.episodes;
-  }
-  st.seconds_total = seconds_since(t_start);
-  if (peers.size() > 1 && def_.replica_check_every > 0 && update_ % def_.replica_check_every == 0) {
-    const std::vector<std::uint64_t> hashes = peers.all_gather(replica_hash());
-    std::string differ;
-    for (std::size_t r = 1; r < hashes.size(); ++r)
-      if (hashes[r] != hashes[0]) differ += (differ.empty() ? "" : ", ") + std::to_string(r);
-    if (!differ.empty())
-      throw ReplicaMismatchError("after update " + std::to_string(update_) + " the parameters of rank(s) " +
-                                 differ + " differ from rank 0's (replica hash check): the ranks no longer " +
-                                 "run the same model; mismatched builds or a fault on those ranks");
-  }
-  return st;
+  if (st.episodes <= 0) return;
+  st.mean_reward = u.sum_reward / st.episodes;
+  st.success_rate = u.sum_success / st.episodes;
+  st.cf_success_rate = u.sum_cf / st.episodes;
+  st.crash_rate = u.sum_crash / st.episodes;
+  st.r_trans = u.sum_trans / st.episodes;
+  st.abs_r_col = u.sum_col / st.episodes;
+  st.r_free = u.sum_free / st.episodes;
+}
+
+void PpoTrainer::check_replicas() const {
+  Collective& peers = *peers_;
+  if (peers.size() <= 1 || def_.replica_check_every <= 0 || update_ % def_.replica_check_every != 0) return;
+  const std::vector<std::uint64_t> hashes = peers.all_gather(replica_hash());
+  std::string differ;
+  for (std::size_t r = 1; r < hashes.size(); ++r)
+    if (hashes[r] != hashes[0]) differ += (differ.empty() ? "" : ", ") + std::to_string(r);
+  if (!differ.empty())
+    throw ReplicaMismatchError("after update " + std::to_string(update_) + " the parameters of rank(s) " +
+                               differ + " differ from rank 0's (replica hash check): the ranks no longer " +
+                               "run the same model; mismatched builds or a fault on those ranks");
 }
 
 // ---- Checkpoints ----------------------------------------------------------------------------------------

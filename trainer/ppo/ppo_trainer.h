@@ -105,6 +105,37 @@ class PpoTrainer {
 
  private:
   struct Impl;
+  // run_update(), phase by phase (ppo_trainer.cpp). An Update carries what one phase hands the next.
+  struct Update;
+  struct MinibatchLoss;
+  void apply_crash_curriculum();  // ppo.crash_from: switch the envs to crash semantics once
+  Update begin_update() const;    // the update's sizes and batch geometry
+  // Rollout: reset every env, fly T decision steps through the runtime policy, store what PPO needs.
+  void collect_rollout(Update& u);
+  void store_step_inputs(Update& u, int t);
+  void label_with_teacher(Update& u, int t);  // the imitation term's planner labels
+  void draw_actions(Update& u, int t);        // Gaussian noise from the one random stream
+  void store_step_outcome(Update& u, int t);  // rewards, termination, truncation
+  void end_episodes(Update& u, int t);        // episode metrics, bootstrap states, restarts
+  void sum_rollout_metrics(Update& u);        // over every rank
+  // Values and advantages.
+  void build_unit_batch(Update& u, const std::vector<int>& units);
+  void sample_logp(Update& u, const float* log_std_now) const;
+  void compute_values(Update& u);  // values and old log-probabilities: one forward over the rollout
+  std::vector<double> bootstrap_values(const Update& u);
+  void compute_advantages(Update& u) const;  // GAE
+  // Epochs x minibatches: forward, losses, backward, one gradient allreduce, clip, Adam.
+  void run_epochs(Update& u);
+  void draw_minibatch_orders(Update& u);
+  void minibatch_statistics(Update& u);  // samples, advantage mean and spread, labels, pairs: every rank's
+  void minibatch_step(Update& u, int epoch, int g);
+  MinibatchLoss minibatch_gradients(Update& u, std::size_t q, double entropy);
+  // After the epochs.
+  void explained_variance(Update& u);
+  void update_normaliser(Update& u);
+  void average_episode_metrics(Update& u) const;
+  void check_replicas() const;  // train.replica_check_every
+
   TrainDef def_;
   SoloCollective solo_;
   Collective* peers_;
