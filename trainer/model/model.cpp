@@ -152,21 +152,76 @@ bool shares_first_temporal_block(const ModelConfig& c) {
   return c.temporal_mode == TemporalMode::Window && c.n_temporal_layers >= 2;
 }
 
-}  // namespace
+// Named views into a flat parameter buffer (P = const T) or gradient buffer (P = T).
+template <class P>
+struct Tensors {
+  P* base;
+  const ParamTable* table;
+  P* operator()(const std::string& name) const { return base + table->offset(name); }
+  BlockWeights<P> block(const std::string& stack, int j) const {
+    return block_views<P, P>(base, *table, stack + std::to_string(j) + ".");
+  }
+};
 
+// The attention mask of a stack: rows [kbeg[r], kend[r]) are row r's keys, at most maxk of them.
 template <class T>
-void Model<T>::forward(const Batch<T>& b, Workspace<T>& ws, Outputs<T>& out) const {
-  const ModelConfig& c = cfg_;
-  b.validate(c);
-  WorkspaceImpl<T>& w = ws.impl();
-  const T* P = params.data();
-  auto at = [&](const char* n) { return P + table_.offset(n); };
-  const int N = b.n_steps, NS = b.n_samples(), na = c.n_agents(), F = c.feat_dim(), A = c.act_dim;
-  const int d = c.d_model, dt = c.d_temporal, L = c.window, NT = c.n_tokens(), hh = c.head_hidden;
-  if (L > 1024 || NT > 1024) throw std::invalid_argument("window / n_tokens > 1024 not supported");
-  prepare_indices(w, b);
+AttnMask spatial_mask(const WorkspaceImpl<T>& w, int maxk) {
+  return AttnMask{w.sp_kbeg.data(),
+                  w.sp_kend.data(),
+                  nullptr,
+                  maxk,
+                  w.sp_splits.data(),
+                  static_cast<int>(w.sp_splits.size()) - 1};
+}
+template <class T>
+AttnMask temporal_mask(const WorkspaceImpl<T>& w, int maxk) {
+  return AttnMask{w.tp_kbeg.data(),
+                  w.tp_kend.data(),
+                  nullptr,
+                  maxk,
+                  w.tp_splits.data(),
+                  static_cast<int>(w.tp_splits.size()) - 1};
+}
 
-  // Observation normalisation.
+// ------------------------------------------------------------------------------------------------ stacks
+// A stack of transformer blocks over `rows` rows (blk[0].x holds the input). Every block but the last
+// writes all rows into the next block's input; the last computes only the n_out rows read after it
+// (out_rows) into out. first_shared: the first block's rows are sums of shared rows (window mode).
+template <class T>
+void stack_forward(ThreadPool* pool, T* out, std::vector<BlockCache<T>>& blk, const Tensors<const T>& p,
+                   const std::string& stack, const BlockDims& bd, const AttnMask& m, int rows,
+                   const int* out_rows, int n_out, const SharedRows<T>* first_shared = nullptr) {
+  const int nl = static_cast<int>(blk.size());
+  for (int j = 0; j + 1 < nl; ++j)
+    block_forward(pool, blk[j + 1].x.data(), blk[j], p.block(stack, j), bd, m, rows,
+                  j == 0 ? first_shared : nullptr);
+  block_forward_rows(pool, out, blk[nl - 1], p.block(stack, nl - 1), bd, m, rows, out_rows, n_out);
+}
+
+// Backward of stack_forward: dout [n_out, w] into the last block's output rows; dx [rows, w] receives the
+// gradient into the stack input. With first_shared the first block adds the shared rows' gradient into
+// du and dv (block_backward).
+template <class T>
+void stack_backward(ThreadPool* pool, T* dx, BlockScratch<T>& scr, const std::vector<BlockCache<T>>& blk,
+                    const Tensors<const T>& p, const Tensors<T>& g, const std::string& stack,
+                    const BlockDims& bd, const AttnMask& m, const T* dout, int rows, const int* out_rows,
+                    int n_out, const SharedRows<T>* first_shared = nullptr, T* du = nullptr,
+                    T* dv = nullptr) {
+  const int nl = static_cast<int>(blk.size());
+  block_backward_rows(pool, dx, scr, g.block(stack, nl - 1), blk[nl - 1], p.block(stack, nl - 1), bd, m, dout,
+                      rows, out_rows, n_out);
+  for (int j = nl - 2; j >= 0; --j)
+    block_backward(pool, dx, scr, g.block(stack, j), blk[j], p.block(stack, j), bd, m, dx, rows,
+                   j == 0 ? first_shared : nullptr, du, dv);
+}
+
+// ------------------------------------------------------------------------------------------------ forward
+// Observation normalisation: xn = clip((raw - mean) / sqrt(var + 1e-8), +-10) on present agents' fields
+// (the self agent's relative fields and absent agents are 0).
+template <class T>
+void normalise_inputs(WorkspaceImpl<T>& w, const ModelConfig& c, const Batch<T>& b, const T* norm_mean,
+                      const T* norm_var) {
+  const int N = b.n_steps, na = c.n_agents(), F = c.feat_dim();
   grow(w.xn, static_cast<std::size_t>(N) * na * F);
   for (int t = 0; t < N; ++t)
     for (int k = 0; k < na; ++k) {
@@ -184,227 +239,249 @@ void Model<T>::forward(const Batch<T>& b, Workspace<T>& ws, Outputs<T>& out) con
         x[j] = std::min(T(10), std::max(T(-10), v));
       }
     }
+}
 
-  // ---------------------------------------------------------------- encoder, per step: h [N, d]
-  grow(w.H, static_cast<std::size_t>(N) * d);
-  if (c.has_spatial()) {
-    // Only the tokens of present agents are rows: an absent agent's three tokens are masked keys in every
-    // layer and only the decision token is read out, so their rows would be dead work (exactly: their
-    // attention weight is 0). Step t owns rows [dec_rows[t], dec_rows[t+1]): dec, then 3 per present agent.
-    grow(w.dec_rows, N + 1);
-    grow(w.exists_idx, N * na);
-    int Nsp = 0;
-    for (int t = 0; t < N; ++t) {
-      w.dec_rows[t] = Nsp;
-      Nsp += 1;
-      for (int k = 0; k < na; ++k) {
-        const std::size_t ak = static_cast<std::size_t>(t) * na + k;
-        const int e = (k == 0 || b.exists[ak] > T(0.5)) ? 1 : 0;
-        w.exists_idx[ak] = e;
-        Nsp += 3 * e;
-      }
+// The spatial stack's rows. Only the tokens of present agents are rows: an absent agent's three tokens
+// are masked keys in every layer and only the decision token is read out, so their rows would be dead
+// work (exactly: their attention weight is 0). Step t owns rows [dec_rows[t], dec_rows[t+1]): dec, then 3
+// per present agent.
+template <class T>
+void spatial_rows(WorkspaceImpl<T>& w, const ModelConfig& c, const Batch<T>& b) {
+  const int N = b.n_steps, na = c.n_agents();
+  grow(w.dec_rows, N + 1);
+  grow(w.exists_idx, N * na);
+  int Nsp = 0;
+  for (int t = 0; t < N; ++t) {
+    w.dec_rows[t] = Nsp;
+    Nsp += 1;
+    for (int k = 0; k < na; ++k) {
+      const std::size_t ak = static_cast<std::size_t>(t) * na + k;
+      const int e = (k == 0 || b.exists[ak] > T(0.5)) ? 1 : 0;
+      w.exists_idx[ak] = e;
+      Nsp += 3 * e;
     }
-    w.dec_rows[N] = Nsp;
-    w.n_sp_rows = Nsp;
-    const BlockDims bd{d, c.n_heads, c.head_dim, c.mlp_ratio * d};
-    w.sp_blk.resize(c.n_spatial_layers);
-    for (int j = 0; j < c.n_spatial_layers; ++j)  // the last block computes the decision rows only
-      w.sp_blk[j].reserve(Nsp, bd, NT, j + 1 == c.n_spatial_layers ? N : -1);
-    grow(w.sp_kbeg, Nsp);
-    grow(w.sp_kend, Nsp);
-    grow(w.sp_tok, Nsp);
-    grow(w.to, static_cast<std::size_t>(N) * na * d);
-    grow(w.ta, static_cast<std::size_t>(N) * na * d);
-    par_linear_forward(w.pool.get(), w.to.data(), w.xn.data(), at(formats::tn::kSpInOW),
-                       at(formats::tn::kSpInOB), N * na, F, d);
-    linear_forward(w.ta.data(), b.act_prev.data(), at(formats::tn::kSpInAW), at(formats::tn::kSpInAB), N * na,
-                   A, d);
-    const T* dec = at(formats::tn::kSpDec);
-    const T* E = at(formats::tn::kSpExists);
-    const T* pos = at(formats::tn::kSpPos);
-    const T* wr = at(formats::tn::kSpInRW);
-    const T* br = at(formats::tn::kSpInRB);
-    T* X0 = w.sp_blk[0].x.data();
-    for (int t = 0; t < N; ++t) {
-      const int r0 = w.dec_rows[t], r1 = w.dec_rows[t + 1];
-      for (int r = r0; r < r1; ++r) {
-        w.sp_kbeg[r] = r0;
-        w.sp_kend[r] = r1;
-      }
-      w.sp_tok[r0] = 0;
-      MapR<T>(X0 + static_cast<std::size_t>(r0) * d, d) = CMapR<T>(dec, d) + CMapR<T>(pos, d);
-      int ro = r0 + 1;
-      for (int k = 0; k < na; ++k) {
-        const std::size_t ak = static_cast<std::size_t>(t) * na + k;
-        if (w.exists_idx[ak] == 0) continue;
-        const int tk = 1 + 3 * k;
-        w.sp_tok[ro] = tk;
-        w.sp_tok[ro + 1] = tk + 1;
-        w.sp_tok[ro + 2] = tk + 2;
-        CMapR<T> Ee(E + static_cast<std::size_t>(d), d);  // exists row 1 (present)
-        MapR<T>(X0 + static_cast<std::size_t>(ro) * d, d) =
-            CMapR<T>(w.to.data() + ak * d, d) + Ee + CMapR<T>(pos + static_cast<std::size_t>(tk) * d, d);
-        MapR<T>(X0 + static_cast<std::size_t>(ro + 1) * d, d) =
-            CMapR<T>(w.ta.data() + ak * d, d) + Ee + CMapR<T>(pos + static_cast<std::size_t>(tk + 1) * d, d);
-        MapR<T>(X0 + static_cast<std::size_t>(ro + 2) * d, d) =
-            b.rew_prev[ak] * CMapR<T>(wr, d) + CMapR<T>(br, d) +
-            CMapR<T>(pos + static_cast<std::size_t>(tk + 2) * d, d);
-        ro += 3;
-      }
-    }
-    attention_splits(w.sp_splits, w.split_scratch, w.sp_kbeg.data(), Nsp, w.n_threads);
-    const AttnMask m{w.sp_kbeg.data(),
-                     w.sp_kend.data(),
-                     nullptr,
-                     NT,
-                     w.sp_splits.data(),
-                     static_cast<int>(w.sp_splits.size()) - 1};
-    grow(w.xdec, static_cast<std::size_t>(N) * d);
-    const int nl = c.n_spatial_layers;
-    for (int j = 0; j + 1 < nl; ++j)
-      block_forward(w.pool.get(), w.sp_blk[j + 1].x.data(), w.sp_blk[j],
-                    block_views<const T, T>(P, table_, formats::tn::kSpBlocks + std::to_string(j) + "."), bd,
-                    m, Nsp);
-    // Last block: only the decision tokens are needed.
-    block_forward_rows(
-        w.pool.get(), w.xdec.data(), w.sp_blk[nl - 1],
-        block_views<const T, T>(P, table_, formats::tn::kSpBlocks + std::to_string(nl - 1) + "."), bd, m, Nsp,
-        w.dec_rows.data(), N);
-    grow(w.sp_m, N);
-    grow(w.sp_r, N);
-    layernorm_forward(w.H.data(), w.sp_m.data(), w.sp_r.data(), w.xdec.data(), at(formats::tn::kSpLnfG),
-                      at(formats::tn::kSpLnfB), N, d);
-  } else if (c.encoder == Encoder::NoSpatial) {
-    grow(w.C, static_cast<std::size_t>(N) * c.concat_dim());
-    build_concat(w.C.data(), c, w.xn.data(), b, nullptr, N);
-    linear_forward(w.H.data(), w.C.data(), at(formats::tn::kNsInW), at(formats::tn::kNsInB), N,
-                   c.concat_dim(), d);
   }
+  w.dec_rows[N] = Nsp;
+  w.n_sp_rows = Nsp;
+}
 
-  // ---------------------------------------------------------------- temporal: Y [NS, dt]
-  grow(w.Y, static_cast<std::size_t>(NS) * dt);
-  grow(w.out_row, NS);
-  if (c.has_temporal_transformer()) {
-    grow(w.G, static_cast<std::size_t>(N) * dt);
-    par_linear_forward(w.pool.get(), w.G.data(), w.H.data(), at(formats::tn::kTpInW), at(formats::tn::kTpInB),
-                       N, d, dt);
-    const bool window = c.temporal_mode == TemporalMode::Window;
-    // Window mode: sample i's window holds only its present steps (the empty slots before an episode or
-    // segment start are masked keys whose outputs nobody reads, so they get no rows): rows
-    // [row0, row0 + L - first) at positions first .. L-1, the output token last.
-    int NTr = N;
-    if (window) {
-      NTr = 0;
-      for (int i = 0; i < NS; ++i) {
-        const int t = b.samples[i];
-        NTr += L - std::max(0, w.ep_lo[t] - (t - L + 1));
-      }
+// The spatial stack's input X0 = sp_blk[0].x: per step the decision token, then per present agent its
+// observation, action and reward tokens (projection + exists embedding + position), and the key ranges.
+template <class T>
+void embed_spatial_tokens(WorkspaceImpl<T>& w, const ModelConfig& c, const Tensors<const T>& p,
+                          const Batch<T>& b) {
+  const int N = b.n_steps, na = c.n_agents(), F = c.feat_dim(), A = c.act_dim, d = c.d_model;
+  grow(w.sp_kbeg, w.n_sp_rows);
+  grow(w.sp_kend, w.n_sp_rows);
+  grow(w.sp_tok, w.n_sp_rows);
+  grow(w.to, static_cast<std::size_t>(N) * na * d);
+  grow(w.ta, static_cast<std::size_t>(N) * na * d);
+  par_linear_forward(w.pool.get(), w.to.data(), w.xn.data(), p(formats::tn::kSpInOW), p(formats::tn::kSpInOB),
+                     N * na, F, d);
+  linear_forward(w.ta.data(), b.act_prev.data(), p(formats::tn::kSpInAW), p(formats::tn::kSpInAB), N * na, A,
+                 d);
+  const T* dec = p(formats::tn::kSpDec);
+  const T* E = p(formats::tn::kSpExists);
+  const T* pos = p(formats::tn::kSpPos);
+  const T* wr = p(formats::tn::kSpInRW);
+  const T* br = p(formats::tn::kSpInRB);
+  T* X0 = w.sp_blk[0].x.data();
+  for (int t = 0; t < N; ++t) {
+    const int r0 = w.dec_rows[t], r1 = w.dec_rows[t + 1];
+    for (int r = r0; r < r1; ++r) {
+      w.sp_kbeg[r] = r0;
+      w.sp_kend[r] = r1;
     }
-    w.n_tp_rows = NTr;
-    const BlockDims bd{dt, c.n_heads, c.head_dim, c.mlp_ratio * dt};
-    w.tp_blk.resize(c.n_temporal_layers);
-    for (int j = 0; j < c.n_temporal_layers; ++j)  // the last block computes the output rows only
-      w.tp_blk[j].reserve(NTr, bd, L, j + 1 == c.n_temporal_layers ? NS : -1);
-    grow(w.tp_kbeg, NTr);
-    grow(w.tp_kend, NTr);
-    grow(w.tp_step, NTr);
-    grow(w.tp_pos, NTr);
-    if (window) {
-      int row0 = 0;
-      for (int i = 0; i < NS; ++i) {
-        const int t = b.samples[i], first = std::max(0, w.ep_lo[t] - (t - L + 1)), len = L - first;
-        for (int p = first; p < L; ++p) {
-          const int r = row0 + p - first;
-          w.tp_kbeg[r] = row0;
-          w.tp_kend[r] = row0 + len;
-          w.tp_step[r] = t - (L - 1 - p);
-          w.tp_pos[r] = p;
-        }
-        row0 += len;
-        w.out_row[i] = row0 - 1;
-      }
-    } else {
-      for (int s = 0; s < N; ++s) {
-        w.tp_kbeg[s] = std::max(s - L + 1, w.ep_lo[s]);
-        w.tp_kend[s] = s + 1;
-        w.tp_step[s] = s;
-        w.tp_pos[s] = b.ep_step[s] % L;
-      }
-      for (int i = 0; i < NS; ++i) w.out_row[i] = b.samples[i];
+    w.sp_tok[r0] = 0;
+    MapR<T>(X0 + static_cast<std::size_t>(r0) * d, d) = CMapR<T>(dec, d) + CMapR<T>(pos, d);
+    int ro = r0 + 1;
+    for (int k = 0; k < na; ++k) {
+      const std::size_t ak = static_cast<std::size_t>(t) * na + k;
+      if (w.exists_idx[ak] == 0) continue;
+      const int tk = 1 + 3 * k;
+      w.sp_tok[ro] = tk;
+      w.sp_tok[ro + 1] = tk + 1;
+      w.sp_tok[ro + 2] = tk + 2;
+      CMapR<T> Ee(E + static_cast<std::size_t>(d), d);  // exists row 1 (present)
+      MapR<T>(X0 + static_cast<std::size_t>(ro) * d, d) =
+          CMapR<T>(w.to.data() + ak * d, d) + Ee + CMapR<T>(pos + static_cast<std::size_t>(tk) * d, d);
+      MapR<T>(X0 + static_cast<std::size_t>(ro + 1) * d, d) =
+          CMapR<T>(w.ta.data() + ak * d, d) + Ee + CMapR<T>(pos + static_cast<std::size_t>(tk + 1) * d, d);
+      MapR<T>(X0 + static_cast<std::size_t>(ro + 2) * d, d) =
+          b.rew_prev[ak] * CMapR<T>(wr, d) + CMapR<T>(br, d) +
+          CMapR<T>(pos + static_cast<std::size_t>(tk + 2) * d, d);
+      ro += 3;
     }
-    T* U = w.tp_blk[0].x.data();
-    const T* tpos = at(formats::tn::kTpPos);
-    for (int r = 0; r < NTr; ++r)
-      MapR<T>(U + static_cast<std::size_t>(r) * dt, dt) =
-          CMapR<T>(w.G.data() + static_cast<std::size_t>(w.tp_step[r]) * dt, dt) +
-          CMapR<T>(tpos + static_cast<std::size_t>(w.tp_pos[r]) * dt, dt);
-    attention_splits(w.tp_splits, w.split_scratch, w.tp_kbeg.data(), NTr, w.n_threads);
-    const AttnMask m{w.tp_kbeg.data(),
-                     w.tp_kend.data(),
-                     nullptr,
-                     L,
-                     w.tp_splits.data(),
-                     static_cast<int>(w.tp_splits.size()) - 1};
-    grow(w.yraw, static_cast<std::size_t>(NS) * dt);
-    const int nl = c.n_temporal_layers;
-    const SharedRows<T> sr{w.G.data(), w.tp_step.data(), N, tpos, w.tp_pos.data(), L};
-    const bool shared = shares_first_temporal_block(c);
-    for (int j = 0; j + 1 < nl; ++j)
-      block_forward(w.pool.get(), w.tp_blk[j + 1].x.data(), w.tp_blk[j],
-                    block_views<const T, T>(P, table_, formats::tn::kTpBlocks + std::to_string(j) + "."), bd,
-                    m, NTr, shared && j == 0 ? &sr : nullptr);
-    // Last block: only the output token of each sample is needed.
-    block_forward_rows(
-        w.pool.get(), w.yraw.data(), w.tp_blk[nl - 1],
-        block_views<const T, T>(P, table_, formats::tn::kTpBlocks + std::to_string(nl - 1) + "."), bd, m, NTr,
-        w.out_row.data(), NS);
-    grow(w.tp_m, NS);
-    grow(w.tp_r, NS);
-    layernorm_forward(w.Y.data(), w.tp_m.data(), w.tp_r.data(), w.yraw.data(), at(formats::tn::kTpLnfG),
-                      at(formats::tn::kTpLnfB), NS, dt);
-  } else if (c.encoder == Encoder::GruTemporal) {
-    const int H3 = 3 * dt;
-    grow(w.GI, static_cast<std::size_t>(N) * H3);
-    linear_forward(w.GI.data(), w.H.data(), at(formats::tn::kGruWIh), at(formats::tn::kGruBIh), N, d, H3);
-    const std::size_t sl = static_cast<std::size_t>(NS);
-    grow(w.g_all, (L + 1) * sl * dt);  // slot p's output at p+1; slot 0 input = zeros
-    grow(w.gh_all, L * sl * H3);
-    grow(w.r_all, L * sl * dt);
-    grow(w.z_all, L * sl * dt);
-    grow(w.n_all, L * sl * dt);
-    grow(w.gru_valid, L * sl);
-    grow(w.dgi, sl * H3);  // gathered gi of one slot (forward reuse)
-    std::fill(w.g_all.data(), w.g_all.data() + sl * dt, T(0));
-    for (int p = 0; p < L; ++p) {
-      std::uint8_t* valid = w.gru_valid.data() + p * sl;
-      T* gi = w.dgi.data();
-      for (int i = 0; i < NS; ++i) {
-        const int t = b.samples[i], st = t - (L - 1 - p);
-        valid[i] = st >= w.ep_lo[t] ? 1 : 0;
-        if (valid[i])
-          std::copy(w.GI.data() + static_cast<std::size_t>(st) * H3,
-                    w.GI.data() + static_cast<std::size_t>(st) * H3 + H3,
-                    gi + static_cast<std::size_t>(i) * H3);
-        else
-          std::fill(gi + static_cast<std::size_t>(i) * H3, gi + static_cast<std::size_t>(i + 1) * H3, T(0));
-      }
-      gru_cell_forward(w.g_all.data() + (p + 1) * sl * dt, w.gh_all.data() + p * sl * H3,
-                       w.r_all.data() + p * sl * dt, w.z_all.data() + p * sl * dt,
-                       w.n_all.data() + p * sl * dt, gi, w.g_all.data() + p * sl * dt,
-                       at(formats::tn::kGruWHh), at(formats::tn::kGruBHh), valid, NS, dt);
-    }
-    std::copy(w.g_all.data() + L * sl * dt, w.g_all.data() + (L + 1) * sl * dt, w.Y.data());
-  } else {  // mlp encoder on the sample steps
-    grow(w.C, static_cast<std::size_t>(NS) * c.concat_dim());
-    build_concat(w.C.data(), c, w.xn.data(), b, b.samples.data(), NS);
-    grow(w.mlp_hpre, static_cast<std::size_t>(NS) * d);
-    grow(w.mlp_hact, static_cast<std::size_t>(NS) * d);
-    mlp2_forward(w.Y.data(), w.mlp_hpre.data(), w.mlp_hact.data(), w.C.data(), at(formats::tn::kMlpEncW1),
-                 at(formats::tn::kMlpEncB1), at(formats::tn::kMlpEncW2), at(formats::tn::kMlpEncB2), NS,
-                 c.concat_dim(), d, dt, Act::Gelu);
   }
+}
 
-  // ---------------------------------------------------------------- residual link, heads
+// Spatial transformer: H [N, d] = LN(the decision token's output of the stack), per step.
+template <class T>
+void spatial_forward(WorkspaceImpl<T>& w, const ModelConfig& c, const Tensors<const T>& p,
+                     const Batch<T>& b) {
+  const int N = b.n_steps, d = c.d_model, NT = c.n_tokens();
+  spatial_rows(w, c, b);
+  const int Nsp = w.n_sp_rows;
+  const BlockDims bd{d, c.n_heads, c.head_dim, c.mlp_ratio * d};
+  w.sp_blk.resize(c.n_spatial_layers);
+  for (int j = 0; j < c.n_spatial_layers; ++j)  // the last block computes the decision rows only
+    w.sp_blk[j].reserve(Nsp, bd, NT, j + 1 == c.n_spatial_layers ? N : -1);
+  embed_spatial_tokens(w, c, p, b);
+  attention_splits(w.sp_splits, w.split_scratch, w.sp_kbeg.data(), Nsp, w.n_threads);
+  grow(w.xdec, static_cast<std::size_t>(N) * d);
+  stack_forward(w.pool.get(), w.xdec.data(), w.sp_blk, p, formats::tn::kSpBlocks, bd, spatial_mask(w, NT),
+                Nsp, w.dec_rows.data(), N);
+  grow(w.sp_m, N);
+  grow(w.sp_r, N);
+  layernorm_forward(w.H.data(), w.sp_m.data(), w.sp_r.data(), w.xdec.data(), p(formats::tn::kSpLnfG),
+                    p(formats::tn::kSpLnfB), N, d);
+}
+
+// no_spatial encoder: H = concat W + b, per step.
+template <class T>
+void no_spatial_forward(WorkspaceImpl<T>& w, const ModelConfig& c, const Tensors<const T>& p,
+                        const Batch<T>& b) {
+  const int N = b.n_steps;
+  grow(w.C, static_cast<std::size_t>(N) * c.concat_dim());
+  build_concat(w.C.data(), c, w.xn.data(), b, nullptr, N);
+  linear_forward(w.H.data(), w.C.data(), p(formats::tn::kNsInW), p(formats::tn::kNsInB), N, c.concat_dim(),
+                 c.d_model);
+}
+
+// The temporal stack's rows, their keys, steps and positions, and out_row (each sample's output row).
+// Window mode: sample i's window holds only its present steps (the empty slots before an episode or
+// segment start are masked keys whose outputs nobody reads, so they get no rows): rows
+// [row0, row0 + L - first) at positions first .. L-1, the output token last. Causal mode: one row per
+// step at ring position ep_step mod L.
+template <class T>
+void temporal_rows(WorkspaceImpl<T>& w, const ModelConfig& c, const Batch<T>& b) {
+  const int N = b.n_steps, NS = b.n_samples(), L = c.window;
+  const bool window = c.temporal_mode == TemporalMode::Window;
+  int NTr = N;
+  if (window) {
+    NTr = 0;
+    for (int i = 0; i < NS; ++i) {
+      const int t = b.samples[i];
+      NTr += L - std::max(0, w.ep_lo[t] - (t - L + 1));
+    }
+  }
+  w.n_tp_rows = NTr;
+  grow(w.tp_kbeg, NTr);
+  grow(w.tp_kend, NTr);
+  grow(w.tp_step, NTr);
+  grow(w.tp_pos, NTr);
+  if (window) {
+    int row0 = 0;
+    for (int i = 0; i < NS; ++i) {
+      const int t = b.samples[i], first = std::max(0, w.ep_lo[t] - (t - L + 1)), len = L - first;
+      for (int p = first; p < L; ++p) {
+        const int r = row0 + p - first;
+        w.tp_kbeg[r] = row0;
+        w.tp_kend[r] = row0 + len;
+        w.tp_step[r] = t - (L - 1 - p);
+        w.tp_pos[r] = p;
+      }
+      row0 += len;
+      w.out_row[i] = row0 - 1;
+    }
+  } else {
+    for (int s = 0; s < N; ++s) {
+      w.tp_kbeg[s] = std::max(s - L + 1, w.ep_lo[s]);
+      w.tp_kend[s] = s + 1;
+      w.tp_step[s] = s;
+      w.tp_pos[s] = b.ep_step[s] % L;
+    }
+    for (int i = 0; i < NS; ++i) w.out_row[i] = b.samples[i];
+  }
+}
+
+// Temporal transformer: G = H W' + b per step, rows G[step] + pos, the stack, Y [NS, dt] = LN(output rows).
+template <class T>
+void temporal_forward(WorkspaceImpl<T>& w, const ModelConfig& c, const Tensors<const T>& p,
+                      const Batch<T>& b) {
+  const int N = b.n_steps, NS = b.n_samples(), d = c.d_model, dt = c.d_temporal, L = c.window;
+  grow(w.G, static_cast<std::size_t>(N) * dt);
+  par_linear_forward(w.pool.get(), w.G.data(), w.H.data(), p(formats::tn::kTpInW), p(formats::tn::kTpInB), N,
+                     d, dt);
+  temporal_rows(w, c, b);
+  const int NTr = w.n_tp_rows;
+  const BlockDims bd{dt, c.n_heads, c.head_dim, c.mlp_ratio * dt};
+  w.tp_blk.resize(c.n_temporal_layers);
+  for (int j = 0; j < c.n_temporal_layers; ++j)  // the last block computes the output rows only
+    w.tp_blk[j].reserve(NTr, bd, L, j + 1 == c.n_temporal_layers ? NS : -1);
+  T* U = w.tp_blk[0].x.data();
+  const T* tpos = p(formats::tn::kTpPos);
+  for (int r = 0; r < NTr; ++r)
+    MapR<T>(U + static_cast<std::size_t>(r) * dt, dt) =
+        CMapR<T>(w.G.data() + static_cast<std::size_t>(w.tp_step[r]) * dt, dt) +
+        CMapR<T>(tpos + static_cast<std::size_t>(w.tp_pos[r]) * dt, dt);
+  attention_splits(w.tp_splits, w.split_scratch, w.tp_kbeg.data(), NTr, w.n_threads);
+  grow(w.yraw, static_cast<std::size_t>(NS) * dt);
+  const SharedRows<T> sr{w.G.data(), w.tp_step.data(), N, tpos, w.tp_pos.data(), L};
+  stack_forward(w.pool.get(), w.yraw.data(), w.tp_blk, p, formats::tn::kTpBlocks, bd, temporal_mask(w, L),
+                NTr, w.out_row.data(), NS, shares_first_temporal_block(c) ? &sr : nullptr);
+  grow(w.tp_m, NS);
+  grow(w.tp_r, NS);
+  layernorm_forward(w.Y.data(), w.tp_m.data(), w.tp_r.data(), w.yraw.data(), p(formats::tn::kTpLnfG),
+                    p(formats::tn::kTpLnfB), NS, dt);
+}
+
+// gru_temporal: a GRU over each sample's window (invalid slots before the episode start keep the state).
+template <class T>
+void gru_forward(WorkspaceImpl<T>& w, const ModelConfig& c, const Tensors<const T>& p, const Batch<T>& b) {
+  const int N = b.n_steps, NS = b.n_samples(), d = c.d_model, dt = c.d_temporal, L = c.window;
+  const int H3 = 3 * dt;
+  grow(w.GI, static_cast<std::size_t>(N) * H3);
+  linear_forward(w.GI.data(), w.H.data(), p(formats::tn::kGruWIh), p(formats::tn::kGruBIh), N, d, H3);
+  const std::size_t sl = static_cast<std::size_t>(NS);
+  grow(w.g_all, (L + 1) * sl * dt);  // slot p's output at p+1; slot 0 input = zeros
+  grow(w.gh_all, L * sl * H3);
+  grow(w.r_all, L * sl * dt);
+  grow(w.z_all, L * sl * dt);
+  grow(w.n_all, L * sl * dt);
+  grow(w.gru_valid, L * sl);
+  grow(w.dgi, sl * H3);  // gathered gi of one slot (forward reuse)
+  std::fill(w.g_all.data(), w.g_all.data() + sl * dt, T(0));
+  for (int q = 0; q < L; ++q) {
+    std::uint8_t* valid = w.gru_valid.data() + q * sl;
+    T* gi = w.dgi.data();
+    for (int i = 0; i < NS; ++i) {
+      const int t = b.samples[i], st = t - (L - 1 - q);
+      valid[i] = st >= w.ep_lo[t] ? 1 : 0;
+      if (valid[i])
+        std::copy(w.GI.data() + static_cast<std::size_t>(st) * H3,
+                  w.GI.data() + static_cast<std::size_t>(st) * H3 + H3,
+                  gi + static_cast<std::size_t>(i) * H3);
+      else
+        std::fill(gi + static_cast<std::size_t>(i) * H3, gi + static_cast<std::size_t>(i + 1) * H3, T(0));
+    }
+    gru_cell_forward(w.g_all.data() + (q + 1) * sl * dt, w.gh_all.data() + q * sl * H3,
+                     w.r_all.data() + q * sl * dt, w.z_all.data() + q * sl * dt, w.n_all.data() + q * sl * dt,
+                     gi, w.g_all.data() + q * sl * dt, p(formats::tn::kGruWHh), p(formats::tn::kGruBHh),
+                     valid, NS, dt);
+  }
+  std::copy(w.g_all.data() + L * sl * dt, w.g_all.data() + (L + 1) * sl * dt, w.Y.data());
+}
+
+// mlp encoder: Y = MLP(concat) on the sample steps.
+template <class T>
+void mlp_encoder_forward(WorkspaceImpl<T>& w, const ModelConfig& c, const Tensors<const T>& p,
+                         const Batch<T>& b) {
+  const int NS = b.n_samples(), d = c.d_model;
+  grow(w.C, static_cast<std::size_t>(NS) * c.concat_dim());
+  build_concat(w.C.data(), c, w.xn.data(), b, b.samples.data(), NS);
+  grow(w.mlp_hpre, static_cast<std::size_t>(NS) * d);
+  grow(w.mlp_hact, static_cast<std::size_t>(NS) * d);
+  mlp2_forward(w.Y.data(), w.mlp_hpre.data(), w.mlp_hact.data(), w.C.data(), p(formats::tn::kMlpEncW1),
+               p(formats::tn::kMlpEncB1), p(formats::tn::kMlpEncW2), p(formats::tn::kMlpEncB2), NS,
+               c.concat_dim(), d, c.d_temporal, Act::Gelu);
+}
+
+// Residual link Z = Y + o_self W_res + b, then the actor's mu and the critic's value; out.y = Y.
+template <class T>
+void heads_forward(WorkspaceImpl<T>& w, const ModelConfig& c, const Tensors<const T>& p, const Batch<T>& b,
+                   Outputs<T>& out) {
+  const int NS = b.n_samples(), na = c.n_agents(), F = c.feat_dim(), dt = c.d_temporal, hh = c.head_hidden;
   grow(w.Z, static_cast<std::size_t>(NS) * dt);
   std::copy(w.Y.data(), w.Y.data() + static_cast<std::size_t>(NS) * dt, w.Z.data());
   if (c.residual) {
@@ -413,7 +490,7 @@ void Model<T>::forward(const Batch<T>& b, Workspace<T>& ws, Outputs<T>& out) con
       const T* x0 = w.xn.data() + static_cast<std::size_t>(b.samples[i]) * na * F;
       std::copy(x0, x0 + c.obs_dim, w.S.data() + static_cast<std::size_t>(i) * c.obs_dim);
     }
-    linear_forward(w.Z.data(), w.S.data(), at(formats::tn::kResW), at(formats::tn::kResB), NS, c.obs_dim, dt,
+    linear_forward(w.Z.data(), w.S.data(), p(formats::tn::kResW), p(formats::tn::kResB), NS, c.obs_dim, dt,
                    true);
   }
   const std::size_t nh = static_cast<std::size_t>(NS) * hh;
@@ -421,25 +498,35 @@ void Model<T>::forward(const Batch<T>& b, Workspace<T>& ws, Outputs<T>& out) con
   grow(w.a_hact, nh);
   grow(w.c_hpre, nh);
   grow(w.c_hact, nh);
-  out.mu.resize(static_cast<std::size_t>(NS) * A);
+  out.mu.resize(static_cast<std::size_t>(NS) * c.act_dim);
   out.value.resize(NS);
-  mlp2_forward(out.mu.data(), w.a_hpre.data(), w.a_hact.data(), w.Z.data(), at(formats::tn::kActorW1),
-               at(formats::tn::kActorB1), at(formats::tn::kActorW2), at(formats::tn::kActorB2), NS, dt, hh, A,
-               Act::Tanh);
-  mlp2_forward(out.value.data(), w.c_hpre.data(), w.c_hact.data(), w.Z.data(), at("critic.w1"),
-               at("critic.b1"), at("critic.w2"), at("critic.b2"), NS, dt, hh, 1, Act::Tanh);
+  mlp2_forward(out.mu.data(), w.a_hpre.data(), w.a_hact.data(), w.Z.data(), p(formats::tn::kActorW1),
+               p(formats::tn::kActorB1), p(formats::tn::kActorW2), p(formats::tn::kActorB2), NS, dt, hh,
+               c.act_dim, Act::Tanh);
+  mlp2_forward(out.value.data(), w.c_hpre.data(), w.c_hact.data(), w.Z.data(), p("critic.w1"), p("critic.b1"),
+               p("critic.w2"), p("critic.b2"), NS, dt, hh, 1, Act::Tanh);
   out.y.assign(w.Y.data(), w.Y.data() + static_cast<std::size_t>(NS) * dt);
+}
 
-  // ---------------------------------------------------------------- dynamic predictor
+// Sample i pairs with sample i-1 when that is step t-1 of the same segment and t is not an episode start.
+template <class T>
+bool is_pair(const WorkspaceImpl<T>& w, const Batch<T>& b, int i) {
+  const int t = b.samples[i];
+  return b.samples[i - 1] == t - 1 && w.seg_start[t] <= t - 1 && b.ep_step[t] != 0;
+}
+
+// Dynamic predictor: pred([y_{t-1}, A_t, R_t]) for every pair, target y_t (a detached copy).
+template <class T>
+void predictor_forward(WorkspaceImpl<T>& w, const ModelConfig& c, const Tensors<const T>& p,
+                       const Batch<T>& b, Outputs<T>& out) {
+  const int NS = b.n_samples(), na = c.n_agents(), A = c.act_dim, dt = c.d_temporal, hh = c.head_hidden;
   out.pair_prev.clear();
   out.pair_cur.clear();
-  for (int i = 1; i < NS; ++i) {
-    const int t = b.samples[i];
-    if (b.samples[i - 1] == t - 1 && w.seg_start[t] <= t - 1 && b.ep_step[t] != 0) {
+  for (int i = 1; i < NS; ++i)
+    if (is_pair(w, b, i)) {
       out.pair_prev.push_back(i - 1);
       out.pair_cur.push_back(i);
     }
-  }
   const int NP = out.n_pairs(), pd = c.pred_in_dim();
   grow(w.pin, static_cast<std::size_t>(NP) * pd);
   for (int q = 0; q < NP; ++q) {
@@ -456,192 +543,164 @@ void Model<T>::forward(const Batch<T>& b, Workspace<T>& ws, Outputs<T>& out) con
   grow(w.p_hact, static_cast<std::size_t>(NP) * hh);
   out.pred.resize(static_cast<std::size_t>(NP) * dt);
   out.pred_target.resize(static_cast<std::size_t>(NP) * dt);
-  mlp2_forward(out.pred.data(), w.p_hpre.data(), w.p_hact.data(), w.pin.data(), at("pred.w1"), at("pred.b1"),
-               at("pred.w2"), at("pred.b2"), NP, pd, hh, dt, Act::Gelu);
+  mlp2_forward(out.pred.data(), w.p_hpre.data(), w.p_hact.data(), w.pin.data(), p("pred.w1"), p("pred.b1"),
+               p("pred.w2"), p("pred.b2"), NP, pd, hh, dt, Act::Gelu);
   for (int q = 0; q < NP; ++q)
     std::copy(w.Y.data() + static_cast<std::size_t>(out.pair_cur[q]) * dt,
               w.Y.data() + static_cast<std::size_t>(out.pair_cur[q] + 1) * dt,
               out.pred_target.data() + static_cast<std::size_t>(q) * dt);
 }
 
+// ------------------------------------------------------------------------------------------------ backward
+// Actor, critic, log-std and residual link: dZ, then dY = dZ.
 template <class T>
-void Model<T>::backward(const Batch<T>& b, Workspace<T>& ws, const OutputGrads<T>& dl) {
-  const ModelConfig& c = cfg_;
-  WorkspaceImpl<T>& w = ws.impl();
-  const T* P = params.data();
-  T* Gd = grads.data();
-  auto at = [&](const char* n) { return P + table_.offset(n); };
-  auto gr = [&](const char* n) { return Gd + table_.offset(n); };
-  const int N = b.n_steps, NS = b.n_samples(), na = c.n_agents(), F = c.feat_dim(), A = c.act_dim;
-  const int d = c.d_model, dt = c.d_temporal, L = c.window, NT = c.n_tokens(), hh = c.head_hidden;
+void heads_backward(WorkspaceImpl<T>& w, const ModelConfig& c, const Tensors<const T>& p, const Tensors<T>& g,
+                    const Batch<T>& b, const OutputGrads<T>& dl) {
+  const int NS = b.n_samples(), A = c.act_dim, dt = c.d_temporal, hh = c.head_hidden;
   const std::size_t nsd = static_cast<std::size_t>(NS) * dt;
-
-  // ---------------------------------------------------------------- heads -> dZ
   grow(w.dZ, nsd);
   std::fill(w.dZ.data(), w.dZ.data() + nsd, T(0));
   grow(w.dh, static_cast<std::size_t>(std::max(NS, 1)) * hh);
   if (!dl.dmu.empty())
-    mlp2_backward(w.dZ.data(), gr(formats::tn::kActorW1), gr(formats::tn::kActorB1),
-                  gr(formats::tn::kActorW2), gr(formats::tn::kActorB2), w.dh.data(), dl.dmu.data(),
-                  w.Z.data(), w.a_hpre.data(), w.a_hact.data(), at(formats::tn::kActorW1),
-                  at(formats::tn::kActorW2), NS, dt, hh, A, Act::Tanh, true);
+    mlp2_backward(w.dZ.data(), g(formats::tn::kActorW1), g(formats::tn::kActorB1), g(formats::tn::kActorW2),
+                  g(formats::tn::kActorB2), w.dh.data(), dl.dmu.data(), w.Z.data(), w.a_hpre.data(),
+                  w.a_hact.data(), p(formats::tn::kActorW1), p(formats::tn::kActorW2), NS, dt, hh, A,
+                  Act::Tanh, true);
   if (!dl.dvalue.empty())
-    mlp2_backward(w.dZ.data(), gr("critic.w1"), gr("critic.b1"), gr("critic.w2"), gr("critic.b2"),
-                  w.dh.data(), dl.dvalue.data(), w.Z.data(), w.c_hpre.data(), w.c_hact.data(),
-                  at("critic.w1"), at("critic.w2"), NS, dt, hh, 1, Act::Tanh, true);
+    mlp2_backward(w.dZ.data(), g("critic.w1"), g("critic.b1"), g("critic.w2"), g("critic.b2"), w.dh.data(),
+                  dl.dvalue.data(), w.Z.data(), w.c_hpre.data(), w.c_hact.data(), p("critic.w1"),
+                  p("critic.w2"), NS, dt, hh, 1, Act::Tanh, true);
   if (!dl.dlog_std.empty()) {
-    T* g = gr("actor.log_std");
-    for (int j = 0; j < A; ++j) g[j] += dl.dlog_std[j];
+    T* gl = g("actor.log_std");
+    for (int j = 0; j < A; ++j) gl[j] += dl.dlog_std[j];
   }
   if (c.residual)
-    linear_backward<T>(nullptr, gr(formats::tn::kResW), gr(formats::tn::kResB), w.dZ.data(), w.S.data(),
-                       at(formats::tn::kResW), NS, c.obs_dim, dt);
+    linear_backward<T>(nullptr, g(formats::tn::kResW), g(formats::tn::kResB), w.dZ.data(), w.S.data(),
+                       p(formats::tn::kResW), NS, c.obs_dim, dt);
   grow(w.dY, nsd);
   std::copy(w.dZ.data(), w.dZ.data() + nsd, w.dY.data());
+}
 
-  // ---------------------------------------------------------------- predictor -> dY[prev]
+// Predictor: its gradient into y_{t-1} adds to dY of the earlier sample of each pair.
+template <class T>
+void predictor_backward(WorkspaceImpl<T>& w, const ModelConfig& c, const Tensors<const T>& p,
+                        const Tensors<T>& g, const Batch<T>& b, const OutputGrads<T>& dl) {
+  const int NS = b.n_samples(), dt = c.d_temporal, hh = c.head_hidden;
   int NP = 0;
-  for (int i = 1; i < NS; ++i) {
-    const int t = b.samples[i];
-    if (b.samples[i - 1] == t - 1 && w.seg_start[t] <= t - 1 && b.ep_step[t] != 0) ++NP;
-  }
-  if (!dl.dpred.empty() && NP > 0) {
-    const int pd = c.pred_in_dim();
-    grow(w.dpin, static_cast<std::size_t>(NP) * pd);
-    grow(w.dh, static_cast<std::size_t>(NP) * hh);
-    mlp2_backward(w.dpin.data(), gr("pred.w1"), gr("pred.b1"), gr("pred.w2"), gr("pred.b2"), w.dh.data(),
-                  dl.dpred.data(), w.pin.data(), w.p_hpre.data(), w.p_hact.data(), at("pred.w1"),
-                  at("pred.w2"), NP, pd, hh, dt, Act::Gelu, false);
-    int q = 0;
-    for (int i = 1; i < NS; ++i) {
-      const int t = b.samples[i];
-      if (b.samples[i - 1] == t - 1 && w.seg_start[t] <= t - 1 && b.ep_step[t] != 0) {
-        MapR<T>(w.dY.data() + static_cast<std::size_t>(i - 1) * dt, dt) +=
-            CMapR<T>(w.dpin.data() + static_cast<std::size_t>(q) * pd, dt);
-        ++q;
-      }
+  for (int i = 1; i < NS; ++i)
+    if (is_pair(w, b, i)) ++NP;
+  if (dl.dpred.empty() || NP == 0) return;
+  const int pd = c.pred_in_dim();
+  grow(w.dpin, static_cast<std::size_t>(NP) * pd);
+  grow(w.dh, static_cast<std::size_t>(NP) * hh);
+  mlp2_backward(w.dpin.data(), g("pred.w1"), g("pred.b1"), g("pred.w2"), g("pred.b2"), w.dh.data(),
+                dl.dpred.data(), w.pin.data(), w.p_hpre.data(), w.p_hact.data(), p("pred.w1"), p("pred.w2"),
+                NP, pd, hh, dt, Act::Gelu, false);
+  int q = 0;
+  for (int i = 1; i < NS; ++i)
+    if (is_pair(w, b, i)) {
+      MapR<T>(w.dY.data() + static_cast<std::size_t>(i - 1) * dt, dt) +=
+          CMapR<T>(w.dpin.data() + static_cast<std::size_t>(q) * pd, dt);
+      ++q;
     }
-  }
+}
 
-  // ---------------------------------------------------------------- encoder -> dH [N, d]
-  grow(w.dH, static_cast<std::size_t>(N) * d);
-  if (c.has_temporal_transformer()) {
-    const int NTr = w.n_tp_rows;
-    const BlockDims bd{dt, c.n_heads, c.head_dim, c.mlp_ratio * dt};
-    grow(w.dyraw, nsd);
-    std::fill(w.dyraw.data(), w.dyraw.data() + nsd, T(0));
-    layernorm_backward(w.dyraw.data(), gr(formats::tn::kTpLnfG), gr(formats::tn::kTpLnfB), w.dY.data(),
-                       w.yraw.data(), w.tp_m.data(), w.tp_r.data(), at(formats::tn::kTpLnfG), NS, dt, false);
-    const std::size_t nt = static_cast<std::size_t>(NTr) * dt;
-    grow(w.dxtp, nt);
-    const AttnMask m{w.tp_kbeg.data(),
-                     w.tp_kend.data(),
-                     nullptr,
-                     L,
-                     w.tp_splits.data(),
-                     static_cast<int>(w.tp_splits.size()) - 1};
-    {
-      const int jl = c.n_temporal_layers - 1;
-      const std::string pre = formats::tn::kTpBlocks + std::to_string(jl) + ".";
-      block_backward_rows(w.pool.get(), w.dxtp.data(), w.tp_scr, block_views<T, T>(Gd, table_, pre),
-                          w.tp_blk[jl], block_views<const T, T>(P, table_, pre), bd, m, w.dyraw.data(), NTr,
-                          w.out_row.data(), NS);
-    }
-    const std::size_t ng = static_cast<std::size_t>(N) * dt;
-    grow(w.dG, ng);
-    std::fill(w.dG.data(), w.dG.data() + ng, T(0));
-    T* dpos = gr(formats::tn::kTpPos);
-    const SharedRows<T> sr{w.G.data(), w.tp_step.data(), N, at(formats::tn::kTpPos), w.tp_pos.data(), L};
-    const bool shared = shares_first_temporal_block(c);
-    for (int j = c.n_temporal_layers - 2; j >= 0; --j) {
-      const std::string pre = formats::tn::kTpBlocks + std::to_string(j) + ".";
-      // The shared first block adds into dG and dpos; the rows' own gradient stays in dxtp.
-      block_backward(w.pool.get(), w.dxtp.data(), w.tp_scr, block_views<T, T>(Gd, table_, pre), w.tp_blk[j],
-                     block_views<const T, T>(P, table_, pre), bd, m, w.dxtp.data(), NTr,
-                     shared && j == 0 ? &sr : nullptr, w.dG.data(), dpos);
-    }
-    for (int r = 0; r < NTr; ++r) {
-      if (w.tp_step[r] < 0) continue;
-      CMapR<T> du(w.dxtp.data() + static_cast<std::size_t>(r) * dt, dt);
-      MapR<T>(w.dG.data() + static_cast<std::size_t>(w.tp_step[r]) * dt, dt) += du;
-      MapR<T>(dpos + static_cast<std::size_t>(w.tp_pos[r]) * dt, dt) += du;
-    }
-    par_linear_backward(w.pool.get(), w.dH.data(), gr(formats::tn::kTpInW), gr(formats::tn::kTpInB),
-                        w.dG.data(), w.H.data(), at(formats::tn::kTpInW), N, d, dt);
-  } else if (c.encoder == Encoder::GruTemporal) {
-    const int H3 = 3 * dt;
-    const std::size_t sl = static_cast<std::size_t>(NS);
-    grow(w.dGI, static_cast<std::size_t>(N) * H3);
-    std::fill(w.dGI.data(), w.dGI.data() + static_cast<std::size_t>(N) * H3, T(0));
-    grow(w.dg, sl * dt);
-    grow(w.dgi, sl * H3);
-    grow(w.dgh, sl * H3);
-    std::copy(w.dY.data(), w.dY.data() + nsd, w.dg.data());
-    for (int p = L - 1; p >= 0; --p) {
-      const std::uint8_t* valid = w.gru_valid.data() + p * sl;
-      gru_cell_backward(w.dg.data(), w.dgi.data(), w.dgh.data(), gr(formats::tn::kGruWHh),
-                        gr(formats::tn::kGruBHh), w.dg.data(), w.gh_all.data() + p * sl * H3,
-                        w.r_all.data() + p * sl * dt, w.z_all.data() + p * sl * dt,
-                        w.n_all.data() + p * sl * dt, w.g_all.data() + p * sl * dt, at(formats::tn::kGruWHh),
-                        valid, NS, dt);
-      for (int i = 0; i < NS; ++i) {
-        if (!valid[i]) continue;
-        const int st = b.samples[i] - (L - 1 - p);
-        MapR<T>(w.dGI.data() + static_cast<std::size_t>(st) * H3, H3) +=
-            CMapR<T>(w.dgi.data() + static_cast<std::size_t>(i) * H3, H3);
-      }
-    }
-    linear_backward(w.dH.data(), gr(formats::tn::kGruWIh), gr(formats::tn::kGruBIh), w.dGI.data(), w.H.data(),
-                    at(formats::tn::kGruWIh), N, d, H3);
-  } else {  // mlp
-    grow(w.dh, static_cast<std::size_t>(std::max(NS, 1)) * d);
-    mlp2_backward<T>(nullptr, gr(formats::tn::kMlpEncW1), gr(formats::tn::kMlpEncB1),
-                     gr(formats::tn::kMlpEncW2), gr(formats::tn::kMlpEncB2), w.dh.data(), w.dY.data(),
-                     w.C.data(), w.mlp_hpre.data(), w.mlp_hact.data(), at(formats::tn::kMlpEncW1),
-                     at(formats::tn::kMlpEncW2), NS, c.concat_dim(), d, dt, Act::Gelu, false);
-    return;
+// Temporal transformer: dY -> dH through the final LN, the stack, the rows' step and position
+// embeddings and the input projection.
+template <class T>
+void temporal_backward(WorkspaceImpl<T>& w, const ModelConfig& c, const Tensors<const T>& p,
+                       const Tensors<T>& g, const Batch<T>& b) {
+  const int N = b.n_steps, NS = b.n_samples(), d = c.d_model, dt = c.d_temporal, L = c.window;
+  const std::size_t nsd = static_cast<std::size_t>(NS) * dt;
+  const int NTr = w.n_tp_rows;
+  const BlockDims bd{dt, c.n_heads, c.head_dim, c.mlp_ratio * dt};
+  grow(w.dyraw, nsd);
+  std::fill(w.dyraw.data(), w.dyraw.data() + nsd, T(0));
+  layernorm_backward(w.dyraw.data(), g(formats::tn::kTpLnfG), g(formats::tn::kTpLnfB), w.dY.data(),
+                     w.yraw.data(), w.tp_m.data(), w.tp_r.data(), p(formats::tn::kTpLnfG), NS, dt, false);
+  grow(w.dxtp, static_cast<std::size_t>(NTr) * dt);
+  const std::size_t ng = static_cast<std::size_t>(N) * dt;
+  grow(w.dG, ng);
+  std::fill(w.dG.data(), w.dG.data() + ng, T(0));
+  T* dpos = g(formats::tn::kTpPos);
+  const SharedRows<T> sr{w.G.data(), w.tp_step.data(), N, p(formats::tn::kTpPos), w.tp_pos.data(), L};
+  // The shared first block adds into dG and dpos; the rows' own gradient stays in dxtp.
+  stack_backward(w.pool.get(), w.dxtp.data(), w.tp_scr, w.tp_blk, p, g, formats::tn::kTpBlocks, bd,
+                 temporal_mask(w, L), w.dyraw.data(), NTr, w.out_row.data(), NS,
+                 shares_first_temporal_block(c) ? &sr : nullptr, w.dG.data(), dpos);
+  for (int r = 0; r < NTr; ++r) {
+    if (w.tp_step[r] < 0) continue;
+    CMapR<T> du(w.dxtp.data() + static_cast<std::size_t>(r) * dt, dt);
+    MapR<T>(w.dG.data() + static_cast<std::size_t>(w.tp_step[r]) * dt, dt) += du;
+    MapR<T>(dpos + static_cast<std::size_t>(w.tp_pos[r]) * dt, dt) += du;
   }
+  par_linear_backward(w.pool.get(), w.dH.data(), g(formats::tn::kTpInW), g(formats::tn::kTpInB), w.dG.data(),
+                      w.H.data(), p(formats::tn::kTpInW), N, d, dt);
+}
 
-  // ---------------------------------------------------------------- per-step encoder backward
-  if (c.encoder == Encoder::NoSpatial) {
-    linear_backward<T>(nullptr, gr(formats::tn::kNsInW), gr(formats::tn::kNsInB), w.dH.data(), w.C.data(),
-                       at(formats::tn::kNsInW), N, c.concat_dim(), d);
-    return;
+// gru_temporal: back through the window slots, last first; dGI per step, then the input projection.
+template <class T>
+void gru_backward(WorkspaceImpl<T>& w, const ModelConfig& c, const Tensors<const T>& p, const Tensors<T>& g,
+                  const Batch<T>& b) {
+  const int N = b.n_steps, NS = b.n_samples(), d = c.d_model, dt = c.d_temporal, L = c.window;
+  const int H3 = 3 * dt;
+  const std::size_t sl = static_cast<std::size_t>(NS), nsd = sl * dt;
+  grow(w.dGI, static_cast<std::size_t>(N) * H3);
+  std::fill(w.dGI.data(), w.dGI.data() + static_cast<std::size_t>(N) * H3, T(0));
+  grow(w.dg, sl * dt);
+  grow(w.dgi, sl * H3);
+  grow(w.dgh, sl * H3);
+  std::copy(w.dY.data(), w.dY.data() + nsd, w.dg.data());
+  for (int q = L - 1; q >= 0; --q) {
+    const std::uint8_t* valid = w.gru_valid.data() + q * sl;
+    gru_cell_backward(w.dg.data(), w.dgi.data(), w.dgh.data(), g(formats::tn::kGruWHh),
+                      g(formats::tn::kGruBHh), w.dg.data(), w.gh_all.data() + q * sl * H3,
+                      w.r_all.data() + q * sl * dt, w.z_all.data() + q * sl * dt,
+                      w.n_all.data() + q * sl * dt, w.g_all.data() + q * sl * dt, p(formats::tn::kGruWHh),
+                      valid, NS, dt);
+    for (int i = 0; i < NS; ++i) {
+      if (!valid[i]) continue;
+      const int st = b.samples[i] - (L - 1 - q);
+      MapR<T>(w.dGI.data() + static_cast<std::size_t>(st) * H3, H3) +=
+          CMapR<T>(w.dgi.data() + static_cast<std::size_t>(i) * H3, H3);
+    }
   }
-  const int Nsp = w.n_sp_rows;
-  const BlockDims bd{d, c.n_heads, c.head_dim, c.mlp_ratio * d};
-  grow(w.dxdec, static_cast<std::size_t>(N) * d);
-  layernorm_backward(w.dxdec.data(), gr(formats::tn::kSpLnfG), gr(formats::tn::kSpLnfB), w.dH.data(),
-                     w.xdec.data(), w.sp_m.data(), w.sp_r.data(), at(formats::tn::kSpLnfG), N, d, false);
-  const std::size_t nx = static_cast<std::size_t>(Nsp) * d;
-  grow(w.dxsp, nx);
-  const AttnMask m{w.sp_kbeg.data(),
-                   w.sp_kend.data(),
-                   nullptr,
-                   NT,
-                   w.sp_splits.data(),
-                   static_cast<int>(w.sp_splits.size()) - 1};
-  {
-    const int jl = c.n_spatial_layers - 1;
-    const std::string pre = formats::tn::kSpBlocks + std::to_string(jl) + ".";
-    block_backward_rows(w.pool.get(), w.dxsp.data(), w.sp_scr, block_views<T, T>(Gd, table_, pre),
-                        w.sp_blk[jl], block_views<const T, T>(P, table_, pre), bd, m, w.dxdec.data(), Nsp,
-                        w.dec_rows.data(), N);
-  }
-  for (int j = c.n_spatial_layers - 2; j >= 0; --j) {
-    const std::string pre = formats::tn::kSpBlocks + std::to_string(j) + ".";
-    block_backward(w.pool.get(), w.dxsp.data(), w.sp_scr, block_views<T, T>(Gd, table_, pre), w.sp_blk[j],
-                   block_views<const T, T>(P, table_, pre), bd, m, w.dxsp.data(), Nsp);
-  }
-  // Token embeddings (present agents only; an absent agent's rows of dto / dta stay 0).
+  linear_backward(w.dH.data(), g(formats::tn::kGruWIh), g(formats::tn::kGruBIh), w.dGI.data(), w.H.data(),
+                  p(formats::tn::kGruWIh), N, d, H3);
+}
+
+template <class T>
+void mlp_encoder_backward(WorkspaceImpl<T>& w, const ModelConfig& c, const Tensors<const T>& p,
+                          const Tensors<T>& g, const Batch<T>& b) {
+  const int NS = b.n_samples(), d = c.d_model;
+  grow(w.dh, static_cast<std::size_t>(std::max(NS, 1)) * d);
+  mlp2_backward<T>(nullptr, g(formats::tn::kMlpEncW1), g(formats::tn::kMlpEncB1), g(formats::tn::kMlpEncW2),
+                   g(formats::tn::kMlpEncB2), w.dh.data(), w.dY.data(), w.C.data(), w.mlp_hpre.data(),
+                   w.mlp_hact.data(), p(formats::tn::kMlpEncW1), p(formats::tn::kMlpEncW2), NS,
+                   c.concat_dim(), d, c.d_temporal, Act::Gelu, false);
+}
+
+template <class T>
+void no_spatial_backward(WorkspaceImpl<T>& w, const ModelConfig& c, const Tensors<const T>& p,
+                         const Tensors<T>& g, const Batch<T>& b) {
+  linear_backward<T>(nullptr, g(formats::tn::kNsInW), g(formats::tn::kNsInB), w.dH.data(), w.C.data(),
+                     p(formats::tn::kNsInW), b.n_steps, c.concat_dim(), c.d_model);
+}
+
+// Token embeddings: dX0 -> the decision token, positions, exists row 1, the reward projection, and the
+// observation and action projections (present agents only; an absent agent's rows of dto / dta stay 0).
+template <class T>
+void spatial_tokens_backward(WorkspaceImpl<T>& w, const ModelConfig& c, const Tensors<const T>& p,
+                             const Tensors<T>& g, const Batch<T>& b) {
+  const int N = b.n_steps, na = c.n_agents(), F = c.feat_dim(), A = c.act_dim, d = c.d_model;
   const std::size_t nad = static_cast<std::size_t>(N) * na * d;
   grow(w.dto, nad);
   grow(w.dta, nad);
-  T* ddec = gr(formats::tn::kSpDec);
-  T* dE1 = gr(formats::tn::kSpExists) + d;  // row 1: present
-  T* dpos = gr(formats::tn::kSpPos);
-  T* dwr = gr(formats::tn::kSpInRW);
-  T* dbr = gr(formats::tn::kSpInRB);
+  T* ddec = g(formats::tn::kSpDec);
+  T* dE1 = g(formats::tn::kSpExists) + d;  // row 1: present
+  T* dpos = g(formats::tn::kSpPos);
+  T* dwr = g(formats::tn::kSpInRW);
+  T* dbr = g(formats::tn::kSpInRB);
   for (int t = 0; t < N; ++t) {
     const int r0 = w.dec_rows[t];
     const T* dX = w.dxsp.data() + static_cast<std::size_t>(r0) * d;
@@ -670,10 +729,83 @@ void Model<T>::backward(const Batch<T>& b, Workspace<T>& ws, const OutputGrads<T
       ro += 3;
     }
   }
-  par_linear_backward<T>(w.pool.get(), nullptr, gr(formats::tn::kSpInOW), gr(formats::tn::kSpInOB),
-                         w.dto.data(), w.xn.data(), at(formats::tn::kSpInOW), N * na, F, d);
-  linear_backward<T>(nullptr, gr(formats::tn::kSpInAW), gr(formats::tn::kSpInAB), w.dta.data(),
-                     b.act_prev.data(), at(formats::tn::kSpInAW), N * na, A, d);
+  par_linear_backward<T>(w.pool.get(), nullptr, g(formats::tn::kSpInOW), g(formats::tn::kSpInOB),
+                         w.dto.data(), w.xn.data(), p(formats::tn::kSpInOW), N * na, F, d);
+  linear_backward<T>(nullptr, g(formats::tn::kSpInAW), g(formats::tn::kSpInAB), w.dta.data(),
+                     b.act_prev.data(), p(formats::tn::kSpInAW), N * na, A, d);
+}
+
+// Spatial transformer: dH -> the final LN, the stack, the token embeddings.
+template <class T>
+void spatial_backward(WorkspaceImpl<T>& w, const ModelConfig& c, const Tensors<const T>& p,
+                      const Tensors<T>& g, const Batch<T>& b) {
+  const int N = b.n_steps, d = c.d_model, NT = c.n_tokens();
+  const int Nsp = w.n_sp_rows;
+  const BlockDims bd{d, c.n_heads, c.head_dim, c.mlp_ratio * d};
+  grow(w.dxdec, static_cast<std::size_t>(N) * d);
+  layernorm_backward(w.dxdec.data(), g(formats::tn::kSpLnfG), g(formats::tn::kSpLnfB), w.dH.data(),
+                     w.xdec.data(), w.sp_m.data(), w.sp_r.data(), p(formats::tn::kSpLnfG), N, d, false);
+  grow(w.dxsp, static_cast<std::size_t>(Nsp) * d);
+  stack_backward(w.pool.get(), w.dxsp.data(), w.sp_scr, w.sp_blk, p, g, formats::tn::kSpBlocks, bd,
+                 spatial_mask(w, NT), w.dxdec.data(), Nsp, w.dec_rows.data(), N);
+  spatial_tokens_backward(w, c, p, g, b);
+}
+
+}  // namespace
+
+template <class T>
+void Model<T>::forward(const Batch<T>& b, Workspace<T>& ws, Outputs<T>& out) const {
+  const ModelConfig& c = cfg_;
+  b.validate(c);
+  WorkspaceImpl<T>& w = ws.impl();
+  const Tensors<const T> p{params.data(), &table_};
+  const int N = b.n_steps, NS = b.n_samples();
+  if (c.window > 1024 || c.n_tokens() > 1024)
+    throw std::invalid_argument("window / n_tokens > 1024 not supported");
+  prepare_indices(w, b);
+  normalise_inputs(w, c, b, norm_mean.data(), norm_var.data());
+  // Encoder, per step: H [N, d].
+  grow(w.H, static_cast<std::size_t>(N) * c.d_model);
+  if (c.has_spatial())
+    spatial_forward(w, c, p, b);
+  else if (c.encoder == Encoder::NoSpatial)
+    no_spatial_forward(w, c, p, b);
+  // Temporal context, per sample: Y [NS, dt].
+  grow(w.Y, static_cast<std::size_t>(NS) * c.d_temporal);
+  grow(w.out_row, NS);
+  if (c.has_temporal_transformer())
+    temporal_forward(w, c, p, b);
+  else if (c.encoder == Encoder::GruTemporal)
+    gru_forward(w, c, p, b);
+  else
+    mlp_encoder_forward(w, c, p, b);
+  heads_forward(w, c, p, b, out);
+  predictor_forward(w, c, p, b, out);
+}
+
+template <class T>
+void Model<T>::backward(const Batch<T>& b, Workspace<T>& ws, const OutputGrads<T>& dl) {
+  const ModelConfig& c = cfg_;
+  WorkspaceImpl<T>& w = ws.impl();
+  const Tensors<const T> p{params.data(), &table_};
+  const Tensors<T> g{grads.data(), &table_};
+  heads_backward(w, c, p, g, b, dl);
+  predictor_backward(w, c, p, g, b, dl);
+  // Temporal context -> dH [N, d] (the mlp encoder reads the samples directly and ends here).
+  grow(w.dH, static_cast<std::size_t>(b.n_steps) * c.d_model);
+  if (c.has_temporal_transformer()) {
+    temporal_backward(w, c, p, g, b);
+  } else if (c.encoder == Encoder::GruTemporal) {
+    gru_backward(w, c, p, g, b);
+  } else {
+    mlp_encoder_backward(w, c, p, g, b);
+    return;
+  }
+  // Encoder, per step.
+  if (c.encoder == Encoder::NoSpatial)
+    no_spatial_backward(w, c, p, g, b);
+  else
+    spatial_backward(w, c, p, g, b);
 }
 
 template <class T>
