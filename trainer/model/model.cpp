@@ -163,24 +163,12 @@ struct Tensors {
   }
 };
 
-// The attention mask of a stack: rows [kbeg[r], kend[r]) are row r's keys, at most maxk of them.
-template <class T>
-AttnMask spatial_mask(const WorkspaceImpl<T>& w, int maxk) {
-  return AttnMask{w.sp_kbeg.data(),
-                  w.sp_kend.data(),
-                  nullptr,
-                  maxk,
-                  w.sp_splits.data(),
-                  static_cast<int>(w.sp_splits.size()) - 1};
-}
-template <class T>
-AttnMask temporal_mask(const WorkspaceImpl<T>& w, int maxk) {
-  return AttnMask{w.tp_kbeg.data(),
-                  w.tp_kend.data(),
-                  nullptr,
-                  maxk,
-                  w.tp_splits.data(),
-                  static_cast<int>(w.tp_splits.size()) - 1};
+// The attention mask of a stack: row r attends to the rows [kbeg[r], kend[r]), at most maxk of them; splits:
+// the rows' partition across the threads (attention_splits).
+AttnMask stack_mask(const std::vector<int>& kbeg, const std::vector<int>& kend,
+                    const std::vector<int>& splits, int maxk) {
+  return AttnMask{kbeg.data(), kend.data(),   nullptr,
+                  maxk,        splits.data(), static_cast<int>(splits.size()) - 1};
 }
 
 // ------------------------------------------------------------------------------------------------ stacks
@@ -329,8 +317,8 @@ void spatial_forward(WorkspaceImpl<T>& w, const ModelConfig& c, const Tensors<co
   embed_spatial_tokens(w, c, p, b);
   attention_splits(w.sp_splits, w.split_scratch, w.sp_kbeg.data(), Nsp, w.n_threads);
   grow(w.xdec, static_cast<std::size_t>(N) * d);
-  stack_forward(w.pool.get(), w.xdec.data(), w.sp_blk, p, formats::tn::kSpBlocks, bd, spatial_mask(w, NT),
-                Nsp, w.dec_rows.data(), N);
+  stack_forward(w.pool.get(), w.xdec.data(), w.sp_blk, p, formats::tn::kSpBlocks, bd,
+                stack_mask(w.sp_kbeg, w.sp_kend, w.sp_splits, NT), Nsp, w.dec_rows.data(), N);
   grow(w.sp_m, N);
   grow(w.sp_r, N);
   layernorm_forward(w.H.data(), w.sp_m.data(), w.sp_r.data(), w.xdec.data(), p(formats::tn::kSpLnfG),
@@ -418,8 +406,9 @@ void temporal_forward(WorkspaceImpl<T>& w, const ModelConfig& c, const Tensors<c
   attention_splits(w.tp_splits, w.split_scratch, w.tp_kbeg.data(), NTr, w.n_threads);
   grow(w.yraw, static_cast<std::size_t>(NS) * dt);
   const SharedRows<T> sr{w.G.data(), w.tp_step.data(), N, tpos, w.tp_pos.data(), L};
-  stack_forward(w.pool.get(), w.yraw.data(), w.tp_blk, p, formats::tn::kTpBlocks, bd, temporal_mask(w, L),
-                NTr, w.out_row.data(), NS, shares_first_temporal_block(c) ? &sr : nullptr);
+  stack_forward(w.pool.get(), w.yraw.data(), w.tp_blk, p, formats::tn::kTpBlocks, bd,
+                stack_mask(w.tp_kbeg, w.tp_kend, w.tp_splits, L), NTr, w.out_row.data(), NS,
+                shares_first_temporal_block(c) ? &sr : nullptr);
   grow(w.tp_m, NS);
   grow(w.tp_r, NS);
   layernorm_forward(w.Y.data(), w.tp_m.data(), w.tp_r.data(), w.yraw.data(), p(formats::tn::kTpLnfG),
@@ -626,7 +615,7 @@ void temporal_backward(WorkspaceImpl<T>& w, const ModelConfig& c, const Tensors<
   const SharedRows<T> sr{w.G.data(), w.tp_step.data(), N, p(formats::tn::kTpPos), w.tp_pos.data(), L};
   // The shared first block adds into dG and dpos; the rows' own gradient stays in dxtp.
   stack_backward(w.pool.get(), w.dxtp.data(), w.tp_scr, w.tp_blk, p, g, formats::tn::kTpBlocks, bd,
-                 temporal_mask(w, L), w.dyraw.data(), NTr, w.out_row.data(), NS,
+                 stack_mask(w.tp_kbeg, w.tp_kend, w.tp_splits, L), w.dyraw.data(), NTr, w.out_row.data(), NS,
                  shares_first_temporal_block(c) ? &sr : nullptr, w.dG.data(), dpos);
   for (int r = 0; r < NTr; ++r) {
     if (w.tp_step[r] < 0) continue;
@@ -747,7 +736,8 @@ void spatial_backward(WorkspaceImpl<T>& w, const ModelConfig& c, const Tensors<c
                      w.xdec.data(), w.sp_m.data(), w.sp_r.data(), p(formats::tn::kSpLnfG), N, d, false);
   grow(w.dxsp, static_cast<std::size_t>(Nsp) * d);
   stack_backward(w.pool.get(), w.dxsp.data(), w.sp_scr, w.sp_blk, p, g, formats::tn::kSpBlocks, bd,
-                 spatial_mask(w, NT), w.dxdec.data(), Nsp, w.dec_rows.data(), N);
+                 stack_mask(w.sp_kbeg, w.sp_kend, w.sp_splits, NT), w.dxdec.data(), Nsp, w.dec_rows.data(),
+                 N);
   spatial_tokens_backward(w, c, p, g, b);
 }
 

@@ -4,7 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
-#include <iterator>
+#include <initializer_list>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
@@ -40,6 +40,15 @@ bool all_finite(const V& v) {
   for (float x : v)
     if (!std::isfinite(x)) return false;
   return true;
+}
+
+// Sums each value over every rank, in place, in one collective.
+void sum_over_ranks(Collective& peers, std::initializer_list<double*> values) {
+  std::vector<double> r;
+  for (double* v : values) r.push_back(*v);
+  peers.sum(r.data(), r.size());
+  std::size_t k = 0;
+  for (double* v : values) *v = r[k++];
 }
 
 trainer::AdamConfig adam_config(const PpoDef& p) {
@@ -612,29 +621,14 @@ void PpoTrainer::end_episodes(Update& u, int t) {
 void PpoTrainer::sum_rollout_metrics(Update& u) {
   UpdateStats& st = u.st;
   // The rollout's episode metrics and teacher labels, over every rank.
-  double r[] = {static_cast<double>(st.episodes),
-                u.sum_reward,
-                u.sum_success,
-                u.sum_cf,
-                u.sum_crash,
-                u.sum_trans,
-                u.sum_col,
-                u.sum_free,
-                st.imitation_labelled,
-                st.teacher_speed,
-                static_cast<double>(u.active_steps)};
-  u.timed([&] { peers_->sum(r, std::size(r)); });
-  st.episodes = static_cast<int>(r[0]);
-  u.sum_reward = r[1];
-  u.sum_success = r[2];
-  u.sum_cf = r[3];
-  u.sum_crash = r[4];
-  u.sum_trans = r[5];
-  u.sum_col = r[6];
-  u.sum_free = r[7];
-  st.imitation_labelled = r[8];
-  st.teacher_speed = r[9];
-  u.active_steps = static_cast<long>(r[10]);
+  double episodes = st.episodes, active_steps = static_cast<double>(u.active_steps);
+  u.timed([&] {
+    sum_over_ranks(
+        *peers_, {&episodes, &u.sum_reward, &u.sum_success, &u.sum_cf, &u.sum_crash, &u.sum_trans, &u.sum_col,
+                  &u.sum_free, &st.imitation_labelled, &st.teacher_speed, &active_steps});
+  });
+  st.episodes = static_cast<int>(episodes);
+  u.active_steps = static_cast<long>(active_steps);
   if (st.imitation_labelled > 0) st.teacher_speed /= st.imitation_labelled;
   if (u.active_steps > 0) st.imitation_labelled /= static_cast<double>(u.active_steps);
 }
@@ -750,17 +744,10 @@ void PpoTrainer::run_epochs(Update& u) {
     for (int g = 0; g < u.groups; ++g)
       if (u.mb_stats[4 * static_cast<std::size_t>(epoch * u.groups + g)] != 0)  // on every rank alike
         minibatch_step(u, epoch, g);
-  {  // the shares of the minibatch losses, over every rank
-    double r[] = {st.actor_loss, st.critic_loss,   st.pred_loss,
-                  st.approx_kl,  st.clip_fraction, st.imitation_loss};
-    u.timed([&] { peers_->sum(r, std::size(r)); });
-    st.actor_loss = r[0];
-    st.critic_loss = r[1];
-    st.pred_loss = r[2];
-    st.approx_kl = r[3];
-    st.clip_fraction = r[4];
-    st.imitation_loss = r[5];
-  }
+  u.timed([&] {  // the shares of the minibatch losses, over every rank
+    sum_over_ranks(*peers_, {&st.actor_loss, &st.critic_loss, &st.pred_loss, &st.approx_kl, &st.clip_fraction,
+                             &st.imitation_loss});
+  });
   if (!all_finite(model_->params))
     throw NonFiniteError("parameters became non-finite at update " + std::to_string(update_ + 1));
   if (u.n_mb > 0) {
@@ -862,6 +849,44 @@ void PpoTrainer::minibatch_step(Update& u, int epoch, int g) {
   st.imitation_loss += loss.imit;
 }
 
+namespace {
+
+// The predictor's loss: the mean squared error over the minibatch's pairs (pairs_all, every rank's) and
+// d_temporal components; dpred receives coef times its gradient.
+double predictor_loss(const trainer::Outputs<float>& out, double pairs_all, double coef, int dt,
+                      trainer::AVec<float>& dpred) {
+  double loss = 0;
+  dpred.assign(static_cast<std::size_t>(out.n_pairs()) * dt, 0.0f);
+  for (std::size_t k = 0; k < dpred.size(); ++k) {
+    const double diff = out.pred[k] - out.pred_target[k];
+    loss += diff * diff;
+    dpred[k] = static_cast<float>(coef * 2.0 * diff / (pairs_all * dt));
+  }
+  if (pairs_all > 0) loss /= pairs_all * dt;
+  return loss;
+}
+
+// The imitation term: 0.5 mean over the minibatch's labelled samples (`labelled`, every rank's) of
+// |mu - a_teacher|^2 on the flown components; dmu [samples, A] accumulates coef times its gradient.
+double imitation_loss(const RolloutStorage& S, const std::vector<std::size_t>& idx,
+                      const trainer::Outputs<float>& out, int A, int flown, double coef, double labelled,
+                      trainer::AVec<float>& dmu) {
+  double loss = 0;
+  for (std::size_t i = 0; i < idx.size(); ++i) {
+    if (!S.has_teacher[idx[i]]) continue;
+    for (int j = 0; j < flown; ++j) {
+      const std::size_t k = i * static_cast<std::size_t>(A) + static_cast<std::size_t>(j);
+      const double diff =
+          static_cast<double>(out.mu[k]) - S.teacher[idx[i] * 4 + static_cast<std::size_t>(j)];
+      loss += 0.5 * diff * diff / labelled;
+      dmu[k] += static_cast<float>(coef * diff / labelled);
+    }
+  }
+  return loss;
+}
+
+}  // namespace
+
 PpoTrainer::MinibatchLoss PpoTrainer::minibatch_gradients(Update& u, std::size_t q, double ent) {
   Impl& I = *impl_;
   const RolloutStorage& S = I.store;
@@ -898,14 +923,7 @@ PpoTrainer::MinibatchLoss PpoTrainer::minibatch_gradients(Update& u, std::size_t
 
   // Predictor loss: mean squared error over the minibatch's pairs.
   trainer::OutputGrads<float>& d = u.d;
-  const int np = I.out.n_pairs(), dt = def_.model.d_temporal;
-  d.dpred.assign(static_cast<std::size_t>(np) * dt, 0.0f);
-  for (std::size_t k = 0; k < d.dpred.size(); ++k) {
-    const double diff = I.out.pred[k] - I.out.pred_target[k];
-    loss.pred += diff * diff;
-    d.dpred[k] = static_cast<float>(P.pred_coef * 2.0 * diff / (pairs_all * dt));
-  }
-  if (pairs_all > 0) loss.pred /= pairs_all * dt;
+  loss.pred = predictor_loss(I.out, pairs_all, P.pred_coef, def_.model.d_temporal, d.dpred);
   const double total = loss.ppo.total + P.pred_coef * loss.pred - P.ent_coef * ent;
   if (!std::isfinite(total))
     throw NonFiniteError("loss is " + std::to_string(total) + " at update " + std::to_string(update_ + 1) +
@@ -922,19 +940,8 @@ PpoTrainer::MinibatchLoss PpoTrainer::minibatch_gradients(Update& u, std::size_t
   }
   trainer::layers::gaussian_log_prob_backward(d.dmu.data(), d.dlog_std.data(), dlogp.data(), I.out.mu.data(),
                                               model_->log_std(), u.a.data(), n, A, u.flown);
-  if (u.imit > 0 && labelled > 0) {
-    // 0.5 mean over the minibatch's labelled samples of |mu - a_teacher|^2 on the flown components.
-    for (std::size_t i = 0; i < idx.size(); ++i) {
-      if (!S.has_teacher[idx[i]]) continue;
-      for (int j = 0; j < u.flown; ++j) {
-        const std::size_t k = i * static_cast<std::size_t>(A) + static_cast<std::size_t>(j);
-        const double diff =
-            static_cast<double>(I.out.mu[k]) - S.teacher[idx[i] * 4 + static_cast<std::size_t>(j)];
-        loss.imit += 0.5 * diff * diff / labelled;
-        d.dmu[k] += static_cast<float>(u.imit * diff / labelled);
-      }
-    }
-  }
+  if (u.imit > 0 && labelled > 0)
+    loss.imit = imitation_loss(S, idx, I.out, A, u.flown, u.imit, labelled, d.dmu);
   t0 = Clock::now();
   model_->backward(I.batch, I.ws, d);
   u.st.seconds_backward += seconds_since(t0);
