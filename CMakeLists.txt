@@ -28,6 +28,20 @@ add_subdirectory(firmware_port)
 if(NOT DTPPO_TARGET_ONLY)
   find_package(Eigen3 3.4 REQUIRED NO_MODULE)
   find_package(Ceres REQUIRED)
+  # Debian's Ceres package config imports the static libceres.a, built for baseline x86-64. Its objects
+  # carry their own copies of Eigen's inline heap functions (Eigen::internal::aligned_malloc: plain
+  # malloc, 16-byte blocks), and a static link keeps whichever copy it meets first for every out-of-line
+  # call of the executable, ours included (our code assumes 32- or 64-byte blocks and frees them as such).
+  # The shared library keeps its copies to itself. tests/cli/test_eigen_heap.cpp checks the result.
+  get_target_property(_ceres_configs Ceres::ceres IMPORTED_CONFIGURATIONS)
+  foreach(_cfg IN LISTS _ceres_configs)
+    get_target_property(_ceres_lib Ceres::ceres IMPORTED_LOCATION_${_cfg})
+    string(REGEX REPLACE "\\.a$" ".so" _ceres_so "${_ceres_lib}")
+    if(_ceres_lib MATCHES "\\.a$" AND EXISTS "${_ceres_so}")
+      set_target_properties(Ceres::ceres PROPERTIES IMPORTED_LOCATION_${_cfg} "${_ceres_so}")
+      message(STATUS "dtppo: Ceres from ${_ceres_so} (the shared library, not ${_ceres_lib})")
+    endif()
+  endforeach()
   find_package(NLopt REQUIRED)
   find_package(box2d REQUIRED)
   find_package(PkgConfig REQUIRED)

@@ -15,3 +15,7 @@ add_dependencies(test_eval_outcomes dtppo)
 dtppo_add_test(NAME test_mpi_job SOURCES test_mpi_job.cpp ${CMAKE_SOURCE_DIR}/tools/cli/mpi_job.cpp
                LIBS dtppo_config dtppo_ppo_core dtppo_formats CLI11::CLI11)
 target_include_directories(test_mpi_job PRIVATE ${CMAKE_SOURCE_DIR}/tools/cli)
+# Linked as dtppo is (tools/CMakeLists.txt; dtppo_model comes in through dtppo_ppo, after Ceres): the
+# copy of Eigen's heap allocator that the link keeps.
+dtppo_add_test(NAME test_eigen_heap SOURCES test_eigen_heap.cpp
+               LIBS dtppo_cli_core dtppo_config dtppo_tune dtppo_ppo dtppo_eval)

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <stdexcept>
 #include <string>
 
@@ -70,8 +71,24 @@ struct WorkspaceImpl {
   AVec<T> dZ, dY, dh, dpin, dxtp, dG, dH, dxsp, dxdec, dGI, dg, dgi, dgh, dyraw, dx0, dto, dta;
 };
 
+bool eigen_heap_alignment_ok() {
+  // Through a pointer, so the call is to the copy the linker kept, not to an inlined one.
+  void* (*volatile alloc)(std::size_t) = &Eigen::internal::aligned_malloc;
+  void* p = alloc(256);
+  const bool ok = reinterpret_cast<std::uintptr_t>(p) % EIGEN_MAX_ALIGN_BYTES == 0;
+  if (ok) Eigen::internal::aligned_free(p);  // a block of another kind is not ours to free: leak it
+  return ok;
+}
+
 template <class T>
 Workspace<T>::Workspace(int n_threads) : impl_(std::make_unique<WorkspaceImpl<T>>()) {
+  if (!eigen_heap_alignment_ok())
+    throw std::logic_error(
+        "dtppo_model: this executable links a copy of Eigen's heap allocator that returns "
+        "blocks less aligned than " +
+        std::to_string(EIGEN_MAX_ALIGN_BYTES) +
+        " bytes (a library built for another instruction set, linked before "
+        "dtppo_model); the trainer would corrupt its heap");
   impl_->n_threads = std::max(1, n_threads);
   if (impl_->n_threads > 1) impl_->pool = std::make_unique<ThreadPool>(impl_->n_threads);
 }

@@ -80,6 +80,14 @@ struct OutputGrads {
 template <class T>
 struct WorkspaceImpl;
 
+// Whether the one copy of Eigen's heap allocator (Eigen::internal::aligned_malloc) this executable links
+// returns blocks aligned as the model library's vectorised code assumes (its EIGEN_MAX_ALIGN_BYTES, 64
+// with AVX-512). Every out-of-line call in the executable goes to that copy, whichever object the linker
+// took it from: a library built for baseline x86-64 brings a plain-malloc copy (16-byte blocks), and code
+// that assumes more then faults on an aligned store or frees a block as Eigen's over-aligned kind
+// (free() of a bad pointer). Workspace's constructor throws std::logic_error when this is false.
+bool eigen_heap_alignment_ok();
+
 // Forward cache and backward scratch. Buffers grow to the largest batch seen and are then reused: a
 // steady minibatch shape allocates nothing. n_threads: worker threads this workspace may use (1 = the
 // calling thread only); results are bit-identical for a given n_threads.
