@@ -26,7 +26,7 @@ add_executable(dtppo
   cli/cmd_hil.cpp cli/cmd_tune.cpp cli/cmd_bench.cpp cli/cmd_demo.cpp cli/cmd_plot.cpp
   cli/sim_render.cpp cli/train_config.cpp cli/mpi_job.cpp)
 target_include_directories(dtppo PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli)
-target_link_libraries(dtppo PRIVATE dtppo_cli_core dtppo_config CLI11::CLI11 dtppo_tune dtppo_ppo dtppo_eval)
+target_link_libraries(dtppo PRIVATE dtppo_cli_core dtppo_config CLI11::CLI11 dtppo_tune dtppo_ppo dtppo_ddpg dtppo_eval)
 target_link_libraries(dtppo PRIVATE dtppo_sim dtppo_plot)  # dtppo sim render, dtppo plot (PNG)
 dtppo_warnings(dtppo)
 target_link_libraries(dtppo PRIVATE dtppo_convert)

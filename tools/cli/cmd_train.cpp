@@ -18,6 +18,7 @@
 #include <utility>
 
 #include "command.h"
+#include "ddpg/ddpg_trainer.h"
 #include "dtppo/formats/host/atomic_file.h"
 #include "file_guard.h"
 #include "learning_curves.h"
@@ -60,7 +61,46 @@ std::string csv_row(const ppo::UpdateStats& s) {
   return o.str();
 }
 
-std::string json_row(const ppo::UpdateStats& s) {
+// The trainer of the run's algorithm (`algo`): PPO or MADDPG, behind the calls the loop below makes.
+struct AnyTrainer {
+  virtual ~AnyTrainer() = default;
+  virtual long updates_done() const = 0;
+  virtual long env_steps() const = 0;
+  // The PPO columns of metrics.csv; `extra`: further metrics.jsonl fields of the algorithm.
+  virtual ppo::UpdateStats run_update(nlohmann::json& extra) = 0;
+  virtual void save(const std::string& path) = 0;
+  virtual void load(const std::string& path) = 0;
+};
+
+struct PpoRun final : AnyTrainer {
+  ppo::PpoTrainer t;
+  PpoRun(const ppo::TrainDef& d, ppo::Collective* peers) : t(d, peers) {}
+  long updates_done() const override { return t.updates_done(); }
+  long env_steps() const override { return t.env_steps(); }
+  ppo::UpdateStats run_update(nlohmann::json&) override { return t.run_update(); }
+  void save(const std::string& path) override { t.save(path); }
+  void load(const std::string& path) override { t.load(path); }
+};
+
+struct DdpgRun final : AnyTrainer {
+  ddpg::DdpgTrainer t;
+  DdpgRun(const ppo::TrainDef& d, const ddpg::DdpgDef& g) : t(d, g) {}
+  long updates_done() const override { return t.updates_done(); }
+  long env_steps() const override { return t.env_steps(); }
+  ppo::UpdateStats run_update(nlohmann::json& extra) override {
+    const ddpg::DdpgStats s = t.run_update();
+    extra = {{"q_mean", s.q_mean},
+             {"noise", s.noise},
+             {"replay_size", s.replay_size},
+             {"grad_steps", s.grad_steps},
+             {"warmup", s.warmup}};
+    return s.base;
+  }
+  void save(const std::string& path) override { t.save(path); }
+  void load(const std::string& path) override { t.load(path); }
+};
+
+std::string json_row(const ppo::UpdateStats& s, const nlohmann::json& extra) {
   nlohmann::json j = {{"update", s.update},
                       {"env_steps", s.env_steps},
                       {"episodes", s.episodes},
@@ -87,6 +127,7 @@ std::string json_row(const ppo::UpdateStats& s) {
                       {"teacher_speed", s.teacher_speed},
                       {"seconds", s.seconds_total},
                       {"seconds_comm", s.seconds_comm}};
+  for (const auto& [k, v] : extra.items()) j[k] = v;
   return j.dump();
 }
 
@@ -264,7 +305,8 @@ int train(const TrainOptions& o, MpiJob& job) {
   ppo::TrainDef def;
   long stop_at = 0;
   ppo::MemoryEstimate mem;
-  std::unique_ptr<ppo::PpoTrainer> trainer_ptr;
+  std::unique_ptr<AnyTrainer> trainer_ptr;
+  std::string algo = "ppo";
   // Before anything is written: the config, the maps and the model, the checkpoint resumed (every rank
   // reads it). A definition they refuse (exit 2) leaves nothing behind.
   on_every_rank(job, [&] {
@@ -277,13 +319,20 @@ int train(const TrainOptions& o, MpiJob& job) {
     if (printed) return;
     if (!o.resume.empty() && o.cfg.print) return;
     def = train_def_from_config(cfg);
+    algo = train_algo(cfg);
+    if (algo != "ppo" && job.distributed())
+      throw UsageError("algo " + algo + " trains in one process: run it without mpiexec");
     // --updates stops early; the learning-rate schedule still spans train.updates, so a run
     // stopped and resumed follows the same schedule as one that never stopped.
     stop_at = o.updates > 0 ? std::min(o.updates, def.total_updates) : def.total_updates;
     if (lead && o.resume.empty()) check_fresh_run_dir(def.run_dir, o.overwrite);
     // Each rank holds its shard's rollout; the learner's batches are the run's (an upper bound per rank).
-    mem = check_memory(def);
-    trainer_ptr = std::make_unique<ppo::PpoTrainer>(def, job.peers());
+    if (algo == "maddpg") {
+      trainer_ptr = std::make_unique<DdpgRun>(def, ddpg_def_from_config(cfg));
+    } else {
+      mem = check_memory(def);
+      trainer_ptr = std::make_unique<PpoRun>(def, job.peers());
+    }
     if (!o.resume.empty()) {
       const std::string ckpt = (std::filesystem::path(def.run_dir) / "checkpoint.safetensors").string();
       try {
@@ -299,7 +348,7 @@ int train(const TrainOptions& o, MpiJob& job) {
     return kExitOk;
   }
   if (job.distributed()) check_same_run(job, def.config_text);
-  ppo::PpoTrainer& trainer = *trainer_ptr;
+  AnyTrainer& trainer = *trainer_ptr;
   const std::filesystem::path dir = def.run_dir;
   const std::string ckpt = (dir / "checkpoint.safetensors").string();
   std::unique_ptr<RunLock> lock;  // one writer per run directory
@@ -318,10 +367,14 @@ int train(const TrainOptions& o, MpiJob& job) {
     }
   });
   if (lead) {
-    std::cerr << "train: " << def.maps.size() << " maps x " << def.map_base.drones << " drones, model "
-              << cfg.get_string("model.preset") << " (" << trainer::to_string(def.model.encoder) << ", "
-              << trainer::to_string(def.model.temporal_mode) << "), estimated peak memory "
-              << gib(mem.total()) << " (learner batches of " << mem.batch_samples << " samples)\n";
+    std::cerr << "train: " << algo << ", " << def.maps.size() << " maps x " << def.map_base.drones
+              << " drones, model " << cfg.get_string("model.preset") << " ("
+              << trainer::to_string(def.model.encoder) << ", " << trainer::to_string(def.model.temporal_mode)
+              << ")";
+    if (algo == "ppo")
+      std::cerr << ", estimated peak memory " << gib(mem.total()) << " (learner batches of "
+                << mem.batch_samples << " samples)";
+    std::cerr << "\n";
     if (job.distributed())
       std::cerr << "train: " << job.size() << " ranks, each with its maps' envs and " << def.threads
                 << " thread(s); rank 0 writes " << dir.string() << "\n";
@@ -388,8 +441,9 @@ int train(const TrainOptions& o, MpiJob& job) {
   double elapsed = 0;
   while (trainer.updates_done() < stop_at) {
     ppo::UpdateStats s;
+    nlohmann::json extra = nlohmann::json::object();
     try {
-      s = trainer.run_update();
+      s = trainer.run_update(extra);
     } catch (const ppo::NonFiniteError& e) {
       std::cerr << "train: stopped: " << e.what() << "; the last good checkpoint is "
                 << (std::filesystem::exists(ckpt) ? ckpt : std::string("(none yet)")) << "\n";
@@ -403,7 +457,7 @@ int train(const TrainOptions& o, MpiJob& job) {
     elapsed += s.seconds_total;
     if (lead) {
       csv << csv_row(s) << "\n" << std::flush;
-      jsonl << json_row(s) << "\n" << std::flush;
+      jsonl << json_row(s, extra) << "\n" << std::flush;
     }
     const long done = s.update - start, left = stop_at - s.update;
     if (!o.quiet && lead) {

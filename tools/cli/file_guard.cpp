@@ -53,8 +53,10 @@ std::vector<std::string> run_dir_entries(const std::string& dir) {
 }
 
 const std::vector<std::string>& run_files() {
-  static const std::vector<std::string> kFiles = {"checkpoint.safetensors", "config.yaml",   "metrics.csv",
-                                                  "metrics.jsonl",          "resume.log", "curves.png"};
+  static const std::vector<std::string> kFiles = {
+      "checkpoint.safetensors", "config.yaml", "metrics.csv", "metrics.jsonl", "resume.log", "curves.png",
+      // the MADDPG trainer's companion files (trainer/ddpg/ddpg_trainer.h)
+      "maddpg_state.0.safetensors", "maddpg_state.1.safetensors"};
   return kFiles;
 }
 

@@ -113,4 +113,42 @@ ppo::TrainDef train_def_from_config(const config::Config& cfg) {
   return d;
 }
 
+std::string train_algo(const config::Config& cfg) {
+  const std::string a = cfg.get_string("algo");
+  if (a != "ppo" && a != "maddpg")
+    throw UsageError("algo: unknown algorithm '" + a + "' (" + cfg.source_of("algo") +
+                     "); known: ppo, maddpg");
+  return a;
+}
+
+ddpg::DdpgDef ddpg_def_from_config(const config::Config& cfg) {
+  ddpg::DdpgDef d;
+  d.buffer_size = static_cast<long>(cfg.get_int("maddpg.buffer_size"));
+  d.batch_envs = positive_int(cfg, "maddpg.batch_envs");
+  d.lr_actor = cfg.get_double("maddpg.lr_actor");
+  d.lr_critic = cfg.get_double("maddpg.lr_critic");
+  d.tau = cfg.get_double("maddpg.tau");
+  d.noise_start = cfg.get_double("maddpg.noise_start");
+  d.noise_end = cfg.get_double("maddpg.noise_end");
+  d.noise_decay = cfg.get_double("maddpg.noise_decay");
+  d.warmup_steps = static_cast<long>(cfg.get_int("maddpg.warmup_steps"));
+  const auto g = cfg.get_int("maddpg.grad_steps_per_env_step");
+  if (g < 0 || g > 1000) throw UsageError("maddpg.grad_steps_per_env_step must be in [0, 1000]");
+  d.grad_steps_per_env_step = static_cast<int>(g);
+  d.policy_every = positive_int(cfg, "maddpg.policy_every");
+  d.max_grad_norm = cfg.get_double("maddpg.max_grad_norm");
+  d.action_reg = cfg.get_double("maddpg.action_reg");
+  d.critic_hidden = positive_int(cfg, "maddpg.critic_hidden");
+  d.imitation_coef = cfg.get_double("maddpg.imitation_coef");
+  d.policy_head_gain = cfg.get_double("maddpg.policy_head_gain");
+  if (cfg.get_int("maddpg.buffer_size") <= 0 || cfg.get_int("maddpg.buffer_size") > 100'000'000)
+    throw UsageError("maddpg.buffer_size must be in [1, 1e8]");
+  try {
+    ddpg::validate(d);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(e.what());
+  }
+  return d;
+}
+
 }  // namespace dtppo::cli

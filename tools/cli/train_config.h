@@ -2,6 +2,7 @@
 #pragma once
 
 #include "config/config.h"
+#include "ddpg/ddpg_def.h"
 #include "model/model_config.h"
 #include "ppo/train_def.h"
 
@@ -12,5 +13,10 @@ namespace dtppo::cli {
 trainer::ModelConfig model_config_from_config(const config::Config& cfg);
 
 ppo::TrainDef train_def_from_config(const config::Config& cfg);
+
+// The training algorithm (`algo`): "ppo" or "maddpg"; anything else is a UsageError.
+std::string train_algo(const config::Config& cfg);
+// The maddpg.* keys (validated).
+ddpg::DdpgDef ddpg_def_from_config(const config::Config& cfg);
 
 }  // namespace dtppo::cli

@@ -5,6 +5,30 @@ namespace dtppo::config {
 // The train.* and ppo.* keys (tools/cli/train_config.cpp maps them onto
 // ppo::TrainDef). The co-training maps are sim.map.train.
 void add_train_keys(Schema& s) {
+  s.add("algo", Type::String, std::string("ppo"),
+        "training algorithm: ppo (DTPPO and its variants) | maddpg (the MADDPG baseline, docs/BASELINES.md)");
+  // MADDPG (trainer/ddpg/ddpg_def.h names the reference of every default).
+  s.add("maddpg.buffer_size", Type::Int, std::int64_t{100000}, "replay capacity in drone transitions");
+  s.add("maddpg.batch_envs", Type::Int, std::int64_t{64},
+        "joint env transitions per gradient step (every drone of each is a critic sample)");
+  s.add("maddpg.lr_actor", Type::Double, 5e-4, "actor Adam learning rate");
+  s.add("maddpg.lr_critic", Type::Double, 5e-4, "critic Adam learning rate");
+  s.add("maddpg.tau", Type::Double, 0.005, "Polyak coefficient of the target networks");
+  s.add("maddpg.noise_start", Type::Double, 0.1, "Gaussian exploration std at the first update");
+  s.add("maddpg.noise_end", Type::Double, 0.05, "exploration std at the end of the schedule");
+  s.add("maddpg.noise_decay", Type::Double, 1.0,
+        "fraction of train.updates over which the exploration std falls linearly to noise_end");
+  s.add("maddpg.warmup_steps", Type::Int, std::int64_t{25000},
+        "drone decision steps of uniform random actions (and no learning) at the start");
+  s.add("maddpg.grad_steps_per_env_step", Type::Int, std::int64_t{1},
+        "gradient steps after each step of all envs");
+  s.add("maddpg.policy_every", Type::Int, std::int64_t{2}, "actor and target updates every N critic steps");
+  s.add("maddpg.max_grad_norm", Type::Double, 0.5, "global gradient-norm clip of actor and critic");
+  s.add("maddpg.action_reg", Type::Double, 1e-3, "weight of mean(mu^2) in the actor loss");
+  s.add("maddpg.critic_hidden", Type::Int, std::int64_t{256}, "width of the critic's two ReLU layers");
+  s.add("maddpg.imitation_coef", Type::Double, 0.0,
+        "weight of 0.5 |mu - a_teacher|^2 in the actor loss (the planner teacher of ppo.teacher_field)");
+  s.add("maddpg.policy_head_gain", Type::Double, 0.01, "orthogonal-init gain of the actor's output layer");
   s.add("train.updates", Type::Int, std::int64_t{50}, "PPO updates (one rollout + epochs each)");
   s.add("train.checkpoint_every", Type::Int, std::int64_t{5}, "write the checkpoint every N updates");
   s.add("train.replica_check_every", Type::Int, std::int64_t{10},

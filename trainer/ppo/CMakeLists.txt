@@ -5,7 +5,7 @@ add_library(dtppo_ppo_core gae.cpp running_stats.cpp ppo_loss.cpp)
 target_include_directories(dtppo_ppo_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 dtppo_warnings(dtppo_ppo_core)
 
-add_library(dtppo_ppo rollout_storage.cpp planner_teacher.cpp ppo_trainer.cpp)
+add_library(dtppo_ppo rollout_storage.cpp planner_teacher.cpp checkpoint_meta.cpp ppo_trainer.cpp)
 target_link_libraries(dtppo_ppo PUBLIC dtppo_ppo_core dtppo_model dtppo_sim dtppo_policy
                       PRIVATE dtppo_safetensors nlohmann_json::nlohmann_json)
 dtppo_warnings(dtppo_ppo)

@@ -15,6 +15,7 @@
 #include "model/random.h"
 #include "policy/blob_export.h"
 #include "policy/runtime_policy.h"
+#include "ppo/checkpoint_meta.h"
 #include "ppo/gae.h"
 #include "ppo/planner_teacher.h"
 #include "ppo/ppo_loss.h"
@@ -894,11 +895,7 @@ void PpoTrainer::save(const std::string& path) const {
             env_episodes.begin() + shard_.begin);
   peers_->sum(env_episodes.data(), env_episodes.size());
   if (peers_->rank() != 0) return;
-  trainer::CheckpointMeta meta;
-  meta.decision_hz = def_.sim.flight.rates.decision_hz;
-  meta.speed_limit = def_.sim.flight.speed_limit;
-  meta.action_mapping = sim::action_mapping_name(def_.sim.flight.action_mapping);
-  meta.config_json = def_.config_text;
+  trainer::CheckpointMeta meta = flight_metadata(def_, impl_->env.model(0));
   // The rest of the training state: counters, the random stream, the normaliser's running moments.
   nlohmann::json state = {{"update", update_},
                           {"env_steps", env_steps_},
@@ -909,23 +906,6 @@ void PpoTrainer::save(const std::string& path) const {
                           // Per env: episodes started, the counter in the random-start seeds.
                           {"env_episodes", env_episodes}};
   meta.extra["trainer_state"] = state.dump();
-  if (def_.sim.shield.enabled) {
-    // What `dtppo convert` puts in the blob, so the drone flies the shield the policy was trained
-    // behind (formats/SPEC.md, "Range shield").
-    const sim::RangeShieldDef& sh = def_.sim.shield;
-    nlohmann::json rays = nlohmann::json::array();
-    for (const auto& r : impl_->env.model(0).ray_dirs()) rays.push_back({r[0], r[1], r[2]});
-    meta.extra["shield"] = nlohmann::json{
-        {"obstacle_margin", sh.obstacle_margin},
-        {"drone_margin", sh.drone_margin},
-        {"brake_accel", sh.brake_accel},
-        {"reaction_time", sh.reaction_time},
-        {"lag", sh.lag},
-        {"passes", sh.passes},
-        {"radius", def_.sim.flight.drone.collision_radius},
-        {"range", def_.sim.sensing.ray_range},
-        {"rays", rays}}.dump();
-  }
   const auto cfg = adam_config(def_.ppo);
   trainer::save_checkpoint(path, *model_, &opt_, &cfg, meta);
 }

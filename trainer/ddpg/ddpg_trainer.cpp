@@ -1,0 +1,769 @@
+#include "ddpg/ddpg_trainer.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <limits>
+#include <nlohmann/json.hpp>
+#include <stdexcept>
+
+#include "ddpg/critic.h"
+#include "ddpg/joint_input.h"
+#include "ddpg/losses.h"
+#include "model/checkpoint.h"
+#include "model/optimizer.h"
+#include "model/random.h"
+#include "ppo/checkpoint_meta.h"
+#include "ppo/planner_teacher.h"
+#include "ppo/rollout_storage.h"
+#include "safetensors/safetensors.h"
+#include "sim/batched_env.h"
+#include "sim/map_presets.h"
+#include "sim/observation_layout.h"
+#include "sim/thread_pool.h"
+
+namespace dtppo::ddpg {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+template <class V>
+bool all_finite(const V& v) {
+  for (float x : v)
+    if (!std::isfinite(x)) return false;
+  return true;
+}
+
+std::uint64_t hash_floats(std::uint64_t h, const trainer::AVec<float>& v) {
+  return formats::fnv1a64(h, v.data(), v.size() * sizeof(float));
+}
+
+// torch.optim.Adam's defaults (CleanRL's DDPG passes only the learning rate).
+trainer::AdamConfig adam_config(double lr) {
+  trainer::AdamConfig c;
+  c.lr = lr;
+  c.eps = 1e-8;
+  return c;
+}
+
+}  // namespace
+
+void validate(const DdpgDef& d) {
+  if (d.buffer_size <= 0) throw std::invalid_argument("maddpg.buffer_size must be positive");
+  if (d.batch_envs <= 0) throw std::invalid_argument("maddpg.batch_envs must be positive");
+  if (!(d.lr_actor > 0) || !(d.lr_critic > 0))
+    throw std::invalid_argument("maddpg.lr_actor and lr_critic must be positive");
+  if (!(d.tau > 0 && d.tau <= 1)) throw std::invalid_argument("maddpg.tau must be in (0, 1]");
+  if (!(d.noise_start >= 0 && d.noise_end >= 0 && std::isfinite(d.noise_start) && std::isfinite(d.noise_end)))
+    throw std::invalid_argument("maddpg.noise_start and noise_end must be finite and >= 0");
+  if (!(d.noise_decay > 0 && d.noise_decay <= 1))
+    throw std::invalid_argument("maddpg.noise_decay must be in (0, 1]");
+  if (d.warmup_steps < 0) throw std::invalid_argument("maddpg.warmup_steps must be >= 0");
+  if (d.grad_steps_per_env_step < 0)
+    throw std::invalid_argument("maddpg.grad_steps_per_env_step must be >= 0");
+  if (d.policy_every <= 0) throw std::invalid_argument("maddpg.policy_every must be positive");
+  if (!(d.max_grad_norm > 0)) throw std::invalid_argument("maddpg.max_grad_norm must be positive");
+  if (!(d.action_reg >= 0)) throw std::invalid_argument("maddpg.action_reg must be >= 0");
+  if (d.critic_hidden <= 0 || d.critic_hidden > 4096)
+    throw std::invalid_argument("maddpg.critic_hidden must be in [1, 4096]");
+  if (!(d.imitation_coef >= 0 && std::isfinite(d.imitation_coef)))
+    throw std::invalid_argument("maddpg.imitation_coef must be finite and >= 0");
+  if (!(d.policy_head_gain > 0 && d.policy_head_gain < 100))
+    throw std::invalid_argument("maddpg.policy_head_gain must be in (0, 100)");
+}
+
+struct DdpgTrainer::Impl {
+  sim::ThreadPool pool;
+  sim::BatchedEnv env;
+  ppo::FeatureLayout layout;
+  JointLayout joint;
+  CriticShape cs;
+  trainer::Workspace<float> ws;
+  trainer::Batch<float> batch;
+  trainer::Outputs<float> out;
+  CriticCache<float> cc;
+  std::unique_ptr<ppo::PlannerTeacher> teacher;
+  int row_floats = 0;
+  // Scratch of a gradient step.
+  std::vector<long> idx;
+  std::vector<std::pair<long, int>> egos;  // (transition, ego drone)
+  trainer::AVec<float> x, x_next, y, q, dq, dx, tgt_act, dmu, teacher_s, scratch_q;
+  std::vector<std::uint8_t> has_teacher_s;
+
+  Impl(const ppo::TrainDef& d, const DdpgDef& g, const std::vector<sim::MapDef>& maps)
+      : pool(d.threads), env(d.sim, maps, /*auto_reset=*/true), ws(d.threads) {
+    std::vector<std::uint64_t> streams;
+    for (int b = 0; b < env.num_envs(); ++b) streams.push_back(static_cast<std::uint64_t>(b));
+    env.set_stream_ids(std::move(streams));
+    layout.obs_dim = env.obs_dim();
+    layout.n_agents = 1 + sim::kNeighbours;
+    joint.drones = d.map_base.drones;
+    joint.obs_dim = env.obs_dim();
+    joint.act_dim = d.model.act_dim;
+    joint.flown = d.sim.flight.action_mapping == sim::ActionMapping::PerAxis ? 3 : d.model.act_dim;
+    cs.in = joint.in();
+    cs.hidden = g.critic_hidden;
+    const int na = d.model.n_agents();
+    row_floats = na * (d.model.feat_dim() + d.model.act_dim + 2);
+    if (g.imitation_coef > 0 && d.ppo.teacher_field)
+      teacher = std::make_unique<ppo::PlannerTeacher>(
+          ppo::PlannerTeacher::goal_field(sim::DefaultPlannerDef(), env));
+    else if (g.imitation_coef > 0)
+      teacher = d.ppo.teacher_dodge
+                    ? std::make_unique<ppo::PlannerTeacher>(ppo::teacher_def(), env)
+                    : std::make_unique<ppo::PlannerTeacher>(sim::DefaultPlannerDef(), env, 0.5, 12,
+                                                            sim::YieldRule::ArrivedOnly);
+  }
+};
+
+namespace {
+
+// A replay row (feat, act_prev, rew_prev, exists: the model's per-step layout) from a sim feature row.
+void pack_row(const ppo::FeatureLayout& l, const trainer::ModelConfig& m, const double* features,
+              float* out) {
+  ppo::StepRow r;
+  ppo::features_to_row(l, features, 0, r);
+  float* o = out;
+  o = std::copy(r.feat.begin(), r.feat.end(), o);
+  for (int k = 0; k < m.n_agents(); ++k)
+    for (int j = 0; j < m.act_dim; ++j) *o++ = j < 4 ? r.act_prev[static_cast<std::size_t>(k * 4 + j)] : 0.0f;
+  o = std::copy(r.rew_prev.begin(), r.rew_prev.end(), o);
+  std::copy(r.exists.begin(), r.exists.end(), o);
+}
+
+// One-step segments (the mlp encoder reads a sample's own step): one per row.
+void rows_to_batch(const trainer::ModelConfig& m, const std::vector<const float*>& rows,
+                   trainer::Batch<float>& b) {
+  const int na = m.n_agents(), fd = m.feat_dim(), A = m.act_dim;
+  const int n = static_cast<int>(rows.size());
+  b.n_steps = n;
+  b.seg_offsets.resize(static_cast<std::size_t>(n) + 1);
+  b.ep_step.assign(static_cast<std::size_t>(n), 0);
+  b.samples.resize(static_cast<std::size_t>(n));
+  b.feat.resize(static_cast<std::size_t>(n) * na * fd);
+  b.act_prev.resize(static_cast<std::size_t>(n) * na * A);
+  b.rew_prev.resize(static_cast<std::size_t>(n) * na);
+  b.exists.resize(static_cast<std::size_t>(n) * na);
+  for (int i = 0; i < n; ++i) {
+    b.seg_offsets[static_cast<std::size_t>(i)] = i;
+    b.samples[static_cast<std::size_t>(i)] = i;
+    const float* r = rows[static_cast<std::size_t>(i)];
+    std::copy_n(r, na * fd, b.feat.data() + static_cast<std::size_t>(i) * na * fd);
+    r += na * fd;
+    std::copy_n(r, na * A, b.act_prev.data() + static_cast<std::size_t>(i) * na * A);
+    r += na * A;
+    std::copy_n(r, na, b.rew_prev.data() + static_cast<std::size_t>(i) * na);
+    r += na;
+    std::copy_n(r, na, b.exists.data() + static_cast<std::size_t>(i) * na);
+    b.exists[static_cast<std::size_t>(i) * na] = 1.0f;  // the deciding drone itself
+  }
+  b.seg_offsets[static_cast<std::size_t>(n)] = n;
+}
+
+std::vector<sim::MapDef> make_maps(const ppo::TrainDef& d) {
+  std::vector<sim::MapDef> maps;
+  for (const auto& name : d.maps) maps.push_back(sim::preset_map(name, d.map_base));
+  return maps;
+}
+
+}  // namespace
+
+DdpgTrainer::DdpgTrainer(ppo::TrainDef def, DdpgDef ddpg)
+    : def_(std::move(def)),
+      ddpg_(ddpg),
+      norm_stats_(def_.model.feat_dim()),
+      rng_state_(def_.seed * 0x2545F4914F6CDD1Dull + 7) {
+  ppo::validate(def_);
+  validate(ddpg_);
+  if (def_.model.encoder != trainer::Encoder::Mlp)
+    throw std::invalid_argument(
+        "algo maddpg needs model.encoder: mlp (its actor reads one step; MARDPG's recurrent actor is not "
+        "built "
+        "yet)");
+  actor_ = std::make_unique<trainer::Model<float>>(def_.model);
+  actor_->init(def_.seed);
+  if (ddpg_.policy_head_gain != 0.01) {  // the model's init gives the actor's output layer gain 0.01
+    float* w2 = actor_->param("actor.w2");
+    const std::size_t n =
+        static_cast<std::size_t>(def_.model.act_dim) * static_cast<std::size_t>(def_.model.head_hidden);
+    for (std::size_t k = 0; k < n; ++k) w2[k] = static_cast<float>(w2[k] * (ddpg_.policy_head_gain / 0.01));
+  }
+  actor_target_ = std::make_unique<trainer::Model<float>>(def_.model);
+  actor_target_->params = actor_->params;
+  actor_target_->norm_mean = actor_->norm_mean;
+  actor_target_->norm_var = actor_->norm_var;
+  actor_opt_.reset(actor_->params.size());
+  impl_ = std::make_unique<Impl>(def_, ddpg_, make_maps(def_));
+  for (int b = 0; b < impl_->env.num_envs(); ++b)
+    if (impl_->env.drones(b) != def_.map_base.drones)
+      throw std::logic_error("DdpgTrainer: a map does not have sim.drones drones");
+  critic_.assign(impl_->cs.total(), 0.0f);
+  init_critic(impl_->cs, def_.seed + 1, critic_.data());
+  critic_target_ = critic_;
+  critic_grad_.assign(critic_.size(), 0.0f);
+  critic_opt_.reset(critic_.size());
+  const long cap = std::max(1L, ddpg_.buffer_size / def_.map_base.drones);
+  replay_ = std::make_unique<ReplayBuffer>(cap, def_.map_base.drones, impl_->row_floats, def_.model.act_dim);
+}
+
+DdpgTrainer::~DdpgTrainer() = default;
+
+DdpgStats DdpgTrainer::run_update() {
+  const auto t_start = Clock::now();
+  Impl& I = *impl_;
+  sim::BatchedEnv& env = I.env;
+  DdpgStats out;
+  ppo::UpdateStats& st = out.base;
+  st.pred_loss = st.entropy = st.approx_kl = st.clip_fraction = st.explained_variance = st.rollout_mu_gap =
+      kNaN;
+  const trainer::ModelConfig& mc = def_.model;
+  const int T = def_.ppo.rollout_steps > 0 ? def_.ppo.rollout_steps : def_.sim.max_decision_steps();
+  const int E = env.total_drones(), A = mc.act_dim, F = env.feature_dim(), N = def_.map_base.drones;
+  const int R = I.row_floats;
+  // Exploration noise: linear from noise_start to noise_end over noise_decay of the run.
+  const double frac = std::min(
+      1.0, static_cast<double>(update_) / (ddpg_.noise_decay * static_cast<double>(def_.total_updates)));
+  const double noise = ddpg_.noise_start + (ddpg_.noise_end - ddpg_.noise_start) * frac;
+  out.noise = noise;
+  st.lr = ddpg_.lr_actor;
+  st.imitation_coef = I.teacher ? ddpg_.imitation_coef : 0.0;
+
+  auto t0 = Clock::now();
+  env.reset(&I.pool);
+  if (I.teacher)
+    for (int b = 0; b < env.num_envs(); ++b) I.teacher->reset(b);
+  st.seconds_sim += seconds_since(t0);
+  std::vector<float> rows(static_cast<std::size_t>(E) * static_cast<std::size_t>(R));
+  std::vector<float> goals(static_cast<std::size_t>(E) * 3);
+  std::vector<std::uint8_t> active(static_cast<std::size_t>(E));
+  std::vector<double> act(static_cast<std::size_t>(E) * 4, 0.0),
+      teacher_act(static_cast<std::size_t>(E) * 4, 0.0);
+  std::vector<unsigned char> teacher_has(static_cast<std::size_t>(E), 0);
+  std::vector<const float*> batch_rows;
+  std::vector<int> batch_drones;
+  std::vector<double> norm_rows;  // this update's present agents' features, for the normaliser
+  double sum_reward = 0, sum_success = 0, sum_trans = 0, sum_col = 0, sum_free = 0, sum_cf = 0, sum_crash = 0;
+  double actor_steps = 0, critic_steps = 0, labelled = 0, teacher_speed = 0, flying = 0;
+  const int fd = mc.feat_dim(), na = mc.n_agents(), od = mc.obs_dim;
+
+  for (int t = 0; t < T; ++t) {
+    // The drones' inputs before the step.
+    for (int b = 0; b < env.num_envs(); ++b)
+      for (int i = 0; i < env.drones(b); ++i) {
+        const int e = env.drone_offset(b) + i;
+        pack_row(I.layout, mc, env.features() + static_cast<std::size_t>(e) * F,
+                 rows.data() + static_cast<std::size_t>(e) * R);
+        active[static_cast<std::size_t>(e)] = env.data(b).drones[static_cast<std::size_t>(i)].active ? 1 : 0;
+        const auto& g = env.data(b).goals[static_cast<std::size_t>(i)];
+        for (int c = 0; c < 3; ++c) goals[static_cast<std::size_t>(3 * e + c)] = static_cast<float>(g[c]);
+        const float* r = rows.data() + static_cast<std::size_t>(e) * R;
+        const float* ex = r + na * (fd + A + 1);
+        for (int k = 0; k < na; ++k) {
+          if (ex[k] == 0.0f) continue;
+          for (int j = 0; j < fd; ++j)
+            norm_rows.push_back(k == 0 && j >= od ? std::nan("") : static_cast<double>(r[k * fd + j]));
+        }
+      }
+    const bool warm = env_steps_ < ddpg_.warmup_steps;
+    if (warm) out.warmup = true;
+    // Actions: uniform during warm-up (CleanRL), else the actor's mean plus Gaussian noise, clipped.
+    t0 = Clock::now();
+    std::vector<float> mu(static_cast<std::size_t>(E) * static_cast<std::size_t>(A), 0.0f);
+    if (!warm) {
+      batch_rows.clear();
+      batch_drones.clear();
+      for (int e = 0; e < E; ++e)
+        if (active[static_cast<std::size_t>(e)]) {
+          batch_rows.push_back(rows.data() + static_cast<std::size_t>(e) * R);
+          batch_drones.push_back(e);
+        }
+      if (!batch_rows.empty()) {
+        rows_to_batch(mc, batch_rows, I.batch);
+        actor_->forward(I.batch, I.ws, I.out);
+        for (std::size_t s = 0; s < batch_drones.size(); ++s)
+          std::copy_n(I.out.mu.data() + s * static_cast<std::size_t>(A), A,
+                      mu.data() + static_cast<std::size_t>(batch_drones[s]) * static_cast<std::size_t>(A));
+      }
+    }
+    for (int e = 0; e < E; ++e)
+      for (int j = 0; j < A; ++j) {
+        const double z =
+            warm ? 2.0 * trainer::next_uniform(rng_state_) - 1.0 : trainer::next_normal(rng_state_);
+        const double a = warm ? z : mu[static_cast<std::size_t>(e * A + j)] + noise * z;
+        if (j < 4) act[static_cast<std::size_t>(4 * e + j)] = std::clamp(a, -1.0, 1.0);
+      }
+    st.seconds_policy += seconds_since(t0);
+    if (I.teacher) {
+      t0 = Clock::now();
+      auto label_task = [&](int b) {
+        const int o = env.drone_offset(b);
+        I.teacher->label(b, env.model(b), env.data(b), teacher_act.data() + 4 * o, teacher_has.data() + o);
+      };
+      I.pool.parallel_for(env.num_envs(), label_task);
+      for (int e = 0; e < E; ++e)
+        if (active[static_cast<std::size_t>(e)]) {
+          ++flying;
+          if (teacher_has[static_cast<std::size_t>(e)]) {
+            ++labelled;
+            teacher_speed += std::sqrt(teacher_act[4 * e] * teacher_act[4 * e] +
+                                       teacher_act[4 * e + 1] * teacher_act[4 * e + 1] +
+                                       teacher_act[4 * e + 2] * teacher_act[4 * e + 2]);
+          }
+        }
+      st.seconds_teacher += seconds_since(t0);
+    }
+    t0 = Clock::now();
+    env.step(act.data(), &I.pool);
+    st.seconds_sim += seconds_since(t0);
+    // Store each env's joint transition.
+    for (int b = 0; b < env.num_envs(); ++b) {
+      const int o = env.drone_offset(b);
+      bool any = false;
+      for (int i = 0; i < N; ++i) any = any || active[static_cast<std::size_t>(o + i)];
+      const bool ended = env.episode_ended(b);
+      if (any) {
+        const long k = replay_->add();
+        const double* next = ended ? env.final_features() : env.features();
+        for (int i = 0; i < N; ++i) {
+          const int e = o + i;
+          std::copy_n(rows.data() + static_cast<std::size_t>(e) * R, R, replay_->row(k, i));
+          pack_row(I.layout, mc, next + static_cast<std::size_t>(e) * F, replay_->next_row(k, i));
+          for (int j = 0; j < A; ++j)
+            replay_->action(k, i)[j] =
+                j < 4 ? static_cast<float>(act[static_cast<std::size_t>(4 * e + j)]) : 0.0f;
+          for (int j = 0; j < A; ++j)
+            replay_->teacher(k, i)[j] =
+                j < 4 ? static_cast<float>(teacher_act[static_cast<std::size_t>(4 * e + j)]) : 0.0f;
+          std::copy_n(goals.data() + 3 * e, 3, replay_->goal(k, i));
+          replay_->reward(k, i) = static_cast<float>(env.rewards()[e]);
+          const bool act_i = active[static_cast<std::size_t>(e)] != 0, term = env.terminated()[e] != 0;
+          std::uint8_t f = 0;
+          if (act_i) f |= kActive;
+          if (act_i && term) f |= kTerminated;
+          if (act_i && !term) f |= kNextActive;
+          if (I.teacher && teacher_has[static_cast<std::size_t>(e)]) f |= kHasTeacher;
+          replay_->flags(k, i) = f;
+        }
+      }
+      if (ended) {
+        const auto& m = env.episode_metrics(b);
+        ++st.episodes;
+        sum_reward += m.mean_reward;
+        sum_success += m.success_rate;
+        sum_cf += m.collision_free_success_rate;
+        sum_crash += m.crash_rate;
+        sum_trans += m.mean_r_trans;
+        sum_col += m.mean_abs_r_col;
+        sum_free += m.mean_r_free;
+        if (I.teacher) I.teacher->reset(b);
+      }
+    }
+    env_steps_ += E;
+    if (env_steps_ >= ddpg_.warmup_steps && replay_->size() > 0)
+      for (int g = 0; g < ddpg_.grad_steps_per_env_step; ++g) {
+        grad_step(out, actor_steps);
+        ++critic_steps;
+      }
+  }
+
+  // Observation normaliser: merge this update's present agents (the self agent's relative entries are 0
+  // by definition and left out), as the PPO trainer does.
+  {
+    const std::size_t n_rows = norm_rows.size() / static_cast<std::size_t>(fd);
+    std::vector<double> bm(static_cast<std::size_t>(fd), 0.0), bv(static_cast<std::size_t>(fd), 0.0),
+        bc(static_cast<std::size_t>(fd), 0.0);
+    for (std::size_t r = 0; r < n_rows; ++r)
+      for (int j = 0; j < fd; ++j) {
+        const double x = norm_rows[r * static_cast<std::size_t>(fd) + static_cast<std::size_t>(j)];
+        if (std::isnan(x)) continue;
+        bm[static_cast<std::size_t>(j)] += x;
+        bc[static_cast<std::size_t>(j)] += 1;
+      }
+    for (int j = 0; j < fd; ++j)
+      bm[static_cast<std::size_t>(j)] /= std::max(1.0, bc[static_cast<std::size_t>(j)]);
+    for (std::size_t r = 0; r < n_rows; ++r)
+      for (int j = 0; j < fd; ++j) {
+        const double x = norm_rows[r * static_cast<std::size_t>(fd) + static_cast<std::size_t>(j)];
+        if (std::isnan(x)) continue;
+        const double dx = x - bm[static_cast<std::size_t>(j)];
+        bv[static_cast<std::size_t>(j)] += dx * dx;
+      }
+    for (int j = 0; j < fd; ++j)
+      bv[static_cast<std::size_t>(j)] /= std::max(1.0, bc[static_cast<std::size_t>(j)]);
+    if (n_rows > 0) {
+      norm_stats_.merge(bm, bv, bc[0]);
+      for (int j = 0; j < fd; ++j) {
+        actor_->norm_mean[static_cast<std::size_t>(j)] =
+            static_cast<float>(norm_stats_.mean()[static_cast<std::size_t>(j)]);
+        actor_->norm_var[static_cast<std::size_t>(j)] =
+            static_cast<float>(norm_stats_.var()[static_cast<std::size_t>(j)]);
+      }
+      actor_target_->norm_mean = actor_->norm_mean;
+      actor_target_->norm_var = actor_->norm_var;
+    }
+  }
+  if (!all_finite(actor_->params) || !all_finite(critic_))
+    throw ppo::NonFiniteError("parameters became non-finite at update " + std::to_string(update_ + 1));
+
+  ++update_;
+  st.update = update_;
+  st.env_steps = env_steps_;
+  if (st.episodes > 0) {
+    st.mean_reward = sum_reward / st.episodes;
+    st.success_rate = sum_success / st.episodes;
+    st.cf_success_rate = sum_cf / st.episodes;
+    st.crash_rate = sum_crash / st.episodes;
+    st.r_trans = sum_trans / st.episodes;
+    st.abs_r_col = sum_col / st.episodes;
+    st.r_free = sum_free / st.episodes;
+  }
+  if (critic_steps > 0) {
+    st.critic_loss /= critic_steps;
+    st.grad_norm /= critic_steps;
+  } else {
+    st.critic_loss = st.grad_norm = kNaN;
+  }
+  if (actor_steps > 0) {
+    st.actor_loss /= actor_steps;
+    st.imitation_loss /= actor_steps;
+    out.q_mean /= actor_steps;
+  } else {
+    st.actor_loss = st.imitation_loss = out.q_mean = kNaN;
+  }
+  st.imitation_labelled = flying > 0 ? labelled / flying : 0;
+  st.teacher_speed = labelled > 0 ? teacher_speed / labelled : 0;
+  out.replay_size = replay_->size() * N;
+  out.grad_steps = grad_steps_;
+  st.seconds_total = seconds_since(t_start);
+  return out;
+}
+
+void DdpgTrainer::grad_step(DdpgStats& out, double& actor_steps) {
+  Impl& I = *impl_;
+  ppo::UpdateStats& st = out.base;
+  const trainer::ModelConfig& mc = def_.model;
+  const JointLayout& L = I.joint;
+  const int N = L.drones, A = mc.act_dim, in = L.in();
+  const CriticShape& cs = I.cs;
+  replay_->sample(rng_state_, ddpg_.batch_envs, I.idx);
+  const int B = static_cast<int>(I.idx.size());
+  I.egos.clear();
+  for (int b = 0; b < B; ++b)
+    for (int i = 0; i < N; ++i)
+      if (replay_->flags(I.idx[static_cast<std::size_t>(b)], i) & kActive) I.egos.emplace_back(b, i);
+  const int S = static_cast<int>(I.egos.size());
+  if (S == 0) return;
+  auto t0 = Clock::now();
+
+  // Target actions a'_j = clip(mu'(o'_j)) of the drones still flying after the step.
+  std::vector<const float*> rows;
+  std::vector<int> where;
+  for (int b = 0; b < B; ++b)
+    for (int j = 0; j < N; ++j)
+      if (replay_->flags(I.idx[static_cast<std::size_t>(b)], j) & kNextActive) {
+        rows.push_back(replay_->next_row(I.idx[static_cast<std::size_t>(b)], j));
+        where.push_back(b * N + j);
+      }
+  trainer::grow(I.tgt_act, static_cast<std::size_t>(B) * N * A);
+  std::fill(I.tgt_act.begin(), I.tgt_act.begin() + static_cast<long>(B) * N * A, 0.0f);
+  if (!rows.empty()) {
+    rows_to_batch(mc, rows, I.batch);
+    actor_target_->forward(I.batch, I.ws, I.out);
+    for (std::size_t s = 0; s < where.size(); ++s)
+      for (int c = 0; c < A; ++c)
+        I.tgt_act[static_cast<std::size_t>(where[s]) * A + c] =
+            std::clamp(I.out.mu[s * static_cast<std::size_t>(A) + c], -1.0f, 1.0f);
+  }
+  // Joint inputs of the egos: after the step (target) and before it (with the stored actions).
+  trainer::grow(I.x, static_cast<std::size_t>(S) * in);
+  trainer::grow(I.x_next, static_cast<std::size_t>(S) * in);
+  trainer::grow(I.y, static_cast<std::size_t>(S));
+  std::vector<const float*> obs(static_cast<std::size_t>(N)), nobs(static_cast<std::size_t>(N));
+  std::vector<std::uint8_t> ex(static_cast<std::size_t>(N)), nex(static_cast<std::size_t>(N));
+  std::vector<float> g(static_cast<std::size_t>(N) * 3), a(static_cast<std::size_t>(N) * A);
+  const float* nm = actor_->norm_mean.data();
+  const float* nv = actor_->norm_var.data();
+  for (int s = 0; s < S; ++s) {
+    const int b = I.egos[static_cast<std::size_t>(s)].first, ego = I.egos[static_cast<std::size_t>(s)].second;
+    const long k = I.idx[static_cast<std::size_t>(b)];
+    for (int j = 0; j < N; ++j) {
+      obs[static_cast<std::size_t>(j)] = replay_->row(k, j);  // slot 0 of the row starts with o
+      nobs[static_cast<std::size_t>(j)] = replay_->next_row(k, j);
+      ex[static_cast<std::size_t>(j)] = (replay_->flags(k, j) & kActive) ? 1 : 0;
+      nex[static_cast<std::size_t>(j)] = (replay_->flags(k, j) & kNextActive) ? 1 : 0;
+      std::copy_n(replay_->goal(k, j), 3, g.data() + 3 * j);
+      std::copy_n(replay_->action(k, j), A, a.data() + static_cast<std::size_t>(j) * A);
+    }
+    joint_input(L, nm, nv, ego, obs.data(), g.data(), ex.data(), a.data(),
+                I.x.data() + static_cast<std::size_t>(s) * in);
+    joint_input(L, nm, nv, ego, nobs.data(), g.data(), nex.data(),
+                I.tgt_act.data() + static_cast<std::size_t>(b) * N * A,
+                I.x_next.data() + static_cast<std::size_t>(s) * in);
+  }
+  // y = r + gamma (1 - terminated) Q'(x', a'): a time-limit truncation bootstraps (CleanRL's
+  // final_observation handling).
+  trainer::grow(I.scratch_q, static_cast<std::size_t>(S));
+  critic_forward(cs, critic_target_.data(), I.x_next.data(), S, I.cc, I.scratch_q.data());
+  for (int s = 0; s < S; ++s) {
+    const int b = I.egos[static_cast<std::size_t>(s)].first, ego = I.egos[static_cast<std::size_t>(s)].second;
+    const long k = I.idx[static_cast<std::size_t>(b)];
+    const bool term = (replay_->flags(k, ego) & kTerminated) != 0;
+    I.y[static_cast<std::size_t>(s)] =
+        replay_->reward(k, ego) +
+        (term ? 0.0f : static_cast<float>(def_.ppo.gamma) * I.scratch_q[static_cast<std::size_t>(s)]);
+  }
+  st.seconds_forward += seconds_since(t0);
+
+  // Critic step.
+  t0 = Clock::now();
+  std::fill(critic_grad_.begin(), critic_grad_.end(), 0.0f);
+  const double closs =
+      critic_td_loss(cs, critic_.data(), I.cc, I.x.data(), I.y.data(), S, I.q, I.dq, critic_grad_.data());
+  if (!std::isfinite(closs))
+    throw ppo::NonFiniteError("critic loss is " + std::to_string(closs) + " at update " +
+                              std::to_string(update_ + 1));
+  st.seconds_backward += seconds_since(t0);
+  t0 = Clock::now();
+  const double cnorm = trainer::clip_grad_norm(critic_grad_.data(), critic_grad_.size(), ddpg_.max_grad_norm);
+  trainer::adam_step(critic_.data(), critic_grad_.data(), critic_opt_, adam_config(ddpg_.lr_critic),
+                     ddpg_.lr_critic);
+  st.seconds_optim += seconds_since(t0);
+  st.critic_loss += closs;
+  st.grad_norm += cnorm;
+  ++grad_steps_;
+  if (grad_steps_ % ddpg_.policy_every != 0) return;
+
+  // Actor step: maximise Q of the ego's own action (the others' stay as stored: MADDPG's p_train).
+  t0 = Clock::now();
+  rows.clear();
+  for (const auto& [b, ego] : I.egos) rows.push_back(replay_->row(I.idx[static_cast<std::size_t>(b)], ego));
+  rows_to_batch(mc, rows, I.batch);
+  actor_->forward(I.batch, I.ws, I.out);
+  st.seconds_forward += seconds_since(t0);
+  t0 = Clock::now();
+  trainer::grow(I.dmu, static_cast<std::size_t>(S) * A);
+  trainer::grow(I.teacher_s, static_cast<std::size_t>(S) * A);
+  I.has_teacher_s.assign(static_cast<std::size_t>(S), 0);
+  for (int s = 0; s < S; ++s) {
+    const int b = I.egos[static_cast<std::size_t>(s)].first, ego = I.egos[static_cast<std::size_t>(s)].second;
+    const long k = I.idx[static_cast<std::size_t>(b)];
+    std::copy_n(replay_->teacher(k, ego), A, I.teacher_s.data() + static_cast<std::size_t>(s) * A);
+    I.has_teacher_s[static_cast<std::size_t>(s)] = (replay_->flags(k, ego) & kHasTeacher) ? 1 : 0;
+  }
+  ActorLossTerms terms;
+  terms.act_dim = A;
+  terms.flown = L.flown;
+  terms.ego_action = L.ego_action();
+  terms.action_reg = ddpg_.action_reg;
+  terms.imitation_coef = I.teacher ? ddpg_.imitation_coef : 0.0;
+  const ActorLossResult r = actor_loss(cs, critic_.data(), I.cc, terms, I.out.mu.data(), I.x.data(), S,
+                                       I.teacher ? I.teacher_s.data() : nullptr,
+                                       I.teacher ? I.has_teacher_s.data() : nullptr, I.q, I.dx, I.dmu.data());
+  if (!std::isfinite(r.loss))
+    throw ppo::NonFiniteError("actor loss is " + std::to_string(r.loss) + " at update " +
+                              std::to_string(update_ + 1));
+  trainer::OutputGrads<float> d;
+  d.dmu.assign(I.dmu.begin(), I.dmu.begin() + static_cast<long>(S) * A);
+  actor_->zero_grad();
+  actor_->backward(I.batch, I.ws, d);
+  st.seconds_backward += seconds_since(t0);
+  t0 = Clock::now();
+  trainer::clip_grad_norm(actor_->grads.data(), actor_->grads.size(), ddpg_.max_grad_norm);
+  trainer::adam_step(actor_->params.data(), actor_->grads.data(), actor_opt_, adam_config(ddpg_.lr_actor),
+                     ddpg_.lr_actor);
+  polyak_update(actor_target_->params.data(), actor_->params.data(), actor_->params.size(), ddpg_.tau);
+  polyak_update(critic_target_.data(), critic_.data(), critic_.size(), ddpg_.tau);
+  st.seconds_optim += seconds_since(t0);
+  st.actor_loss += r.loss;
+  st.imitation_loss += r.imitation_loss;
+  out.q_mean += r.q_mean;
+  ++actor_steps;
+}
+
+// ---- Checkpoints ----------------------------------------------------------------------------------------
+
+std::string DdpgTrainer::companion_path(const std::string& checkpoint, int slot) {
+  const std::filesystem::path p(checkpoint);
+  return (p.parent_path() / ("maddpg_state." + std::to_string(slot) + ".safetensors")).string();
+}
+
+namespace {
+
+std::uint64_t params_hash(const trainer::AVec<float>& v) {
+  return hash_floats(formats::kFnv1aOffset, v);
+}
+
+const formats::StTensor& need(const formats::Safetensors& f, const std::string& name,
+                              const std::string& path) {
+  const formats::StTensor* t = f.find(name);
+  if (!t) throw std::runtime_error(path + ": tensor " + name + " is missing");
+  return *t;
+}
+
+void restore_f32(const formats::Safetensors& f, const std::string& name, const std::string& path,
+                 trainer::AVec<float>& v) {
+  const std::vector<float> x = formats::to_f32(need(f, name, path));
+  if (x.size() != v.size())
+    throw std::runtime_error(path + ": tensor " + name + " has " + std::to_string(x.size()) +
+                             " values, the run needs " + std::to_string(v.size()));
+  std::copy(x.begin(), x.end(), v.begin());
+}
+
+}  // namespace
+
+void DdpgTrainer::save(const std::string& path) {
+  const int slot = next_slot_;
+  const std::string side = companion_path(path, slot);
+  {  // the companion first: the checkpoint that names it is written only once it is complete
+    formats::Safetensors f;
+    f.metadata["update"] = std::to_string(update_);
+    f.metadata["actor_hash"] = std::to_string(params_hash(actor_->params));
+    f.metadata["replay_size"] = std::to_string(replay_->size());
+    f.metadata["replay_head"] = std::to_string(replay_->head());
+    const auto n = [](const trainer::AVec<float>& v) {
+      return std::vector<std::int64_t>{static_cast<std::int64_t>(v.size())};
+    };
+    f.tensors.push_back(formats::tensor_f32("critic", n(critic_), critic_.data()));
+    f.tensors.push_back(formats::tensor_f32("critic_target", n(critic_target_), critic_target_.data()));
+    f.tensors.push_back(
+        formats::tensor_f32("actor_target", n(actor_target_->params), actor_target_->params.data()));
+    f.tensors.push_back(formats::tensor_f32("critic_opt.m", n(critic_opt_.m), critic_opt_.m.data()));
+    f.tensors.push_back(formats::tensor_f32("critic_opt.v", n(critic_opt_.v), critic_opt_.v.data()));
+    const std::int64_t step = critic_opt_.step;
+    f.tensors.push_back(formats::tensor_i64("critic_opt.step", {1}, &step));
+    replay_->to_tensors("replay.", f.tensors);
+    formats::write_safetensors(side, f);
+  }
+  trainer::CheckpointMeta meta = ppo::flight_metadata(def_, impl_->env.model(0));
+  nlohmann::json state = {{"update", update_},
+                          {"env_steps", env_steps_},
+                          {"grad_steps", grad_steps_},
+                          {"rng_state", std::to_string(rng_state_)},
+                          {"norm_count", norm_stats_.count()},
+                          {"norm_mean", norm_stats_.mean()},
+                          {"norm_var", norm_stats_.var()},
+                          {"env_episodes", impl_->env.episode_counters()},
+                          {"companion", std::filesystem::path(side).filename().string()},
+                          {"companion_slot", slot}};
+  meta.extra["trainer_state"] = state.dump();
+  meta.extra["algo"] = "maddpg";
+  const auto cfg = adam_config(ddpg_.lr_actor);
+  trainer::save_checkpoint(path, *actor_, &actor_opt_, &cfg, meta);
+  next_slot_ = 1 - slot;
+}
+
+void DdpgTrainer::load(const std::string& path) {
+  trainer::Checkpoint c = trainer::load_checkpoint(path);
+  const auto algo = c.meta.extra.find("algo");
+  if (algo == c.meta.extra.end() || algo->second != "maddpg")
+    throw std::runtime_error(path + ": not a MADDPG checkpoint (algo " +
+                             (algo == c.meta.extra.end() ? std::string("ppo") : algo->second) + ")");
+  if (c.model.config() != def_.model)
+    throw std::runtime_error(path + ": its model config differs from the run's");
+  if (!c.has_optimizer)
+    throw std::runtime_error(path + ": holds no optimizer state (not a training checkpoint)");
+  auto it = c.meta.extra.find("trainer_state");
+  if (it == c.meta.extra.end()) throw std::runtime_error(path + ": holds no trainer state");
+  long update = 0, env_steps = 0, grad_steps = 0;
+  std::uint64_t rng = 0;
+  int slot = 0;
+  std::vector<std::uint64_t> env_episodes;
+  ppo::RunningStats stats(def_.model.feat_dim());
+  try {
+    const auto s = nlohmann::json::parse(it->second);
+    update = s.at("update").get<long>();
+    env_steps = s.at("env_steps").get<long>();
+    grad_steps = s.at("grad_steps").get<long>();
+    rng = std::stoull(s.at("rng_state").get<std::string>());
+    stats.restore(s.at("norm_mean").get<std::vector<double>>(), s.at("norm_var").get<std::vector<double>>(),
+                  s.at("norm_count").get<double>());
+    env_episodes = s.at("env_episodes").get<std::vector<std::uint64_t>>();
+    slot = s.at("companion_slot").get<int>();
+  } catch (const std::exception& e) {
+    throw std::runtime_error(path + ": bad trainer state: " + e.what());
+  }
+  if (slot != 0 && slot != 1) throw std::runtime_error(path + ": bad companion slot");
+  if (env_episodes.size() != def_.maps.size())
+    throw std::runtime_error(path + ": its trainer state has " + std::to_string(env_episodes.size()) +
+                             " env episode counters, the run has " + std::to_string(def_.maps.size()) +
+                             " envs");
+  const std::string side = companion_path(path, slot);
+  const formats::Safetensors f = formats::read_safetensors(side);
+  auto meta_long = [&](const std::string& key) {
+    auto m = f.metadata.find(key);
+    if (m == f.metadata.end()) throw std::runtime_error(side + ": metadata " + key + " is missing");
+    return std::stol(m->second);
+  };
+  if (meta_long("update") != update)
+    throw std::runtime_error(side + ": holds update " + std::to_string(meta_long("update")) +
+                             ", the checkpoint " + std::to_string(update));
+  if (f.metadata.at("actor_hash") != std::to_string(params_hash(c.model.params)))
+    throw std::runtime_error(side + ": belongs to another checkpoint (actor parameters differ)");
+  // Everything read and checked against the run: only now replace the live state.
+  trainer::AVec<float> critic(critic_.size()), critic_t(critic_.size()), actor_t(actor_->params.size()),
+      cm(critic_.size()), cv(critic_.size());
+  restore_f32(f, "critic", side, critic);
+  restore_f32(f, "critic_target", side, critic_t);
+  restore_f32(f, "actor_target", side, actor_t);
+  restore_f32(f, "critic_opt.m", side, cm);
+  restore_f32(f, "critic_opt.v", side, cv);
+  const auto step = formats::to_i64(need(f, "critic_opt.step", side));
+  if (step.size() != 1) throw std::runtime_error(side + ": bad critic_opt.step");
+  auto replay = std::make_unique<ReplayBuffer>(replay_->capacity(), replay_->drones(), replay_->row_floats(),
+                                               replay_->act_dim());
+  try {
+    replay->from_tensors("replay.", f.tensors, meta_long("replay_size"), meta_long("replay_head"));
+  } catch (const std::runtime_error& e) {
+    throw std::runtime_error(side + ": " + e.what());
+  }
+  actor_->params = c.model.params;
+  actor_->norm_mean = c.model.norm_mean;
+  actor_->norm_var = c.model.norm_var;
+  actor_target_->params = actor_t;
+  actor_target_->norm_mean = c.model.norm_mean;
+  actor_target_->norm_var = c.model.norm_var;
+  actor_opt_ = c.opt;
+  critic_ = critic;
+  critic_target_ = critic_t;
+  critic_opt_.m = cm;
+  critic_opt_.v = cv;
+  critic_opt_.step = step[0];
+  replay_ = std::move(replay);
+  norm_stats_ = stats;
+  update_ = update;
+  env_steps_ = env_steps;
+  grad_steps_ = grad_steps;
+  rng_state_ = rng;
+  next_slot_ = 1 - slot;
+  impl_->env.set_episode_counters(env_episodes);
+}
+
+std::uint64_t DdpgTrainer::state_hash() const {
+  std::uint64_t h = formats::kFnv1aOffset;
+  h = hash_floats(h, actor_->params);
+  h = hash_floats(h, actor_target_->params);
+  h = hash_floats(h, actor_opt_.m);
+  h = hash_floats(h, actor_opt_.v);
+  h = hash_floats(h, critic_);
+  h = hash_floats(h, critic_target_);
+  h = hash_floats(h, critic_opt_.m);
+  h = hash_floats(h, critic_opt_.v);
+  h = hash_floats(h, actor_->norm_mean);
+  h = hash_floats(h, actor_->norm_var);
+  const std::uint64_t r = replay_->hash();
+  h = formats::fnv1a64(h, &r, sizeof r);
+  h = formats::fnv1a64(h, &rng_state_, sizeof rng_state_);
+  h = formats::fnv1a64(h, &update_, sizeof update_);
+  h = formats::fnv1a64(h, &env_steps_, sizeof env_steps_);
+  h = formats::fnv1a64(h, &grad_steps_, sizeof grad_steps_);
+  const auto& ep = impl_->env.episode_counters();
+  h = formats::fnv1a64(h, ep.data(), ep.size() * sizeof(std::uint64_t));
+  return h;
+}
+
+}  // namespace dtppo::ddpg

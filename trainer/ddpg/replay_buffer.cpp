@@ -1,0 +1,117 @@
+#include "ddpg/replay_buffer.h"
+
+#include <cstring>
+#include <stdexcept>
+
+#include "safetensors/safetensors.h"
+
+namespace dtppo::ddpg {
+
+ReplayBuffer::ReplayBuffer(long capacity, int drones, int row, int act_dim)
+    : capacity_(capacity), drones_(drones), row_(row), act_dim_(act_dim) {
+  if (capacity <= 0 || drones <= 0 || row <= 0 || act_dim <= 0)
+    throw std::invalid_argument("ReplayBuffer: capacity, drones, row and act_dim must be positive");
+  const std::size_t n = static_cast<std::size_t>(capacity) * static_cast<std::size_t>(drones);
+  rows_.assign(n * static_cast<std::size_t>(row), 0.0f);
+  next_.assign(n * static_cast<std::size_t>(row), 0.0f);
+  act_.assign(n * static_cast<std::size_t>(act_dim), 0.0f);
+  teacher_.assign(n * static_cast<std::size_t>(act_dim), 0.0f);
+  goal_.assign(n * 3, 0.0f);
+  rew_.assign(n, 0.0f);
+  flags_.assign(n, 0);
+}
+
+long ReplayBuffer::add() {
+  const long k = head_;
+  head_ = (head_ + 1) % capacity_;
+  if (size_ < capacity_) ++size_;
+  return k;
+}
+
+void ReplayBuffer::sample(std::uint64_t& rng, int n, std::vector<long>& out) const {
+  if (size_ == 0) throw std::logic_error("ReplayBuffer::sample: the buffer is empty");
+  out.resize(static_cast<std::size_t>(n));
+  for (auto& k : out) k = static_cast<long>(formats::splitmix64(rng) % static_cast<std::uint64_t>(size_));
+}
+
+namespace {
+
+template <class V>
+formats::StTensor raw_tensor(const std::string& name, formats::StDtype dt, std::vector<std::int64_t> shape,
+                             const V& v, std::size_t count) {
+  formats::StTensor t;
+  t.name = name;
+  t.dtype = dt;
+  t.shape = std::move(shape);
+  const std::size_t bytes = count * sizeof(v[0]);
+  t.data.resize(bytes);
+  if (bytes > 0) std::memcpy(t.data.data(), v.data(), bytes);
+  return t;
+}
+
+template <class V>
+void read_raw(const std::vector<formats::StTensor>& in, const std::string& name, formats::StDtype dt,
+              std::size_t count, V& v) {
+  for (const auto& t : in)
+    if (t.name == name) {
+      if (t.dtype != dt || t.data.size() != count * sizeof(v[0]))
+        throw std::runtime_error("replay buffer: tensor " + name + " does not match the buffer's shape");
+      if (count > 0) std::memcpy(v.data(), t.data.data(), t.data.size());
+      return;
+    }
+  throw std::runtime_error("replay buffer: tensor " + name + " is missing");
+}
+
+}  // namespace
+
+void ReplayBuffer::to_tensors(const std::string& p, std::vector<formats::StTensor>& out) const {
+  using formats::StDtype;
+  const std::size_t n = static_cast<std::size_t>(size_) * static_cast<std::size_t>(drones_);
+  const std::int64_t S = size_, N = drones_;
+  out.push_back(
+      raw_tensor(p + "rows", StDtype::F32, {S, N, row_}, rows_, n * static_cast<std::size_t>(row_)));
+  out.push_back(
+      raw_tensor(p + "next_rows", StDtype::F32, {S, N, row_}, next_, n * static_cast<std::size_t>(row_)));
+  out.push_back(
+      raw_tensor(p + "action", StDtype::F32, {S, N, act_dim_}, act_, n * static_cast<std::size_t>(act_dim_)));
+  out.push_back(raw_tensor(p + "teacher", StDtype::F32, {S, N, act_dim_}, teacher_,
+                           n * static_cast<std::size_t>(act_dim_)));
+  out.push_back(raw_tensor(p + "goal", StDtype::F32, {S, N, 3}, goal_, n * 3));
+  out.push_back(raw_tensor(p + "reward", StDtype::F32, {S, N}, rew_, n));
+  out.push_back(raw_tensor(p + "flags", StDtype::U8, {S, N}, flags_, n));
+}
+
+void ReplayBuffer::from_tensors(const std::string& p, const std::vector<formats::StTensor>& in, long size,
+                                long head) {
+  using formats::StDtype;
+  if (size < 0 || size > capacity_ || head < 0 || head >= capacity_ || (size < capacity_ && head != size))
+    throw std::runtime_error("replay buffer: size " + std::to_string(size) + " / head " +
+                             std::to_string(head) + " do not fit a buffer of " + std::to_string(capacity_));
+  const std::size_t n = static_cast<std::size_t>(size) * static_cast<std::size_t>(drones_);
+  read_raw(in, p + "rows", StDtype::F32, n * static_cast<std::size_t>(row_), rows_);
+  read_raw(in, p + "next_rows", StDtype::F32, n * static_cast<std::size_t>(row_), next_);
+  read_raw(in, p + "action", StDtype::F32, n * static_cast<std::size_t>(act_dim_), act_);
+  read_raw(in, p + "teacher", StDtype::F32, n * static_cast<std::size_t>(act_dim_), teacher_);
+  read_raw(in, p + "goal", StDtype::F32, n * 3, goal_);
+  read_raw(in, p + "reward", StDtype::F32, n, rew_);
+  read_raw(in, p + "flags", StDtype::U8, n, flags_);
+  size_ = size;
+  head_ = head;
+}
+
+std::uint64_t ReplayBuffer::hash() const {
+  const std::size_t n = static_cast<std::size_t>(size_) * static_cast<std::size_t>(drones_);
+  std::uint64_t h = formats::kFnv1aOffset;
+  h = formats::fnv1a64(h, rows_.data(), n * static_cast<std::size_t>(row_) * sizeof(float));
+  h = formats::fnv1a64(h, next_.data(), n * static_cast<std::size_t>(row_) * sizeof(float));
+  h = formats::fnv1a64(h, act_.data(), n * static_cast<std::size_t>(act_dim_) * sizeof(float));
+  h = formats::fnv1a64(h, teacher_.data(), n * static_cast<std::size_t>(act_dim_) * sizeof(float));
+  h = formats::fnv1a64(h, goal_.data(), n * 3 * sizeof(float));
+  h = formats::fnv1a64(h, rew_.data(), n * sizeof(float));
+  h = formats::fnv1a64(h, flags_.data(), n);
+  h = formats::fnv1a64(h, &size_, sizeof size_);
+  h = formats::fnv1a64(h, &head_, sizeof head_);
+  return h;
+}
+
+}  // namespace dtppo::ddpg
