@@ -1,5 +1,5 @@
-// `dtppo train`: PPO co-training (trainer/ppo). Progress on stderr, metrics to
-// <run>/metrics.csv and <run>/metrics.jsonl every update, the checkpoint to
+// `dtppo train`: PPO co-training (trainer/ppo), or MADDPG with `algo: maddpg` (trainer/ddpg). Progress on
+// stderr, metrics to <run>/metrics.csv and <run>/metrics.jsonl every update, the checkpoint to
 // <run>/checkpoint.safetensors every train.checkpoint_every updates (atomic).
 // `--resume RUN_DIR` continues from the checkpoint with the config stored in it. A fresh run refuses a
 // non-empty run.dir unless --overwrite; one process at a time writes a run directory (RUN_DIR/.lock).
@@ -510,8 +510,9 @@ int run_train(const TrainOptions& o) {
 }  // namespace
 
 void add_train_command(CLI::App& app, Runner& run) {
-  auto* cmd =
-      app.add_subcommand("train", "train a policy with PPO on the co-training maps (configs/<name>.yaml)");
+  auto* cmd = app.add_subcommand(
+      "train",
+      "train a policy on the co-training maps (configs/<name>.yaml): PPO, or MADDPG with algo: maddpg");
   auto o = std::make_shared<TrainOptions>();
   add_config_options(cmd, o->cfg);
   cmd->add_option("--resume", o->resume,
