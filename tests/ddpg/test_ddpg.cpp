@@ -292,6 +292,14 @@ TEST(DdpgTrainer, ResumeIsBitIdentical) {
   first.save(ckpt);  // slot 1, the checkpoint names it
   EXPECT_TRUE(std::filesystem::exists(ddpg::DdpgTrainer::companion_path(ckpt, 0)));
   EXPECT_TRUE(std::filesystem::exists(ddpg::DdpgTrainer::companion_path(ckpt, 1)));
+  // A save killed after its companion (slot 0, update 3) but before its checkpoint: the checkpoint on disk
+  // (update 2) names slot 1, which that save did not touch.
+  {
+    ddpg::DdpgTrainer ahead(tiny_def(), tiny_ddpg());
+    ahead.load(ckpt);
+    ahead.run_update();
+    ahead.save((dir / "never_renamed.safetensors").string());
+  }
   ddpg::DdpgTrainer resumed(tiny_def(), tiny_ddpg());
   resumed.load(ckpt);
   EXPECT_EQ(resumed.state_hash(), first.state_hash());

@@ -28,8 +28,8 @@ const char* kTiny =
 TEST(DdpgCli, BadInputIsOneLineAndExit2) {
   const auto base = dtppo_test::fresh_dir_with_file("dtppo_ddpg_bad", "tiny.yaml", kTiny);
   const std::string cfg = "--config " + base + "/tiny.yaml --set run.dir=" + base + "/r ";
-  for (const char* set :
-       {"--set algo=sac", "--set model.encoder=dual_t", "--set maddpg.tau=2", "--set maddpg.batch_envs=0"}) {
+  for (const char* set : {"--set algo=sac", "--set model.encoder=dual_t", "--set maddpg.tau=2",
+                          "--set maddpg.batch_envs=0", "--set maddpg.buffer_size=100000000"}) {
     const auto r = run("train " + cfg + std::string(set));
     EXPECT_EQ(r.code, 2) << set << ": " << r.out;
     EXPECT_EQ(lines(r.out), 1) << set << ": " << r.out;

@@ -65,4 +65,35 @@ TEST(Learning, QuickRecipeLearnsCollisionFreeFlightOnOneMap) {
   fs::remove_all(dir);
 }
 
+// MADDPG (algo: maddpg, docs/BASELINES.md) without imitation: its actor learns from the critic alone, so
+// a broken critic, dQ/da, target or replay shows here. Six copies of the empty map I-0 (no shield; other
+// drones are the only obstacles), 60 updates (172,800 env steps, ~70 s on the busy 2-core machine),
+// evaluated on I-0-test with crash semantics. Measured (seed 1): average transfer reward 63.1 over the 64
+// unseen flights (after 45 updates: 32.5), crash rate 0.25; the untrained actor: -0.07 and 1.00;
+// uniform random actions 1.1 and 0.84; blind straight flight 15.4 and 0.62 (its drones meet head on).
+TEST(Learning, MaddpgLearnsToFlyToTheGoalOnAnEmptyMap) {
+  const fs::path dir = dtppo_test::unique_temp_dir("dtppo_learning_maddpg");
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const auto train =
+      run("train --config " DTPPO_SOURCE_DIR "/configs/quick.yaml --config " DTPPO_SOURCE_DIR
+          "/configs/baselines/maddpg_quick.yaml --set run.dir=" +
+          (dir / "run").string() +
+          " --set sim.map.train=[I-0,I-0,I-0,I-0,I-0,I-0] --set sim.shield.enabled=false"
+          " --set ppo.teacher_field=false --set train.updates=60 --set maddpg.warmup_steps=5000"
+          " --quiet");
+  ASSERT_EQ(train.code, 0) << train.out;
+  const std::string csv = (dir / "eval.csv").string();
+  const auto eval = run("eval " + (dir / "run" / "checkpoint.safetensors").string() +
+                        " --names policy --crash --maps I-0-test --episodes 16 --csv " + csv);
+  ASSERT_EQ(eval.code, 0) << eval.out;
+  const double r_trans = csv_value(csv, "average transfer reward", "policy");
+  const double crash = csv_value(csv, "crash rate", "policy");
+  std::cout << "MADDPG on 64 unseen I-0 flights: transfer reward " << r_trans << ", crash rate " << crash
+            << "\n";
+  EXPECT_GE(r_trans, 25.0) << eval.out;
+  EXPECT_LE(crash, 0.6) << eval.out;
+  fs::remove_all(dir);
+}
+
 }  // namespace

@@ -328,7 +328,16 @@ int train(const TrainOptions& o, MpiJob& job) {
     if (lead && o.resume.empty()) check_fresh_run_dir(def.run_dir, o.overwrite);
     // Each rank holds its shard's rollout; the learner's batches are the run's (an upper bound per rank).
     if (algo == "maddpg") {
-      trainer_ptr = std::make_unique<DdpgRun>(def, ddpg_def_from_config(cfg));
+      const ddpg::DdpgDef g = ddpg_def_from_config(cfg);
+      mem.rollout_bytes = ddpg::DdpgTrainer::replay_bytes(def, g);
+      const double avail = meminfo_bytes("MemAvailable");
+      if (avail > 0 &&
+          2 * mem.rollout_bytes > avail)  // the buffer, and its copy while the companion is written
+        throw UsageError("train: the replay buffer needs " + gib(mem.rollout_bytes) +
+                         " (twice that while it is "
+                         "saved), more than the " +
+                         gib(avail) + " available; lower maddpg.buffer_size");
+      trainer_ptr = std::make_unique<DdpgRun>(def, g);
     } else {
       mem = check_memory(def);
       trainer_ptr = std::make_unique<PpoRun>(def, job.peers());
@@ -374,6 +383,8 @@ int train(const TrainOptions& o, MpiJob& job) {
     if (algo == "ppo")
       std::cerr << ", estimated peak memory " << gib(mem.total()) << " (learner batches of "
                 << mem.batch_samples << " samples)";
+    else
+      std::cerr << ", replay buffer " << gib(mem.rollout_bytes);
     std::cerr << "\n";
     if (job.distributed())
       std::cerr << "train: " << job.size() << " ranks, each with its maps' envs and " << def.threads

@@ -213,6 +213,15 @@ DdpgTrainer::DdpgTrainer(ppo::TrainDef def, DdpgDef ddpg)
 
 DdpgTrainer::~DdpgTrainer() = default;
 
+double DdpgTrainer::replay_bytes(const ppo::TrainDef& def, const DdpgDef& ddpg) {
+  const trainer::ModelConfig& m = def.model;
+  const double row = m.n_agents() * (m.feat_dim() + m.act_dim + 2);
+  const double per_drone =
+      4.0 * (2 * row + 2 * m.act_dim + 3 + 1) + 1;  // rows, actions, teacher, goal, reward; flags
+  const long joint = std::max(1L, ddpg.buffer_size / std::max(1, def.map_base.drones));
+  return static_cast<double>(joint) * def.map_base.drones * per_drone;
+}
+
 DdpgStats DdpgTrainer::run_update() {
   const auto t_start = Clock::now();
   Impl& I = *impl_;

@@ -61,6 +61,10 @@ class DdpgTrainer {
   // The companion file of slot 0 or 1 of a checkpoint path: <dir>/maddpg_state.<slot>.safetensors.
   static std::string companion_path(const std::string& checkpoint, int slot);
 
+  // The replay buffer's memory (bytes) for a definition, before anything is built; the companion file
+  // holds the same when the buffer is full.
+  static double replay_bytes(const ppo::TrainDef& def, const DdpgDef& ddpg);
+
   // FNV-1a of everything a resumed run must restore (parameters, targets, moments, replay, normaliser,
   // random stream, counters, env episode counters).
   std::uint64_t state_hash() const;
