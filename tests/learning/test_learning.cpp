@@ -67,10 +67,11 @@ TEST(Learning, QuickRecipeLearnsCollisionFreeFlightOnOneMap) {
 
 // MADDPG (algo: maddpg, docs/BASELINES.md) without imitation: its actor learns from the critic alone, so
 // a broken critic, dQ/da, target or replay shows here. Six copies of the empty map I-0 (no shield; other
-// drones are the only obstacles), 60 updates (172,800 env steps, ~70 s on the busy 2-core machine),
-// evaluated on I-0-test with crash semantics. Measured (seed 1): average transfer reward 63.1 over the 64
-// unseen flights (after 45 updates: 32.5), crash rate 0.25; the untrained actor: -0.07 and 1.00;
-// uniform random actions 1.1 and 0.84; blind straight flight 15.4 and 0.62 (its drones meet head on).
+// drones are the only obstacles), 60 updates (172,800 env steps: 55 s of CPU, 13 min of wall time on the
+// 2-core machine at load 9), evaluated on I-0-test with crash semantics. Measured (seed 1): average
+// transfer reward 63.1 over the 64 unseen flights (after 45 updates: 32.5), crash rate 0.25; the
+// untrained actor: -0.07 and 1.00; uniform random actions 1.1 and 0.84; blind straight flight 15.4 and
+// 0.62 (its drones meet head on).
 TEST(Learning, MaddpgLearnsToFlyToTheGoalOnAnEmptyMap) {
   const fs::path dir = dtppo_test::unique_temp_dir("dtppo_learning_maddpg");
   fs::remove_all(dir);
