@@ -384,28 +384,9 @@ DdpgStats DdpgTrainer::run_update() {
   // by definition and left out), as the PPO trainer does.
   {
     const std::size_t n_rows = norm_rows.size() / static_cast<std::size_t>(fd);
-    std::vector<double> bm(static_cast<std::size_t>(fd), 0.0), bv(static_cast<std::size_t>(fd), 0.0),
-        bc(static_cast<std::size_t>(fd), 0.0);
-    for (std::size_t r = 0; r < n_rows; ++r)
-      for (int j = 0; j < fd; ++j) {
-        const double x = norm_rows[r * static_cast<std::size_t>(fd) + static_cast<std::size_t>(j)];
-        if (std::isnan(x)) continue;
-        bm[static_cast<std::size_t>(j)] += x;
-        bc[static_cast<std::size_t>(j)] += 1;
-      }
-    for (int j = 0; j < fd; ++j)
-      bm[static_cast<std::size_t>(j)] /= std::max(1.0, bc[static_cast<std::size_t>(j)]);
-    for (std::size_t r = 0; r < n_rows; ++r)
-      for (int j = 0; j < fd; ++j) {
-        const double x = norm_rows[r * static_cast<std::size_t>(fd) + static_cast<std::size_t>(j)];
-        if (std::isnan(x)) continue;
-        const double dx = x - bm[static_cast<std::size_t>(j)];
-        bv[static_cast<std::size_t>(j)] += dx * dx;
-      }
-    for (int j = 0; j < fd; ++j)
-      bv[static_cast<std::size_t>(j)] /= std::max(1.0, bc[static_cast<std::size_t>(j)]);
+    const ppo::ColumnMoments bm = ppo::column_moments(norm_rows, fd);
     if (n_rows > 0) {
-      norm_stats_.merge(bm, bv, bc[0]);
+      norm_stats_.merge(bm.mean, bm.var, bm.count[0]);
       for (int j = 0; j < fd; ++j) {
         actor_->norm_mean[static_cast<std::size_t>(j)] =
             static_cast<float>(norm_stats_.mean()[static_cast<std::size_t>(j)]);

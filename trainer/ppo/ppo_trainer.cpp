@@ -1002,35 +1002,12 @@ void PpoTrainer::update_normaliser(Update& u) {
   const int fd = def_.model.feat_dim();
   const std::vector<double> rows =
       normaliser_rows(impl_->store, fd, def_.model.n_agents(), def_.model.obs_dim);
-  const std::size_t n_rows = rows.size() / static_cast<std::size_t>(fd);
-  std::vector<double> bm(static_cast<std::size_t>(fd), 0.0), bv(static_cast<std::size_t>(fd), 0.0),
-      bc(static_cast<std::size_t>(fd), 0.0);
-  for (std::size_t r = 0; r < n_rows; ++r)
-    for (int j = 0; j < fd; ++j) {
-      const double x = rows[r * static_cast<std::size_t>(fd) + static_cast<std::size_t>(j)];
-      if (std::isnan(x)) continue;
-      bm[static_cast<std::size_t>(j)] += x;
-      bc[static_cast<std::size_t>(j)] += 1;
-    }
-  u.timed([&] {  // sums and counts over every rank's rows
-    peers_->sum(bm.data(), bm.size());
-    peers_->sum(bc.data(), bc.size());
+  const ColumnMoments bm = column_moments(rows, fd, [&](std::vector<double>& v) {
+    u.timed([&] { peers_->sum(v.data(), v.size()); });  // sums and counts over every rank's rows
   });
-  for (int j = 0; j < fd; ++j)
-    bm[static_cast<std::size_t>(j)] /= std::max(1.0, bc[static_cast<std::size_t>(j)]);
-  for (std::size_t r = 0; r < n_rows; ++r)
-    for (int j = 0; j < fd; ++j) {
-      const double x = rows[r * static_cast<std::size_t>(fd) + static_cast<std::size_t>(j)];
-      if (std::isnan(x)) continue;
-      const double dx = x - bm[static_cast<std::size_t>(j)];
-      bv[static_cast<std::size_t>(j)] += dx * dx;
-    }
-  u.timed([&] { peers_->sum(bv.data(), bv.size()); });
-  for (int j = 0; j < fd; ++j)
-    bv[static_cast<std::size_t>(j)] /= std::max(1.0, bc[static_cast<std::size_t>(j)]);
   // Columns see different counts (neighbour entries are rarer); merge with the obs count, which is
   // the larger, so every column's statistics move at the same rate.
-  norm_stats_.merge(bm, bv, static_cast<double>(bc[0]));
+  norm_stats_.merge(bm.mean, bm.var, bm.count[0]);
   for (int j = 0; j < fd; ++j) {
     model_->norm_mean[static_cast<std::size_t>(j)] =
         static_cast<float>(norm_stats_.mean()[static_cast<std::size_t>(j)]);

@@ -1,5 +1,7 @@
 #include "running_stats.h"
 
+#include <algorithm>
+#include <cmath>
 #include <stdexcept>
 
 namespace dtppo::ppo {
@@ -48,6 +50,35 @@ void RunningStats::restore(std::vector<double> mean, std::vector<double> var, do
   mean_ = std::move(mean);
   var_ = std::move(var);
   count_ = count;
+}
+
+ColumnMoments column_moments(const std::vector<double>& rows, int dim,
+                             const std::function<void(std::vector<double>&)>& sum_over_ranks) {
+  const auto d = static_cast<std::size_t>(dim);
+  const std::size_t n_rows = rows.size() / d;
+  ColumnMoments m{std::vector<double>(d, 0.0), std::vector<double>(d, 0.0), std::vector<double>(d, 0.0)};
+  for (std::size_t r = 0; r < n_rows; ++r)
+    for (std::size_t j = 0; j < d; ++j) {
+      const double x = rows[r * d + j];
+      if (std::isnan(x)) continue;
+      m.mean[j] += x;
+      m.count[j] += 1;
+    }
+  if (sum_over_ranks) {
+    sum_over_ranks(m.mean);
+    sum_over_ranks(m.count);
+  }
+  for (std::size_t j = 0; j < d; ++j) m.mean[j] /= std::max(1.0, m.count[j]);
+  for (std::size_t r = 0; r < n_rows; ++r)
+    for (std::size_t j = 0; j < d; ++j) {
+      const double x = rows[r * d + j];
+      if (std::isnan(x)) continue;
+      const double dx = x - m.mean[j];
+      m.var[j] += dx * dx;
+    }
+  if (sum_over_ranks) sum_over_ranks(m.var);
+  for (std::size_t j = 0; j < d; ++j) m.var[j] /= std::max(1.0, m.count[j]);
+  return m;
 }
 
 }  // namespace dtppo::ppo

@@ -4,6 +4,7 @@
 // model's norm.mean / norm.var, so training and flight normalise the same way.
 #pragma once
 
+#include <functional>
 #include <vector>
 
 namespace dtppo::ppo {
@@ -29,5 +30,15 @@ class RunningStats {
   std::vector<double> mean_, var_;
   double count_;
 };
+
+// Per-column moments of row-major vectors of length dim whose NaN entries are absent (empty neighbour
+// slots): mean, population variance and count per column. `sum_over_ranks` turns this process's
+// partial sums into every rank's (nothing in one process); it is called on the sums, the counts, then
+// the squared deviations.
+struct ColumnMoments {
+  std::vector<double> mean, var, count;
+};
+ColumnMoments column_moments(const std::vector<double>& rows, int dim,
+                             const std::function<void(std::vector<double>&)>& sum_over_ranks = {});
 
 }  // namespace dtppo::ppo
