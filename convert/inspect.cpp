@@ -47,9 +47,8 @@ std::string describe_blob(const std::uint8_t* bytes, std::size_t size) {
   o << "bundle: obs_layout_version " << b.obs_layout_version << ", decision rate " << b.decision_mhz / 1000.0
     << " Hz, speed_limit " << b.speed_limit << " m/s, action clip +-" << b.action_clip << ", action mapping "
     << (b.action_mapping == DTPPO_ACTION_MAPPING_PER_AXIS ? "per_axis" : "velocity_aviary") << "\n";
-  BlobTensor sp{};
   if (const float* p = v.find_f32(kShieldParamsName); b.shield == DTPPO_SHIELD_RANGE && p != nullptr) {
-    const float face = v.find(kShieldParamsName, &sp) && sp.shape[0] == DTPPO_SHIELD_PARAMS ? p[8] : 0.0f;
+    const float face = v.shield_face_tolerance();
     o << "shield: range (the policy was trained behind it; fly it behind it): obstacle_margin " << p[0]
       << " m, drone_margin " << p[1] << " m, brake_accel " << p[2] << " m/s^2, reaction_time " << p[3]
       << " s, lag " << p[4] << " s, passes " << p[5] << ", radius " << p[6] << " m, range " << p[7]

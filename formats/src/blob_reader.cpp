@@ -306,6 +306,12 @@ bool BlobView::find(const char* name, BlobTensor* out) const {
   return false;
 }
 
+float BlobView::shield_face_tolerance() const {
+  BlobTensor t{};
+  const float* p = find_f32(kShieldParamsName);
+  return p != nullptr && find(kShieldParamsName, &t) && t.shape[0] == DTPPO_SHIELD_PARAMS ? p[8] : 0.0f;
+}
+
 const float* BlobView::find_f32(const char* name) const {
   if (base_ == nullptr) return nullptr;
   for (std::uint32_t i = 0; i < n_tensors_; ++i) {

@@ -116,9 +116,7 @@ int dtppo_rt_init(dtppo_rt_ctx* ctx, const void* blob, size_t blob_len, void* ar
   if (b.shield == DTPPO_SHIELD_RANGE) {
     c->shield_params = view.find_f32(dtppo::formats::kShieldParamsName);
     c->shield_rays = view.find_f32(dtppo::formats::kShieldRaysName);
-    dtppo::formats::BlobTensor t{};
-    if (view.find(dtppo::formats::kShieldParamsName, &t) && t.shape[0] == DTPPO_SHIELD_PARAMS)
-      c->shield_face_tolerance = c->shield_params[8];
+    c->shield_face_tolerance = view.shield_face_tolerance();
   }
   if (feed->obs_layout_version != b.obs_layout_version || feed->obs_dim != m.obs_dim ||
       feed->max_neighbors > m.n_neighbors || feed->decision_mhz != b.decision_mhz)

@@ -64,11 +64,10 @@ formats::BlobBundle check_blob_contract(const std::vector<std::uint8_t>& blob, c
   }
   // The firmware flies the blob's own shield parameters: a sim flying other ones would measure another
   // flight stack (compared at float precision, as the blob stores them).
-  formats::BlobTensor pt{};
-  if (b.shield == DTPPO_SHIELD_RANGE && sim.shield.enabled && v.find(formats::kShieldParamsName, &pt)) {
-    const float* p = v.find_f32(formats::kShieldParamsName);
+  const float* p = v.find_f32(formats::kShieldParamsName);
+  if (b.shield == DTPPO_SHIELD_RANGE && sim.shield.enabled && p != nullptr) {
     const sim::RangeShieldDef& s = sim.shield;
-    const float face = pt.shape[0] == DTPPO_SHIELD_PARAMS ? p[8] : 0.0f;
+    const float face = v.shield_face_tolerance();
     const std::pair<const char*, std::pair<double, float>> params[] = {
         {"sim.shield.obstacle_margin", {s.obstacle_margin, p[0]}},
         {"sim.shield.drone_margin", {s.drone_margin, p[1]}},

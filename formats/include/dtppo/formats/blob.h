@@ -26,11 +26,11 @@ extern "C" {
 #define DTPPO_ACTION_MAPPING_PER_AXIS 1u        /* v = speed_limit a[0:3] / max(1, |a[0:3]|) */
 /* Bundle shield (header offset 120; SPEC.md "Range shield"): what filters the velocity setpoint. */
 #define DTPPO_SHIELD_NONE 0u
-#define DTPPO_SHIELD_RANGE 1u    /* the range shield; tensors shield.params and shield.rays follow */
-#define DTPPO_SHIELD_PARAMS 9u   /* shield.params: the f32 values of SPEC.md's table */
+#define DTPPO_SHIELD_RANGE 1u     /* the range shield; tensors shield.params and shield.rays follow */
+#define DTPPO_SHIELD_PARAMS 9u    /* shield.params: the f32 values of SPEC.md's table */
 #define DTPPO_SHIELD_PARAMS_V1 8u /* ... as written before face_tolerance (index 8, read as 0) */
-#define DTPPO_OBS_RANGE_SCAN 73u /* obs layout 1: the range scan's first index; n_rays = obs_dim - 73 */
-#define DTPPO_OBS_VEL 6u         /* obs layout 1: the drone's velocity (3, m/s, ENU) */
+#define DTPPO_OBS_RANGE_SCAN 73u  /* obs layout 1: the range scan's first index; n_rays = obs_dim - 73 */
+#define DTPPO_OBS_VEL 6u          /* obs layout 1: the drone's velocity (3, m/s, ENU) */
 #define DTPPO_SCALE_NONE 0u
 #define DTPPO_SCALE_TENSOR 1u  /* one {i32 m, i32 e} record: real = q m 2^-e */
 #define DTPPO_SCALE_CHANNEL 2u /* shape[0] records, one per output channel */
@@ -130,6 +130,9 @@ class BlobView {
   const float* find_f32(const char* name) const;
   // Any dtype; false if absent.
   bool find(const char* name, BlobTensor* out) const;
+  // The range shield's face_tolerance (shield.params[8]); 0 for a blob of 8 parameters (written before
+  // it existed) or without a shield.
+  float shield_face_tolerance() const;
   bool fixed() const { return (flags_ & DTPPO_BLOB_FLAG_FIXED) != 0u; }
   std::uint32_t version() const { return version_; }
 
