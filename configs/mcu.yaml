@@ -29,6 +29,7 @@ sim:
   shield:
     enabled: true
     face_tolerance: 0.001
+    circle_tolerance: 0.001
 train:
   updates: 400
   checkpoint_every: 5

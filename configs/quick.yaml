@@ -25,7 +25,9 @@
 #   docs/SIM.md: onboard collision prevention between the action and the velocity controller, from the
 #   drone's own range scan and neighbours; the blob carries it and the firmware flies it) with face lines
 #   (sim.shield.face_tolerance: a ray hitting a flat face is held off the face, not a wall square to the
-#   ray, so flying along a wall is not braked), the ring's rays tilted 15 degrees alternately up and down
+#   ray, so flying along a wall is not braked) and circles (sim.shield.circle_tolerance: a ray hitting a
+#   vertical cylinder is held off the cylinder's nearest point, so flying round it is not braked either),
+#   the ring's rays tilted 15 degrees alternately up and down
 #   (sim.sensing.ray_tilt, so the shield and the policy see the edges of Scene III's shapes just above and
 #   below), crash semantics in training (a contact ends that drone's flight, as in `dtppo eval --crash`),
 #   and imitation of the privileged planner's goal field for the whole run (ppo.teacher_field,
@@ -33,8 +35,8 @@
 #   cheapest route from there, docs/PLANNER.md; braking and other drones are the shield's), with little
 #   exploration noise (log-std -2) and a unit-gain actor head so the imitation fits in the budget.
 #   Measured at 400 updates, seed 1, 64 flights per unseen map with crash semantics: collision-free
-#   success 1.00 / 0.98 / 0.98 on the 10% maps, 0.94 / 0.83 / 0.91 on the 50% maps. The paper's setting
-#   is configs/paper.yaml.
+#   success 1.00 / 1.00 / 1.00 on the 10% maps, 0.91 / 1.00 / 0.94 on the 50% maps (I, II, III;
+#   docs/RESULTS.md). The paper's setting is configs/paper.yaml.
 seed: 1
 threads: 2
 run:
@@ -60,6 +62,7 @@ sim:
   shield:
     enabled: true
     face_tolerance: 0.001
+    circle_tolerance: 0.001
 train:
   updates: 400
   checkpoint_every: 5

@@ -61,13 +61,14 @@ void shield_from_json(const std::string& text, const ModelConfig& cfg, BlobConte
   } catch (const std::exception&) {
     throw std::runtime_error("checkpoint: shield metadata is not JSON");
   }
-  static const char* const kKeys[DTPPO_SHIELD_PARAMS] = {"obstacle_margin", "drone_margin", "brake_accel",
-                                                         "reaction_time",   "lag",          "passes",
-                                                         "radius",          "range",        "face_tolerance"};
+  static const char* const kKeys[DTPPO_SHIELD_PARAMS] = {
+      "obstacle_margin", "drone_margin", "brake_accel", "reaction_time",  "lag",
+      "passes",          "radius",       "range",       "face_tolerance", "circle_tolerance"};
   std::vector<float> params;
   for (const char* k : kKeys) {
-    // A checkpoint written before face_tolerance flew without face lines.
-    if (std::string(k) == "face_tolerance" && j.is_object() && !j.contains(k)) {
+    // A checkpoint written before face_tolerance or circle_tolerance flew without face lines or circles.
+    const std::string key(k);
+    if ((key == "face_tolerance" || key == "circle_tolerance") && j.is_object() && !j.contains(k)) {
       params.push_back(0.0f);
       continue;
     }

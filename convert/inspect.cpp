@@ -52,7 +52,7 @@ std::string describe_blob(const std::uint8_t* bytes, std::size_t size) {
     o << "shield: range (the policy was trained behind it; fly it behind it): obstacle_margin " << p[0]
       << " m, drone_margin " << p[1] << " m, brake_accel " << p[2] << " m/s^2, reaction_time " << p[3]
       << " s, lag " << p[4] << " s, passes " << p[5] << ", radius " << p[6] << " m, range " << p[7]
-      << " m, face_tolerance " << face << " m\n";
+      << " m, face_tolerance " << face << " m, circle_tolerance " << v.shield_circle_tolerance() << " m\n";
   } else
     o << "shield: none\n";
   std::size_t need = 0;

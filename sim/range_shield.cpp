@@ -26,6 +26,8 @@ void validate(const RangeShieldDef& d) {
   if (d.passes < 1 || d.passes > 1000) throw std::invalid_argument("sim.shield.passes must be in [1, 1000]");
   if (!(finite_at_least(d.face_tolerance, 0) && d.face_tolerance <= 1))
     throw std::invalid_argument("sim.shield.face_tolerance must be in [0, 1] m");
+  if (!(finite_at_least(d.circle_tolerance, 0) && d.circle_tolerance <= 1))
+    throw std::invalid_argument("sim.shield.circle_tolerance must be in [0, 1] m");
 }
 
 formats::RangeShieldParams<double> shield_params(const RangeShieldDef& def, double radius, int n_rays,
@@ -41,7 +43,8 @@ formats::RangeShieldParams<double> shield_params(const RangeShieldDef& def, doub
           speed_limit,
           n_rays,
           ray_dirs,
-          def.face_tolerance};
+          def.face_tolerance,
+          def.circle_tolerance};
 }
 
 double shield_stop_speed(const RangeShieldDef& def, double gap) {

@@ -31,6 +31,10 @@ struct RangeShieldDef {
   // face's line holds the drone off instead of a wall square to the ray, so a drone flying along a wall
   // is not braked by the rays that meet it at a slant (SIM.md). 0: every ray is a wall square to it.
   double face_tolerance = 0.0;
+  // m; > 0: a ring ray's hit on a circle through four consecutive ring hits (within this) lies on a
+  // vertical cylinder, and the circle's nearest point holds the drone off instead of a wall square to the
+  // ray, so a drone flying round a cylinder is not braked (SIM.md). 0: no circles.
+  double circle_tolerance = 0.0;
 };
 
 RangeShieldDef DefaultRangeShieldDef();

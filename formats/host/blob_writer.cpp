@@ -50,10 +50,12 @@ std::vector<std::uint8_t> write_blob(const BlobContents& in) {
     TensorSpec ps{}, rs{};
     detail::NameBuf(ps).str(kShieldParamsName);
     ps.ndim = 1;
-    // 9 values; 8 writes a blob as it was before face_tolerance (readers take it as 0), for tests.
+    // 10 values; 8 or 9 write a blob as it was before face_tolerance or circle_tolerance (readers take
+    // the missing ones as 0), for tests.
     const auto given = in.tensors.find(kShieldParamsName);
-    ps.shape[0] = given != in.tensors.end() && given->second.size() == DTPPO_SHIELD_PARAMS_V1
-                      ? DTPPO_SHIELD_PARAMS_V1
+    const std::size_t n_given = given != in.tensors.end() ? given->second.size() : 0;
+    ps.shape[0] = n_given == DTPPO_SHIELD_PARAMS_V1 || n_given == DTPPO_SHIELD_PARAMS_V2
+                      ? static_cast<std::uint32_t>(n_given)
                       : DTPPO_SHIELD_PARAMS;
     detail::NameBuf(rs).str(kShieldRaysName);
     rs.ndim = 2;

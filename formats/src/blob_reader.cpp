@@ -63,7 +63,7 @@ bool shield_values_ok(const std::uint8_t* b, std::uint32_t first, std::uint32_t 
   for (std::uint32_t k = 0; k < n_params; ++k) p[k] = f32_from_bits(load_u32(data(first) + 4 * k));
   const float passes = p[5];
   if (!(p[0] >= 0 && p[1] >= 0 && p[2] > 0 && p[3] > 0 && p[4] >= 0 && p[6] > 0 && p[7] > 0)) return false;
-  if (!(p[8] >= 0 && p[8] <= 1)) return false;
+  if (!(p[8] >= 0 && p[8] <= 1 && p[9] >= 0 && p[9] <= 1)) return false;
   if (!(passes >= 1 && passes <= 1000 && passes == static_cast<float>(static_cast<int>(passes))))
     return false;
   const std::uint8_t* r = data(first + 1);
@@ -254,10 +254,14 @@ int BlobView::open(const void* blob, std::size_t len) {
     TensorSpec ps{}, rs{};
     detail::NameBuf(ps).str(kShieldParamsName);
     ps.ndim = 1;
-    // 9 values, or the 8 of a blob written before face_tolerance (which then reads as 0).
+    // 10 values, or the 8 or 9 of a blob written before face_tolerance or circle_tolerance (which then
+    // read as 0).
     const std::uint8_t* pe =
         b + DTPPO_BLOB_HEADER_BYTES + static_cast<std::size_t>(n_model) * DTPPO_BLOB_ENTRY_BYTES;
-    ps.shape[0] = load_u32(pe + 36) == DTPPO_SHIELD_PARAMS_V1 ? DTPPO_SHIELD_PARAMS_V1 : DTPPO_SHIELD_PARAMS;
+    const std::uint32_t n_params = load_u32(pe + 36);
+    ps.shape[0] = n_params == DTPPO_SHIELD_PARAMS_V1 || n_params == DTPPO_SHIELD_PARAMS_V2
+                      ? n_params
+                      : DTPPO_SHIELD_PARAMS;
     check(n_model, ps);
     detail::NameBuf(rs).str(kShieldRaysName);
     rs.ndim = 2;
@@ -306,10 +310,18 @@ bool BlobView::find(const char* name, BlobTensor* out) const {
   return false;
 }
 
-float BlobView::shield_face_tolerance() const {
+float BlobView::shield_param(std::uint32_t index) const {
   BlobTensor t{};
   const float* p = find_f32(kShieldParamsName);
-  return p != nullptr && find(kShieldParamsName, &t) && t.shape[0] == DTPPO_SHIELD_PARAMS ? p[8] : 0.0f;
+  return p != nullptr && find(kShieldParamsName, &t) && t.shape[0] > index ? p[index] : 0.0f;
+}
+
+float BlobView::shield_face_tolerance() const {
+  return shield_param(8);
+}
+
+float BlobView::shield_circle_tolerance() const {
+  return shield_param(9);
 }
 
 const float* BlobView::find_f32(const char* name) const {

@@ -22,7 +22,8 @@ struct CtxImpl {
   int32_t fixed;
   const float* shield_params;  // the blob's range shield (SPEC.md), null without one
   const float* shield_rays;
-  float shield_face_tolerance;  // params[8]; 0 in a blob written before it (8 params)
+  float shield_face_tolerance;    // params[8]; 0 in a blob written before it (8 params)
+  float shield_circle_tolerance;  // params[9]; 0 in a blob written before it (8 or 9 params)
 };
 static_assert(sizeof(CtxImpl) <= sizeof(dtppo_rt_ctx), "dtppo_rt_ctx too small");
 
@@ -102,7 +103,7 @@ int dtppo_rt_init(dtppo_rt_ctx* ctx, const void* blob, size_t blob_len, void* ar
                   const dtppo_rt_feed* feed) {
   if (ctx == nullptr) return DTPPO_RT_E_NULL;
   CtxImpl* c = impl(ctx);
-  *c = CtxImpl{0, nullptr, nullptr, 0, 0, 0, nullptr, nullptr, 0.0f};
+  *c = CtxImpl{0, nullptr, nullptr, 0, 0, 0, nullptr, nullptr, 0.0f, 0.0f};
   if (blob == nullptr || feed == nullptr) return DTPPO_RT_E_NULL;
   dtppo::formats::BlobView view;
   c->blob_error = view.open(blob, blob_len);
@@ -117,6 +118,7 @@ int dtppo_rt_init(dtppo_rt_ctx* ctx, const void* blob, size_t blob_len, void* ar
     c->shield_params = view.find_f32(dtppo::formats::kShieldParamsName);
     c->shield_rays = view.find_f32(dtppo::formats::kShieldRaysName);
     c->shield_face_tolerance = view.shield_face_tolerance();
+    c->shield_circle_tolerance = view.shield_circle_tolerance();
   }
   if (feed->obs_layout_version != b.obs_layout_version || feed->obs_dim != m.obs_dim ||
       feed->max_neighbors > m.n_neighbors || feed->decision_mhz != b.decision_mhz)
@@ -287,7 +289,8 @@ int dtppo_rt_shield(const dtppo_rt_ctx* ctx, const dtppo_rt_agent* self, const d
                                                     bundle.speed_limit,
                                                     static_cast<int>(n_rays),
                                                     c->shield_rays,
-                                                    c->shield_face_tolerance};
+                                                    c->shield_face_tolerance,
+                                                    c->shield_circle_tolerance};
   const dtppo::formats::RangeShieldInput<float> in{self->obs + DTPPO_OBS_RANGE_SCAN,
                                                    self->obs + DTPPO_OBS_VEL,
                                                    static_cast<int>(n_neighbors),

@@ -264,6 +264,9 @@ TEST_F(NoLostWork, PolicyContractIsCheckedInEvalAndHil) {
   expect_refusal(run("eval " + dir + "/p.blob --config " + cfg +
                      " --maps I-10 --episodes 1 --set sim.shield.face_tolerance=0.5"),
                  "sim.shield.face_tolerance");
+  expect_refusal(run("eval " + dir + "/p.blob --config " + cfg +
+                     " --maps I-10 --episodes 1 --set sim.shield.circle_tolerance=0.5"),
+                 "sim.shield.circle_tolerance");
   expect_refusal(
       run("eval " + dir + "/p.blob --config " + cfg + " --maps I-10 --episodes 1 --set sim.shield.lag=0.1"),
       "sim.shield.lag");

@@ -242,7 +242,7 @@ TEST(Blob, EveryBadInputHasItsOwnError) {
 // A blob that asks for the range shield (SPEC.md "Range shield"): its parameters and ray directions.
 BlobContents with_shield(BlobContents bc) {
   bc.bundle.shield = DTPPO_SHIELD_RANGE;
-  bc.tensors[kShieldParamsName] = {0.04f, 0.08f, 2.0f, 1.0f / 3, 0.2f, 16.0f, 0.06f, 2.0f, 0.001f};
+  bc.tensors[kShieldParamsName] = {0.04f, 0.08f, 2.0f, 1.0f / 3, 0.2f, 16.0f, 0.06f, 2.0f, 0.001f, 0.002f};
   const std::uint32_t n_rays = bc.config.obs_dim - DTPPO_OBS_RANGE_SCAN;
   std::vector<float> rays;
   for (std::uint32_t k = 0; k < n_rays; ++k) {
@@ -279,12 +279,19 @@ TEST(Blob, ShieldRoundTripsAndItsBadValuesAreErrors) {
   put_u32(claims, 120, 2);
   fix_crc(claims);
   EXPECT_EQ(open_bytes(claims), DTPPO_FMT_E_BUNDLE);
-  // A blob written before face_tolerance (8 parameters) still opens; 7 or 10 do not.
-  for (const std::size_t n : {std::size_t{8}, std::size_t{7}, std::size_t{10}}) {
+  // Blobs written before face_tolerance (8 parameters) or circle_tolerance (9) still open, and read the
+  // missing ones as 0; 7 or 11 do not.
+  EXPECT_FLOAT_EQ(v.open(a.data(), a.size) == DTPPO_FMT_OK ? v.shield_circle_tolerance() : -1.0f,
+                  bc.tensors.at(kShieldParamsName)[9]);
+  for (const std::size_t n : {std::size_t{8}, std::size_t{9}, std::size_t{7}, std::size_t{11}}) {
     BlobContents b = bc;
     b.tensors[kShieldParamsName].resize(n, 0.0f);
-    if (n == 8) {
-      EXPECT_EQ(open_bytes(write_blob(b)), DTPPO_FMT_OK);
+    if (n == 8 || n == 9) {
+      const auto older = write_blob(b);
+      AlignedBlob oa = aligned_copy(older.data(), older.size());
+      ASSERT_EQ(v.open(oa.data(), oa.size), DTPPO_FMT_OK) << n;
+      EXPECT_FLOAT_EQ(v.shield_face_tolerance(), n == 9 ? bc.tensors.at(kShieldParamsName)[8] : 0.0f);
+      EXPECT_EQ(v.shield_circle_tolerance(), 0.0f);
     } else {
       EXPECT_THROW(write_blob(b), std::runtime_error) << n << " parameters";
     }
@@ -298,7 +305,9 @@ TEST(Blob, ShieldRoundTripsAndItsBadValuesAreErrors) {
                                                             {6, 0.0f},
                                                             {7, 0.0f},
                                                             {8, -0.001f},
-                                                            {8, 2.0f}}) {
+                                                            {8, 2.0f},
+                                                            {9, -0.001f},
+                                                            {9, 2.0f}}) {
     BlobContents b = bc;
     b.tensors[kShieldParamsName][static_cast<std::size_t>(bad.first)] = bad.second;
     EXPECT_EQ(open_bytes(write_blob(b)), DTPPO_FMT_E_VALUE) << "param " << bad.first << " = " << bad.second;

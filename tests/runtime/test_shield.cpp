@@ -19,9 +19,15 @@ namespace {
 
 using namespace dtppo;
 
-sim::SimDef quick_flight(double face_tolerance = 0) {
+// The shield's tolerances: face lines and circles (0 = off).
+struct Tolerances {
+  double face = 0, circle = 0;
+};
+
+sim::SimDef quick_flight(Tolerances tol = {}) {
   sim::SimDef d = sim::DefaultSimDef();
-  d.shield.face_tolerance = face_tolerance;
+  d.shield.face_tolerance = tol.face;
+  d.shield.circle_tolerance = tol.circle;
   d.flight.rates.ctrl_hz = 240;
   d.flight.rates.decision_hz = 6;
   d.flight.speed_limit = 1.0;
@@ -31,9 +37,10 @@ sim::SimDef quick_flight(double face_tolerance = 0) {
   return d;
 }
 
-// A blob of the mcu model (weights do not matter here) that asks for the sim's shield; v1_params:
-// written as before face_tolerance (8 parameters).
-formats::AlignedBlob shield_blob(const sim::WorldModel& m, bool with_shield = true, bool v1_params = false) {
+// A blob of the mcu model (weights do not matter here) that asks for the sim's shield, with its first
+// n_params shield parameters (8: written as before face_tolerance, 9: before circle_tolerance).
+formats::AlignedBlob shield_blob(const sim::WorldModel& m, bool with_shield = true,
+                                 std::size_t n_params = DTPPO_SHIELD_PARAMS) {
   formats::ModelConfig cfg{};
   EXPECT_TRUE(formats::config_preset("mcu", &cfg));
   EXPECT_EQ(static_cast<int>(cfg.obs_dim), m.obs_dim());
@@ -59,8 +66,9 @@ formats::AlignedBlob shield_blob(const sim::WorldModel& m, bool with_shield = tr
                                             static_cast<float>(d.passes),
                                             static_cast<float>(m.def().flight.drone.collision_radius),
                                             static_cast<float>(m.def().sensing.ray_range),
-                                            static_cast<float>(d.face_tolerance)};
-  if (v1_params) bc.tensors[formats::kShieldParamsName].pop_back();
+                                            static_cast<float>(d.face_tolerance),
+                                            static_cast<float>(d.circle_tolerance)};
+  bc.tensors[formats::kShieldParamsName].resize(n_params);
   std::vector<float> rays;
   for (const auto& r : m.ray_dirs())
     for (int a = 0; a < 3; ++a) rays.push_back(static_cast<float>(r[a]));
@@ -70,17 +78,17 @@ formats::AlignedBlob shield_blob(const sim::WorldModel& m, bool with_shield = tr
 }
 
 // Blind flights at the goal through `map`, each decision's action filtered by the sim's shield (with
-// `sim_face`) and by the runtime's (a blob of `blob_face`, or of 8 parameters: v1); returns the worst
-// difference and counts the decisions the sim's shield changed.
-double worst_against_sim(const char* map, double sim_face, double blob_face, bool v1, int* filtered,
-                         int* compared) {
+// `sim_tol`) and by the runtime's (a blob of `blob_tol` and its first n_params parameters); returns the
+// worst difference and counts the decisions the sim's shield changed.
+double worst_against_sim(const char* map, Tolerances sim_tol, Tolerances blob_tol, std::size_t n_params,
+                         int* filtered, int* compared) {
   sim::MapDef md = sim::preset_map(map);
   md.drones = 4;
-  sim::BatchedEnv env(quick_flight(sim_face), {md}, /*auto_reset=*/false);
+  sim::BatchedEnv env(quick_flight(sim_tol), {md}, /*auto_reset=*/false);
   env.reset();
   const sim::WorldModel& m = env.model(0);
-  sim::BatchedEnv blob_env(quick_flight(blob_face), {md}, /*auto_reset=*/false);
-  formats::AlignedBlob blob = shield_blob(blob_env.model(0), true, v1);
+  sim::BatchedEnv blob_env(quick_flight(blob_tol), {md}, /*auto_reset=*/false);
+  formats::AlignedBlob blob = shield_blob(blob_env.model(0), true, n_params);
   size_t need = 0;
   EXPECT_EQ(dtppo_rt_arena_size(blob.data(), blob.size, &need), DTPPO_RT_OK);
   std::vector<unsigned char> arena(need + 16);
@@ -149,11 +157,12 @@ double worst_against_sim(const char* map, double sim_face, double blob_face, boo
 
 TEST(RuntimeShield, FiltersActionsAsTheSimulatorDoesOnFlightsThroughADenseMap) {
   for (const char* map : {"II-50", "I-50"}) {
-    for (const double face : {0.0, 0.001}) {
+    for (const Tolerances tol : {Tolerances{0, 0}, Tolerances{0.001, 0}, Tolerances{0.001, 0.001}}) {
       int filtered = 0, compared = 0;
-      const double worst = worst_against_sim(map, face, face, false, &filtered, &compared);
+      const double worst = worst_against_sim(map, tol, tol, DTPPO_SHIELD_PARAMS, &filtered, &compared);
       EXPECT_GT(filtered, 20) << map << ": the flights never came near anything: the comparison says little";
-      EXPECT_LE(worst, 1e-6) << map << " face_tolerance " << face;  // measured 2.1e-7: float against double
+      // measured 2.1e-7: float against double
+      EXPECT_LE(worst, 1e-6) << map << " face_tolerance " << tol.face << " circle_tolerance " << tol.circle;
     }
   }
 }
@@ -161,9 +170,22 @@ TEST(RuntimeShield, FiltersActionsAsTheSimulatorDoesOnFlightsThroughADenseMap) {
 TEST(RuntimeShield, ABlobOfEightParametersFliesWithoutFaceLines) {
   int filtered = 0, compared = 0;
   // Written before face_tolerance: flies as face_tolerance 0 ...
-  EXPECT_LE(worst_against_sim("I-50", 0.0, 0.0, /*v1=*/true, &filtered, &compared), 1e-6);
+  EXPECT_LE(worst_against_sim("I-50", {0, 0}, {0, 0}, DTPPO_SHIELD_PARAMS_V1, &filtered, &compared), 1e-6);
   // ... which differs from the face lines on the same flights (else the line above says nothing).
-  EXPECT_GT(worst_against_sim("I-50", 0.001, 0.0, /*v1=*/true, &filtered, &compared), 0.05);
+  EXPECT_GT(worst_against_sim("I-50", {0.001, 0}, {0, 0}, DTPPO_SHIELD_PARAMS_V1, &filtered, &compared),
+            0.05);
+}
+
+TEST(RuntimeShield, ABlobOfNineParametersFliesWithoutCircles) {
+  int filtered = 0, compared = 0;
+  // Written before circle_tolerance: flies its face lines, without circles ...
+  EXPECT_LE(
+      worst_against_sim("II-50", {0.001, 0}, {0.001, 0.001}, DTPPO_SHIELD_PARAMS_V2, &filtered, &compared),
+      1e-6);
+  // ... which differs from the circles on the same flights.
+  EXPECT_GT(worst_against_sim("II-50", {0.001, 0.001}, {0.001, 0.001}, DTPPO_SHIELD_PARAMS_V2, &filtered,
+                              &compared),
+            0.05);
 }
 
 TEST(RuntimeShield, NonFiniteInputStopsTheDroneAndABlobWithoutAShieldLeavesTheActionAlone) {

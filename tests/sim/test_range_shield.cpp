@@ -110,10 +110,12 @@ TEST(simRangeShield, BadDefinitionsAreClearErrors) {
 
 // Flown blind (full speed at the goal) on the pillar maps, which the horizontal rays see whole: with the
 // shield no drone touches an obstacle; without it they do. Counted: obstacle contacts (not drone-drone).
-int obstacle_crashes(const std::string& preset, bool shield, double ray_tilt = 0, double face_tolerance = 0) {
+int obstacle_crashes(const std::string& preset, bool shield, double ray_tilt = 0, double face_tolerance = 0,
+                     double circle_tolerance = 0) {
   SimDef def = DefaultSimDef();
   def.sensing.ray_tilt = ray_tilt;
   def.shield.face_tolerance = face_tolerance;
+  def.shield.circle_tolerance = circle_tolerance;
   def.episode.response = CollisionResponse::Terminate;
   def.flight.speed_limit = 1.0;
   def.flight.action_mapping = ActionMapping::PerAxis;
@@ -137,18 +139,22 @@ int obstacle_crashes(const std::string& preset, bool shield, double ray_tilt = 0
   return n;
 }
 
-// With face lines the blind drones fly faster along the walls and one of the 24 flights, bouncing
+// With face lines the blind drones fly faster along the walls and one of the 32 flights, bouncing
 // between the walls of a dead end on I-50 at twice the speed limit (the velocity loop's overshoot),
-// touches a pillar's corner: at most 1 is the measured bound.
+// touches a pillar's corner: at most 1 is the measured bound. Circles add one more on II-25, the same
+// way: a blind drone turned back and forth in front of a cylinder is carried at 3 m/s by the velocity
+// loop into it (measured 2 in all).
 TEST(simRangeShield, BlindFlightsTouchNoPillarBehindTheShield) {
-  int without = 0, faces = 0;
-  for (const char* p : {"I-50", "II-50", "I-25"}) {
+  int without = 0, faces = 0, circles = 0;
+  for (const char* p : {"I-50", "II-50", "I-25", "II-25"}) {
     without += obstacle_crashes(p, false);
     EXPECT_EQ(obstacle_crashes(p, true), 0) << p;
     faces += obstacle_crashes(p, true, 0, 0.001);
+    circles += obstacle_crashes(p, true, 0, 0.001, 0.001);
   }
   EXPECT_GT(without, 0);
   EXPECT_LE(faces, 1) << "with face lines";
+  EXPECT_LE(circles, 2) << "with face lines and circles";
 }
 
 // Scene III's shapes stop short of the floor or the ceiling, so a flat ring at the drone's height misses
@@ -164,8 +170,13 @@ TEST(simRangeShield, ATiltedRingSeesSceneIIIsEdges) {
   EXPECT_LT(tilted, flat);
   EXPECT_LE(tilted, 3);
   int faces = 0;
-  for (const char* p : {"III-10", "III-25", "III-50"}) faces += obstacle_crashes(p, true, 15, 0.001);
+  int circles = 0;
+  for (const char* p : {"III-10", "III-25", "III-50"}) {
+    faces += obstacle_crashes(p, true, 15, 0.001);
+    circles += obstacle_crashes(p, true, 15, 0.001, 0.001);
+  }
   EXPECT_LE(faces, 3) << "face lines (face_tolerance 0.001)";
+  EXPECT_LE(circles, 3) << "face lines and circles (0.001 each)";
 }
 
 // A corridor along +x, walls at y = +-0.13 (the maps' 0.24 m minimum corridor, a little wider), the
@@ -207,6 +218,86 @@ TEST(simRangeShield, FaceLinesLetADroneFlyAlongACorridorAndStillBrakeHeadOn) {
   // A bad tolerance is a clear error.
   faces.face_tolerance = -0.01;
   EXPECT_THROW(validate(faces), std::invalid_argument);
+}
+
+// The readings of the flat ring (16 rays, ray_dirs()) of a vertical cylinder of radius `r` whose axis
+// passes through (cx, cy) (relative to the drone), 2 m (nothing) where a ray misses it.
+std::vector<double> cylinder_row(double cx, double cy, double r) {
+  const auto dirs = ray_dirs();
+  auto f = open_row();
+  for (int k = 0; k < 16; ++k) {
+    const double ux = dirs[static_cast<size_t>(3 * k)], uy = dirs[static_cast<size_t>(3 * k + 1)];
+    const double along = ux * cx + uy * cy, disc = along * along - (cx * cx + cy * cy - r * r);
+    const double t = disc >= 0 ? along - std::sqrt(disc) : -1;
+    f[static_cast<size_t>(kSlotObs + kObsRangeScan + k)] = t > 0 ? std::fmin(2.0, t) : 2.0;
+  }
+  return f;
+}
+
+// A cylinder of radius 0.5 m beside the drone (its surface 0.15 m away along -y), the drone flying past it
+// along +x at 1 m/s: the rays that meet the curved surface ahead and behind read short, and as walls
+// square to them they brake the drone; the circle through their hits is the cylinder, and its nearest
+// point holds the drone off it without braking the flight past it. Head-on it brakes the drone to the
+// stopping speed of the nearest point.
+TEST(simRangeShield, CirclesLetADroneFlyRoundACylinderAndStillBrakeHeadOn) {
+  const auto dirs = ray_dirs();
+  auto beside = cylinder_row(0, -0.65, 0.5);
+  beside[kSlotObs + kObsVel] = 1.0;
+  RangeShieldDef faces = DefaultRangeShieldDef();
+  faces.face_tolerance = 0.001;
+  RangeShieldDef circles = faces;
+  circles.circle_tolerance = 0.001;
+  double slow[3] = {1.0, 0.0, 0.0}, fast[3] = {1.0, 0.0, 0.0};
+  shield_velocity(faces, kRadius, beside.data(), kRays, dirs.data(), 2.0, 1.0, slow);
+  shield_velocity(circles, kRadius, beside.data(), kRays, dirs.data(), 2.0, 1.0, fast);
+  EXPECT_LT(slow[0], 0.7);
+  EXPECT_NEAR(fast[0], 1.0, 1e-9);
+  EXPECT_NEAR(fast[1], 0.0, 1e-9);
+  // Towards it: the nearest point 0.15 m away brakes the command as the ray at the axis does.
+  auto ahead = cylinder_row(0, -0.65, 0.5);
+  double a[3] = {0.0, -0.9, 0.0}, b[3] = {0.0, -0.9, 0.0};
+  shield_velocity(faces, kRadius, ahead.data(), kRays, dirs.data(), 2.0, 1.0, a);
+  shield_velocity(circles, kRadius, ahead.data(), kRays, dirs.data(), 2.0, 1.0, b);
+  const double stop = shield_stop_speed(faces, 0.15 - kRadius - faces.obstacle_margin);
+  EXPECT_NEAR(b[1], -stop, 1e-9);
+  EXPECT_NEAR(b[0], 0.0, 1e-9);
+  EXPECT_GT(a[1], -stop);  // the rays at a slant, as walls square to them, brake it harder still
+  // A bad tolerance is a clear error.
+  circles.circle_tolerance = 2;
+  EXPECT_THROW(validate(circles), std::invalid_argument);
+}
+
+// A square pillar's corner seen along its bisector gives four hits on one circle (two on each face: an
+// isosceles trapezoid is cyclic), so the shield takes them for a cylinder. That circle's nearest point
+// is nearer than every one of its hits, so flying at the corner is braked at least as hard as the rays
+// brake it, and sideways, away from the corner, not at all.
+TEST(simRangeShield, ACornerSeenAlongItsBisectorIsBrakedAsHardAsByItsRays) {
+  const auto dirs = ray_dirs();
+  const double bis = 3.14159265358979323846 / 16;  // 11.25 degrees: between rays 0 and 1
+  const double bx = std::cos(bis), by = std::sin(bis);
+  auto corner = open_row();
+  int hits = 0;
+  for (int k = 0; k < 16; ++k) {
+    const double ux = dirs[static_cast<size_t>(3 * k)], uy = dirs[static_cast<size_t>(3 * k + 1)];
+    // The pillar: x' - 0.5 >= |y'| in the frame of the bisector (its corner 0.5 m away).
+    const double c = ux * bx + uy * by, s = std::fabs(-ux * by + uy * bx);
+    const double t = c > s ? 0.5 / (c - s) : 2.0;
+    corner[static_cast<size_t>(kSlotObs + kObsRangeScan + k)] = std::fmin(2.0, t);
+    hits += t < 2.0;
+  }
+  ASSERT_EQ(hits, 4);
+  RangeShieldDef faces = DefaultRangeShieldDef();
+  faces.face_tolerance = 0.001;
+  RangeShieldDef circles = faces;
+  circles.circle_tolerance = 0.001;
+  double a[3] = {bx, by, 0}, b[3] = {bx, by, 0};
+  shield_velocity(faces, kRadius, corner.data(), kRays, dirs.data(), 2.0, 1.0, a);
+  shield_velocity(circles, kRadius, corner.data(), kRays, dirs.data(), 2.0, 1.0, b);
+  EXPECT_LT(b[0] * bx + b[1] * by, a[0] * bx + a[1] * by);  // the circle applies, and brakes harder
+  double side[3] = {-by, bx, 0};                            // square to the bisector
+  shield_velocity(circles, kRadius, corner.data(), kRays, dirs.data(), 2.0, 1.0, side);
+  EXPECT_NEAR(side[0], -by, 1e-12);
+  EXPECT_NEAR(side[1], bx, 1e-12);
 }
 
 TEST(simRangeShield, RayDirectionsOfATiltedRing) {

@@ -74,7 +74,8 @@ formats::BlobBundle check_blob_contract(const std::vector<std::uint8_t>& blob, c
         {"sim.shield.brake_accel", {s.brake_accel, p[2]}},
         {"sim.shield.reaction_time", {s.reaction_time, p[3]}},
         {"sim.shield.lag", {s.lag, p[4]}},
-        {"sim.shield.face_tolerance", {s.face_tolerance, face}}};
+        {"sim.shield.face_tolerance", {s.face_tolerance, face}},
+        {"sim.shield.circle_tolerance", {s.circle_tolerance, v.shield_circle_tolerance()}}};
     for (const auto& [key, vals] : params)
       if (static_cast<float>(vals.first) != vals.second)
         mismatch(what, key, num(vals.first), num(vals.second));

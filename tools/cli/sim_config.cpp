@@ -44,6 +44,7 @@ sim::SimDef sim_def_from_config(const config::Config& cfg) {
   d.shield.reaction_time = cfg.get_double("sim.shield.reaction_time");
   d.shield.lag = cfg.get_double("sim.shield.lag");
   d.shield.face_tolerance = cfg.get_double("sim.shield.face_tolerance");
+  d.shield.circle_tolerance = cfg.get_double("sim.shield.circle_tolerance");
   d.episode.max_seconds = cfg.get_double("sim.episode.max_seconds");
   d.episode.random_starts = cfg.get_bool("sim.episode.random_starts");
   const std::string& resp = cfg.get_string("sim.collision.response");

@@ -60,6 +60,9 @@ void add_sim_keys(Schema& s) {
   s.add("sim.shield.face_tolerance", Type::Double, 0.0,
         "shield: a ray hit in line with two neighbouring hits (within this, m) is held off that face's line "
         "instead of a wall square to the ray (0 = off)");
+  s.add("sim.shield.circle_tolerance", Type::Double, 0.0,
+        "shield: a ray hit on a circle through four consecutive ring hits (within this, m: a vertical "
+        "cylinder) is held off the circle's nearest point instead of a wall square to the ray (0 = off)");
   s.add("sim.episode.max_seconds", Type::Double, 60.0, "episode time limit (s): truncation");
   s.add("sim.episode.random_starts", Type::Bool, false,
         "draw start/goal pairs from the map's slots each episode");

@@ -26,6 +26,7 @@ trainer::CheckpointMeta flight_metadata(const TrainDef& d, const sim::WorldModel
         {"lag", sh.lag},
         {"passes", sh.passes},
         {"face_tolerance", sh.face_tolerance},
+        {"circle_tolerance", sh.circle_tolerance},
         {"radius", d.sim.flight.drone.collision_radius},
         {"range", d.sim.sensing.ray_range},
         {"rays", rays}}.dump();

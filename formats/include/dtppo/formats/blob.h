@@ -27,8 +27,9 @@ extern "C" {
 /* Bundle shield (header offset 120; SPEC.md "Range shield"): what filters the velocity setpoint. */
 #define DTPPO_SHIELD_NONE 0u
 #define DTPPO_SHIELD_RANGE 1u     /* the range shield; tensors shield.params and shield.rays follow */
-#define DTPPO_SHIELD_PARAMS 9u    /* shield.params: the f32 values of SPEC.md's table */
-#define DTPPO_SHIELD_PARAMS_V1 8u /* ... as written before face_tolerance (index 8, read as 0) */
+#define DTPPO_SHIELD_PARAMS 10u   /* shield.params: the f32 values of SPEC.md's table */
+#define DTPPO_SHIELD_PARAMS_V1 8u /* ... as written before face_tolerance (indices 8, 9 read as 0) */
+#define DTPPO_SHIELD_PARAMS_V2 9u /* ... as written before circle_tolerance (index 9 reads as 0) */
 #define DTPPO_OBS_RANGE_SCAN 73u  /* obs layout 1: the range scan's first index; n_rays = obs_dim - 73 */
 #define DTPPO_OBS_VEL 6u          /* obs layout 1: the drone's velocity (3, m/s, ENU) */
 #define DTPPO_SCALE_NONE 0u
@@ -133,6 +134,11 @@ class BlobView {
   // The range shield's face_tolerance (shield.params[8]); 0 for a blob of 8 parameters (written before
   // it existed) or without a shield.
   float shield_face_tolerance() const;
+  // The range shield's circle_tolerance (shield.params[9]); 0 for a blob of 8 or 9 parameters or without
+  // a shield.
+  float shield_circle_tolerance() const;
+  // shield.params[index], 0 when the blob's shield has fewer parameters or there is none.
+  float shield_param(std::uint32_t index) const;
   bool fixed() const { return (flags_ & DTPPO_BLOB_FLAG_FIXED) != 0u; }
   std::uint32_t version() const { return version_; }
 

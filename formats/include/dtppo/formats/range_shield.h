@@ -21,7 +21,13 @@
 //   and distance)
 // Any line through a hit keeps the drone off that hit; the face's line is the one that does not brake a
 // drone flying along the face (a corridor), where rays meeting the wall at a slant read short. A small
-// tolerance keeps curved faces out: a tangent of a cylinder blocks the way past it. The filtered command
+// tolerance keeps curved faces out: a tangent of a cylinder blocks the way past it.
+// Circles (circle_tolerance > 0): a ring ray's hit on a circle through the hits of four consecutive ring
+// rays (the fourth within circle_tolerance of the circle through the other three, the drone outside it,
+// seen from above: a vertical cylinder) is held off the circle's nearest point,
+//   v . n <= c(|o| - R - radius - obstacle_margin - lag max(0, v_0 . n))   (o, R: the circle's centre and
+//   radius, n = o / |o|)
+// the line that keeps the drone off the whole circle and leaves flight round it alone. The filtered command
 // is the point nearest v that meets the constraints and the speed limit, by cyclic projection (at most
 // `passes` passes over the half-spaces).
 #pragma once
@@ -44,6 +50,10 @@ struct RangeShieldParams {
   // m; > 0: a ring ray's hit on a straight face (see range_shield) is held off that face's line instead
   // of a wall square to the ray; 0: every ray is a wall square to it.
   Real face_tolerance;
+  // m; > 0: a ring ray's hit on a circle through four consecutive ring hits (within circle_tolerance,
+  // seen from above: a vertical cylinder) is held off the circle's nearest point instead of a wall
+  // square to the ray; 0: no circles.
+  Real circle_tolerance;
 };
 
 // What the drone knows when it filters: its own scan and velocity, and its neighbours' relative
@@ -135,6 +145,35 @@ void range_shield(const RangeShieldParams<Real>& p, const RangeShieldInput<Real>
     const Real cross = e[0] * (c[1] - a[1]) - e[1] * (c[0] - a[0]);
     return (cross < 0 ? -cross : cross) / len;
   };
+  // The half-space that keeps the drone off a circle through the hits of four consecutive ring rays, one
+  // of them k, or false when no such circle (within circle_tolerance) has the drone outside it.
+  auto circle_constraint = [&](int k, shield_detail::HalfSpace<Real>& out) {
+    for (int first = k - 3; first <= k; ++first) {
+      Real w[4][3];
+      bool hits = true;
+      for (int j = 0; j < 4 && hits; ++j) hits = hit_xy((first + j + 2 * h) % h, w[j]);
+      if (!hits) continue;
+      // Circumcentre of w0, w1, w3 (relative to w0), then w2 must lie on that circle.
+      const Real bx = w[1][0] - w[0][0], by = w[1][1] - w[0][1];
+      const Real cx = w[3][0] - w[0][0], cy = w[3][1] - w[0][1];
+      const Real det = 2 * (bx * cy - by * cx);
+      if (det < Real(1e-6) && det > Real(-1e-6)) continue;  // in line: a face, not a circle
+      const Real b2 = bx * bx + by * by, c2 = cx * cx + cy * cy;
+      const Real ox = (cy * b2 - by * c2) / det, oy = (bx * c2 - cx * b2) / det;
+      const Real radius = root(ox * ox + oy * oy);
+      const Real centre[3] = {w[0][0] + ox, w[0][1] + oy, 0};
+      const Real dx = w[2][0] - centre[0], dy = w[2][1] - centre[1];
+      const Real off = root(dx * dx + dy * dy) - radius;
+      if (off > p.circle_tolerance || off < -p.circle_tolerance || radius > p.range) continue;
+      const Real dist = root(dot(centre, centre));
+      if (dist <= radius) continue;  // the drone inside: hits around it, not a cylinder in front of it
+      const Real n[3] = {centre[0] / dist, centre[1] / dist, 0};
+      out = {{n[0], n[1], n[2]},
+             shield_stop_speed(p, dist - radius - p.radius - p.obstacle_margin - lag_distance(n))};
+      return true;
+    }
+    return false;
+  };
   for (int k = 0; k < p.n_rays && m < kMaxConstraints; ++k) {
     const Real* u = p.ray_dirs + 3 * k;
     // A ring ray whose hit lies on one line with two more hits of its neighbours (within face_tolerance)
@@ -162,6 +201,13 @@ void range_shield(const RangeShieldParams<Real>& p, const RangeShieldInput<Real>
         ++m;
         continue;
       }
+    }
+    // A ring ray whose hit lies on a circle through four consecutive ring hits (a vertical cylinder seen
+    // from above) is held off the circle's nearest point: the line there keeps the drone off every point
+    // of the circle, and it does not brake a drone flying round the cylinder.
+    if (ring && k < h && p.circle_tolerance > 0 && circle_constraint(k, hs[m])) {
+      ++m;
+      continue;
     }
     const Real gap = in.range_scan[k] - p.radius - p.obstacle_margin;
     hs[m++] = {{u[0], u[1], u[2]}, shield_stop_speed(p, gap - lag_distance(u))};
