@@ -196,46 +196,12 @@ void spatial(Core& c) {
 }  // namespace
 
 size_t layout(const ModelConfig& m, uint8_t* base) {
-  Bump a{base};
-  Core* c = a.take<Core>(1);
-  Core tmp{};
-  if (c == nullptr) c = &tmp;
-  const uint32_t fd = feat_dim(m), na = n_agents(m), dt = m.d_temporal;
-  const Geometry g = geometry(m);
-  c->T = g.T;
-  c->W = g.W;
-  c->inner = g.inner;
-  c->hid = g.hid;
-  c->ring_w = g.ring_w;
-  c->sp_blk = a.take<Block>(has_spatial(m) ? m.n_spatial_layers : 0);
-  c->tp_blk = a.take<Block>(has_temporal_transformer(m) ? m.n_temporal_layers : 0);
-  c->inv_std = a.take<float>(fd);
-  c->ring = a.take<float>(static_cast<size_t>(c->ring_w) * m.window);
-  c->kv = a.take<float>(causal(m) ? static_cast<size_t>(m.n_temporal_layers) * 2u * m.window * c->inner : 0u);
-  c->x = a.take<float>(static_cast<size_t>(na) * fd);
-  c->ain = a.take<float>(static_cast<size_t>(na) * m.act_dim);
-  c->rin = a.take<float>(na);
-  c->ex = a.take<uint8_t>(na);
-  const bool needs_concat = m.encoder == DTPPO_ENCODER_MLP || m.encoder == DTPPO_ENCODER_NO_SPATIAL;
-  c->concat = a.take<float>(needs_concat ? concat_dim(m) : 0u);
-  const bool attn = has_spatial(m) || has_temporal_transformer(m);
-  const size_t T = c->T;
-  c->X = a.take<float>(T * c->W);
-  c->Y = a.take<float>(T * c->W);
-  c->Q = a.take<float>(attn ? T * c->inner : 0u);
-  c->K = a.take<float>(attn ? T * c->inner : 0u);
-  c->V = a.take<float>(attn ? T * c->inner : 0u);
-  c->O = a.take<float>(attn ? T * c->inner : 0u);
-  c->H = a.take<float>(attn ? T * c->hid : 0u);
-  c->P = a.take<float>(attention_scratch(c->T, c->T));
-  c->mask = a.take<uint8_t>(T);
-  c->h = a.take<float>(max_u(m.d_model, 1u));
-  c->y = a.take<float>(dt);
-  c->z = a.take<float>(dt);
-  c->g = a.take<float>(dt);
-  c->tmp3 = a.take<float>(3u * dt);
-  c->ah = a.take<float>(max_u(m.head_hidden, m.d_model));
-  return a.bytes();
+  return lay_out<Core>(m, base, [&m](Bump& a, Core& c) {
+    a.put(c.inv_std, feat_dim(m));
+    a.put(c.ring, static_cast<size_t>(c.ring_w) * m.window);
+    a.put(c.P, attention_scratch(c.T, c.T));
+    a.put(c.g, m.d_temporal);
+  });
 }
 
 size_t arena_bytes(const ModelConfig& cfg) {

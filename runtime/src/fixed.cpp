@@ -228,50 +228,15 @@ void bind_block(const BlobView& v, const char* prefix, uint32_t j, QBlock* B, bo
 }  // namespace
 
 size_t layout(const ModelConfig& m, uint8_t* base) {
-  Bump a{base};
-  QCore* c = a.take<QCore>(1);
-  QCore tmp{};
-  if (c == nullptr) c = &tmp;
-  const uint32_t fd = feat_dim(m), na = n_agents(m), dt = m.d_temporal;
-  const Geometry g = geometry(m);
-  c->T = g.T;
-  c->W = g.W;
-  c->inner = g.inner;
-  c->hid = g.hid;
-  c->ring_w = g.ring_w;
-  c->sp_blk = a.take<QBlock>(has_spatial(m) ? m.n_spatial_layers : 0);
-  c->tp_blk = a.take<QBlock>(has_temporal_transformer(m) ? m.n_temporal_layers : 0);
-  const bool gru = m.encoder == DTPPO_ENCODER_GRU_TEMPORAL;
-  c->ring = a.take<int16_t>(gru ? static_cast<size_t>(c->ring_w) * m.window : 0u);
-  c->ring32 = a.take<int32_t>(gru ? 0u : static_cast<size_t>(c->ring_w) * m.window);
-  c->kv =
-      a.take<int16_t>(causal(m) ? static_cast<size_t>(m.n_temporal_layers) * 2u * m.window * c->inner : 0u);
-  c->x = a.take<int16_t>(static_cast<size_t>(na) * fd);
-  c->ain = a.take<int16_t>(static_cast<size_t>(na) * m.act_dim);
-  c->rin = a.take<int16_t>(na);
-  c->ex = a.take<uint8_t>(na);
-  const bool needs_concat = m.encoder == DTPPO_ENCODER_MLP || m.encoder == DTPPO_ENCODER_NO_SPATIAL;
-  c->concat = a.take<int16_t>(needs_concat ? concat_dim(m) : 0u);
-  const bool attn = has_spatial(m) || has_temporal_transformer(m);
-  const size_t T = c->T;
-  c->X = a.take<int32_t>(T * c->W);
-  c->Y = a.take<int16_t>(T * c->W);
-  c->Q = a.take<int16_t>(attn ? T * c->inner : 0u);
-  c->K = a.take<int16_t>(attn ? T * c->inner : 0u);
-  c->V = a.take<int16_t>(attn ? T * c->inner : 0u);
-  c->O = a.take<int16_t>(attn ? T * c->inner : 0u);
-  c->H = a.take<int16_t>(attn ? T * c->hid : 0u);
-  c->P = a.take<int64_t>(T);
-  c->mask = a.take<uint8_t>(T);
-  c->h = a.take<int16_t>(max_u(m.d_model, 1u));
-  c->y = a.take<int16_t>(dt);
-  c->z = a.take<int16_t>(dt);
-  c->g14 = a.take<int16_t>(dt);
-  c->g16 = a.take<int32_t>(dt);
-  c->tmp3 = a.take<int16_t>(3u * dt);
-  c->ah = a.take<int16_t>(max_u(m.head_hidden, m.d_model));
-  c->in_q16 = a.take<int32_t>(static_cast<size_t>(na) * m.obs_dim);
-  return a.bytes();
+  return lay_out<QCore>(m, base, [&m](Bump& a, QCore& c) {
+    const bool gru = m.encoder == DTPPO_ENCODER_GRU_TEMPORAL;
+    a.put(c.ring, gru ? static_cast<size_t>(c.ring_w) * m.window : 0u);
+    a.put(c.ring32, gru ? 0u : static_cast<size_t>(c.ring_w) * m.window);
+    a.put(c.P, c.T);
+    a.put(c.g14, m.d_temporal);
+    a.put(c.g16, m.d_temporal);
+    a.put(c.in_q16, static_cast<size_t>(n_agents(m)) * m.obs_dim);
+  });
 }
 
 bool bind(QCore* c, const BlobView& v) {
