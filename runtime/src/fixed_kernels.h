@@ -50,9 +50,11 @@ inline int64_t floor_div(int64_t a, int64_t b) {
   return (a % b != 0 && a < 0) ? q - 1 : q;
 }
 
-// floor(sqrt(n)), bit by bit.
-inline uint64_t isqrt(uint64_t n) {
-  uint64_t r = 0, b = uint64_t{1} << 62;
+// floor(sqrt(n)), bit by bit, in U's width (uint64_t: isqrt; uint32_t: the optimized kernels' 32-bit
+// steps on a 32-bit core).
+template <class U>
+inline U isqrt_bits(U n) {
+  U r = 0, b = U{1} << (8 * sizeof(U) - 2);
   while (b > n) b >>= 2;
   while (b != 0) {
     if (n >= r + b) {
@@ -64,6 +66,9 @@ inline uint64_t isqrt(uint64_t n) {
     b >>= 2;
   }
   return r;
+}
+inline uint64_t isqrt(uint64_t n) {
+  return isqrt_bits(n);
 }
 
 // The kernels come twice, with bit-identical results (tests/runtime/

@@ -642,20 +642,9 @@ void sums16_dsp(const int16_t* W, uint32_t o0, const int16_t* x, uint32_t ldx, u
   }
 }
 
-// floor(sqrt(n)) for 32-bit n: the bit-by-bit method of isqrt.
+// floor(sqrt(n)) for 32-bit n: the bit-by-bit method of isqrt in 32-bit steps.
 inline uint32_t isqrt32(uint32_t n) {
-  uint32_t r = 0, b = uint32_t{1} << 30;
-  while (b > n) b >>= 2;
-  while (b != 0) {
-    if (n >= r + b) {
-      n -= r + b;
-      r = (r >> 1) + b;
-    } else {
-      r >>= 1;
-    }
-    b >>= 2;
-  }
-  return r;
+  return isqrt_bits(n);
 }
 
 // floor(sqrt(n)) for n < 2^62: isqrt32 of the top bits (isqrt(n >> 2k) =
