@@ -4,22 +4,11 @@ namespace dtppo::rt {
 
 namespace ref {
 
-void linear(const float* W, const float* b, const float* X, size_t ldx, float* Y, size_t ldy, uint32_t rows,
-            uint32_t out, uint32_t in) {
-  for (uint32_t r = 0; r < rows; ++r) {
-    const float* x = X + r * ldx;
-    float* y = Y + r * ldy;
-    for (uint32_t o = 0; o < out; ++o) {
-      const float* w = W + static_cast<size_t>(o) * in;
-      float acc = 0.0f;
-      for (uint32_t i = 0; i < in; ++i) acc += w[i] * x[i];
-      y[o] = acc + (b != nullptr ? b[o] : 0.0f);
-    }
-  }
-}
-
-void linear_ex(const float* W, size_t ldw, const float* b, const float* X, size_t ldx, float* Y, size_t ldy,
-               uint32_t rows, uint32_t out, uint32_t in, Epilogue epi) {
+namespace {
+// Y[r] = W X[r] + b row by row (W rows ldw floats apart), each result v stored by put(y[o], v).
+template <class Put>
+void dot_rows(const float* W, size_t ldw, const float* b, const float* X, size_t ldx, float* Y, size_t ldy,
+              uint32_t rows, uint32_t out, uint32_t in, Put put) {
   for (uint32_t r = 0; r < rows; ++r) {
     const float* x = X + r * ldx;
     float* y = Y + r * ldy;
@@ -27,15 +16,27 @@ void linear_ex(const float* W, size_t ldw, const float* b, const float* X, size_
       const float* w = W + static_cast<size_t>(o) * ldw;
       float acc = 0.0f;
       for (uint32_t i = 0; i < in; ++i) acc += w[i] * x[i];
-      const float v = acc + (b != nullptr ? b[o] : 0.0f);
-      switch (epi) {
-        case kEpiGelu: y[o] = gelu(v); break;
-        case kEpiTanh: y[o] = tanh_f(v); break;
-        case kEpiAccum: y[o] += v; break;
-        default: y[o] = v; break;
-      }
+      put(y[o], acc + (b != nullptr ? b[o] : 0.0f));
     }
   }
+}
+}  // namespace
+
+void linear(const float* W, const float* b, const float* X, size_t ldx, float* Y, size_t ldy, uint32_t rows,
+            uint32_t out, uint32_t in) {
+  dot_rows(W, in, b, X, ldx, Y, ldy, rows, out, in, [](float& y, float v) { y = v; });
+}
+
+void linear_ex(const float* W, size_t ldw, const float* b, const float* X, size_t ldx, float* Y, size_t ldy,
+               uint32_t rows, uint32_t out, uint32_t in, Epilogue epi) {
+  dot_rows(W, ldw, b, X, ldx, Y, ldy, rows, out, in, [epi](float& y, float v) {
+    switch (epi) {
+      case kEpiGelu: y = gelu(v); break;
+      case kEpiTanh: y = tanh_f(v); break;
+      case kEpiAccum: y += v; break;
+      default: y = v; break;
+    }
+  });
 }
 
 void layernorm_rows(const float* X, size_t ldx, const float* g, const float* b, float* Y, size_t ldy,

@@ -78,6 +78,19 @@ constexpr uint32_t attention_scratch(uint32_t nq, uint32_t nkeys) {
 // LayerNorm of MODEL.md (biased variance, eps 1e-5) of one vector of n.
 void layernorm(const float* x, const float* g, const float* b, float* y, uint32_t n);
 
+// Cephes expf's degree-6 polynomial: exp(r) for the reduced argument r (|r| <= ln2 / 2), for a float
+// (exp_f) or a vector of floats (kernels_opt.cpp's exp_v), in the same operation order.
+template <class V>
+inline V exp_poly(V r) {
+  V p = V{} + 1.9875691500e-4f;
+  p = p * r + 1.3981999507e-3f;
+  p = p * r + 8.3334519073e-3f;
+  p = p * r + 4.1665795894e-2f;
+  p = p * r + 1.6666665459e-1f;
+  p = p * r + 5.0000001201e-1f;
+  return p * r * r + r + 1.0f;
+}
+
 // exp without libm: Cephes' expf (range reduction by ln 2, degree-6 polynomial,
 // exponent by bit assembly); relative error <= 2e-7 on [-87, 88], clamped
 // outside. Branch-free, so loops over arrays vectorize, and the same on every
@@ -93,13 +106,7 @@ inline float exp_f(float x) {
   n = n > t ? n - 1.0f : n;
   float r = x - n * 0.693359375f;
   r = r - n * -2.12194440e-4f;
-  float p = 1.9875691500e-4f;
-  p = p * r + 1.3981999507e-3f;
-  p = p * r + 8.3334519073e-3f;
-  p = p * r + 4.1665795894e-2f;
-  p = p * r + 1.6666665459e-1f;
-  p = p * r + 5.0000001201e-1f;
-  p = p * r * r + r + 1.0f;
+  const float p = exp_poly(r);
   const int32_t e = static_cast<int32_t>(n) + 127;
   const uint32_t bits = static_cast<uint32_t>(e) << 23;
   float scale;

@@ -105,6 +105,10 @@ inline V loadv(const float* p) {
   __builtin_memcpy(&v, p, sizeof v);
   return v;
 }
+template <class V>
+inline void storev(float* p, V v) {
+  __builtin_memcpy(p, &v, sizeof v);
+}
 
 inline v8 load(const float* p) {
   v8 v;
@@ -118,9 +122,6 @@ inline v4 load4(const float* p) {
   v4 v;
   __builtin_memcpy(&v, p, sizeof v);
   return v;
-}
-inline void store4(float* p, v4 v) {
-  __builtin_memcpy(p, &v, sizeof v);
 }
 // (an initializer list, not v8{} + s: the addition of +0 must be kept for s = -0, so GCC emitted an add
 // and a register broadcast instead of one broadcast load, or a broadcast operand of the FMA)
@@ -153,13 +154,7 @@ inline V exp_v(V x) {
   n = n > t ? n - 1.0f : n;
   V r = x - n * 0.693359375f;
   r = r - n * -2.12194440e-4f;
-  V p = V{} + 1.9875691500e-4f;
-  p = p * r + 1.3981999507e-3f;
-  p = p * r + 8.3334519073e-3f;
-  p = p * r + 4.1665795894e-2f;
-  p = p * r + 1.6666665459e-1f;
-  p = p * r + 5.0000001201e-1f;
-  p = p * r * r + r + 1.0f;
+  const V p = exp_poly(r);
   const I bits = (__builtin_convertvector(n, I) + 127) << 23;
   V scale;
   __builtin_memcpy(&scale, &bits, sizeof scale);
@@ -240,28 +235,14 @@ inline v4 reduce4(v8 a, v8 b, v8 c, v8 d) {
   return __builtin_shufflevector(g, g, 0, 1, 2, 3) + __builtin_shufflevector(g, g, 4, 5, 6, 7);
 }
 
-// Stores 4 results of one row (n of them valid) after bias and epilogue
+// Stores the 4 or 8 results of one row in v (n of them valid) after bias and epilogue
 // (kEpiNone or kEpiAccum; the activations are a separate pass).
-template <uint32_t E>
-inline void finish4(v4 v, const float* b, uint32_t o0, uint32_t n, float* y) {
-  if (n == 4u) {
-    if (b != nullptr) v += load4(b + o0);
-    if (E == kEpiAccum) v += load4(y + o0);
-    store4(y + o0, v);
-    return;
-  }
-  for (uint32_t k = 0; k < n; ++k) {
-    float t = v[k] + (b != nullptr ? b[o0 + k] : 0.0f);
-    if (E == kEpiAccum) t += y[o0 + k];
-    y[o0 + k] = t;
-  }
-}
-template <uint32_t E>
-inline void finish8(v8 v, const float* b, uint32_t o0, uint32_t n, float* y) {
-  if (n == 8u) {
-    if (b != nullptr) v += load(b + o0);
-    if (E == kEpiAccum) v += load(y + o0);
-    store(y + o0, v);
+template <uint32_t E, class V>
+inline void finish(V v, const float* b, uint32_t o0, uint32_t n, float* y) {
+  if (n == sizeof(V) / sizeof(float)) {
+    if (b != nullptr) v += loadv<V>(b + o0);
+    if (E == kEpiAccum) v += loadv<V>(y + o0);
+    storev(y + o0, v);
     return;
   }
   for (uint32_t k = 0; k < n; ++k) {
@@ -282,8 +263,8 @@ __attribute__((always_inline)) inline void rows_tile(const float* const* w, cons
   tile<V, 4, R>(w, x, s, acc);
   typedef Lanes<V> L;
   for (int r = 0; r < R; ++r)
-    finish4<E>(reduce4(L::fold8(acc[0][r]), L::fold8(acc[1][r]), L::fold8(acc[2][r]), L::fold8(acc[3][r])), b,
-               o0, n, Y + (r0 + r) * ldy);
+    finish<E>(reduce4(L::fold8(acc[0][r]), L::fold8(acc[1][r]), L::fold8(acc[2][r]), L::fold8(acc[3][r])), b,
+              o0, n, Y + (r0 + r) * ldy);
 }
 
 // In place: v[j] lane l becomes v[l] lane j (an 8 x 8 transpose in 24 shuffles).
@@ -314,7 +295,7 @@ inline void store_lanes(const float (*res)[NL], const float* b, uint32_t o0, uin
     v8 c[8];
     for (int k = 0; k < 8; ++k) c[k] = load(&res[k][8 * h]);
     transpose8(c);
-    for (int l = 0; l < 8; ++l) finish8<E>(c[l], b, o0, n, Y + static_cast<size_t>(8 * h + l) * ldy);
+    for (int l = 0; l < 8; ++l) finish<E>(c[l], b, o0, n, Y + static_cast<size_t>(8 * h + l) * ldy);
   }
 }
 
@@ -474,7 +455,7 @@ void quad4_block(const float* W, size_t ldw, const float* b, const float* X, siz
     for (uint32_t r = 0; r < nrows; ++r) {
       const v8 y = {res[0][4 * r], res[1][4 * r], res[2][4 * r], res[3][4 * r],
                     res[4][4 * r], res[5][4 * r], res[6][4 * r], res[7][4 * r]};
-      finish8<E>(y, b, o, no, Y + r * ldy);
+      finish<E>(y, b, o, no, Y + r * ldy);
     }
   }
 }
@@ -515,7 +496,7 @@ void dot_rows(const float* W, size_t ldw, const float* b, const float* X, size_t
     typedef Lanes<V> L;
     const v8 v[8] = {L::fold8(acc[0][0]), L::fold8(acc[1][0]), L::fold8(acc[2][0]), L::fold8(acc[3][0]),
                      L::fold8(acc[4][0]), L::fold8(acc[5][0]), L::fold8(acc[6][0]), L::fold8(acc[7][0])};
-    finish8<E>(reduce8(v), b, o, min_u(8u, out - o), Y);
+    finish<E>(reduce8(v), b, o, min_u(8u, out - o), Y);
   }
 }
 
