@@ -19,6 +19,7 @@
 #include <exception>
 #include <string>
 
+#include "../runtime/calib_test_util.h"
 #include "convert.h"
 #include "dtppo/dtppo_rt.h"
 #include "dtppo/formats/host/blob_writer.h"
@@ -72,25 +73,10 @@ std::string shield_json(const formats::ModelConfig& cfg) {
 }
 
 formats::CalibData calib(const formats::ModelConfig& cfg, std::uint32_t seed) {
-  formats::CalibData d;
-  d.agents = formats::n_agents(cfg);
-  d.obs_dim = cfg.obs_dim;
-  for (std::uint32_t e = 0; e < 6; ++e) {
-    const auto ep = reference::random_episode(cfg, cfg.window + 6, e % 5, seed + e);
-    for (std::size_t t = 0; t < ep.size(); ++t) {
-      d.episode_start.push_back(t == 0 ? 1.0f : 0.0f);
-      for (const auto& a : ep[t]) {
-        for (double v : a.obs) d.obs.push_back(static_cast<float>(v));
-        for (int i = 0; i < 3; ++i) d.rel.push_back(static_cast<float>(a.rel_pos[i]));
-        for (int i = 0; i < 3; ++i) d.rel.push_back(static_cast<float>(a.rel_vel[i]));
-        for (double v : a.prev_action) d.prev_action.push_back(static_cast<float>(v));
-        d.prev_reward.push_back(static_cast<float>(a.prev_reward));
-        d.exists.push_back(a.exists ? 1.0f : 0.0f);
-      }
-      ++d.n;
-    }
-  }
-  return d;
+  std::vector<std::vector<reference::StepInput>> eps;
+  for (std::uint32_t e = 0; e < 6; ++e)
+    eps.push_back(reference::random_episode(cfg, cfg.window + 6, e % 5, seed + e));
+  return test::calib_from(cfg, eps);
 }
 
 }  // namespace

@@ -10,6 +10,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "../runtime/calib_test_util.h"
 #include "../runtime/rt_test_util.h"
 #include "convert.h"
 #include "dtppo/formats/host/blob_writer.h"
@@ -157,21 +158,7 @@ TEST(Convert, CliConvertInspectAndEmitC) {
   // fixed point through the CLI: --calib file in the documented format
   {
     const auto ep = reference::random_episode(cfg, cfg.window + 4, 2, 4);
-    CalibData cd;
-    cd.agents = n_agents(cfg);
-    cd.obs_dim = cfg.obs_dim;
-    for (std::size_t t = 0; t < ep.size(); ++t) {
-      cd.episode_start.push_back(t == 0 ? 1.0f : 0.0f);
-      for (const auto& a : ep[t]) {
-        for (double x : a.obs) cd.obs.push_back(static_cast<float>(x));
-        for (int i = 0; i < 3; ++i) cd.rel.push_back(static_cast<float>(a.rel_pos[i]));
-        for (int i = 0; i < 3; ++i) cd.rel.push_back(static_cast<float>(a.rel_vel[i]));
-        for (double x : a.prev_action) cd.prev_action.push_back(static_cast<float>(x));
-        cd.prev_reward.push_back(static_cast<float>(a.prev_reward));
-        cd.exists.push_back(a.exists ? 1.0f : 0.0f);
-      }
-      ++cd.n;
-    }
+    const CalibData cd = test::calib_from(cfg, {ep});
     const std::string calib = tmp_path("calib.safetensors"), qblob = tmp_path("q.blob");
     write_safetensors(calib, calib_to_safetensors(cd));
     ASSERT_EQ(std::system((dtppo + " convert " + ckp + " -o " + qblob + " --dtype fixed --calib " + calib +

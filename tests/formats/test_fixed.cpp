@@ -8,12 +8,15 @@
 #include <cmath>
 #include <cstdio>
 
+#include "../runtime/calib_test_util.h"
 #include "../runtime/rt_test_util.h"
 #include "convert.h"
 #include "dtppo/formats/host/blob_writer.h"
 
 namespace dtppo::formats {
 namespace {
+
+using test::calib_from;
 
 Safetensors checkpoint(const ModelConfig& cfg, const reference::Weights& w) {
   Safetensors ck;
@@ -26,27 +29,6 @@ Safetensors checkpoint(const ModelConfig& cfg, const reference::Weights& w) {
         tensor_f64(s.name, std::vector<std::int64_t>(s.shape, s.shape + s.ndim), w.at(s.name).data()));
   });
   return ck;
-}
-
-CalibData calib_from(const ModelConfig& cfg, const std::vector<std::vector<reference::StepInput>>& episodes) {
-  CalibData d;
-  d.agents = n_agents(cfg);
-  d.obs_dim = cfg.obs_dim;
-  for (const auto& ep : episodes) {
-    for (std::size_t t = 0; t < ep.size(); ++t) {
-      d.episode_start.push_back(t == 0 ? 1.0f : 0.0f);
-      for (const auto& a : ep[t]) {
-        for (double v : a.obs) d.obs.push_back(static_cast<float>(v));
-        for (int i = 0; i < 3; ++i) d.rel.push_back(static_cast<float>(a.rel_pos[i]));
-        for (int i = 0; i < 3; ++i) d.rel.push_back(static_cast<float>(a.rel_vel[i]));
-        for (double v : a.prev_action) d.prev_action.push_back(static_cast<float>(v));
-        d.prev_reward.push_back(static_cast<float>(a.prev_reward));
-        d.exists.push_back(a.exists ? 1.0f : 0.0f);
-      }
-      ++d.n;
-    }
-  }
-  return d;
 }
 
 struct Both {

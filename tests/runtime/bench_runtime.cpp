@@ -11,6 +11,7 @@
 #include <Eigen/Dense>
 #include <ctime>
 
+#include "calib_test_util.h"
 #include "convert.h"
 #include "rt_test_util.h"
 
@@ -118,22 +119,8 @@ void BM_RuntimeFixed(benchmark::State& st, const char* preset, std::uint32_t mod
     ck.tensors.push_back(
         tensor_f64(s.name, std::vector<std::int64_t>(s.shape, s.shape + s.ndim), w.at(s.name).data()));
   });
-  CalibData cd;
-  cd.agents = n_agents(cfg);
-  cd.obs_dim = cfg.obs_dim;
   const auto ep = dtppo::reference::random_episode(cfg, 64, 4, 2);
-  for (std::size_t t = 0; t < ep.size(); ++t) {
-    cd.episode_start.push_back(t == 0 ? 1.0f : 0.0f);
-    for (const auto& a : ep[t]) {
-      for (double v : a.obs) cd.obs.push_back(static_cast<float>(v));
-      for (int i = 0; i < 3; ++i) cd.rel.push_back(static_cast<float>(a.rel_pos[i]));
-      for (int i = 0; i < 3; ++i) cd.rel.push_back(static_cast<float>(a.rel_vel[i]));
-      for (double v : a.prev_action) cd.prev_action.push_back(static_cast<float>(v));
-      cd.prev_reward.push_back(static_cast<float>(a.prev_reward));
-      cd.exists.push_back(a.exists ? 1.0f : 0.0f);
-    }
-    ++cd.n;
-  }
+  const CalibData cd = dtppo::test::calib_from(cfg, {ep});
   ConvertOptions o;
   o.dtype = "fixed";
   o.calib = &cd;

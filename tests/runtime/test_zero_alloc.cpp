@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <new>
 
+#include "calib_test_util.h"
 #include "convert.h"
 #include "rt_test_util.h"
 
@@ -127,21 +128,7 @@ TEST(ZeroAlloc, FixedPointStepsToo) {
                                              w.at(s.name).data()));
   });
   const auto ep = reference::random_episode(cfg, 40, 3, 5);
-  formats::CalibData cd;
-  cd.agents = formats::n_agents(cfg);
-  cd.obs_dim = cfg.obs_dim;
-  for (std::size_t t = 0; t < ep.size(); ++t) {
-    cd.episode_start.push_back(t == 0 ? 1.0f : 0.0f);
-    for (const auto& a : ep[t]) {
-      for (double v : a.obs) cd.obs.push_back(static_cast<float>(v));
-      for (int i = 0; i < 3; ++i) cd.rel.push_back(static_cast<float>(a.rel_pos[i]));
-      for (int i = 0; i < 3; ++i) cd.rel.push_back(static_cast<float>(a.rel_vel[i]));
-      for (double v : a.prev_action) cd.prev_action.push_back(static_cast<float>(v));
-      cd.prev_reward.push_back(static_cast<float>(a.prev_reward));
-      cd.exists.push_back(a.exists ? 1.0f : 0.0f);
-    }
-    ++cd.n;
-  }
+  const formats::CalibData cd = test::calib_from(cfg, {ep});
   formats::ConvertOptions o;
   o.dtype = "fixed";
   o.calib = &cd;
