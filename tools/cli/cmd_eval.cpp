@@ -110,17 +110,7 @@ struct CalibRecorder {
 std::vector<std::string> map_list(const config::Config& cfg, const std::string& spec) {
   if (spec == "unseen") return cfg.get_strings("sim.map.test");
   if (spec == "seen") return cfg.get_strings("sim.map.train");
-  std::vector<std::string> out;
-  std::string cur;
-  for (char c : spec + ",") {
-    if (c == ',') {
-      if (!cur.empty()) out.push_back(cur);
-      cur.clear();
-    } else {
-      cur.push_back(c);
-    }
-  }
-  return out;
+  return split_list(spec);
 }
 
 // A blob as it flies: one runtime context per drone, the runtime's actions. With a recorder, the first

@@ -104,20 +104,6 @@ struct MapOptions {
   int seeds = 16;
 };
 
-std::vector<std::string> split_list(const std::string& s) {
-  std::vector<std::string> out;
-  std::string cur;
-  for (char c : s + ",") {
-    if (c == ',') {
-      if (!cur.empty()) out.push_back(cur);
-      cur.clear();
-    } else {
-      cur.push_back(c);
-    }
-  }
-  return out;
-}
-
 std::vector<std::string> preset_list(const std::string& spec) {
   std::vector<std::string> out;
   if (spec == "all" || spec == "train")

@@ -36,6 +36,21 @@ void add_config_options(CLI::App* cmd, ConfigOptions& opts);
 // Builds the resolved config; prints it and returns true when --print-config asked for that.
 config::Config load_config(const ConfigOptions& opts, bool* printed_only);
 
+// The non-empty items of a comma-separated list ("a,,b" -> a, b): the --maps lists of eval and tune.
+inline std::vector<std::string> split_list(const std::string& s) {
+  std::vector<std::string> out;
+  std::string cur;
+  for (char c : s + ",") {
+    if (c == ',') {
+      if (!cur.empty()) out.push_back(cur);
+      cur.clear();
+    } else {
+      cur.push_back(c);
+    }
+  }
+  return out;
+}
+
 using Runner = std::function<int()>;
 
 // Each cmd_<name>.cpp defines one of these. It creates the subcommand on
