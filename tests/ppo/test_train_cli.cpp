@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "../support/run_dtppo.h"
 #include "../support/temp_dir.h"
 #include "model/checkpoint.h"
 
@@ -43,11 +44,7 @@ pid_t spawn(const std::vector<std::string>& args) {
   return pid;
 }
 
-int wait_exit(pid_t pid) {
-  int status = 0;
-  waitpid(pid, &status, 0);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -WTERMSIG(status);
-}
+using dtppo_test::wait_exit;
 
 std::string setup_dir(const std::string& name) {
   return dtppo_test::fresh_dir_with_file(name, "tiny.yaml", kTiny);

@@ -9,6 +9,7 @@
 #include <sstream>
 #include <string>
 
+#include "../support/run_dtppo.h"
 #include "tune/reward_search.h"
 
 namespace fs = std::filesystem;
@@ -34,13 +35,7 @@ RewardSearchDef def_for(const std::string& log, int trials) {
   return d;
 }
 
-std::vector<std::string> lines_of(const std::string& path) {
-  std::vector<std::string> out;
-  std::ifstream in(path);
-  for (std::string l; std::getline(in, l);)
-    if (!l.empty()) out.push_back(l);
-  return out;
-}
+using dtppo_test::lines_of;
 
 std::string fresh(const std::string& name) {
   const auto p = fs::temp_directory_path() / name;

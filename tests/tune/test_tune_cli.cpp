@@ -15,6 +15,7 @@
 #include <sstream>
 #include <thread>
 
+#include "../support/run_dtppo.h"
 #include "../support/temp_dir.h"
 
 namespace fs = std::filesystem;
@@ -47,11 +48,7 @@ pid_t spawn(const std::vector<std::string>& args, const std::string& err_file) {
   return pid;
 }
 
-int wait_exit(pid_t pid) {
-  int status = 0;
-  waitpid(pid, &status, 0);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -WTERMSIG(status);
-}
+using dtppo_test::wait_exit;
 
 std::string read_text(const std::string& p) {
   std::ifstream in(p);
@@ -60,13 +57,7 @@ std::string read_text(const std::string& p) {
   return s.str();
 }
 
-std::vector<std::string> lines_of(const std::string& p) {
-  std::vector<std::string> out;
-  std::ifstream in(p);
-  for (std::string l; std::getline(in, l);)
-    if (!l.empty()) out.push_back(l);
-  return out;
-}
+using dtppo_test::lines_of;
 
 std::string setup_dir(const std::string& name) {
   return dtppo_test::fresh_dir_with_file(name, "tiny.yaml", kTiny);
