@@ -23,6 +23,7 @@
 #include <string>
 #include <vector>
 
+#include "blob_file_policy.h"
 #include "dtppo/formats/primitives.h"
 #include "dtppo/fw/link.h"
 #include "dtppo/fw/policy.h"
@@ -204,28 +205,15 @@ Tick make_tick(Rng& rng, uint32_t tick, int n_nb, bool start) {
 // The policy the firmware should be running, stepped in process.
 struct Reference {
   TestPolicyState test;
-  RuntimePolicy rt;
-  std::vector<unsigned char> blob_store, arena_store;
+  BlobFilePolicy blob;
   Policy policy;
   explicit Reference(const std::string& path) {
     policy = make_test_policy(&test);
     if (path.empty()) return;
-    FILE* f = std::fopen(path.c_str(), "rb");
-    if (!f) fail("cannot open --blob");
-    std::vector<unsigned char> bytes;
-    unsigned char chunk[4096];
-    size_t n = 0;
-    while ((n = std::fread(chunk, 1, sizeof chunk, f)) > 0) bytes.insert(bytes.end(), chunk, chunk + n);
-    std::fclose(f);
-    blob_store.resize(bytes.size() + 16);
-    unsigned char* b = dtppo::formats::align_ptr(blob_store.data(), 16);
-    std::memcpy(b, bytes.data(), bytes.size());
-    size_t arena = 0;
-    if (dtppo_rt_arena_size(b, bytes.size(), &arena) != 0) fail("--blob: not a valid blob");
-    arena_store.resize(arena + 16);
-    unsigned char* a = dtppo::formats::align_ptr(arena_store.data(), 16);
-    if (rt.init(b, bytes.size(), a, arena) != 0) fail("--blob: dtppo_rt_init failed");
-    policy = rt.policy();
+    const int rc = blob.open(path);
+    if (rc == BlobFilePolicy::kUnreadable) fail("cannot open --blob");
+    if (rc != 0) fail((std::string("--blob: ") + dtppo_rt_strerror(rc)).c_str());
+    policy = blob.rt.policy();
   }
   void reset() { policy.reset(policy.ctx); }
 };
@@ -241,13 +229,7 @@ void expected_action(const Tick& t, Reference& ref, float out[kActDim]) {
   for (int k = 0; k < t.s.n_neighbors; ++k) {
     const NeighborFrame& n = t.nb[k];
     if (!n.exists) continue;
-    AgentInput& a = in.agents[1 + k];
-    std::memcpy(a.obs, n.obs, sizeof a.obs);
-    std::memcpy(a.rel_pos, n.rel_pos, sizeof a.rel_pos);
-    std::memcpy(a.rel_vel, n.rel_vel, sizeof a.rel_vel);
-    std::memcpy(a.prev_action, n.prev_action, sizeof a.prev_action);
-    a.prev_reward = n.prev_reward;
-    a.exists = 1;
+    neighbor_agent(n, in.agents[1 + k]);
   }
   if (ref.policy.step(ref.policy.ctx, in, out) != 0) fail("reference policy step failed");
 }

@@ -153,12 +153,7 @@ void FlightApp::decide(const SensorFrame& s, uint64_t t_in) {
     AgentInput& a = in_.agents[1 + k];
     const NeighborFrame& n = neighbors_[k];
     if (k < s.n_neighbors && n.exists) {
-      std::memcpy(a.obs, n.obs, sizeof a.obs);
-      std::memcpy(a.rel_pos, n.rel_pos, sizeof a.rel_pos);
-      std::memcpy(a.rel_vel, n.rel_vel, sizeof a.rel_vel);
-      std::memcpy(a.prev_action, n.prev_action, sizeof a.prev_action);
-      a.prev_reward = n.prev_reward;
-      a.exists = 1;
+      neighbor_agent(n, a);
     } else {
       std::memset(&a, 0, sizeof a);
     }

@@ -24,6 +24,7 @@
 #include <string>
 #include <vector>
 
+#include "blob_file_policy.h"
 #include "command.h"
 #include "dtppo/formats/primitives.h"
 #include "dtppo/fw/policy.h"
@@ -102,29 +103,13 @@ std::vector<std::string> firmware_command(const HilOptions& o) {
 
 // An in-process runtime on the blob (for --compare).
 struct LocalPolicy {
-  std::vector<unsigned char> blob, arena;
-  fw::RuntimePolicy rt;
+  fw::BlobFilePolicy blob;
   fw::Policy policy;
   explicit LocalPolicy(const std::string& path) {
-    FILE* f = std::fopen(path.c_str(), "rb");
-    if (!f) throw UsageError("hil: cannot read --blob '" + path + "'");
-    std::vector<unsigned char> bytes;
-    unsigned char chunk[4096];
-    size_t n = 0;
-    while ((n = std::fread(chunk, 1, sizeof chunk, f)) > 0) bytes.insert(bytes.end(), chunk, chunk + n);
-    std::fclose(f);
-    blob.resize(bytes.size() + 16);
-    unsigned char* b = dtppo::formats::align_ptr(blob.data(), 16);
-    std::memcpy(b, bytes.data(), bytes.size());
-    size_t need = 0;
-    int rc = dtppo_rt_arena_size(b, bytes.size(), &need);
-    if (rc == 0) {
-      arena.resize(need + 16);
-      unsigned char* a = dtppo::formats::align_ptr(arena.data(), 16);
-      rc = rt.init(b, bytes.size(), a, need);
-    }
+    const int rc = blob.open(path);
+    if (rc == fw::BlobFilePolicy::kUnreadable) throw UsageError("hil: cannot read --blob '" + path + "'");
     if (rc != 0) throw UsageError("hil: --blob '" + path + "': " + dtppo_rt_strerror(rc));
-    policy = rt.policy();
+    policy = blob.rt.policy();
   }
 };
 

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <cstring>
 
 #include "dtppo/fw/protocol.h"
 
@@ -20,6 +21,17 @@ struct AgentInput {
   float prev_reward;
   uint8_t exists;
 };
+
+// A present neighbour's frame as its agent of the decision (the flight app, and the host peer's
+// expected actions).
+inline void neighbor_agent(const NeighborFrame& n, AgentInput& a) {
+  std::memcpy(a.obs, n.obs, sizeof a.obs);
+  std::memcpy(a.rel_pos, n.rel_pos, sizeof a.rel_pos);
+  std::memcpy(a.rel_vel, n.rel_vel, sizeof a.rel_vel);
+  std::memcpy(a.prev_action, n.prev_action, sizeof a.prev_action);
+  a.prev_reward = n.prev_reward;
+  a.exists = 1;
+}
 
 struct DecisionInput {
   uint32_t tick;
