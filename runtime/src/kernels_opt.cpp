@@ -111,17 +111,13 @@ inline void storev(float* p, V v) {
 }
 
 inline v8 load(const float* p) {
-  v8 v;
-  __builtin_memcpy(&v, p, sizeof v);
-  return v;
+  return loadv<v8>(p);
 }
 inline void store(float* p, v8 v) {
-  __builtin_memcpy(p, &v, sizeof v);
+  storev(p, v);
 }
 inline v4 load4(const float* p) {
-  v4 v;
-  __builtin_memcpy(&v, p, sizeof v);
-  return v;
+  return loadv<v4>(p);
 }
 // (an initializer list, not v8{} + s: the addition of +0 must be kept for s = -0, so GCC emitted an add
 // and a register broadcast instead of one broadcast load, or a broadcast operand of the FMA)
