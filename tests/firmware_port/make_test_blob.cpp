@@ -19,7 +19,7 @@
 #include <exception>
 #include <string>
 
-#include "../runtime/calib_test_util.h"
+#include "../runtime/convert_test_util.h"
 #include "convert.h"
 #include "dtppo/dtppo_rt.h"
 #include "dtppo/formats/host/blob_writer.h"
@@ -43,16 +43,7 @@ void write_all(const std::string& dir, const std::string& name, const std::vecto
 }
 
 formats::Safetensors checkpoint(const formats::ModelConfig& cfg, const reference::Weights& w) {
-  formats::Safetensors ck;
-  ck.metadata[formats::kMetaModel] = formats::config_to_json(cfg);
-  ck.metadata[formats::kMetaObsLayout] = "1";
-  ck.metadata[formats::kMetaDecisionHz] = "48";
-  ck.metadata[formats::kMetaSpeedLimit] = "0.25";
-  formats::for_each_tensor(cfg, [&](std::uint32_t, const formats::TensorSpec& s) {
-    ck.tensors.push_back(formats::tensor_f64(s.name, std::vector<std::int64_t>(s.shape, s.shape + s.ndim),
-                                             w.at(s.name).data()));
-  });
-  return ck;
+  return test::reference_checkpoint(cfg, w);
 }
 
 // sim.shield's defaults for the CF2X (radius 0.06 m) with the default scan: 16 horizontal rays

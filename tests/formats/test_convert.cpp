@@ -10,7 +10,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "../runtime/calib_test_util.h"
+#include "../runtime/convert_test_util.h"
 #include "../runtime/rt_test_util.h"
 #include "convert.h"
 #include "dtppo/formats/host/blob_writer.h"

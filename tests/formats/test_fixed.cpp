@@ -8,7 +8,7 @@
 #include <cmath>
 #include <cstdio>
 
-#include "../runtime/calib_test_util.h"
+#include "../runtime/convert_test_util.h"
 #include "../runtime/rt_test_util.h"
 #include "convert.h"
 #include "dtppo/formats/host/blob_writer.h"
@@ -19,16 +19,7 @@ namespace {
 using test::calib_from;
 
 Safetensors checkpoint(const ModelConfig& cfg, const reference::Weights& w) {
-  Safetensors ck;
-  ck.metadata[kMetaModel] = config_to_json(cfg);
-  ck.metadata[kMetaObsLayout] = "1";
-  ck.metadata[kMetaDecisionHz] = "48";
-  ck.metadata[kMetaSpeedLimit] = "0.25";
-  for_each_tensor(cfg, [&](std::uint32_t, const TensorSpec& s) {
-    ck.tensors.push_back(
-        tensor_f64(s.name, std::vector<std::int64_t>(s.shape, s.shape + s.ndim), w.at(s.name).data()));
-  });
-  return ck;
+  return test::reference_checkpoint(cfg, w);
 }
 
 struct Both {

@@ -11,8 +11,8 @@
 #include <Eigen/Dense>
 #include <ctime>
 
-#include "calib_test_util.h"
 #include "convert.h"
+#include "convert_test_util.h"
 #include "rt_test_util.h"
 
 namespace {
@@ -110,15 +110,7 @@ void BM_RuntimeFixed(benchmark::State& st, const char* preset, std::uint32_t mod
   config_preset(preset, &cfg);
   cfg.temporal_mode = mode;
   const auto w = dtppo::reference::random_weights(cfg, 1);
-  Safetensors ck;
-  ck.metadata[kMetaModel] = config_to_json(cfg);
-  ck.metadata[kMetaObsLayout] = "1";
-  ck.metadata[kMetaDecisionHz] = "48";
-  ck.metadata[kMetaSpeedLimit] = "0.25";
-  for_each_tensor(cfg, [&](std::uint32_t, const TensorSpec& s) {
-    ck.tensors.push_back(
-        tensor_f64(s.name, std::vector<std::int64_t>(s.shape, s.shape + s.ndim), w.at(s.name).data()));
-  });
+  const Safetensors ck = dtppo::test::reference_checkpoint(cfg, w);
   const auto ep = dtppo::reference::random_episode(cfg, 64, 4, 2);
   const CalibData cd = dtppo::test::calib_from(cfg, {ep});
   ConvertOptions o;

@@ -7,8 +7,8 @@
 #include <cstdlib>
 #include <new>
 
-#include "calib_test_util.h"
 #include "convert.h"
+#include "convert_test_util.h"
 #include "rt_test_util.h"
 
 namespace {
@@ -65,6 +65,28 @@ void operator delete[](void* p, std::size_t) noexcept {
 namespace dtppo::test {
 namespace {
 
+// 3000 decisions of the blob over the episode (a reset every 700) in an arena of `need` bytes, with the
+// allocation trap armed from dtppo_rt_init on; adds each action's first component to *sum. The last
+// dtppo_rt return code.
+int guarded_steps(const formats::ModelConfig& cfg, const formats::AlignedBlob& blob, std::uint8_t* arena,
+                  std::size_t need, const std::vector<reference::StepInput>& ep, float* sum) {
+  std::vector<RtStep> steps;
+  for (const auto& s : ep) steps.push_back(to_rt(s));
+  const dtppo_rt_feed feed = default_feed(cfg);
+  dtppo_rt_ctx ctx;
+  g_armed = true;
+  int rc = dtppo_rt_init(&ctx, blob.data(), blob.size, arena, need, &feed);
+  for (int i = 0; i < 3000 && rc == DTPPO_RT_OK; ++i) {
+    if (i % 700 == 0) rc = dtppo_rt_reset(&ctx);
+    RtStep& s = steps[static_cast<std::size_t>(i) % steps.size()];
+    float a[4];
+    rc = dtppo_rt_step(&ctx, &s.agents[0], &s.agents[1], s.n_neighbors, a);
+    *sum += a[0];
+  }
+  g_armed = false;
+  return rc;
+}
+
 TEST(ZeroAlloc, TheTrapFires) {
   EXPECT_DEATH(
       {
@@ -93,21 +115,8 @@ TEST(ZeroAlloc, ThousandsOfStepsOfEveryVariant) {
     std::uint8_t* arena =
         storage.data() + ((16u - (reinterpret_cast<std::uintptr_t>(storage.data()) & 15u)) & 15u);
     const auto ep = reference::random_episode(cfg, 50, 3, 5);
-    std::vector<RtStep> steps;
-    for (const auto& s : ep) steps.push_back(to_rt(s));
-    const dtppo_rt_feed feed = default_feed(cfg);
-    dtppo_rt_ctx ctx;
     float sum = 0;
-    g_armed = true;
-    int rc = dtppo_rt_init(&ctx, blob.data(), blob.size, arena, need, &feed);
-    for (int i = 0; i < 3000 && rc == DTPPO_RT_OK; ++i) {
-      if (i % 700 == 0) rc = dtppo_rt_reset(&ctx);
-      RtStep& s = steps[static_cast<std::size_t>(i) % steps.size()];
-      float a[4];
-      rc = dtppo_rt_step(&ctx, &s.agents[0], &s.agents[1], s.n_neighbors, a);
-      sum += a[0];
-    }
-    g_armed = false;
+    const int rc = guarded_steps(cfg, blob, arena, need, ep, &sum);
     EXPECT_EQ(rc, DTPPO_RT_OK) << dtppo_rt_strerror(rc);
     EXPECT_TRUE(sum == sum);
   }
@@ -118,15 +127,7 @@ TEST(ZeroAlloc, FixedPointStepsToo) {
   formats::config_preset("mcu", &cfg);
   cfg.temporal_mode = DTPPO_TEMPORAL_CAUSAL;
   const auto w = reference::random_weights(cfg, 4);
-  formats::Safetensors ck;
-  ck.metadata[formats::kMetaModel] = formats::config_to_json(cfg);
-  ck.metadata[formats::kMetaObsLayout] = "1";
-  ck.metadata[formats::kMetaDecisionHz] = "48";
-  ck.metadata[formats::kMetaSpeedLimit] = "0.25";
-  formats::for_each_tensor(cfg, [&](std::uint32_t, const formats::TensorSpec& s) {
-    ck.tensors.push_back(formats::tensor_f64(s.name, std::vector<std::int64_t>(s.shape, s.shape + s.ndim),
-                                             w.at(s.name).data()));
-  });
+  const formats::Safetensors ck = reference_checkpoint(cfg, w);
   const auto ep = reference::random_episode(cfg, 40, 3, 5);
   const formats::CalibData cd = test::calib_from(cfg, {ep});
   formats::ConvertOptions o;
@@ -138,19 +139,8 @@ TEST(ZeroAlloc, FixedPointStepsToo) {
   std::vector<std::uint8_t> storage(need + 16);
   std::uint8_t* arena =
       storage.data() + ((16u - (reinterpret_cast<std::uintptr_t>(storage.data()) & 15u)) & 15u);
-  std::vector<RtStep> steps;
-  for (const auto& s : ep) steps.push_back(to_rt(s));
-  const dtppo_rt_feed feed = default_feed(cfg);
-  dtppo_rt_ctx ctx;
-  g_armed = true;
-  int rc = dtppo_rt_init(&ctx, blob.data(), blob.size, arena, need, &feed);
-  for (int i = 0; i < 3000 && rc == DTPPO_RT_OK; ++i) {
-    if (i % 700 == 0) rc = dtppo_rt_reset(&ctx);
-    RtStep& s = steps[static_cast<std::size_t>(i) % steps.size()];
-    float a[4];
-    rc = dtppo_rt_step(&ctx, &s.agents[0], &s.agents[1], s.n_neighbors, a);
-  }
-  g_armed = false;
+  float sum = 0;
+  const int rc = guarded_steps(cfg, blob, arena, need, ep, &sum);
   EXPECT_EQ(rc, DTPPO_RT_OK) << dtppo_rt_strerror(rc);
 }
 
