@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "../runtime/convert_test_util.h"
 #include "../runtime/rt_test_util.h"
 #include "convert.h"
 #include "dtppo/formats/host/blob_writer.h"
@@ -15,38 +16,10 @@
 namespace dtppo::formats {
 namespace {
 
-Safetensors checkpoint(const ModelConfig& cfg, const reference::Weights& w) {
-  Safetensors ck;
-  ck.metadata[kMetaModel] = config_to_json(cfg);
-  ck.metadata[kMetaObsLayout] = "1";
-  ck.metadata[kMetaDecisionHz] = "48";
-  ck.metadata[kMetaSpeedLimit] = "0.25";
-  for_each_tensor(cfg, [&](std::uint32_t, const TensorSpec& s) {
-    ck.tensors.push_back(
-        tensor_f64(s.name, std::vector<std::int64_t>(s.shape, s.shape + s.ndim), w.at(s.name).data()));
-  });
-  return ck;
-}
+using test::calib_from;
 
-CalibData calib_from(const ModelConfig& cfg, const std::vector<std::vector<reference::StepInput>>& episodes) {
-  CalibData d;
-  d.agents = n_agents(cfg);
-  d.obs_dim = cfg.obs_dim;
-  for (const auto& ep : episodes) {
-    for (std::size_t t = 0; t < ep.size(); ++t) {
-      d.episode_start.push_back(t == 0 ? 1.0f : 0.0f);
-      for (const auto& a : ep[t]) {
-        for (double v : a.obs) d.obs.push_back(static_cast<float>(v));
-        for (int i = 0; i < 3; ++i) d.rel.push_back(static_cast<float>(a.rel_pos[i]));
-        for (int i = 0; i < 3; ++i) d.rel.push_back(static_cast<float>(a.rel_vel[i]));
-        for (double v : a.prev_action) d.prev_action.push_back(static_cast<float>(v));
-        d.prev_reward.push_back(static_cast<float>(a.prev_reward));
-        d.exists.push_back(a.exists ? 1.0f : 0.0f);
-      }
-      ++d.n;
-    }
-  }
-  return d;
+Safetensors checkpoint(const ModelConfig& cfg, const reference::Weights& w) {
+  return test::reference_checkpoint(cfg, w);
 }
 
 struct Both {
