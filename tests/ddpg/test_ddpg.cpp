@@ -252,10 +252,10 @@ TEST(DdpgReplay, WrapsAroundAndSamplesDeterministically) {
   std::vector<formats::StTensor> ts;
   rb.to_tensors("r.", ts);
   ddpg::ReplayBuffer back(3, 2, 4, 2);
-  back.from_tensors("r.", ts, rb.size(), rb.head());
+  back.from_tensors("r.", ts, rb.size(), rb.head(), rb.added());
   EXPECT_EQ(back.hash(), rb.hash());
   ddpg::ReplayBuffer other(4, 2, 4, 2);  // another capacity: a full buffer of 3 does not fit
-  EXPECT_THROW(other.from_tensors("r.", ts, 3, 2), std::runtime_error);
+  EXPECT_THROW(other.from_tensors("r.", ts, 3, 2, rb.added()), std::runtime_error);
 }
 
 ppo::TrainDef tiny_def() {

@@ -1,6 +1,6 @@
-// `dtppo train`: PPO co-training (trainer/ppo), or MADDPG with `algo: maddpg` (trainer/ddpg). Progress on
-// stderr, metrics to <run>/metrics.csv and <run>/metrics.jsonl every update, the checkpoint to
-// <run>/checkpoint.safetensors every train.checkpoint_every updates (atomic).
+// `dtppo train`: PPO co-training (trainer/ppo), or MADDPG / MARDPG with `algo: maddpg` / `mardpg`
+// (trainer/ddpg). Progress on stderr, metrics to <run>/metrics.csv and <run>/metrics.jsonl every update, the
+// checkpoint to <run>/checkpoint.safetensors every train.checkpoint_every updates (atomic).
 // `--resume RUN_DIR` continues from the checkpoint with the config stored in it. A fresh run refuses a
 // non-empty run.dir unless --overwrite; one process at a time writes a run directory (RUN_DIR/.lock).
 #include <algorithm>
@@ -327,7 +327,7 @@ int train(const TrainOptions& o, MpiJob& job) {
     stop_at = o.updates > 0 ? std::min(o.updates, def.total_updates) : def.total_updates;
     if (lead && o.resume.empty()) check_fresh_run_dir(def.run_dir, o.overwrite);
     // Each rank holds its shard's rollout; the learner's batches are the run's (an upper bound per rank).
-    if (algo == "maddpg") {
+    if (algo == "maddpg" || algo == "mardpg") {
       const ddpg::DdpgDef g = ddpg_def_from_config(cfg);
       mem.rollout_bytes = ddpg::DdpgTrainer::replay_bytes(def, g);
       const double avail = meminfo_bytes("MemAvailable");
@@ -523,7 +523,8 @@ int run_train(const TrainOptions& o) {
 void add_train_command(CLI::App& app, Runner& run) {
   auto* cmd = app.add_subcommand(
       "train",
-      "train a policy on the co-training maps (configs/<name>.yaml): PPO, or MADDPG with algo: maddpg");
+      "train a policy on the co-training maps (configs/<name>.yaml): PPO, or MADDPG / MARDPG with algo: "
+      "maddpg / mardpg");
   auto o = std::make_shared<TrainOptions>();
   add_config_options(cmd, o->cfg);
   cmd->add_option("--resume", o->resume,

@@ -115,9 +115,9 @@ ppo::TrainDef train_def_from_config(const config::Config& cfg) {
 
 std::string train_algo(const config::Config& cfg) {
   const std::string a = cfg.get_string("algo");
-  if (a != "ppo" && a != "maddpg")
+  if (a != "ppo" && a != "maddpg" && a != "mardpg")
     throw UsageError("algo: unknown algorithm '" + a + "' (" + cfg.source_of("algo") +
-                     "); known: ppo, maddpg");
+                     "); known: ppo, maddpg, mardpg");
   return a;
 }
 
@@ -143,6 +143,18 @@ ddpg::DdpgDef ddpg_def_from_config(const config::Config& cfg) {
   d.policy_head_gain = cfg.get_double("maddpg.policy_head_gain");
   if (cfg.get_int("maddpg.buffer_size") <= 0 || cfg.get_int("maddpg.buffer_size") > 100'000'000)
     throw UsageError("maddpg.buffer_size must be in [1, 1e8]");
+  d.recurrent = cfg.get_string("algo") == "mardpg";
+  const auto bounded = [&](const std::string& key, std::int64_t lo, std::int64_t hi) {
+    const auto v = cfg.get_int(key);
+    if (v < lo || v > hi)
+      throw UsageError(key + " must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " +
+                       std::to_string(v) + " (" + cfg.source_of(key) + ")");
+    return static_cast<int>(v);
+  };
+  d.chunk_len = bounded("mardpg.chunk_len", 1, 1000);
+  d.burn_in = bounded("mardpg.burn_in", 0, 1000);
+  d.batch_chunks = bounded("mardpg.batch_chunks", 1, 4096);
+  d.grad_every = bounded("mardpg.grad_every", 1, 100000);
   try {
     ddpg::validate(d);
   } catch (const std::invalid_argument& e) {

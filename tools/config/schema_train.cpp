@@ -6,7 +6,8 @@ namespace dtppo::config {
 // ppo::TrainDef). The co-training maps are sim.map.train.
 void add_train_keys(Schema& s) {
   s.add("algo", Type::String, std::string("ppo"),
-        "training algorithm: ppo (DTPPO and its variants) | maddpg (the MADDPG baseline, docs/BASELINES.md)");
+        "training algorithm: ppo (DTPPO and its variants) | maddpg (the MADDPG baseline) | mardpg (MADDPG "
+        "with a recurrent actor and critic; docs/BASELINES.md)");
   // MADDPG (trainer/ddpg/ddpg_def.h names the reference of every default).
   s.add("maddpg.buffer_size", Type::Int, std::int64_t{100000}, "replay capacity in drone transitions");
   s.add("maddpg.batch_envs", Type::Int, std::int64_t{64},
@@ -29,6 +30,14 @@ void add_train_keys(Schema& s) {
   s.add("maddpg.imitation_coef", Type::Double, 0.0,
         "weight of 0.5 |mu - a_teacher|^2 in the actor loss (the planner teacher of ppo.teacher_field)");
   s.add("maddpg.policy_head_gain", Type::Double, 0.01, "orthogonal-init gain of the actor's output layer");
+  // MARDPG (algo: mardpg): the maddpg.* keys above apply, but for batch_envs and grad_steps_per_env_step.
+  s.add("mardpg.chunk_len", Type::Int, std::int64_t{32},
+        "decision steps per replayed episode chunk (the recurrent critic's TBPTT length)");
+  s.add("mardpg.burn_in", Type::Int, std::int64_t{16},
+        "critic burn-in steps before each chunk (state from zero, no gradient)");
+  s.add("mardpg.batch_chunks", Type::Int, std::int64_t{2},
+        "episode chunks (of one env; each flying drone an ego sequence) per gradient step");
+  s.add("mardpg.grad_every", Type::Int, std::int64_t{4}, "steps of all envs per gradient step");
   s.add("train.updates", Type::Int, std::int64_t{50}, "PPO updates (one rollout + epochs each)");
   s.add("train.checkpoint_every", Type::Int, std::int64_t{5}, "write the checkpoint every N updates");
   s.add("train.replica_check_every", Type::Int, std::int64_t{10},

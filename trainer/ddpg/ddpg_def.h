@@ -38,6 +38,27 @@ struct DdpgDef {
   // same term as ppo.imitation_coef. 0 = pure MADDPG.
   double imitation_coef = 0.0;
   double policy_head_gain = 0.01;  // orthogonal-init gain of the actor's output layer (CleanRL PPO 0.01)
+
+  // ---- MARDPG (`algo: mardpg`, the mardpg.* keys): MADDPG with a recurrent actor (the gru_temporal
+  // encoder: a GRU over the model's window of L steps) and a recurrent critic (rcritic.h), trained on
+  // replayed episode chunks with truncated backpropagation through time. Every other field above applies
+  // as it does to MADDPG, except batch_envs and grad_steps_per_env_step (replaced by batch_chunks and
+  // grad_every). R2D2 = Kapturowski et al. 2019, "Recurrent Experience Replay in Distributed RL", Table 2.
+  bool recurrent = false;
+  // Chunk length in decision steps: the critic's TBPTT length (the actor's is the model's window L, as in
+  // flight). R2D2 trains on sequences of 80 agent steps at 15 Hz (Atari, frame skip 4) = 5.3 s; at our
+  // 6 Hz decisions the same span is 32 steps.
+  int chunk_len = 32;
+  // Critic burn-in steps before a chunk (the state is unrolled from zero over them, no gradient). R2D2:
+  // 40 steps = 2.7 s -> 16 steps at 6 Hz. (The actor always gets the L-1 steps before the chunk, so its
+  // windows are those it flies with.)
+  int burn_in = 16;
+  // Chunks (of one env: every flying drone of it is an ego sequence) per gradient step: 2 x 4 drones x 32
+  // steps = 256 ego steps, MADDPG's 256 ego samples (CleanRL batch_size).
+  int batch_chunks = 2;
+  // Env steps (of all envs) per gradient step (ours: a chunk step costs the actor's window of context,
+  // so MARDPG takes fewer, larger steps than MADDPG; docs/BASELINES.md).
+  int grad_every = 4;
 };
 
 // Throws std::invalid_argument naming the first bad field.

@@ -11,9 +11,12 @@
 #include "ddpg/critic.h"
 #include "ddpg/joint_input.h"
 #include "ddpg/losses.h"
+#include "ddpg/rcritic.h"
 #include "model/checkpoint.h"
 #include "model/optimizer.h"
 #include "model/random.h"
+#include "policy/blob_export.h"
+#include "policy/runtime_policy.h"
 #include "ppo/checkpoint_meta.h"
 #include "ppo/planner_teacher.h"
 #include "ppo/rollout_storage.h"
@@ -75,6 +78,15 @@ void validate(const DdpgDef& d) {
     throw std::invalid_argument("maddpg.imitation_coef must be finite and >= 0");
   if (!(d.policy_head_gain > 0 && d.policy_head_gain < 100))
     throw std::invalid_argument("maddpg.policy_head_gain must be in (0, 100)");
+  if (d.recurrent) {
+    if (d.chunk_len < 1 || d.chunk_len > 1000)
+      throw std::invalid_argument("mardpg.chunk_len must be in [1, 1000]");
+    if (d.burn_in < 0 || d.burn_in > 1000) throw std::invalid_argument("mardpg.burn_in must be in [0, 1000]");
+    if (d.batch_chunks < 1 || d.batch_chunks > 4096)
+      throw std::invalid_argument("mardpg.batch_chunks must be in [1, 4096]");
+    if (d.grad_every < 1 || d.grad_every > 100000)
+      throw std::invalid_argument("mardpg.grad_every must be in [1, 100000]");
+  }
 }
 
 struct DdpgTrainer::Impl {
@@ -83,6 +95,7 @@ struct DdpgTrainer::Impl {
   ppo::FeatureLayout layout;
   JointLayout joint;
   CriticShape cs;
+  RCriticShape rcs;  // MARDPG
   trainer::Workspace<float> ws;
   trainer::Batch<float> batch;
   trainer::Outputs<float> out;
@@ -94,6 +107,14 @@ struct DdpgTrainer::Impl {
   std::vector<std::pair<long, int>> egos;  // (transition, ego drone)
   trainer::AVec<float> x, x_next, y, q, dq, dx, tgt_act, dmu, teacher_s, scratch_q;
   std::vector<std::uint8_t> has_teacher_s;
+  // MARDPG: the behaviour policy (the actor as of the update's start, through the runtime), the envs'
+  // episode links, and the recurrent critic's caches and scratch.
+  std::unique_ptr<policy::RuntimePolicy> pol;
+  std::vector<std::int64_t> last_serial;
+  std::vector<int> ep_step;
+  RCriticCache<float> rc_burn, rc_seq, rc_tburn, rc_tseq, rc_branch;
+  trainer::AVec<float> xb, xs, xn, gb, gt, vq, vdq, vy;
+  std::vector<std::uint8_t> vb, vs, vmask;
 
   Impl(const ppo::TrainDef& d, const DdpgDef& g, const std::vector<sim::MapDef>& maps)
       : pool(d.threads), env(d.sim, maps, /*auto_reset=*/true), ws(d.threads) {
@@ -108,6 +129,8 @@ struct DdpgTrainer::Impl {
     joint.flown = d.sim.flight.action_mapping == sim::ActionMapping::PerAxis ? 3 : d.model.act_dim;
     cs.in = joint.in();
     cs.hidden = g.critic_hidden;
+    rcs.in = joint.in();
+    rcs.hidden = g.critic_hidden;
     const int na = d.model.n_agents();
     row_floats = na * (d.model.feat_dim() + d.model.act_dim + 2);
     if (g.imitation_coef > 0 && d.ppo.teacher_field)
@@ -180,11 +203,14 @@ DdpgTrainer::DdpgTrainer(ppo::TrainDef def, DdpgDef ddpg)
       rng_state_(def_.seed * 0x2545F4914F6CDD1Dull + 7) {
   ppo::validate(def_);
   validate(ddpg_);
-  if (def_.model.encoder != trainer::Encoder::Mlp)
+  if (!ddpg_.recurrent && def_.model.encoder != trainer::Encoder::Mlp)
     throw std::invalid_argument(
-        "algo maddpg needs model.encoder: mlp (its actor reads one step; MARDPG's recurrent actor is not "
-        "built "
-        "yet)");
+        "algo maddpg needs model.encoder: mlp (its actor reads one step; algo mardpg trains the recurrent "
+        "gru_temporal actor)");
+  if (ddpg_.recurrent && def_.model.encoder != trainer::Encoder::GruTemporal)
+    throw std::invalid_argument(
+        "algo mardpg needs model.encoder: gru_temporal (its recurrent actor; algo maddpg trains the mlp "
+        "actor)");
   actor_ = std::make_unique<trainer::Model<float>>(def_.model);
   actor_->init(def_.seed);
   if (ddpg_.policy_head_gain != 0.01) {  // the model's init gives the actor's output layer gain 0.01
@@ -202,8 +228,13 @@ DdpgTrainer::DdpgTrainer(ppo::TrainDef def, DdpgDef ddpg)
   for (int b = 0; b < impl_->env.num_envs(); ++b)
     if (impl_->env.drones(b) != def_.map_base.drones)
       throw std::logic_error("DdpgTrainer: a map does not have sim.drones drones");
-  critic_.assign(impl_->cs.total(), 0.0f);
-  init_critic(impl_->cs, def_.seed + 1, critic_.data());
+  if (ddpg_.recurrent) {
+    critic_.assign(impl_->rcs.total(), 0.0f);
+    init_rcritic(impl_->rcs, def_.seed + 1, critic_.data());
+  } else {
+    critic_.assign(impl_->cs.total(), 0.0f);
+    init_critic(impl_->cs, def_.seed + 1, critic_.data());
+  }
   critic_target_ = critic_;
   critic_grad_.assign(critic_.size(), 0.0f);
   critic_opt_.reset(critic_.size());
@@ -247,6 +278,25 @@ DdpgStats DdpgTrainer::run_update() {
   if (I.teacher)
     for (int b = 0; b < env.num_envs(); ++b) I.teacher->reset(b);
   st.seconds_sim += seconds_since(t0);
+  if (ddpg_.recurrent) {
+    // MARDPG's behaviour policy: the actor as of this update's start, flown through the runtime (which
+    // keeps each drone's window), as R2D2's actors fly a periodically synced copy of the learner's
+    // network. An update that is all warm-up needs none.
+    I.pol.reset();
+    if (env_steps_ + static_cast<long>(T) * E > ddpg_.warmup_steps) {
+      policy::BundleDef bundle;
+      bundle.decision_hz = def_.sim.flight.rates.decision_hz;
+      bundle.speed_limit = def_.sim.flight.speed_limit;
+      bundle.action_mapping = static_cast<std::uint32_t>(def_.sim.flight.action_mapping);
+      bundle.action_clip = 1e30;  // the unclipped mean: the noise is added before the clip
+      I.pol = std::make_unique<policy::RuntimePolicy>(policy::export_blob(*actor_, bundle), E,
+                                                      static_cast<std::uint32_t>(env.obs_dim()),
+                                                      bundle.decision_hz);
+      for (int e = 0; e < E; ++e) I.pol->reset(e);
+    }
+  }
+  I.last_serial.assign(static_cast<std::size_t>(env.num_envs()), -1);
+  I.ep_step.assign(static_cast<std::size_t>(env.num_envs()), 0);
   std::vector<float> rows(static_cast<std::size_t>(E) * static_cast<std::size_t>(R));
   std::vector<float> goals(static_cast<std::size_t>(E) * 3);
   std::vector<std::uint8_t> active(static_cast<std::size_t>(E));
@@ -283,7 +333,20 @@ DdpgStats DdpgTrainer::run_update() {
     // Actions: uniform during warm-up (CleanRL), else the actor's mean plus Gaussian noise, clipped.
     t0 = Clock::now();
     std::vector<float> mu(static_cast<std::size_t>(E) * static_cast<std::size_t>(A), 0.0f);
-    if (!warm) {
+    if (I.pol) {  // MARDPG: every drone's runtime context steps every step, so its window stays whole
+      std::vector<float> mu4(static_cast<std::size_t>(E) * 4, 0.0f);
+      auto policy_task = [&](int b) {
+        for (int i = 0; i < env.drones(b); ++i) {
+          const int e = env.drone_offset(b) + i;
+          I.pol->step(e, env.features() + static_cast<std::size_t>(e) * F, mu4.data() + 4 * e);
+        }
+      };
+      I.pool.parallel_for(env.num_envs(), policy_task);
+      if (!warm)
+        for (int e = 0; e < E; ++e)
+          for (int j = 0; j < std::min(A, 4); ++j)
+            mu[static_cast<std::size_t>(e * A + j)] = mu4[static_cast<std::size_t>(4 * e + j)];
+    } else if (!warm) {
       batch_rows.clear();
       batch_drones.clear();
       for (int e = 0; e < E; ++e)
@@ -336,7 +399,9 @@ DdpgStats DdpgTrainer::run_update() {
       for (int i = 0; i < N; ++i) any = any || active[static_cast<std::size_t>(o + i)];
       const bool ended = env.episode_ended(b);
       if (any) {
-        const long k = replay_->add();
+        const long k =
+            replay_->add(I.last_serial[static_cast<std::size_t>(b)], I.ep_step[static_cast<std::size_t>(b)]);
+        I.last_serial[static_cast<std::size_t>(b)] = replay_->serial(k);
         const double* next = ended ? env.final_features() : env.features();
         for (int i = 0; i < N; ++i) {
           const int e = o + i;
@@ -370,14 +435,28 @@ DdpgStats DdpgTrainer::run_update() {
         sum_col += m.mean_abs_r_col;
         sum_free += m.mean_r_free;
         if (I.teacher) I.teacher->reset(b);
+        if (I.pol)
+          for (int i = 0; i < env.drones(b); ++i) I.pol->reset(env.drone_offset(b) + i);
+        I.last_serial[static_cast<std::size_t>(b)] = -1;
+        I.ep_step[static_cast<std::size_t>(b)] = 0;
+      } else {
+        ++I.ep_step[static_cast<std::size_t>(b)];
       }
     }
     env_steps_ += E;
-    if (env_steps_ >= ddpg_.warmup_steps && replay_->size() > 0)
-      for (int g = 0; g < ddpg_.grad_steps_per_env_step; ++g) {
-        grad_step(out, actor_steps);
-        ++critic_steps;
+    if (env_steps_ >= ddpg_.warmup_steps && replay_->size() > 0) {
+      if (ddpg_.recurrent) {
+        if ((env_steps_ / E) % ddpg_.grad_every == 0) {
+          grad_step_recurrent(out, actor_steps);
+          ++critic_steps;
+        }
+      } else {
+        for (int g = 0; g < ddpg_.grad_steps_per_env_step; ++g) {
+          grad_step(out, actor_steps);
+          ++critic_steps;
+        }
       }
+    }
   }
 
   // Observation normaliser: merge this update's present agents (the self agent's relative entries are 0
@@ -575,6 +654,361 @@ void DdpgTrainer::grad_step(DdpgStats& out, double& actor_steps) {
   ++actor_steps;
 }
 
+// ---- MARDPG: episode chunks, the recurrent critic, truncated BPTT
+// ------------------------------------------
+
+namespace {
+
+// Appends one segment of replay rows (the model's per-step layout) with their episode step indices.
+void append_segment(const trainer::ModelConfig& m, const std::vector<const float*>& rows,
+                    const std::vector<int>& ep_steps, trainer::Batch<float>& b) {
+  const int na = m.n_agents(), fd = m.feat_dim(), A = m.act_dim;
+  const std::size_t n0 = static_cast<std::size_t>(b.n_steps);
+  const std::size_t n = rows.size();
+  b.feat.resize((n0 + n) * static_cast<std::size_t>(na * fd));
+  b.act_prev.resize((n0 + n) * static_cast<std::size_t>(na * A));
+  b.rew_prev.resize((n0 + n) * static_cast<std::size_t>(na));
+  b.exists.resize((n0 + n) * static_cast<std::size_t>(na));
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::size_t r0 = n0 + i;
+    const float* r = rows[i];
+    std::copy_n(r, na * fd, b.feat.data() + r0 * static_cast<std::size_t>(na * fd));
+    r += na * fd;
+    std::copy_n(r, na * A, b.act_prev.data() + r0 * static_cast<std::size_t>(na * A));
+    r += na * A;
+    std::copy_n(r, na, b.rew_prev.data() + r0 * static_cast<std::size_t>(na));
+    r += na;
+    std::copy_n(r, na, b.exists.data() + r0 * static_cast<std::size_t>(na));
+    b.exists[r0 * static_cast<std::size_t>(na)] = 1.0f;  // the deciding drone itself
+    b.ep_step.push_back(ep_steps[i]);
+  }
+  b.n_steps += static_cast<int>(n);
+  b.seg_offsets.push_back(b.n_steps);
+}
+
+}  // namespace
+
+// One MARDPG gradient step (docs/BASELINES.md, "MARDPG"):
+//  1. batch_chunks transitions are drawn uniformly; each is the LAST step of its chunk: the up to chunk_len
+//     steps of its env's episode ending there, and before them up to max(burn_in, L-1) steps of context
+//     (fewer at the episode's start; a chunk never crosses an episode boundary).
+//  2. Actor and target actor run on one segment per chunk and drone: the chunk's rows, the L-1 rows before
+//     it and the chunk end's next row, so every window is the one the runtime flies with.
+//  3. Every drone flying in the chunk is an ego sequence of the recurrent critic: a burn-in run from the
+//     zero state over the burn_in steps before the chunk (no gradient), then the chunk (TBPTT over it).
+//     Q'_{t+1} is the target critic one step on from its own state after step t, with the target actor's
+//     actions at t+1; y_t = r_t + gamma (1 - terminated_t) Q'_{t+1}; the TD loss is over the chunk steps
+//     where the ego flies.
+//  4. Every policy_every-th step the actor: Q of the critic one step on from its state before step t with
+//     the ego's action replaced by the actor's (the others' as stored), through the model's backward; then
+//     the Polyak updates.
+void DdpgTrainer::grad_step_recurrent(DdpgStats& out, double& actor_steps) {
+  Impl& I = *impl_;
+  ppo::UpdateStats& st = out.base;
+  const trainer::ModelConfig& mc = def_.model;
+  const JointLayout& JL = I.joint;
+  const RCriticShape& cs = I.rcs;
+  const int N = JL.drones, A = mc.act_dim, in = JL.in(), H = cs.hidden;
+  const int C = ddpg_.chunk_len, Bn = ddpg_.burn_in, Lw = mc.window;
+  const int ctx = std::max(Bn, Lw - 1);
+  const std::size_t Hs = static_cast<std::size_t>(H), ins = static_cast<std::size_t>(in);
+  auto t0 = Clock::now();
+  replay_->sample(rng_state_, ddpg_.batch_chunks, I.idx);
+  const int M = static_cast<int>(I.idx.size());
+  // 1. The chunks: chain[m] = slots oldest first, the last c[m] of them the chunk.
+  std::vector<std::vector<long>> chain(static_cast<std::size_t>(M));
+  std::vector<int> clen(static_cast<std::size_t>(M));
+  for (int m = 0; m < M; ++m) {
+    auto& ch = chain[static_cast<std::size_t>(m)];
+    ch.clear();
+    for (long k = I.idx[static_cast<std::size_t>(m)]; k >= 0 && static_cast<int>(ch.size()) < C + ctx;
+         k = replay_->prev(k))
+      ch.push_back(k);
+    std::reverse(ch.begin(), ch.end());
+    clen[static_cast<std::size_t>(m)] = std::min(C, static_cast<int>(ch.size()));
+  }
+  // Egos: (chunk, drone) flying at some chunk step.
+  struct Ego {
+    int m, i;
+  };
+  std::vector<Ego> egos;
+  for (int m = 0; m < M; ++m) {
+    const auto& ch = chain[static_cast<std::size_t>(m)];
+    const int c0 = static_cast<int>(ch.size()) - clen[static_cast<std::size_t>(m)];
+    for (int i = 0; i < N; ++i) {
+      bool fly = false;
+      for (int q = c0; q < static_cast<int>(ch.size()); ++q)
+        fly = fly || (replay_->flags(ch[static_cast<std::size_t>(q)], i) & kActive);
+      if (fly) egos.push_back({m, i});
+    }
+  }
+  const int S = static_cast<int>(egos.size());
+  if (S == 0) return;
+
+  // 2. Actor segments: per chunk and drone, rows [c0 - (L-1), end) of the chain, then the next row.
+  trainer::Batch<float>& bt = I.batch;
+  bt.n_steps = 0;
+  bt.seg_offsets.assign(1, 0);
+  bt.ep_step.clear();
+  bt.samples.clear();
+  bt.feat.clear();
+  bt.act_prev.clear();
+  bt.rew_prev.clear();
+  bt.exists.clear();
+  // row_of[(m * N + j) * (C + 1) + q]: the batch row of chunk position q (0..c-1) and of the next row (c).
+  std::vector<int> row_of(static_cast<std::size_t>(M) * N * (C + 1), -1);
+  std::vector<const float*> seg_rows;
+  std::vector<int> seg_ep;
+  for (int m = 0; m < M; ++m) {
+    const auto& ch = chain[static_cast<std::size_t>(m)];
+    const int cm = clen[static_cast<std::size_t>(m)], c0 = static_cast<int>(ch.size()) - cm;
+    const int a0 = std::max(0, c0 - (Lw - 1));
+    for (int j = 0; j < N; ++j) {
+      seg_rows.clear();
+      seg_ep.clear();
+      for (int q = a0; q < static_cast<int>(ch.size()); ++q) {
+        if (q >= c0)
+          row_of[static_cast<std::size_t>((m * N + j) * (C + 1) + (q - c0))] =
+              bt.n_steps + static_cast<int>(seg_rows.size());
+        seg_rows.push_back(replay_->row(ch[static_cast<std::size_t>(q)], j));
+        seg_ep.push_back(replay_->ep_step(ch[static_cast<std::size_t>(q)]));
+      }
+      row_of[static_cast<std::size_t>((m * N + j) * (C + 1) + cm)] =
+          bt.n_steps + static_cast<int>(seg_rows.size());
+      seg_rows.push_back(replay_->next_row(ch.back(), j));
+      seg_ep.push_back(replay_->ep_step(ch.back()) + 1);
+      append_segment(mc, seg_rows, seg_ep, bt);
+    }
+  }
+  // Target actions a'_j at t+1 of the drones still flying after chunk step t.
+  std::vector<int> tgt_sample(static_cast<std::size_t>(M) * N * C, -1);
+  for (int m = 0; m < M; ++m) {
+    const auto& ch = chain[static_cast<std::size_t>(m)];
+    const int cm = clen[static_cast<std::size_t>(m)], c0 = static_cast<int>(ch.size()) - cm;
+    for (int j = 0; j < N; ++j)
+      for (int q = 0; q < cm; ++q)
+        if (replay_->flags(ch[static_cast<std::size_t>(c0 + q)], j) & kNextActive) {
+          tgt_sample[static_cast<std::size_t>((m * N + j) * C + q)] = static_cast<int>(bt.samples.size());
+          bt.samples.push_back(row_of[static_cast<std::size_t>((m * N + j) * (C + 1) + q + 1)]);
+        }
+  }
+  // The model wants strictly increasing sample rows: they are (segments in order, rows in order).
+  trainer::AVec<float> tgt_mu;
+  if (!bt.samples.empty()) {
+    actor_target_->forward(bt, I.ws, I.out);
+    tgt_mu.assign(I.out.mu.begin(), I.out.mu.begin() + static_cast<long>(bt.samples.size()) * A);
+  }
+
+  // 3. Joint inputs. Sequences s = egos; the burn-in run has Bn positions, the chunk run C, both aligned to
+  // the chunk's end (left padding invalid).
+  const float* nm = actor_->norm_mean.data();
+  const float* nv = actor_->norm_var.data();
+  std::vector<const float*> obs(static_cast<std::size_t>(N));
+  std::vector<std::uint8_t> ex(static_cast<std::size_t>(N));
+  std::vector<float> g(static_cast<std::size_t>(N) * 3), a(static_cast<std::size_t>(N) * A);
+  // x of ego i at slot k (stored actions; next: the step's after-state with the target actions at t+1).
+  auto stored_x = [&](long k, int ego, float* x) {
+    for (int j = 0; j < N; ++j) {
+      obs[static_cast<std::size_t>(j)] = replay_->row(k, j);
+      ex[static_cast<std::size_t>(j)] = (replay_->flags(k, j) & kActive) ? 1 : 0;
+      std::copy_n(replay_->goal(k, j), 3, g.data() + 3 * j);
+      std::copy_n(replay_->action(k, j), A, a.data() + static_cast<std::size_t>(j) * A);
+    }
+    joint_input(JL, nm, nv, ego, obs.data(), g.data(), ex.data(), a.data(), x);
+  };
+  const std::size_t nb = static_cast<std::size_t>(Bn) * S, nc = static_cast<std::size_t>(C) * S;
+  trainer::grow(I.xb, std::max<std::size_t>(nb, 1) * ins);
+  trainer::grow(I.xs, nc * ins);
+  trainer::grow(I.xn, nc * ins);
+  I.vb.assign(nb, 0);
+  I.vs.assign(nc, 0);
+  I.vmask.assign(nc, 0);
+  trainer::grow(I.vy, nc);
+  std::fill(I.xb.begin(), I.xb.begin() + static_cast<long>(nb * ins), 0.0f);
+  std::fill(I.xs.begin(), I.xs.begin() + static_cast<long>(nc * ins), 0.0f);
+  std::fill(I.xn.begin(), I.xn.begin() + static_cast<long>(nc * ins), 0.0f);
+  std::fill(I.vy.begin(), I.vy.begin() + static_cast<long>(nc), 0.0f);
+  for (int s = 0; s < S; ++s) {
+    const int m = egos[static_cast<std::size_t>(s)].m, ego = egos[static_cast<std::size_t>(s)].i;
+    const auto& ch = chain[static_cast<std::size_t>(m)];
+    const int cm = clen[static_cast<std::size_t>(m)], c0 = static_cast<int>(ch.size()) - cm;
+    for (int p = 0; p < Bn; ++p) {
+      const int q = c0 - Bn + p;
+      if (q < 0) continue;
+      I.vb[static_cast<std::size_t>(p) * S + s] = 1;
+      stored_x(ch[static_cast<std::size_t>(q)], ego,
+               I.xb.data() + (static_cast<std::size_t>(p) * S + s) * ins);
+    }
+    for (int p = C - cm; p < C; ++p) {
+      const int q = p - (C - cm);  // chunk step
+      const long k = ch[static_cast<std::size_t>(c0 + q)];
+      const std::size_t r = static_cast<std::size_t>(p) * S + static_cast<std::size_t>(s);
+      I.vs[r] = 1;
+      stored_x(k, ego, I.xs.data() + r * ins);
+      for (int j = 0; j < N; ++j) {
+        obs[static_cast<std::size_t>(j)] = replay_->next_row(k, j);
+        ex[static_cast<std::size_t>(j)] = (replay_->flags(k, j) & kNextActive) ? 1 : 0;
+        std::copy_n(replay_->goal(k, j), 3, g.data() + 3 * j);
+        const int ts = tgt_sample[static_cast<std::size_t>((m * N + j) * C + q)];
+        for (int c = 0; c < A; ++c)
+          a[static_cast<std::size_t>(j * A + c)] =
+              ts >= 0 ? std::clamp(tgt_mu[static_cast<std::size_t>(ts) * A + c], -1.0f, 1.0f) : 0.0f;
+      }
+      joint_input(JL, nm, nv, ego, obs.data(), g.data(), ex.data(), a.data(), I.xn.data() + r * ins);
+      const std::uint8_t f = replay_->flags(k, ego);
+      I.vmask[r] = (f & kActive) ? 1 : 0;
+      I.vy[r] = replay_->reward(k, ego);  // + the bootstrap below
+    }
+  }
+  // Target critic: burn-in and chunk over the stored inputs, then one step on with the target actions.
+  trainer::grow(I.vq, nc);
+  rcritic_forward(cs, critic_target_.data(), I.xb.data(), I.vb.data(), Bn, S,
+                  static_cast<const float*>(nullptr), I.rc_tburn, I.vq.data());
+  const float* g_tb = I.rc_tburn.g.data() + nb * Hs;  // the state after the burn-in (row Bn * S)
+  rcritic_forward(cs, critic_target_.data(), I.xs.data(), I.vs.data(), C, S, Bn > 0 ? g_tb : nullptr,
+                  I.rc_tseq, I.vq.data());
+  // One step on from the state after each chunk step (rows S..(C+1)S of rc_tseq.g), all as one run of one
+  // step.
+  trainer::grow(I.gt, nc * Hs);
+  std::copy(I.rc_tseq.g.data() + static_cast<std::size_t>(S) * Hs,
+            I.rc_tseq.g.data() + (nc + static_cast<std::size_t>(S)) * Hs, I.gt.data());
+  trainer::AVec<float> qn(nc);
+  rcritic_forward(cs, critic_target_.data(), I.xn.data(), static_cast<const std::uint8_t*>(nullptr), 1,
+                  static_cast<int>(nc), I.gt.data(), I.rc_branch, qn.data());
+  for (int s = 0; s < S; ++s) {
+    const int m = egos[static_cast<std::size_t>(s)].m, ego = egos[static_cast<std::size_t>(s)].i;
+    const auto& ch = chain[static_cast<std::size_t>(m)];
+    const int cm = clen[static_cast<std::size_t>(m)], c0 = static_cast<int>(ch.size()) - cm;
+    for (int p = C - cm; p < C; ++p) {
+      const std::size_t r = static_cast<std::size_t>(p) * S + static_cast<std::size_t>(s);
+      const long k = ch[static_cast<std::size_t>(c0 + p - (C - cm))];
+      const bool term = (replay_->flags(k, ego) & kTerminated) != 0;
+      if (!term) I.vy[r] += static_cast<float>(def_.ppo.gamma) * qn[r];
+    }
+  }
+  st.seconds_forward += seconds_since(t0);
+
+  // Critic step: burn-in from zero (no gradient), then the chunk with TBPTT.
+  t0 = Clock::now();
+  auto online_runs = [&] {
+    rcritic_forward(cs, critic_.data(), I.xb.data(), I.vb.data(), Bn, S, static_cast<const float*>(nullptr),
+                    I.rc_burn, I.vq.data());
+    trainer::grow(I.gb, static_cast<std::size_t>(S) * Hs);
+    std::copy(I.rc_burn.g.data() + nb * Hs, I.rc_burn.g.data() + (nb + static_cast<std::size_t>(S)) * Hs,
+              I.gb.data());
+  };
+  online_runs();
+  std::fill(critic_grad_.begin(), critic_grad_.end(), 0.0f);
+  const double closs = rcritic_td_loss(cs, critic_.data(), I.rc_seq, I.xs.data(), I.vs.data(), C, S,
+                                       Bn > 0 ? I.gb.data() : nullptr, I.vy.data(), I.vmask.data(), I.vq,
+                                       I.vdq, critic_grad_.data());
+  if (!std::isfinite(closs))
+    throw ppo::NonFiniteError("critic loss is " + std::to_string(closs) + " at update " +
+                              std::to_string(update_ + 1));
+  st.seconds_backward += seconds_since(t0);
+  t0 = Clock::now();
+  const double cnorm = trainer::clip_grad_norm(critic_grad_.data(), critic_grad_.size(), ddpg_.max_grad_norm);
+  trainer::adam_step(critic_.data(), critic_grad_.data(), critic_opt_, adam_config(ddpg_.lr_critic),
+                     ddpg_.lr_critic);
+  st.seconds_optim += seconds_since(t0);
+  st.critic_loss += closs;
+  st.grad_norm += cnorm;
+  ++grad_steps_;
+  if (grad_steps_ % ddpg_.policy_every != 0) return;
+
+  // 4. Actor step. The online actor's samples: every chunk step where the drone flies (an ego).
+  t0 = Clock::now();
+  std::vector<int> ego_of(static_cast<std::size_t>(M) * N, -1);
+  for (int s = 0; s < S; ++s)
+    ego_of[static_cast<std::size_t>(egos[static_cast<std::size_t>(s)].m * N +
+                                    egos[static_cast<std::size_t>(s)].i)] = s;
+  bt.samples.clear();
+  std::vector<std::size_t> sample_row;  // the sample's critic row p * S + s
+  for (int m = 0; m < M; ++m) {
+    const auto& ch = chain[static_cast<std::size_t>(m)];
+    const int cm = clen[static_cast<std::size_t>(m)], c0 = static_cast<int>(ch.size()) - cm;
+    for (int j = 0; j < N; ++j) {
+      const int s = ego_of[static_cast<std::size_t>(m * N + j)];
+      if (s < 0) continue;
+      for (int q = 0; q < cm; ++q)
+        if (replay_->flags(ch[static_cast<std::size_t>(c0 + q)], j) & kActive) {
+          bt.samples.push_back(row_of[static_cast<std::size_t>((m * N + j) * (C + 1) + q)]);
+          sample_row.push_back(static_cast<std::size_t>(C - cm + q) * S + static_cast<std::size_t>(s));
+        }
+    }
+  }
+  const int n = static_cast<int>(bt.samples.size());
+  if (n == 0) return;
+  actor_->forward(bt, I.ws, I.out);
+  // The updated critic's states before each sampled step: its burn-in and chunk runs again.
+  online_runs();
+  rcritic_forward(cs, critic_.data(), I.xs.data(), I.vs.data(), C, S, Bn > 0 ? I.gb.data() : nullptr,
+                  I.rc_seq, I.vq.data());
+  trainer::AVec<float> xa(static_cast<std::size_t>(n) * ins), ga(static_cast<std::size_t>(n) * Hs);
+  trainer::grow(I.teacher_s, static_cast<std::size_t>(n) * A);
+  I.has_teacher_s.assign(static_cast<std::size_t>(n), 0);
+  {
+    std::size_t i = 0;
+    for (int m = 0; m < M; ++m) {
+      const auto& ch = chain[static_cast<std::size_t>(m)];
+      const int cm = clen[static_cast<std::size_t>(m)], c0 = static_cast<int>(ch.size()) - cm;
+      for (int j = 0; j < N; ++j) {
+        if (ego_of[static_cast<std::size_t>(m * N + j)] < 0) continue;
+        for (int q = 0; q < cm; ++q) {
+          const long k = ch[static_cast<std::size_t>(c0 + q)];
+          if (!(replay_->flags(k, j) & kActive)) continue;
+          const std::size_t r = sample_row[i];
+          std::copy_n(I.xs.data() + r * ins, ins, xa.data() + i * ins);
+          // the state before this step: row r of rc_seq.g (row p * S + s is g after step p - 1)
+          std::copy_n(I.rc_seq.g.data() + r * Hs, Hs, ga.data() + i * Hs);
+          std::copy_n(replay_->teacher(k, j), A, I.teacher_s.data() + i * static_cast<std::size_t>(A));
+          I.has_teacher_s[i] = (replay_->flags(k, j) & kHasTeacher) ? 1 : 0;
+          ++i;
+        }
+      }
+    }
+  }
+  st.seconds_forward += seconds_since(t0);
+  t0 = Clock::now();
+  trainer::grow(I.dmu, static_cast<std::size_t>(n) * A);
+  ActorLossTerms terms;
+  terms.act_dim = A;
+  terms.flown = JL.flown;
+  terms.ego_action = JL.ego_action();
+  terms.action_reg = ddpg_.action_reg;
+  terms.imitation_coef = I.teacher ? ddpg_.imitation_coef : 0.0;
+  const ActorLossResult r = actor_loss_with(
+      terms, ins, I.out.mu.data(), xa.data(), n, I.teacher ? I.teacher_s.data() : nullptr,
+      I.teacher ? I.has_teacher_s.data() : nullptr, I.q, I.dx, I.dmu.data(),
+      [&](const float* xx, int nn, float* qq) {
+        rcritic_forward(cs, critic_.data(), xx, static_cast<const std::uint8_t*>(nullptr), 1, nn, ga.data(),
+                        I.rc_branch, qq);
+      },
+      [&](const float* dq, float* dxx) {
+        rcritic_backward(cs, critic_.data(), xa.data(), I.rc_branch, dq, static_cast<float*>(nullptr), dxx,
+                         static_cast<float*>(nullptr));
+      });
+  if (!std::isfinite(r.loss))
+    throw ppo::NonFiniteError("actor loss is " + std::to_string(r.loss) + " at update " +
+                              std::to_string(update_ + 1));
+  trainer::OutputGrads<float> d;
+  d.dmu.assign(I.dmu.begin(), I.dmu.begin() + static_cast<long>(n) * A);
+  actor_->zero_grad();
+  actor_->backward(bt, I.ws, d);
+  st.seconds_backward += seconds_since(t0);
+  t0 = Clock::now();
+  trainer::clip_grad_norm(actor_->grads.data(), actor_->grads.size(), ddpg_.max_grad_norm);
+  trainer::adam_step(actor_->params.data(), actor_->grads.data(), actor_opt_, adam_config(ddpg_.lr_actor),
+                     ddpg_.lr_actor);
+  polyak_update(actor_target_->params.data(), actor_->params.data(), actor_->params.size(), ddpg_.tau);
+  polyak_update(critic_target_.data(), critic_.data(), critic_.size(), ddpg_.tau);
+  st.seconds_optim += seconds_since(t0);
+  st.actor_loss += r.loss;
+  st.imitation_loss += r.imitation_loss;
+  out.q_mean += r.q_mean;
+  ++actor_steps;
+}
+
 // ---- Checkpoints ----------------------------------------------------------------------------------------
 
 std::string DdpgTrainer::companion_path(const std::string& checkpoint, int slot) {
@@ -615,6 +1049,7 @@ void DdpgTrainer::save(const std::string& path) {
     f.metadata["actor_hash"] = std::to_string(params_hash(actor_->params));
     f.metadata["replay_size"] = std::to_string(replay_->size());
     f.metadata["replay_head"] = std::to_string(replay_->head());
+    f.metadata["replay_added"] = std::to_string(replay_->added());
     const auto n = [](const trainer::AVec<float>& v) {
       return std::vector<std::int64_t>{static_cast<std::int64_t>(v.size())};
     };
@@ -641,7 +1076,7 @@ void DdpgTrainer::save(const std::string& path) {
                           {"companion", std::filesystem::path(side).filename().string()},
                           {"companion_slot", slot}};
   meta.extra["trainer_state"] = state.dump();
-  meta.extra["algo"] = "maddpg";
+  meta.extra["algo"] = algo_name();
   const auto cfg = adam_config(ddpg_.lr_actor);
   trainer::save_checkpoint(path, *actor_, &actor_opt_, &cfg, meta);
   next_slot_ = 1 - slot;
@@ -650,8 +1085,9 @@ void DdpgTrainer::save(const std::string& path) {
 void DdpgTrainer::load(const std::string& path) {
   trainer::Checkpoint c = trainer::load_checkpoint(path);
   const auto algo = c.meta.extra.find("algo");
-  if (algo == c.meta.extra.end() || algo->second != "maddpg")
-    throw std::runtime_error(path + ": not a MADDPG checkpoint (algo " +
+  if (algo == c.meta.extra.end() || algo->second != algo_name())
+    throw std::runtime_error(path + ": not a" + std::string(ddpg_.recurrent ? " MARDPG" : " MADDPG") +
+                             " checkpoint (algo " +
                              (algo == c.meta.extra.end() ? std::string("ppo") : algo->second) + ")");
   if (c.model.config() != def_.model)
     throw std::runtime_error(path + ": its model config differs from the run's");
@@ -707,7 +1143,13 @@ void DdpgTrainer::load(const std::string& path) {
   auto replay = std::make_unique<ReplayBuffer>(replay_->capacity(), replay_->drones(), replay_->row_floats(),
                                                replay_->act_dim());
   try {
-    replay->from_tensors("replay.", f.tensors, meta_long("replay_size"), meta_long("replay_head"));
+    // replay_added: absent in companions written before the episode links (their buffers never wrapped
+    // the count: size, or capacity + head once full, is a count consistent with size and head)
+    const long size = meta_long("replay_size"), head = meta_long("replay_head");
+    const long added = f.metadata.count("replay_added")
+                           ? meta_long("replay_added")
+                           : (size < replay_->capacity() ? size : replay_->capacity() + head);
+    replay->from_tensors("replay.", f.tensors, size, head, added);
   } catch (const std::runtime_error& e) {
     throw std::runtime_error(side + ": " + e.what());
   }

@@ -14,6 +14,10 @@
 // the random stream; metadata "algo": "maddpg"), so convert and eval take it; the rest of the training
 // state (critic, targets, the critic's Adam moments, the replay buffer) goes to a companion file beside
 // it (two alternating slots, the checkpoint names the one it belongs to), so --resume is bit-identical.
+// MARDPG (`algo: mardpg`, DdpgDef::recurrent) is the same trainer with a recurrent actor (the gru_temporal
+// encoder: the runtime's GRU over the model's window), a recurrent critic (rcritic.h), behaviour actions
+// from the actor as of the update's start flown through the runtime, and gradient steps on replayed
+// episode chunks with truncated BPTT (grad_step_recurrent; docs/BASELINES.md, "MARDPG").
 #pragma once
 
 #include <cstdint>
@@ -52,6 +56,8 @@ class DdpgTrainer {
   long env_steps() const { return env_steps_; }
   const trainer::Model<float>& model() const { return *actor_; }
   const ReplayBuffer& replay() const { return *replay_; }
+  // "maddpg", or "mardpg" (ddpg().recurrent): the checkpoint's metadata "algo".
+  const char* algo_name() const { return ddpg_.recurrent ? "mardpg" : "maddpg"; }
 
   DdpgStats run_update();
 
@@ -72,6 +78,7 @@ class DdpgTrainer {
  private:
   struct Impl;
   void grad_step(DdpgStats& st, double& actor_steps);
+  void grad_step_recurrent(DdpgStats& st, double& actor_steps);  // MARDPG (episode chunks, TBPTT)
   ppo::TrainDef def_;
   DdpgDef ddpg_;
   std::unique_ptr<trainer::Model<float>> actor_, actor_target_;

@@ -1,5 +1,6 @@
 #include "ddpg/replay_buffer.h"
 
+#include <algorithm>
 #include <cstring>
 #include <stdexcept>
 
@@ -19,10 +20,15 @@ ReplayBuffer::ReplayBuffer(long capacity, int drones, int row, int act_dim)
   goal_.assign(n * 3, 0.0f);
   rew_.assign(n, 0.0f);
   flags_.assign(n, 0);
+  prev_.assign(static_cast<std::size_t>(capacity), -1);
+  ep_step_.assign(static_cast<std::size_t>(capacity), 0);
 }
 
-long ReplayBuffer::add() {
+long ReplayBuffer::add(std::int64_t prev_serial, int ep_step) {
   const long k = head_;
+  prev_[static_cast<std::size_t>(k)] = prev_serial;
+  ep_step_[static_cast<std::size_t>(k)] = ep_step;
+  ++added_;
   head_ = (head_ + 1) % capacity_;
   if (size_ < capacity_) ++size_;
   return k;
@@ -79,12 +85,15 @@ void ReplayBuffer::to_tensors(const std::string& p, std::vector<formats::StTenso
   out.push_back(raw_tensor(p + "goal", StDtype::F32, {S, N, 3}, goal_, n * 3));
   out.push_back(raw_tensor(p + "reward", StDtype::F32, {S, N}, rew_, n));
   out.push_back(raw_tensor(p + "flags", StDtype::U8, {S, N}, flags_, n));
+  out.push_back(raw_tensor(p + "prev", StDtype::I64, {S}, prev_, static_cast<std::size_t>(size_)));
+  out.push_back(raw_tensor(p + "ep_step", StDtype::I32, {S}, ep_step_, static_cast<std::size_t>(size_)));
 }
 
 void ReplayBuffer::from_tensors(const std::string& p, const std::vector<formats::StTensor>& in, long size,
-                                long head) {
+                                long head, std::int64_t added) {
   using formats::StDtype;
-  if (size < 0 || size > capacity_ || head < 0 || head >= capacity_ || (size < capacity_ && head != size))
+  if (size < 0 || size > capacity_ || head < 0 || head >= capacity_ || (size < capacity_ && head != size) ||
+      added < size || added % capacity_ != head)
     throw std::runtime_error("replay buffer: size " + std::to_string(size) + " / head " +
                              std::to_string(head) + " do not fit a buffer of " + std::to_string(capacity_));
   const std::size_t n = static_cast<std::size_t>(size) * static_cast<std::size_t>(drones_);
@@ -95,8 +104,18 @@ void ReplayBuffer::from_tensors(const std::string& p, const std::vector<formats:
   read_raw(in, p + "goal", StDtype::F32, n * 3, goal_);
   read_raw(in, p + "reward", StDtype::F32, n, rew_);
   read_raw(in, p + "flags", StDtype::U8, n, flags_);
+  bool links = false;
+  for (const auto& t : in) links = links || t.name == p + "prev";
+  if (links) {
+    read_raw(in, p + "prev", StDtype::I64, static_cast<std::size_t>(size), prev_);
+    read_raw(in, p + "ep_step", StDtype::I32, static_cast<std::size_t>(size), ep_step_);
+  } else {
+    std::fill(prev_.begin(), prev_.end(), -1);
+    std::fill(ep_step_.begin(), ep_step_.end(), 0);
+  }
   size_ = size;
   head_ = head;
+  added_ = added;
 }
 
 std::uint64_t ReplayBuffer::hash() const {
@@ -111,6 +130,9 @@ std::uint64_t ReplayBuffer::hash() const {
   h = formats::fnv1a64(h, flags_.data(), n);
   h = formats::fnv1a64(h, &size_, sizeof size_);
   h = formats::fnv1a64(h, &head_, sizeof head_);
+  h = formats::fnv1a64(h, prev_.data(), static_cast<std::size_t>(size_) * sizeof(std::int64_t));
+  h = formats::fnv1a64(h, ep_step_.data(), static_cast<std::size_t>(size_) * sizeof(std::int32_t));
+  h = formats::fnv1a64(h, &added_, sizeof added_);
   return h;
 }
 

@@ -2,7 +2,9 @@
 // critic sees them). Per transition and drone: the actor's input row before and after the step (the
 // model's per-step layout: feat [n_agents, feat_dim], act_prev [n_agents, act_dim], rew_prev [n_agents],
 // exists [n_agents]), the executed action, reward, the episode's goal, the planner teacher's label, and
-// flags. When full, the oldest transition is overwritten. Sampling is uniform with replacement from the
+// flags; and per joint transition its episode link (the previous transition of the same env's episode,
+// and the step's index in its episode), from which MARDPG cuts its episode chunks. When full, the oldest
+// transition is overwritten. Sampling is uniform with replacement from the
 // caller's random stream (CleanRL/SB3's ReplayBuffer.sample). The buffer's contents, head and size are part
 // of the trainer's checkpoint, so a resumed run samples what the uninterrupted one does.
 #pragma once
@@ -34,8 +36,24 @@ class ReplayBuffer {
   int row_floats() const { return row_; }
   int act_dim() const { return act_dim_; }
 
-  // Claims the next slot (the oldest when full) and returns its index; the caller fills it.
-  long add();
+  // Claims the next slot (the oldest when full) and returns its index; the caller fills it. prev_serial:
+  // the serial of the same env's previous transition of this episode (-1 at the episode's first step),
+  // ep_step: this step's index in its episode.
+  long add(std::int64_t prev_serial = -1, int ep_step = 0);
+  // Transitions added so far; transition number s (its serial) lives in slot s % capacity while held,
+  // i.e. while s >= added - size.
+  std::int64_t added() const { return added_; }
+  std::int64_t serial(long k) const {
+    return added_ - 1 - static_cast<std::int64_t>((head_ - 1 - k + 2 * capacity_) % capacity_);
+  }
+  long slot_of(std::int64_t s) const {
+    return s >= 0 && s >= added_ - size_ && s < added_ ? static_cast<long>(s % capacity_) : -1;
+  }
+  // The slot of k's previous transition in its episode, or -1 (k starts its episode, or it was
+  // overwritten).
+  long prev(long k) const { return slot_of(prev_[static_cast<std::size_t>(k)]); }
+  std::int64_t prev_serial(long k) const { return prev_[static_cast<std::size_t>(k)]; }
+  int ep_step(long k) const { return ep_step_[static_cast<std::size_t>(k)]; }
   float* row(long k, int j) { return rows_.data() + off(k, j) * static_cast<std::size_t>(row_); }
   float* next_row(long k, int j) { return next_.data() + off(k, j) * static_cast<std::size_t>(row_); }
   float* action(long k, int j) { return act_.data() + off(k, j) * static_cast<std::size_t>(act_dim_); }
@@ -63,8 +81,10 @@ class ReplayBuffer {
   // The stored transitions [0, size) as tensors named prefix + field, and back (throws
   // std::runtime_error when a tensor is missing or its shape does not match this buffer).
   void to_tensors(const std::string& prefix, std::vector<formats::StTensor>& out) const;
-  void from_tensors(const std::string& prefix, const std::vector<formats::StTensor>& in, long size,
-                    long head);
+  // added: added() at the time of to_tensors (episode links; a file without link tensors, written
+  // before they existed, reads as links -1 / step 0).
+  void from_tensors(const std::string& prefix, const std::vector<formats::StTensor>& in, long size, long head,
+                    std::int64_t added);
 
   // FNV-1a of the stored transitions, head and size (determinism tests).
   std::uint64_t hash() const;
@@ -74,9 +94,12 @@ class ReplayBuffer {
     return static_cast<std::size_t>(k) * static_cast<std::size_t>(drones_) + static_cast<std::size_t>(j);
   }
   long capacity_, size_ = 0, head_ = 0;
+  std::int64_t added_ = 0;
   int drones_, row_, act_dim_;
   trainer::AVec<float> rows_, next_, act_, teacher_, goal_, rew_;
   std::vector<std::uint8_t> flags_;
+  std::vector<std::int64_t> prev_;     // [capacity] serials
+  std::vector<std::int32_t> ep_step_;  // [capacity]
 };
 
 }  // namespace dtppo::ddpg
