@@ -266,9 +266,33 @@ TEST(MardpgTrainer, ResumeIsBitIdentical) {
   first.save(ckpt);
   first.run_update();
   first.save(ckpt);
+  // The replay buffer is in segments of the transitions each save added (update 1: serials [0, 36),
+  // update 2: [36, 72)), not in the companion; together they are the buffer.
+  const auto rdir = std::filesystem::path(ddpg::DdpgTrainer::replay_dir(ckpt));
+  EXPECT_TRUE(std::filesystem::exists(rdir / "0-36.safetensors"));
+  EXPECT_TRUE(std::filesystem::exists(rdir / "36-72.safetensors"));
+  EXPECT_LT(std::filesystem::file_size(ddpg::DdpgTrainer::companion_path(ckpt, 1)),
+            std::filesystem::file_size(rdir / "36-72.safetensors"));
   ddpg::DdpgTrainer resumed(tiny_def(), tiny_mardpg());
   resumed.load(ckpt);
   EXPECT_EQ(resumed.state_hash(), first.state_hash());
+  // Saved again after the buffer wrapped (capacity 50 joint transitions): the wholly overwritten segment
+  // [0, 36) goes once no checkpoint names it; each save writes only its update's transitions.
+  {
+    ddpg::DdpgTrainer again(tiny_def(), tiny_mardpg());
+    again.load(ckpt);
+    again.run_update();
+    again.save(ckpt);  // names [36, 72) and [72, 108)
+    EXPECT_TRUE(std::filesystem::exists(rdir / "72-108.safetensors"));
+    again.run_update();
+    again.save(ckpt);  // names [72, 108) and [108, 144); the previous one named [36, 72)
+    EXPECT_FALSE(std::filesystem::exists(rdir / "0-36.safetensors"));
+    EXPECT_TRUE(std::filesystem::exists(rdir / "36-72.safetensors"));
+    ddpg::DdpgTrainer back(tiny_def(), tiny_mardpg());
+    back.load(ckpt);
+    EXPECT_EQ(back.state_hash(), again.state_hash());
+    EXPECT_EQ(back.replay().hash(), full.replay().hash());
+  }
   for (int u = 0; u < 2; ++u) resumed.run_update();
   EXPECT_EQ(resumed.state_hash(), full.state_hash());
   const auto c = trainer::load_checkpoint(ckpt);

@@ -372,7 +372,7 @@ int train(const TrainOptions& o, MpiJob& job) {
     if (o.resume.empty()) {
       check_fresh_run_dir(dir.string(), o.overwrite);  // again, under the lock
       if (o.overwrite)
-        for (const auto& f : run_files()) std::filesystem::remove(dir / f);
+        for (const auto& f : run_files()) std::filesystem::remove_all(dir / f);  // replay/ is a directory
     }
   });
   if (lead) {

@@ -56,7 +56,7 @@ const std::vector<std::string>& run_files() {
   static const std::vector<std::string> kFiles = {
       "checkpoint.safetensors", "config.yaml", "metrics.csv", "metrics.jsonl", "resume.log", "curves.png",
       // the MADDPG trainer's companion files (trainer/ddpg/ddpg_trainer.h)
-      "maddpg_state.0.safetensors", "maddpg_state.1.safetensors"};
+      "maddpg_state.0.safetensors", "maddpg_state.1.safetensors", "replay"};
   return kFiles;
 }
 

@@ -27,7 +27,8 @@ class RunLock {
 // not exist).
 std::vector<std::string> run_dir_entries(const std::string& dir);
 
-// The files `dtppo train` writes into a run directory; `--overwrite` removes exactly these.
+// The files (and the replay/ directory of MADDPG's and MARDPG's replay segments) `dtppo train` writes into a
+// run directory; `--overwrite` removes exactly these.
 const std::vector<std::string>& run_files();
 
 // Throws UsageError("<option>: <out> is also an input ...") when `out` names the same file as one of

@@ -1011,6 +1011,10 @@ void DdpgTrainer::grad_step_recurrent(DdpgStats& out, double& actor_steps) {
 
 // ---- Checkpoints ----------------------------------------------------------------------------------------
 
+std::string DdpgTrainer::replay_dir(const std::string& checkpoint) {
+  return (std::filesystem::path(checkpoint).parent_path() / "replay").string();
+}
+
 std::string DdpgTrainer::companion_path(const std::string& checkpoint, int slot) {
   const std::filesystem::path p(checkpoint);
   return (p.parent_path() / ("maddpg_state." + std::to_string(slot) + ".safetensors")).string();
@@ -1061,8 +1065,34 @@ void DdpgTrainer::save(const std::string& path) {
     f.tensors.push_back(formats::tensor_f32("critic_opt.v", n(critic_opt_.v), critic_opt_.v.data()));
     const std::int64_t step = critic_opt_.step;
     f.tensors.push_back(formats::tensor_i64("critic_opt.step", {1}, &step));
-    replay_->to_tensors("replay.", f.tensors);
+    // The replay buffer: a new segment of the transitions added since the last save (their serials
+    // [first, added)); the segments still holding a transition of the buffer are named here.
+    const std::int64_t added = replay_->added(), lo = added - replay_->size();
+    std::vector<ReplaySegment> segs;
+    std::int64_t first = lo;
+    for (const auto& sg : segments_)
+      if (sg.end > lo && sg.end <= added) {
+        segs.push_back(sg);
+        first = std::max(first, sg.end);
+      }
+    if (first < added) {
+      const std::string name =
+          "replay/" + std::to_string(first) + "-" + std::to_string(added) + ".safetensors";
+      const std::filesystem::path file = std::filesystem::path(path).parent_path() / name;
+      std::filesystem::create_directories(file.parent_path());
+      formats::Safetensors sf;
+      sf.metadata["first"] = std::to_string(first);
+      sf.metadata["end"] = std::to_string(added);
+      replay_->write_range("", first, added, sf.tensors);
+      formats::write_safetensors(file.string(), sf);
+      segs.push_back({name, first, added});
+    }
+    nlohmann::json list = nlohmann::json::array();
+    for (const auto& sg : segs) list.push_back({sg.file, sg.first, sg.end});
+    f.metadata["replay_segments"] = list.dump();
     formats::write_safetensors(side, f);
+    prev_segments_ = segments_;
+    segments_ = segs;
   }
   trainer::CheckpointMeta meta = ppo::flight_metadata(def_, impl_->env.model(0));
   nlohmann::json state = {{"update", update_},
@@ -1080,6 +1110,17 @@ void DdpgTrainer::save(const std::string& path) {
   const auto cfg = adam_config(ddpg_.lr_actor);
   trainer::save_checkpoint(path, *actor_, &actor_opt_, &cfg, meta);
   next_slot_ = 1 - slot;
+  // Segments neither this checkpoint's companion nor the previous one names: wholly overwritten, or left
+  // by a save killed before its checkpoint.
+  std::error_code ec;
+  const std::filesystem::path dir = std::filesystem::path(path).parent_path();
+  for (const auto& e : std::filesystem::directory_iterator(dir / "replay", ec)) {
+    const std::string name = "replay/" + e.path().filename().string();
+    bool keep = false;
+    for (const auto* l : {&segments_, &prev_segments_})
+      for (const auto& sg : *l) keep = keep || sg.file == name;
+    if (!keep && e.path().extension() == ".safetensors") std::filesystem::remove(e.path(), ec);
+  }
 }
 
 void DdpgTrainer::load(const std::string& path) {
@@ -1142,15 +1183,41 @@ void DdpgTrainer::load(const std::string& path) {
   if (step.size() != 1) throw std::runtime_error(side + ": bad critic_opt.step");
   auto replay = std::make_unique<ReplayBuffer>(replay_->capacity(), replay_->drones(), replay_->row_floats(),
                                                replay_->act_dim());
+  std::vector<ReplaySegment> segs;
   try {
-    // replay_added: absent in companions written before the episode links (their buffers never wrapped
-    // the count: size, or capacity + head once full, is a count consistent with size and head)
     const long size = meta_long("replay_size"), head = meta_long("replay_head");
-    const long added = f.metadata.count("replay_added")
-                           ? meta_long("replay_added")
-                           : (size < replay_->capacity() ? size : replay_->capacity() + head);
-    replay->from_tensors("replay.", f.tensors, size, head, added);
-  } catch (const std::runtime_error& e) {
+    const auto list = f.metadata.find("replay_segments");
+    if (list == f.metadata.end()) {
+      // A companion that holds the buffer itself (written before the segments and the episode links):
+      // any count consistent with size and head will do (size, or capacity + head once full).
+      const long added = f.metadata.count("replay_added")
+                             ? meta_long("replay_added")
+                             : (size < replay_->capacity() ? size : replay_->capacity() + head);
+      replay->from_tensors("replay.", f.tensors, size, head, added);
+    } else {
+      const std::int64_t added = meta_long("replay_added");
+      std::int64_t next = added - size;  // the segments must cover [added - size, added), in order
+      const nlohmann::json j = nlohmann::json::parse(list->second);
+      for (const auto& e : j) {
+        ReplaySegment sg{e.at(0).get<std::string>(), e.at(1).get<std::int64_t>(),
+                         e.at(2).get<std::int64_t>()};
+        if (sg.first > next || sg.end <= next)
+          throw std::runtime_error("its replay segments do not cover the buffer (" + sg.file + ")");
+        const std::string file = (std::filesystem::path(path).parent_path() / sg.file).string();
+        const formats::Safetensors sf = formats::read_safetensors(file);
+        try {
+          replay->read_range("", sf.tensors, sg.first, sg.end, added);
+        } catch (const std::runtime_error& e2) {
+          throw std::runtime_error(file + ": " + e2.what());
+        }
+        next = sg.end;
+        segs.push_back(sg);
+      }
+      if (next != added)
+        throw std::runtime_error("its replay segments end before the buffer's newest transition");
+      replay->set_counts(size, head, added);
+    }
+  } catch (const std::exception& e) {
     throw std::runtime_error(side + ": " + e.what());
   }
   actor_->params = c.model.params;
@@ -1172,6 +1239,8 @@ void DdpgTrainer::load(const std::string& path) {
   grad_steps_ = grad_steps;
   rng_state_ = rng;
   next_slot_ = 1 - slot;
+  segments_ = segs;
+  prev_segments_.clear();
   impl_->env.set_episode_counters(env_episodes);
 }
 

@@ -23,6 +23,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "ddpg/ddpg_def.h"
 #include "ddpg/replay_buffer.h"
@@ -64,7 +65,11 @@ class DdpgTrainer {
   // The checkpoint at `path` and its companion (companion_path) beside it; both atomic.
   void save(const std::string& path);
   void load(const std::string& path);
-  // The companion file of slot 0 or 1 of a checkpoint path: <dir>/maddpg_state.<slot>.safetensors.
+  // The companion file of slot 0 or 1 of a checkpoint path: <dir>/maddpg_state.<slot>.safetensors. The
+  // replay buffer is not in it: each save adds one segment file, <dir>/replay/<first>-<end>.safetensors,
+  // of the transitions added since the last save (serials [first, end)), and the companion names the
+  // segments that hold the buffer; segments wholly overwritten are deleted (docs/BASELINES.md).
+  static std::string replay_dir(const std::string& checkpoint);
   static std::string companion_path(const std::string& checkpoint, int slot);
 
   // The replay buffer's memory (bytes) for a definition, before anything is built; the companion file
@@ -89,6 +94,14 @@ class DdpgTrainer {
   std::uint64_t rng_state_;
   long update_ = 0, env_steps_ = 0, grad_steps_ = 0;
   int next_slot_ = 0;
+  // The replay segments (files under <run>/replay/, serial ranges) the last save's or load's companion
+  // names, and those the companion before it named (kept until the next save: a kill before a save's
+  // checkpoint leaves the previous checkpoint whole).
+  struct ReplaySegment {
+    std::string file;  // relative to the checkpoint's directory
+    std::int64_t first = 0, end = 0;
+  };
+  std::vector<ReplaySegment> segments_, prev_segments_;
   std::unique_ptr<Impl> impl_;
 };
 

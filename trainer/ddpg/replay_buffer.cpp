@@ -118,6 +118,82 @@ void ReplayBuffer::from_tensors(const std::string& p, const std::vector<formats:
   added_ = added;
 }
 
+// One field of the buffer: its storage, bytes per joint transition, dtype, per-transition shape.
+struct ReplayBuffer::Field {
+  const char* name;
+  std::uint8_t* data;
+  std::size_t bytes;
+  formats::StDtype dtype;
+  std::vector<std::int64_t> shape;
+};
+
+std::vector<ReplayBuffer::Field> ReplayBuffer::fields() {
+  using formats::StDtype;
+  const std::size_t N = static_cast<std::size_t>(drones_), R = static_cast<std::size_t>(row_),
+                    A = static_cast<std::size_t>(act_dim_);
+  const std::int64_t Ni = drones_;
+  auto u8 = [](auto& v) { return reinterpret_cast<std::uint8_t*>(v.data()); };
+  return {{"rows", u8(rows_), N * R * 4, StDtype::F32, {Ni, row_}},
+          {"next_rows", u8(next_), N * R * 4, StDtype::F32, {Ni, row_}},
+          {"action", u8(act_), N * A * 4, StDtype::F32, {Ni, act_dim_}},
+          {"teacher", u8(teacher_), N * A * 4, StDtype::F32, {Ni, act_dim_}},
+          {"goal", u8(goal_), N * 3 * 4, StDtype::F32, {Ni, 3}},
+          {"reward", u8(rew_), N * 4, StDtype::F32, {Ni}},
+          {"flags", u8(flags_), N, StDtype::U8, {Ni}},
+          {"prev", u8(prev_), 8, StDtype::I64, {}},
+          {"ep_step", u8(ep_step_), 4, StDtype::I32, {}}};
+}
+
+void ReplayBuffer::write_range(const std::string& p, std::int64_t first, std::int64_t end,
+                               std::vector<formats::StTensor>& out) const {
+  using formats::StDtype;
+  if (first > end || first < added_ - size_ || end > added_)
+    throw std::logic_error("ReplayBuffer::write_range: serials outside the held ones");
+  // fields() hands out writable pointers; here they are only read
+  for (const Field& f : const_cast<ReplayBuffer&>(*this).fields()) {
+    formats::StTensor t;
+    t.name = p + f.name;
+    t.dtype = f.dtype;
+    t.shape = {end - first};
+    t.shape.insert(t.shape.end(), f.shape.begin(), f.shape.end());
+    t.data.resize(static_cast<std::size_t>(end - first) * f.bytes);
+    for (std::int64_t sn = first; sn < end; ++sn)
+      std::memcpy(t.data.data() + static_cast<std::size_t>(sn - first) * f.bytes,
+                  f.data + static_cast<std::size_t>(sn % capacity_) * f.bytes, f.bytes);
+    out.push_back(std::move(t));
+  }
+}
+
+void ReplayBuffer::read_range(const std::string& p, const std::vector<formats::StTensor>& in,
+                              std::int64_t first, std::int64_t end, std::int64_t added) {
+  using formats::StDtype;
+  if (first < 0 || first > end || end > added)
+    throw std::runtime_error("replay buffer: a segment's serials [" + std::to_string(first) + ", " +
+                             std::to_string(end) + ") do not fit " + std::to_string(added) + " added");
+  for (const Field& f : fields()) {
+    const formats::StTensor* t = nullptr;
+    for (const auto& x : in)
+      if (x.name == p + f.name) t = &x;
+    if (!t) throw std::runtime_error("replay buffer: tensor " + p + f.name + " is missing");
+    if (t->dtype != f.dtype || t->data.size() != static_cast<std::size_t>(end - first) * f.bytes)
+      throw std::runtime_error("replay buffer: tensor " + p + f.name + " does not match the buffer's shape");
+    for (std::int64_t sn = std::max(first, added - capacity_); sn < end; ++sn)
+      std::memcpy(f.data + static_cast<std::size_t>(sn % capacity_) * f.bytes,
+                  t->data.data() + static_cast<std::size_t>(sn - first) * f.bytes, f.bytes);
+  }
+}
+
+void ReplayBuffer::set_counts(long size, long head, std::int64_t added) {
+  if (size < 0 || size > capacity_ || head < 0 || head >= capacity_ || (size < capacity_ && head != size) ||
+      added < size || added % capacity_ != head || (size < capacity_ && added != size))
+    throw std::runtime_error("replay buffer: size " + std::to_string(size) + " / head " +
+                             std::to_string(head) + " / added " + std::to_string(added) +
+                             " do not fit a buffer of " + std::to_string(capacity_));
+  size_ = size;
+  head_ = head;
+  added_ = added;
+}
+
 std::uint64_t ReplayBuffer::hash() const {
   const std::size_t n = static_cast<std::size_t>(size_) * static_cast<std::size_t>(drones_);
   std::uint64_t h = formats::kFnv1aOffset;

@@ -86,10 +86,24 @@ class ReplayBuffer {
   void from_tensors(const std::string& prefix, const std::vector<formats::StTensor>& in, long size, long head,
                     std::int64_t added);
 
+  // The held transitions with serials [first, end), in serial order, as tensors named prefix + field (the
+  // fields of to_tensors), and back: read_range puts each transition of a range written by write_range
+  // into its slot (serial % capacity), skipping serials older than added - capacity; set_counts then
+  // sets size, head and added (throws std::runtime_error when they do not fit the capacity). The
+  // trainer's checkpoints write the buffer this way, as segments of the transitions added since the last
+  // save (docs/BASELINES.md, "Checkpoints").
+  void write_range(const std::string& prefix, std::int64_t first, std::int64_t end,
+                   std::vector<formats::StTensor>& out) const;
+  void read_range(const std::string& prefix, const std::vector<formats::StTensor>& in, std::int64_t first,
+                  std::int64_t end, std::int64_t added);
+  void set_counts(long size, long head, std::int64_t added);
+
   // FNV-1a of the stored transitions, head and size (determinism tests).
   std::uint64_t hash() const;
 
  private:
+  struct Field;
+  std::vector<Field> fields();
   std::size_t off(long k, int j) const {
     return static_cast<std::size_t>(k) * static_cast<std::size_t>(drones_) + static_cast<std::size_t>(j);
   }
