@@ -5,7 +5,7 @@
 # the env-step budget (400 updates x 9 maps x 4 drones x 120 decisions) are quick's:
 #   dtppo train --config configs/quick.yaml --config configs/baselines/mardpg_quick.yaml
 # The maddpg.* keys (learning rates, tau, noise, warm-up, ...) apply as to MADDPG; mardpg.* are the
-# recurrent ones (chunk_len, burn_in, batch_chunks, grad_every; defaults and sources in
+# recurrent ones (chunk_len, burn_in, batch_chunks, grad_every, critic_hidden; defaults and sources in
 # trainer/ddpg/ddpg_def.h). Here, as in maddpg_quick.yaml: the actor head's init gain of quick's PPO.
 algo: mardpg
 run:

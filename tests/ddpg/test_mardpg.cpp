@@ -221,7 +221,7 @@ ddpg::DdpgDef tiny_mardpg() {
   g.recurrent = true;
   g.buffer_size = 100;  // wraps within the run
   g.warmup_steps = 30;
-  g.critic_hidden = 16;
+  g.rcritic_hidden = 16;
   g.chunk_len = 6;
   g.burn_in = 3;
   g.batch_chunks = 2;
@@ -312,9 +312,9 @@ TEST(MardpgTrainer, RefusesAnEncoderItCannotTrainAndBadSettings) {
   ppo::TrainDef d = tiny_def();
   d.model.encoder = trainer::Encoder::Mlp;
   EXPECT_THROW(ddpg::DdpgTrainer(d, tiny_mardpg()), std::invalid_argument);
-  for (auto bad :
-       {+[](ddpg::DdpgDef& g) { g.chunk_len = 0; }, +[](ddpg::DdpgDef& g) { g.burn_in = -1; },
-        +[](ddpg::DdpgDef& g) { g.batch_chunks = 0; }, +[](ddpg::DdpgDef& g) { g.grad_every = 0; }}) {
+  for (auto bad : {+[](ddpg::DdpgDef& g) { g.chunk_len = 0; }, +[](ddpg::DdpgDef& g) { g.burn_in = -1; },
+                   +[](ddpg::DdpgDef& g) { g.batch_chunks = 0; }, +[](ddpg::DdpgDef& g) { g.grad_every = 0; },
+                   +[](ddpg::DdpgDef& g) { g.rcritic_hidden = 0; }}) {
     ddpg::DdpgDef g = tiny_mardpg();
     bad(g);
     EXPECT_THROW(ddpg::DdpgTrainer(tiny_def(), g), std::invalid_argument);

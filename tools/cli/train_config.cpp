@@ -155,6 +155,7 @@ ddpg::DdpgDef ddpg_def_from_config(const config::Config& cfg) {
   d.burn_in = bounded("mardpg.burn_in", 0, 1000);
   d.batch_chunks = bounded("mardpg.batch_chunks", 1, 4096);
   d.grad_every = bounded("mardpg.grad_every", 1, 100000);
+  d.rcritic_hidden = bounded("mardpg.critic_hidden", 1, 4096);
   try {
     ddpg::validate(d);
   } catch (const std::invalid_argument& e) {

@@ -30,14 +30,18 @@ void add_train_keys(Schema& s) {
   s.add("maddpg.imitation_coef", Type::Double, 0.0,
         "weight of 0.5 |mu - a_teacher|^2 in the actor loss (the planner teacher of ppo.teacher_field)");
   s.add("maddpg.policy_head_gain", Type::Double, 0.01, "orthogonal-init gain of the actor's output layer");
-  // MARDPG (algo: mardpg): the maddpg.* keys above apply, but for batch_envs and grad_steps_per_env_step.
+  // MARDPG (algo: mardpg): the maddpg.* keys above apply, but for batch_envs, grad_steps_per_env_step and
+  // critic_hidden.
   s.add("mardpg.chunk_len", Type::Int, std::int64_t{32},
         "decision steps per replayed episode chunk (the recurrent critic's TBPTT length)");
   s.add("mardpg.burn_in", Type::Int, std::int64_t{16},
         "critic burn-in steps before each chunk (state from zero, no gradient)");
   s.add("mardpg.batch_chunks", Type::Int, std::int64_t{2},
         "episode chunks (of one env; each flying drone an ego sequence) per gradient step");
-  s.add("mardpg.grad_every", Type::Int, std::int64_t{4}, "steps of all envs per gradient step");
+  s.add("mardpg.grad_every", Type::Int, std::int64_t{1}, "steps of all envs per gradient step");
+  s.add("mardpg.critic_hidden", Type::Int, std::int64_t{64},
+        "width of the recurrent critic (input layer, GRU, head; maddpg.critic_hidden is the feed-forward "
+        "one's)");
   s.add("train.updates", Type::Int, std::int64_t{50}, "PPO updates (one rollout + epochs each)");
   s.add("train.checkpoint_every", Type::Int, std::int64_t{5}, "write the checkpoint every N updates");
   s.add("train.replica_check_every", Type::Int, std::int64_t{10},

@@ -42,8 +42,9 @@ struct DdpgDef {
   // ---- MARDPG (`algo: mardpg`, the mardpg.* keys): MADDPG with a recurrent actor (the gru_temporal
   // encoder: a GRU over the model's window of L steps) and a recurrent critic (rcritic.h), trained on
   // replayed episode chunks with truncated backpropagation through time. Every other field above applies
-  // as it does to MADDPG, except batch_envs and grad_steps_per_env_step (replaced by batch_chunks and
-  // grad_every). R2D2 = Kapturowski et al. 2019, "Recurrent Experience Replay in Distributed RL", Table 2.
+  // as it does to MADDPG, except batch_envs, grad_steps_per_env_step and critic_hidden (replaced by
+  // batch_chunks, grad_every and rcritic_hidden). R2D2 = Kapturowski et al. 2019, "Recurrent Experience
+  // Replay in Distributed RL", Table 2.
   bool recurrent = false;
   // Chunk length in decision steps: the critic's TBPTT length (the actor's is the model's window L, as in
   // flight). R2D2 trains on sequences of 80 agent steps at 15 Hz (Atari, frame skip 4) = 5.3 s; at our
@@ -56,9 +57,13 @@ struct DdpgDef {
   // Chunks (of one env: every flying drone of it is an ego sequence) per gradient step: 2 x 4 drones x 32
   // steps = 256 ego steps, MADDPG's 256 ego samples (CleanRL batch_size).
   int batch_chunks = 2;
-  // Env steps (of all envs) per gradient step (ours: a chunk step costs the actor's window of context,
-  // so MARDPG takes fewer, larger steps than MADDPG; docs/BASELINES.md).
-  int grad_every = 4;
+  // Env steps (of all envs) per gradient step: 1, one gradient step per env step, as MADDPG here (CleanRL).
+  // (4 learned next to nothing on the empty map in the learning test's budget; docs/BASELINES.md.)
+  int grad_every = 1;
+  // Width of the recurrent critic (its input layer, GRU and head): openai/maddpg's num_units 64 (the
+  // feed-forward critic keeps CleanRL's 256, critic_hidden; a GRU of 256 over 8-sequence batches doubled
+  // the cost of a gradient step).
+  int rcritic_hidden = 64;
 };
 
 // Throws std::invalid_argument naming the first bad field.

@@ -86,6 +86,8 @@ void validate(const DdpgDef& d) {
       throw std::invalid_argument("mardpg.batch_chunks must be in [1, 4096]");
     if (d.grad_every < 1 || d.grad_every > 100000)
       throw std::invalid_argument("mardpg.grad_every must be in [1, 100000]");
+    if (d.rcritic_hidden < 1 || d.rcritic_hidden > 4096)
+      throw std::invalid_argument("mardpg.critic_hidden must be in [1, 4096]");
   }
 }
 
@@ -130,7 +132,7 @@ struct DdpgTrainer::Impl {
     cs.in = joint.in();
     cs.hidden = g.critic_hidden;
     rcs.in = joint.in();
-    rcs.hidden = g.critic_hidden;
+    rcs.hidden = g.rcritic_hidden;
     const int na = d.model.n_agents();
     row_floats = na * (d.model.feat_dim() + d.model.act_dim + 2);
     if (g.imitation_coef > 0 && d.ppo.teacher_field)
