@@ -4,6 +4,7 @@
 // train.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <random>
@@ -250,6 +251,62 @@ TEST(MardpgTrainer, LearnsAfterWarmupAndReportsPpoColumns) {
     EXPECT_EQ(r.ep_step(p) + 1, r.ep_step(k));
   }
   EXPECT_GT(linked, r.size() / 2);
+}
+
+// The windows the learner cuts from the replay are the ones the drones flew: with no noise and no
+// gradient step, every stored action of an update is the runtime's clip(mu); the trainer's model on
+// the window of L rows that ends at that step (walked back through the episode links) gives the same
+// action (to float rounding: the runtime and the trainer are different code).
+TEST(MardpgTrainer, ReplayedWindowsAreTheFlownOnes) {
+  ddpg::DdpgDef g = tiny_mardpg();
+  g.warmup_steps = 0;
+  g.noise_start = g.noise_end = 0;
+  g.grad_every = 100000;
+  ppo::TrainDef d = tiny_def();
+  d.model.window = 5;  // shorter than an episode (18 steps), so windows slide
+  ddpg::DdpgTrainer t(d, g);
+  t.run_update();
+  // The behaviour policy of the next update: the actor and normaliser as of its start (the normaliser
+  // merges each update's observations at its end).
+  const trainer::Model<float> m = t.model();
+  const std::int64_t first = t.replay().added();
+  t.run_update();
+  const ddpg::ReplayBuffer& r = t.replay();
+  const trainer::ModelConfig& mc = m.config();
+  const int na = mc.n_agents(), fd = mc.feat_dim(), A = mc.act_dim, L = mc.window;
+  trainer::Workspace<float> ws(1);
+  trainer::Outputs<float> out;
+  double worst = 0;
+  int checked = 0;
+  for (long k = 0; k < r.size(); ++k)
+    for (int j = 0; j < r.drones(); ++j) {
+      if (!(r.flags(k, j) & ddpg::kActive) || r.serial(k) < first) continue;
+      std::vector<long> chain;
+      for (long q = k; q >= 0 && static_cast<int>(chain.size()) < L; q = r.prev(q)) chain.push_back(q);
+      std::reverse(chain.begin(), chain.end());
+      trainer::Batch<float> b;
+      b.n_steps = static_cast<int>(chain.size());
+      b.seg_offsets = {0, b.n_steps};
+      for (long q : chain) {
+        const float* row = r.row(q, j);
+        b.feat.insert(b.feat.end(), row, row + na * fd);
+        b.act_prev.insert(b.act_prev.end(), row + na * fd, row + na * (fd + A));
+        b.rew_prev.insert(b.rew_prev.end(), row + na * (fd + A), row + na * (fd + A + 1));
+        b.exists.insert(b.exists.end(), row + na * (fd + A + 1), row + na * (fd + A + 2));
+        b.exists[b.exists.size() - static_cast<std::size_t>(na)] = 1.0f;
+        b.ep_step.push_back(r.ep_step(q));
+      }
+      b.samples = {b.n_steps - 1};
+      m.forward(b, ws, out);
+      for (int c = 0; c < 3; ++c)
+        worst = std::max(
+            worst,
+            std::fabs(static_cast<double>(std::clamp(out.mu[static_cast<std::size_t>(c)], -1.0f, 1.0f)) -
+                      r.action(k, j)[c]));
+      ++checked;
+    }
+  EXPECT_GT(checked, 40);
+  EXPECT_LT(worst, 1e-4);
 }
 
 // 4 updates in one go against 2, save, load into a new trainer, 2 more: the same state, bit for bit.

@@ -97,4 +97,36 @@ TEST(Learning, MaddpgLearnsToFlyToTheGoalOnAnEmptyMap) {
   fs::remove_all(dir);
 }
 
+// MARDPG (algo: mardpg, docs/BASELINES.md) without imitation: the recurrent actor (gru_temporal, flown
+// through the runtime) learns from the recurrent critic alone, so a broken chunk cut, TBPTT, target,
+// window or episode link shows here. MADDPG's test recipe: six copies of I-0 (no shield), 60 updates
+// (172,800 env steps, 7,200 gradient steps on chunks: 3.4 min of CPU, 2 threads), evaluated on I-0-test
+// with crash semantics. Measured (seed 1): average transfer reward 27.1 over the 64 unseen flights
+// (after 40 updates: 16.4), crash rate 0.58 (0.20); the untrained actor, uniform random actions and blind
+// straight flight score -0.07 / 1.00, 1.1 / 0.84 and 15.4 / 0.62 (MADDPG's test above).
+TEST(Learning, MardpgLearnsToFlyToTheGoalOnAnEmptyMap) {
+  const fs::path dir = dtppo_test::unique_temp_dir("dtppo_learning_mardpg");
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const auto train =
+      run("train --config " DTPPO_SOURCE_DIR "/configs/quick.yaml --config " DTPPO_SOURCE_DIR
+          "/configs/baselines/mardpg_quick.yaml --set run.dir=" +
+          (dir / "run").string() +
+          " --set sim.map.train=[I-0,I-0,I-0,I-0,I-0,I-0] --set sim.shield.enabled=false"
+          " --set ppo.teacher_field=false --set train.updates=60 --set maddpg.warmup_steps=5000"
+          " --set train.checkpoint_every=20 --quiet");
+  ASSERT_EQ(train.code, 0) << train.out;
+  const std::string csv = (dir / "eval.csv").string();
+  const auto eval = run("eval " + (dir / "run" / "checkpoint.safetensors").string() +
+                        " --names policy --crash --maps I-0-test --episodes 16 --csv " + csv);
+  ASSERT_EQ(eval.code, 0) << eval.out;
+  const double r_trans = csv_value(csv, "average transfer reward", "policy");
+  const double crash = csv_value(csv, "crash rate", "policy");
+  std::cout << "MARDPG on 64 unseen I-0 flights: transfer reward " << r_trans << ", crash rate " << crash
+            << "\n";
+  EXPECT_GE(r_trans, 20.0) << eval.out;  // straight flight 15.4, random 1.1
+  EXPECT_LE(crash, 0.7) << eval.out;     // untrained 1.00, random 0.84
+  fs::remove_all(dir);
+}
+
 }  // namespace
