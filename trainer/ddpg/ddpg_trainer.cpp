@@ -514,6 +514,62 @@ DdpgStats DdpgTrainer::run_update() {
   return out;
 }
 
+ActorLossTerms DdpgTrainer::actor_terms() const {
+  ActorLossTerms t;
+  t.act_dim = def_.model.act_dim;
+  t.flown = impl_->joint.flown;
+  t.ego_action = impl_->joint.ego_action();
+  t.action_reg = ddpg_.action_reg;
+  t.imitation_coef = impl_->teacher ? ddpg_.imitation_coef : 0.0;
+  return t;
+}
+
+// The critic's step once its gradient is in critic_grad_: clip, Adam, statistics. Whether an actor step
+// follows (every policy_every-th critic step).
+bool DdpgTrainer::critic_step(ppo::UpdateStats& st, double closs) {
+  if (!std::isfinite(closs))
+    throw ppo::NonFiniteError("critic loss is " + std::to_string(closs) + " at update " +
+                              std::to_string(update_ + 1));
+  const auto t0 = Clock::now();
+  const double cnorm = trainer::clip_grad_norm(critic_grad_.data(), critic_grad_.size(), ddpg_.max_grad_norm);
+  trainer::adam_step(critic_.data(), critic_grad_.data(), critic_opt_, adam_config(ddpg_.lr_critic),
+                     ddpg_.lr_critic);
+  st.seconds_optim += seconds_since(t0);
+  st.critic_loss += closs;
+  st.grad_norm += cnorm;
+  ++grad_steps_;
+  return grad_steps_ % ddpg_.policy_every == 0;
+}
+
+// The actor's step after its loss (dL/dmu of the n samples of the last actor forward, on impl_->batch):
+// the model's backward, clip, Adam, then both Polyak updates and the statistics. t0: when the actor
+// loss's work began (backward time).
+void DdpgTrainer::actor_step(DdpgStats& out, const ActorLossResult& r, int n, Clock::time_point t0,
+                             double& actor_steps) {
+  Impl& I = *impl_;
+  ppo::UpdateStats& st = out.base;
+  const int A = def_.model.act_dim;
+  if (!std::isfinite(r.loss))
+    throw ppo::NonFiniteError("actor loss is " + std::to_string(r.loss) + " at update " +
+                              std::to_string(update_ + 1));
+  trainer::OutputGrads<float> d;
+  d.dmu.assign(I.dmu.begin(), I.dmu.begin() + static_cast<long>(n) * A);
+  actor_->zero_grad();
+  actor_->backward(I.batch, I.ws, d);
+  st.seconds_backward += seconds_since(t0);
+  t0 = Clock::now();
+  trainer::clip_grad_norm(actor_->grads.data(), actor_->grads.size(), ddpg_.max_grad_norm);
+  trainer::adam_step(actor_->params.data(), actor_->grads.data(), actor_opt_, adam_config(ddpg_.lr_actor),
+                     ddpg_.lr_actor);
+  polyak_update(actor_target_->params.data(), actor_->params.data(), actor_->params.size(), ddpg_.tau);
+  polyak_update(critic_target_.data(), critic_.data(), critic_.size(), ddpg_.tau);
+  st.seconds_optim += seconds_since(t0);
+  st.actor_loss += r.loss;
+  st.imitation_loss += r.imitation_loss;
+  out.q_mean += r.q_mean;
+  ++actor_steps;
+}
+
 void DdpgTrainer::grad_step(DdpgStats& out, double& actor_steps) {
   Impl& I = *impl_;
   ppo::UpdateStats& st = out.base;
@@ -595,19 +651,8 @@ void DdpgTrainer::grad_step(DdpgStats& out, double& actor_steps) {
   std::fill(critic_grad_.begin(), critic_grad_.end(), 0.0f);
   const double closs =
       critic_td_loss(cs, critic_.data(), I.cc, I.x.data(), I.y.data(), S, I.q, I.dq, critic_grad_.data());
-  if (!std::isfinite(closs))
-    throw ppo::NonFiniteError("critic loss is " + std::to_string(closs) + " at update " +
-                              std::to_string(update_ + 1));
   st.seconds_backward += seconds_since(t0);
-  t0 = Clock::now();
-  const double cnorm = trainer::clip_grad_norm(critic_grad_.data(), critic_grad_.size(), ddpg_.max_grad_norm);
-  trainer::adam_step(critic_.data(), critic_grad_.data(), critic_opt_, adam_config(ddpg_.lr_critic),
-                     ddpg_.lr_critic);
-  st.seconds_optim += seconds_since(t0);
-  st.critic_loss += closs;
-  st.grad_norm += cnorm;
-  ++grad_steps_;
-  if (grad_steps_ % ddpg_.policy_every != 0) return;
+  if (!critic_step(st, closs)) return;
 
   // Actor step: maximise Q of the ego's own action (the others' stay as stored: MADDPG's p_train).
   t0 = Clock::now();
@@ -626,34 +671,11 @@ void DdpgTrainer::grad_step(DdpgStats& out, double& actor_steps) {
     std::copy_n(replay_->teacher(k, ego), A, I.teacher_s.data() + static_cast<std::size_t>(s) * A);
     I.has_teacher_s[static_cast<std::size_t>(s)] = (replay_->flags(k, ego) & kHasTeacher) ? 1 : 0;
   }
-  ActorLossTerms terms;
-  terms.act_dim = A;
-  terms.flown = L.flown;
-  terms.ego_action = L.ego_action();
-  terms.action_reg = ddpg_.action_reg;
-  terms.imitation_coef = I.teacher ? ddpg_.imitation_coef : 0.0;
+  const ActorLossTerms terms = actor_terms();
   const ActorLossResult r = actor_loss(cs, critic_.data(), I.cc, terms, I.out.mu.data(), I.x.data(), S,
                                        I.teacher ? I.teacher_s.data() : nullptr,
                                        I.teacher ? I.has_teacher_s.data() : nullptr, I.q, I.dx, I.dmu.data());
-  if (!std::isfinite(r.loss))
-    throw ppo::NonFiniteError("actor loss is " + std::to_string(r.loss) + " at update " +
-                              std::to_string(update_ + 1));
-  trainer::OutputGrads<float> d;
-  d.dmu.assign(I.dmu.begin(), I.dmu.begin() + static_cast<long>(S) * A);
-  actor_->zero_grad();
-  actor_->backward(I.batch, I.ws, d);
-  st.seconds_backward += seconds_since(t0);
-  t0 = Clock::now();
-  trainer::clip_grad_norm(actor_->grads.data(), actor_->grads.size(), ddpg_.max_grad_norm);
-  trainer::adam_step(actor_->params.data(), actor_->grads.data(), actor_opt_, adam_config(ddpg_.lr_actor),
-                     ddpg_.lr_actor);
-  polyak_update(actor_target_->params.data(), actor_->params.data(), actor_->params.size(), ddpg_.tau);
-  polyak_update(critic_target_.data(), critic_.data(), critic_.size(), ddpg_.tau);
-  st.seconds_optim += seconds_since(t0);
-  st.actor_loss += r.loss;
-  st.imitation_loss += r.imitation_loss;
-  out.q_mean += r.q_mean;
-  ++actor_steps;
+  actor_step(out, r, S, t0, actor_steps);
 }
 
 // ---- MARDPG: episode chunks, the recurrent critic, truncated BPTT
@@ -904,19 +926,8 @@ void DdpgTrainer::grad_step_recurrent(DdpgStats& out, double& actor_steps) {
   const double closs = rcritic_td_loss(cs, critic_.data(), I.rc_seq, I.xs.data(), I.vs.data(), C, S,
                                        Bn > 0 ? I.gb.data() : nullptr, I.vy.data(), I.vmask.data(), I.vq,
                                        I.vdq, critic_grad_.data());
-  if (!std::isfinite(closs))
-    throw ppo::NonFiniteError("critic loss is " + std::to_string(closs) + " at update " +
-                              std::to_string(update_ + 1));
   st.seconds_backward += seconds_since(t0);
-  t0 = Clock::now();
-  const double cnorm = trainer::clip_grad_norm(critic_grad_.data(), critic_grad_.size(), ddpg_.max_grad_norm);
-  trainer::adam_step(critic_.data(), critic_grad_.data(), critic_opt_, adam_config(ddpg_.lr_critic),
-                     ddpg_.lr_critic);
-  st.seconds_optim += seconds_since(t0);
-  st.critic_loss += closs;
-  st.grad_norm += cnorm;
-  ++grad_steps_;
-  if (grad_steps_ % ddpg_.policy_every != 0) return;
+  if (!critic_step(st, closs)) return;
 
   // 4. Actor step. The online actor's samples: every chunk step where the drone flies (an ego).
   t0 = Clock::now();
@@ -973,12 +984,7 @@ void DdpgTrainer::grad_step_recurrent(DdpgStats& out, double& actor_steps) {
   st.seconds_forward += seconds_since(t0);
   t0 = Clock::now();
   trainer::grow(I.dmu, static_cast<std::size_t>(n) * A);
-  ActorLossTerms terms;
-  terms.act_dim = A;
-  terms.flown = JL.flown;
-  terms.ego_action = JL.ego_action();
-  terms.action_reg = ddpg_.action_reg;
-  terms.imitation_coef = I.teacher ? ddpg_.imitation_coef : 0.0;
+  const ActorLossTerms terms = actor_terms();
   const ActorLossResult r = actor_loss_with(
       terms, ins, I.out.mu.data(), xa.data(), n, I.teacher ? I.teacher_s.data() : nullptr,
       I.teacher ? I.has_teacher_s.data() : nullptr, I.q, I.dx, I.dmu.data(),
@@ -990,25 +996,7 @@ void DdpgTrainer::grad_step_recurrent(DdpgStats& out, double& actor_steps) {
         rcritic_backward(cs, critic_.data(), xa.data(), I.rc_branch, dq, static_cast<float*>(nullptr), dxx,
                          static_cast<float*>(nullptr));
       });
-  if (!std::isfinite(r.loss))
-    throw ppo::NonFiniteError("actor loss is " + std::to_string(r.loss) + " at update " +
-                              std::to_string(update_ + 1));
-  trainer::OutputGrads<float> d;
-  d.dmu.assign(I.dmu.begin(), I.dmu.begin() + static_cast<long>(n) * A);
-  actor_->zero_grad();
-  actor_->backward(bt, I.ws, d);
-  st.seconds_backward += seconds_since(t0);
-  t0 = Clock::now();
-  trainer::clip_grad_norm(actor_->grads.data(), actor_->grads.size(), ddpg_.max_grad_norm);
-  trainer::adam_step(actor_->params.data(), actor_->grads.data(), actor_opt_, adam_config(ddpg_.lr_actor),
-                     ddpg_.lr_actor);
-  polyak_update(actor_target_->params.data(), actor_->params.data(), actor_->params.size(), ddpg_.tau);
-  polyak_update(critic_target_.data(), critic_.data(), critic_.size(), ddpg_.tau);
-  st.seconds_optim += seconds_since(t0);
-  st.actor_loss += r.loss;
-  st.imitation_loss += r.imitation_loss;
-  out.q_mean += r.q_mean;
-  ++actor_steps;
+  actor_step(out, r, n, t0, actor_steps);
 }
 
 // ---- Checkpoints ----------------------------------------------------------------------------------------

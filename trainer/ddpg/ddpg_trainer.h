@@ -20,12 +20,14 @@
 // episode chunks with truncated BPTT (grad_step_recurrent; docs/BASELINES.md, "MARDPG").
 #pragma once
 
+#include <chrono>
 #include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "ddpg/ddpg_def.h"
+#include "ddpg/losses.h"
 #include "ddpg/replay_buffer.h"
 #include "model/model.h"
 #include "model/optimizer.h"
@@ -84,6 +86,10 @@ class DdpgTrainer {
   struct Impl;
   void grad_step(DdpgStats& st, double& actor_steps);
   void grad_step_recurrent(DdpgStats& st, double& actor_steps);  // MARDPG (episode chunks, TBPTT)
+  ActorLossTerms actor_terms() const;
+  bool critic_step(ppo::UpdateStats& st, double closs);
+  void actor_step(DdpgStats& out, const ActorLossResult& r, int n, std::chrono::steady_clock::time_point t0,
+                  double& actor_steps);
   ppo::TrainDef def_;
   DdpgDef ddpg_;
   std::unique_ptr<trainer::Model<float>> actor_, actor_target_;
