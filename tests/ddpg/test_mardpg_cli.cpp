@@ -42,6 +42,7 @@ TEST(MardpgCli, BadInputIsOneLineAndExit2) {
   const auto r = run("train " + cfg + "--set model.encoder=mlp");
   EXPECT_NE(r.out.find("gru_temporal"), std::string::npos) << r.out;
   EXPECT_FALSE(fs::exists(base + "/r/checkpoint.safetensors"));
+  fs::remove_all(base);
 }
 
 TEST(MardpgCli, ResumedRunIsBitIdenticalAndItsActorDeploys) {
@@ -92,4 +93,5 @@ TEST(MardpgCli, ResumedRunIsBitIdenticalAndItsActorDeploys) {
   ASSERT_EQ(run("train " + cfg + "--set run.dir=" + base + "/part --updates 1 --overwrite").code, 0);
   EXPECT_FALSE(fs::exists(base + "/part/maddpg_state.1.safetensors"));
   EXPECT_EQ(std::distance(fs::directory_iterator(base + "/part/replay"), fs::directory_iterator{}), 1);
+  fs::remove_all(base);
 }
