@@ -100,10 +100,10 @@ TEST(Learning, MaddpgLearnsToFlyToTheGoalOnAnEmptyMap) {
 // MARDPG (algo: mardpg, docs/BASELINES.md) without imitation: the recurrent actor (gru_temporal, flown
 // through the runtime) learns from the recurrent critic alone, so a broken chunk cut, TBPTT, target,
 // window or episode link shows here. MADDPG's test recipe: six copies of I-0 (no shield), 60 updates
-// (172,800 env steps, 7,200 gradient steps on chunks: 3.4 min of CPU, 2 threads), evaluated on I-0-test
-// with crash semantics. Measured (seed 1): average transfer reward 27.1 over the 64 unseen flights
-// (after 40 updates: 16.4), crash rate 0.58 (0.20); the untrained actor, uniform random actions and blind
-// straight flight score -0.07 / 1.00, 1.1 / 0.84 and 15.4 / 0.62 (MADDPG's test above).
+// (172,800 env steps, 7,200 gradient steps on chunks: 3.4 min of CPU, 3.6 min of wall time at load 2-4),
+// evaluated on I-0-test with crash semantics. Measured (seed 1): average transfer reward 27.1 over the 64
+// unseen flights (after 40 updates: 16.4), crash rate 0.58 (0.20); the untrained actor, uniform random
+// actions and blind straight flight score -0.07 / 1.00, 1.1 / 0.84 and 15.4 / 0.62 (MADDPG's test above).
 TEST(Learning, MardpgLearnsToFlyToTheGoalOnAnEmptyMap) {
   const fs::path dir = dtppo_test::unique_temp_dir("dtppo_learning_mardpg");
   fs::remove_all(dir);
