@@ -14,13 +14,20 @@
 // the random stream; metadata "algo": "maddpg"), so convert and eval take it; the rest of the training
 // state (critic, targets, the critic's Adam moments, the replay buffer) goes to a companion file beside
 // it (two alternating slots, the checkpoint names the one it belongs to), so --resume is bit-identical.
+// MARDPG (`algo: mardpg`, DdpgDef::recurrent) is the same trainer with a recurrent actor (the gru_temporal
+// encoder: the runtime's GRU over the model's window), a recurrent critic (rcritic.h), behaviour actions
+// from the actor as of the update's start flown through the runtime, and gradient steps on replayed
+// episode chunks with truncated BPTT (grad_step_recurrent; docs/BASELINES.md, "MARDPG").
 #pragma once
 
+#include <chrono>
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "ddpg/ddpg_def.h"
+#include "ddpg/losses.h"
 #include "ddpg/replay_buffer.h"
 #include "model/model.h"
 #include "model/optimizer.h"
@@ -52,13 +59,19 @@ class DdpgTrainer {
   long env_steps() const { return env_steps_; }
   const trainer::Model<float>& model() const { return *actor_; }
   const ReplayBuffer& replay() const { return *replay_; }
+  // "maddpg", or "mardpg" (ddpg().recurrent): the checkpoint's metadata "algo".
+  const char* algo_name() const { return ddpg_.recurrent ? "mardpg" : "maddpg"; }
 
   DdpgStats run_update();
 
   // The checkpoint at `path` and its companion (companion_path) beside it; both atomic.
   void save(const std::string& path);
   void load(const std::string& path);
-  // The companion file of slot 0 or 1 of a checkpoint path: <dir>/maddpg_state.<slot>.safetensors.
+  // The companion file of slot 0 or 1 of a checkpoint path: <dir>/maddpg_state.<slot>.safetensors. The
+  // replay buffer is not in it: each save adds one segment file, <dir>/replay/<first>-<end>.safetensors,
+  // of the transitions added since the last save (serials [first, end)), and the companion names the
+  // segments that hold the buffer; segments wholly overwritten are deleted (docs/BASELINES.md).
+  static std::string replay_dir(const std::string& checkpoint);
   static std::string companion_path(const std::string& checkpoint, int slot);
 
   // The replay buffer's memory (bytes) for a definition, before anything is built; the companion file
@@ -72,6 +85,11 @@ class DdpgTrainer {
  private:
   struct Impl;
   void grad_step(DdpgStats& st, double& actor_steps);
+  void grad_step_recurrent(DdpgStats& st, double& actor_steps);  // MARDPG (episode chunks, TBPTT)
+  ActorLossTerms actor_terms() const;
+  bool critic_step(ppo::UpdateStats& st, double closs);
+  void actor_step(DdpgStats& out, const ActorLossResult& r, int n, std::chrono::steady_clock::time_point t0,
+                  double& actor_steps);
   ppo::TrainDef def_;
   DdpgDef ddpg_;
   std::unique_ptr<trainer::Model<float>> actor_, actor_target_;
@@ -82,6 +100,14 @@ class DdpgTrainer {
   std::uint64_t rng_state_;
   long update_ = 0, env_steps_ = 0, grad_steps_ = 0;
   int next_slot_ = 0;
+  // The replay segments (files under <run>/replay/, serial ranges) the last save's or load's companion
+  // names, and those the companion before it named (kept until the next save: a kill before a save's
+  // checkpoint leaves the previous checkpoint whole).
+  struct ReplaySegment {
+    std::string file;  // relative to the checkpoint's directory
+    std::int64_t first = 0, end = 0;
+  };
+  std::vector<ReplaySegment> segments_, prev_segments_;
   std::unique_ptr<Impl> impl_;
 };
 
