@@ -16,9 +16,21 @@
 
 namespace dtppo::ddpg {
 
+// The critics' tensors sit at offsets rounded up to 16 elements.
+inline std::size_t round16(std::size_t n) {
+  return (n + 15) / 16 * 16;
+}
+
+// PyTorch's nn.Linear and nn.GRU defaults: n values U(-1/sqrt(fan_in), 1/sqrt(fan_in)) at p + off, from
+// the trainer's own random stream (same numbers on every standard library).
+template <class T>
+void fill_fan_in_uniform(std::uint64_t& rng, T* p, std::size_t off, std::size_t n, int fan_in) {
+  const double k = 1.0 / std::sqrt(static_cast<double>(fan_in));
+  for (std::size_t i = 0; i < n; ++i) p[off + i] = T((2.0 * trainer::next_uniform(rng) - 1.0) * k);
+}
+
 struct CriticShape {
   int in = 0, hidden = 256;
-  static std::size_t round16(std::size_t n) { return (n + 15) / 16 * 16; }
   std::size_t w1() const { return 0; }
   std::size_t b1() const { return w1() + round16(static_cast<std::size_t>(hidden) * in); }
   std::size_t w2() const { return b1() + round16(hidden); }
@@ -34,8 +46,7 @@ template <class T>
 void init_critic(const CriticShape& s, std::uint64_t seed, T* p) {
   std::uint64_t rng = seed * 0x9E3779B97F4A7C15ull + 0x51ED27u;
   auto fill = [&](std::size_t off, std::size_t n, int fan_in) {
-    const double k = 1.0 / std::sqrt(static_cast<double>(fan_in));
-    for (std::size_t i = 0; i < n; ++i) p[off + i] = T((2.0 * trainer::next_uniform(rng) - 1.0) * k);
+    fill_fan_in_uniform(rng, p, off, n, fan_in);
   };
   for (std::size_t i = 0; i < s.total(); ++i) p[i] = T(0);
   const std::size_t H = static_cast<std::size_t>(s.hidden);

@@ -18,6 +18,7 @@
 #include <utility>
 #include <vector>
 
+#include "ddpg/critic.h"
 #include "model/aligned.h"
 #include "model/layers.h"
 #include "model/random.h"
@@ -26,7 +27,6 @@ namespace dtppo::ddpg {
 
 struct RCriticShape {
   int in = 0, hidden = 256;
-  static std::size_t round16(std::size_t n) { return (n + 15) / 16 * 16; }
   std::size_t H() const { return static_cast<std::size_t>(hidden); }
   std::size_t w1() const { return 0; }
   std::size_t b1() const { return w1() + round16(H() * static_cast<std::size_t>(in)); }
@@ -47,8 +47,7 @@ template <class T>
 void init_rcritic(const RCriticShape& s, std::uint64_t seed, T* p) {
   std::uint64_t rng = seed * 0x9E3779B97F4A7C15ull + 0x6A09E667u;
   auto fill = [&](std::size_t off, std::size_t n, int fan_in) {
-    const double k = 1.0 / std::sqrt(static_cast<double>(fan_in));
-    for (std::size_t i = 0; i < n; ++i) p[off + i] = T((2.0 * trainer::next_uniform(rng) - 1.0) * k);
+    fill_fan_in_uniform(rng, p, off, n, fan_in);
   };
   for (std::size_t i = 0; i < s.total(); ++i) p[i] = T(0);
   const std::size_t H = s.H();
