@@ -468,12 +468,7 @@ DdpgStats DdpgTrainer::run_update() {
     const ppo::ColumnMoments bm = ppo::column_moments(norm_rows, fd);
     if (n_rows > 0) {
       norm_stats_.merge(bm.mean, bm.var, bm.count[0]);
-      for (int j = 0; j < fd; ++j) {
-        actor_->norm_mean[static_cast<std::size_t>(j)] =
-            static_cast<float>(norm_stats_.mean()[static_cast<std::size_t>(j)]);
-        actor_->norm_var[static_cast<std::size_t>(j)] =
-            static_cast<float>(norm_stats_.var()[static_cast<std::size_t>(j)]);
-      }
+      norm_stats_.store_float(actor_->norm_mean, actor_->norm_var);
       actor_target_->norm_mean = actor_->norm_mean;
       actor_target_->norm_var = actor_->norm_var;
     }

@@ -1008,12 +1008,7 @@ void PpoTrainer::update_normaliser(Update& u) {
   // Columns see different counts (neighbour entries are rarer); merge with the obs count, which is
   // the larger, so every column's statistics move at the same rate.
   norm_stats_.merge(bm.mean, bm.var, bm.count[0]);
-  for (int j = 0; j < fd; ++j) {
-    model_->norm_mean[static_cast<std::size_t>(j)] =
-        static_cast<float>(norm_stats_.mean()[static_cast<std::size_t>(j)]);
-    model_->norm_var[static_cast<std::size_t>(j)] =
-        static_cast<float>(norm_stats_.var()[static_cast<std::size_t>(j)]);
-  }
+  norm_stats_.store_float(model_->norm_mean, model_->norm_var);
 }
 
 void PpoTrainer::average_episode_metrics(Update& u) const {

@@ -4,6 +4,7 @@
 // model's norm.mean / norm.var, so training and flight normalise the same way.
 #pragma once
 
+#include <cstddef>
 #include <functional>
 #include <vector>
 
@@ -22,6 +23,15 @@ class RunningStats {
   double count() const { return count_; }
   const std::vector<double>& mean() const { return mean_; }
   const std::vector<double>& var() const { return var_; }
+
+  // The moments as the model's float normaliser (norm.mean, norm.var: dim() entries each).
+  template <class Vec>
+  void store_float(Vec& mean, Vec& var) const {
+    for (std::size_t j = 0; j < mean_.size(); ++j) {
+      mean[j] = static_cast<float>(mean_[j]);
+      var[j] = static_cast<float>(var_[j]);
+    }
+  }
 
   // Restores saved moments (checkpoint resume).
   void restore(std::vector<double> mean, std::vector<double> var, double count);
