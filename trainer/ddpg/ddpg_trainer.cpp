@@ -766,14 +766,8 @@ void DdpgTrainer::grad_step_recurrent(DdpgStats& out, double& actor_steps) {
 
   // 2. Actor segments: per chunk and drone, rows [c0 - (L-1), end) of the chain, then the next row.
   trainer::Batch<float>& bt = I.batch;
-  bt.n_steps = 0;
+  ppo::clear_batch(bt);
   bt.seg_offsets.assign(1, 0);
-  bt.ep_step.clear();
-  bt.samples.clear();
-  bt.feat.clear();
-  bt.act_prev.clear();
-  bt.rew_prev.clear();
-  bt.exists.clear();
   // row_of[(m * N + j) * (C + 1) + q]: the batch row of chunk position q (0..c-1) and of the next row (c).
   std::vector<int> row_of(static_cast<std::size_t>(M) * N * (C + 1), -1);
   std::vector<const float*> seg_rows;
@@ -1115,19 +1109,14 @@ void DdpgTrainer::load(const std::string& path) {
     throw std::runtime_error(path + ": not a" + std::string(ddpg_.recurrent ? " MARDPG" : " MADDPG") +
                              " checkpoint (algo " +
                              (algo == c.meta.extra.end() ? std::string("ppo") : algo->second) + ")");
-  if (c.model.config() != def_.model)
-    throw std::runtime_error(path + ": its model config differs from the run's");
-  if (!c.has_optimizer)
-    throw std::runtime_error(path + ": holds no optimizer state (not a training checkpoint)");
-  auto it = c.meta.extra.find("trainer_state");
-  if (it == c.meta.extra.end()) throw std::runtime_error(path + ": holds no trainer state");
+  const std::string& trainer_state = ppo::resumable_trainer_state(c, def_.model, path);
   long update = 0, env_steps = 0, grad_steps = 0;
   std::uint64_t rng = 0;
   int slot = 0;
   std::vector<std::uint64_t> env_episodes;
   ppo::RunningStats stats(def_.model.feat_dim());
   try {
-    const auto s = nlohmann::json::parse(it->second);
+    const auto s = nlohmann::json::parse(trainer_state);
     update = s.at("update").get<long>();
     env_steps = s.at("env_steps").get<long>();
     grad_steps = s.at("grad_steps").get<long>();

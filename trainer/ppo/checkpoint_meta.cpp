@@ -1,6 +1,7 @@
 #include "ppo/checkpoint_meta.h"
 
 #include <nlohmann/json.hpp>
+#include <stdexcept>
 
 #include "sim/velocity_action.h"
 
@@ -32,6 +33,16 @@ trainer::CheckpointMeta flight_metadata(const TrainDef& d, const sim::WorldModel
         {"rays", rays}}.dump();
   }
   return meta;
+}
+
+const std::string& resumable_trainer_state(const trainer::Checkpoint& c, const trainer::ModelConfig& model,
+                                           const std::string& path) {
+  if (c.model.config() != model) throw std::runtime_error(path + ": its model config differs from the run's");
+  if (!c.has_optimizer)
+    throw std::runtime_error(path + ": holds no optimizer state (not a training checkpoint)");
+  const auto it = c.meta.extra.find("trainer_state");
+  if (it == c.meta.extra.end()) throw std::runtime_error(path + ": holds no trainer state");
+  return it->second;
 }
 
 }  // namespace dtppo::ppo

@@ -1064,18 +1064,13 @@ void PpoTrainer::save(const std::string& path) const {
 
 void PpoTrainer::load(const std::string& path) {
   trainer::Checkpoint c = trainer::load_checkpoint(path);
-  if (c.model.config() != def_.model)
-    throw std::runtime_error(path + ": its model config differs from the run's");
-  if (!c.has_optimizer)
-    throw std::runtime_error(path + ": holds no optimizer state (not a training checkpoint)");
-  auto it = c.meta.extra.find("trainer_state");
-  if (it == c.meta.extra.end()) throw std::runtime_error(path + ": holds no trainer state");
+  const std::string& trainer_state = resumable_trainer_state(c, def_.model, path);
   long update = 0, env_steps = 0;
   std::uint64_t rng = 0;
   std::vector<std::uint64_t> env_episodes;
   RunningStats stats(def_.model.feat_dim());
   try {
-    const auto state = nlohmann::json::parse(it->second);
+    const auto state = nlohmann::json::parse(trainer_state);
     update = state.at("update").get<long>();
     env_steps = state.at("env_steps").get<long>();
     rng = std::stoull(state.at("rng_state").get<std::string>());
